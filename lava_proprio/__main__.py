@@ -1,0 +1,5 @@
+import sys
+
+from lava_proprio.cli import main
+
+sys.exit(main())

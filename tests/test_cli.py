@@ -1,0 +1,26 @@
+import subprocess
+import sys
+
+import lava_proprio
+from lava_proprio.cli import main
+
+
+def test_version_flag_prints_package_version(capsys):
+    try:
+        main(["--version"])
+    except SystemExit as exc:
+        assert exc.code == 0
+    assert lava_proprio.__version__ in capsys.readouterr().out
+
+
+def test_console_script_help_lists_subcommands():
+    out = subprocess.run(
+        [sys.executable, "-m", "lava_proprio", "--help"], capture_output=True, text=True, check=True
+    ).stdout
+    assert "lava-proprio" in out
+    assert "--version" in out
+
+
+def test_no_command_prints_help_and_fails(capsys):
+    assert main([]) == 2
+    assert "usage" in capsys.readouterr().out
