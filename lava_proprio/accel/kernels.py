@@ -1,0 +1,237 @@
+"""Numba kernels for SLAYER's leaky-integrator and resonator dynamics.
+
+Every kernel works on 2-D arrays of shape ``(rows, steps)``: one row per
+(batch, neuron) pair, time contiguous within a row, rows processed in
+parallel (``prange``). They reproduce lava-dl 0.6.0's reference loops in
+``slayer/neuron/dynamics/{leaky_integrator,resonator}.py`` operation for
+operation:
+
+* states are int64, ``right_shift_to_zero`` is ``sign(x) * (|x| >> 12)``
+  with ``sign(0) = -1`` (which gives 0 anyway);
+* ``(w_scale * input).to(int64)`` is a float32 product truncated toward zero;
+* comparing an int64 state with a Python-float threshold happens in float32
+  in torch (both sides are cast to the default dtype), so it does here;
+  a Python-int threshold is compared exactly, as torch does;
+* the resonator's Izhikevich reset ``spike * (thr - 1) + (1 - spike) * imag``
+  is a float32 expression in torch (int64 tensor times Python float), so the
+  kept imaginary state is rounded to float32 and truncated back to int64;
+* ``state / w_scale`` is a float32 division of the float32-rounded state;
+* the backward recurrences are float32 multiply then add, in the reference's
+  left-to-right order; no fused multiply-add (numba leaves ``fastmath`` off,
+  so LLVM does not contract them).
+
+The decay-gradient products are written out per element so that the caller
+can reduce them with the very ``torch.sum`` calls of the reference.
+"""
+
+import os
+import warnings
+
+import numba
+import numpy as np
+
+# Threshold handling of the forward kernels, mirroring the Python types the
+# reference sees: no reset, a float threshold (float32 comparison) or an int
+# threshold (exact int64 comparison).
+THRESHOLD_NONE = 0
+THRESHOLD_FLOAT = 1
+THRESHOLD_INT = 2
+
+
+def _jit(fn):
+    """``numba.njit(parallel=True, cache=True)``, without the cache when no
+    cache directory can be written (read-only installs), or when disabled by
+    ``LAVA_PROPRIO_ACCEL_CACHE=0``."""
+    if os.environ.get('LAVA_PROPRIO_ACCEL_CACHE', '1') != '0':
+        try:
+            return numba.njit(parallel=True, cache=True, nogil=True)(fn)
+        except RuntimeError as err:  # no writable cache locator
+            warnings.warn(f'lava_proprio.accel: numba cache unavailable '
+                          f'({err}); compiling without cache.')
+    return numba.njit(parallel=True, cache=False, nogil=True)(fn)
+
+
+@_jit
+def li_forward(inp, decay_int, state_int, mode, thr_f, thr_i, w_scale,
+               out):
+    """Leaky integrator forward.
+
+    Parameters
+    ----------
+    inp : float32 (rows, steps)
+        input, unscaled.
+    decay_int : int64 (rows,)
+        ``(1 << 12) - decay``.
+    state_int : int64 (rows,)
+        initial state, scaled by ``w_scale``.
+    mode : int
+        ``THRESHOLD_NONE``, ``THRESHOLD_FLOAT`` or ``THRESHOLD_INT``.
+    thr_f : float32
+        scaled threshold (float mode).
+    thr_i : int64
+        scaled threshold (int mode).
+    w_scale : int64
+        state scale.
+    out : float32 (rows, steps)
+        output (state / w_scale before reset), written.
+    """
+    rows, steps = inp.shape
+    w_f = np.float32(w_scale)
+    for r in numba.prange(rows):
+        decay = decay_int[r]
+        old = state_int[r]
+        for n in range(steps):
+            prod = old * decay
+            if prod > 0:
+                prod = prod >> 12
+            else:
+                prod = -((-prod) >> 12)
+            new = prod + np.int64(w_f * inp[r, n])
+            if mode == THRESHOLD_FLOAT:
+                old = 0 if np.float32(new) >= thr_f else new
+            elif mode == THRESHOLD_INT:
+                old = 0 if new >= thr_i else new
+            else:
+                old = new
+            out[r, n] = np.float32(new) / w_f
+
+
+@_jit
+def li_backward(grad_out, output, decay, grad_in, grad_decay_terms):
+    """Leaky integrator backward.
+
+    Parameters
+    ----------
+    grad_out, output : float32 (rows, steps)
+    decay : float32 (rows,)
+        ``1 - decay / (1 << 12)``.
+    grad_in : float32 (rows, steps)
+        input gradient, written.
+    grad_decay_terms : float32 (rows, steps - 1)
+        ``grad_in[:, 1:] * output[:, :-1]``, written.
+
+    """
+    rows, steps = grad_out.shape
+    for r in numba.prange(rows):
+        d = decay[r]
+        g = grad_out[r, steps - 1]
+        grad_in[r, steps - 1] = g
+        for n in range(steps - 2, -1, -1):
+            grad_decay_terms[r, n] = g * output[r, n]
+            g = d * g + grad_out[r, n]
+            grad_in[r, n] = g
+
+
+@_jit
+def res_forward(real_in, imag_in, sin_int, cos_int, real_state, imag_state,
+                mode, thr_f, thr_m1_f, thr_i, w_scale, real_out, imag_out):
+    """Resonator (with optional Izhikevich reset) forward.
+
+    Parameters
+    ----------
+    real_in, imag_in : float32 (rows, steps)
+    sin_int, cos_int : int64 (rows,)
+        decays, unscaled integers.
+    real_state, imag_state : int64 (rows,)
+        initial states scaled by ``w_scale``.
+    mode : int
+        ``THRESHOLD_NONE``, ``THRESHOLD_FLOAT`` or ``THRESHOLD_INT``.
+    thr_f, thr_m1_f : float32
+        scaled threshold and scaled threshold - 1 (float mode).
+    thr_i : int64
+        scaled threshold (int mode).
+    w_scale : int64
+    real_out, imag_out : float32 (rows, steps)
+        written.
+    """
+    rows, steps = real_in.shape
+    w_f = np.float32(w_scale)
+    for r in numba.prange(rows):
+        s = sin_int[r]
+        c = cos_int[r]
+        re = real_state[r]
+        im = imag_state[r]
+        for n in range(steps):
+            a = c * re
+            a = a >> 12 if a > 0 else -((-a) >> 12)
+            b = s * im
+            b = b >> 12 if b > 0 else -((-b) >> 12)
+            e = s * re
+            e = e >> 12 if e > 0 else -((-e) >> 12)
+            f = c * im
+            f = f >> 12 if f > 0 else -((-f) >> 12)
+            re_new = a - b + np.int64(w_f * real_in[r, n])
+            im_new = e + f + np.int64(w_f * imag_in[r, n])
+            if mode == THRESHOLD_FLOAT:
+                if np.float32(im_new) >= thr_f:
+                    re = 0
+                    im = np.int64(thr_m1_f)
+                else:
+                    re = re_new
+                    im = np.int64(np.float32(im_new))
+            elif mode == THRESHOLD_INT:
+                if im_new >= thr_i:
+                    re = 0
+                    im = thr_i - 1
+                else:
+                    re = re_new
+                    im = im_new
+            else:
+                re = re_new
+                im = im_new
+            real_out[r, n] = np.float32(re_new) / w_f
+            imag_out[r, n] = np.float32(im_new) / w_f
+
+
+@_jit
+def res_backward(grad_real, grad_imag, real, imag, sin_decay, cos_decay,
+                 grad_real_in, grad_imag_in, grad_sin_terms, grad_cos_terms):
+    """Resonator backward.
+
+    Parameters
+    ----------
+    grad_real, grad_imag, real, imag : float32 (rows, steps)
+    sin_decay, cos_decay : float32 (rows,)
+        decays divided by ``1 << 12``.
+    grad_real_in, grad_imag_in : float32 (rows, steps)
+        written.
+    grad_sin_terms, grad_cos_terms : float32 (rows, steps - 1)
+        per-step decay gradient terms, written.
+
+    Returns
+    -------
+    bool
+        True if no input or output gradient is NaN or infinite and no decay
+        gradient term is NaN (the cases where the reference raises).
+    """
+    rows, steps = grad_real.shape
+    bad = 0
+    for r in numba.prange(rows):
+        s = sin_decay[r]
+        c = cos_decay[r]
+        ms = -s
+        gr = grad_real[r, steps - 1]
+        gi = grad_imag[r, steps - 1]
+        grad_real_in[r, steps - 1] = gr
+        grad_imag_in[r, steps - 1] = gi
+        row_bad = 0
+        for n in range(steps - 2, -1, -1):
+            re = real[r, n]
+            im = imag[r, n]
+            ts = (-gr) * im + gi * re
+            tc = gr * re + gi * im
+            grad_sin_terms[r, n] = ts
+            grad_cos_terms[r, n] = tc
+            if np.isnan(ts) or np.isnan(tc):
+                row_bad = 1
+            gr_new = c * gr + s * gi + grad_real[r, n]
+            gi = ms * gr + c * gi + grad_imag[r, n]
+            gr = gr_new
+            grad_real_in[r, n] = gr
+            grad_imag_in[r, n] = gi
+        for n in range(steps):
+            if not (np.isfinite(grad_real_in[r, n])
+                    and np.isfinite(grad_imag_in[r, n])):
+                row_bad = 1
+        bad += row_bad
+    return bad == 0
