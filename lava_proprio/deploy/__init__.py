@@ -1,0 +1,42 @@
+"""Deployment: netx export, the Lava process graph and its checks.
+
+* :func:`export_netx` / :func:`export_blocks` - trained SNN -> netx HDF5 file
+  with the metadata a graph needs (:func:`read_model_info`);
+* :class:`FusedNetwork` - one Process for all layers (bit-exact integer
+  dynamics, fast on CPU); :func:`load_network` - netx's own processes (the
+  path to Loihi), with the RF-IZ decay fix;
+* :class:`Decision` - per-trial counts, current class and early flag;
+* :func:`build_graph` - source -> SpindleEncoder -> network -> Decision;
+* :func:`verify` - torch model vs Lava graph on the same test trials.
+"""
+
+from lava_proprio.deploy.decision import DecisionState, decide_batch
+from lava_proprio.deploy.export import (ModelInfo, export_blocks, export_netx, load_layers,
+                                        read_model_info)
+from lava_proprio.deploy.fixed_point import FixedPointNetwork, LayerSpec
+
+
+def __getattr__(name):
+    # Lava-dependent parts load on first use (importing lava takes a while).
+    if name in ("FusedNetwork", "Decision"):
+        from lava_proprio.deploy import procs
+
+        return getattr(procs, name)
+    if name == "load_network":
+        from lava_proprio.deploy.netx import load_network
+
+        return load_network
+    if name in ("build_graph", "parse_source", "DeployGraph"):
+        from lava_proprio.deploy import graph
+
+        return getattr(graph, name)
+    if name == "verify":
+        from lava_proprio.deploy.verify import verify
+
+        return verify
+    raise AttributeError(name)
+
+
+__all__ = ["export_netx", "export_blocks", "read_model_info", "load_layers", "ModelInfo",
+           "FixedPointNetwork", "LayerSpec", "DecisionState", "decide_batch", "FusedNetwork",
+           "Decision", "load_network", "build_graph", "parse_source", "DeployGraph", "verify"]

@@ -1,0 +1,190 @@
+"""Decisions from output spikes as they arrive (numpy; used by the Decision process).
+
+The rule is the training's (``slayer.classifier.Rate``): the class whose output
+neuron has spiked most since the trial began. An *early* decision is taken
+the first time the leading count exceeds the runner-up by ``margin`` spikes;
+it is latched for the rest of the trial.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Columns of :attr:`DecisionState.status`, before the per-class counts.
+STATUS_FIELDS = ("trial", "step", "decision", "early", "early_class", "early_step",
+                 "overruns", "spikes")
+#: Columns of one finished trial's row in the history.
+HISTORY_FIELDS = ("trial", "label", "decision", "early_class", "early_step", "steps",
+                  "spikes", "margin")
+NO_CLASS = -1
+
+
+def leading(counts: np.ndarray) -> tuple[int, int]:
+    """``(class, margin)``: argmax (first on ties; -1 with no spikes) and top1 - top2."""
+    counts = np.asarray(counts)
+    if counts.sum() == 0:
+        return NO_CLASS, 0
+    k = int(np.argmax(counts))
+    if counts.size == 1:
+        return k, int(counts[0])
+    top2 = np.partition(counts, -2)[-2:]
+    return k, int(top2[1] - top2[0])
+
+
+class DecisionState:
+    """Per-trial spike counting with an early-decision flag.
+
+    Parameters
+    ----------
+    n_classes : int
+        Output neurons.
+    margin : int
+        Lead (in spikes) over the runner-up that raises the early flag.
+    labels : array-like, optional
+        Label of each trial index (for accuracy); -1 where unknown.
+    window : int, optional
+        Without trial boundaries (live sensors): restart the count every
+        ``window`` steps, each window counting as a trial.
+    max_trials : int
+        Rows of the history (a ring for longer runs).
+    """
+
+    def __init__(self, n_classes: int, margin: int = 8, labels=None, window: int | None = None,
+                 max_trials: int = 1024):
+        if int(n_classes) < 1:
+            raise ValueError(f"n_classes must be positive, got {n_classes}")
+        if int(margin) < 1:
+            raise ValueError(f"margin must be at least 1 spike, got {margin}")
+        if window is not None and int(window) < 1:
+            raise ValueError(f"window must be positive, got {window}")
+        self.n_classes = int(n_classes)
+        self.margin = int(margin)
+        self.labels = None if labels is None else np.asarray(labels, np.int64)
+        self.window = None if window is None else int(window)
+        self.max_trials = int(max_trials)
+        self.history = np.full((self.max_trials, len(HISTORY_FIELDS)), -1, np.int64)
+        self.history_counts = np.zeros((self.max_trials, self.n_classes), np.int64)
+        self.n_done = 0
+        self.overruns = 0
+        self._trial = -1
+        self._windows = 0
+        self._start(-1)
+
+    # -- state ---------------------------------------------------------------
+    def _start(self, trial: int) -> None:
+        self._trial = int(trial)
+        self.counts = np.zeros(self.n_classes, np.int64)
+        self.step_in_trial = 0
+        self.decision = NO_CLASS
+        self.early = False
+        self.early_class = NO_CLASS
+        self.early_step = -1
+
+    def label_of(self, trial: int) -> int:
+        if self.labels is None or trial < 0 or trial >= self.labels.size:
+            return -1
+        return int(self.labels[trial])
+
+    def _finish(self) -> dict:
+        """Write the running trial to the history; returns its record."""
+        k, m = leading(self.counts)
+        row = np.array([self._trial, self.label_of(self._trial), k, self.early_class,
+                        self.early_step, self.step_in_trial, int(self.counts.sum()), m], np.int64)
+        slot = self.n_done % self.max_trials
+        self.history[slot] = row
+        self.history_counts[slot] = self.counts
+        self.n_done += 1
+        return dict(zip(HISTORY_FIELDS, row.tolist()))
+
+    @property
+    def trial(self) -> int:
+        return self._trial
+
+    @property
+    def status(self) -> np.ndarray:
+        head = [self._trial, self.step_in_trial, self.decision, int(self.early),
+                self.early_class, self.early_step, self.overruns, int(self.counts.sum())]
+        return np.concatenate([np.array(head, np.int64), self.counts])
+
+    def confidence(self) -> float:
+        """Share of the trial's output spikes on the leading class."""
+        total = self.counts.sum()
+        return 0.0 if total == 0 or self.decision < 0 else float(self.counts[self.decision] / total)
+
+    # -- one step --------------------------------------------------------------
+    def update(self, spikes, trial: int | None = None) -> list[tuple[str, dict]]:
+        """Count one step's output spikes.
+
+        Parameters
+        ----------
+        spikes : array-like (n_classes,)
+            This step's output spikes (non-zero = spike).
+        trial : int, optional
+            Index of the trial being played (-1 between trials); None when the
+            source gives no boundaries (then ``window`` splits the stream).
+
+        Returns
+        -------
+        list of (event, record)
+            'end' (a trial finished: its history record), 'early' (the early
+            flag rose this step), in that order.
+        """
+        events = []
+        if trial is None:
+            if self.window is not None and self.step_in_trial >= self.window:
+                events.append(("end", self._finish()))
+                self._windows += 1
+                self._start(self._windows)
+            elif self._trial < 0:
+                self._start(0)
+        elif int(trial) != self._trial:
+            if self._trial >= 0:
+                events.append(("end", self._finish()))
+            self._start(int(trial))
+        if self._trial < 0:
+            return events
+        s = np.asarray(spikes).reshape(-1)
+        if s.any():
+            self.counts += s != 0
+        self.step_in_trial += 1
+        k, m = leading(self.counts)
+        self.decision = k
+        if not self.early and k >= 0 and m >= self.margin:
+            self.early = True
+            self.early_class = k
+            self.early_step = self.step_in_trial
+            events.append(("early", {"trial": self._trial, "class": k,
+                                     "step": self.step_in_trial, "margin": m}))
+        return events
+
+    def flush(self) -> dict | None:
+        """Close the running trial (end of a run); returns its record."""
+        if self._trial < 0 or self.step_in_trial == 0:
+            return None
+        rec = self._finish()
+        self._start(-1)
+        return rec
+
+    def finished(self) -> tuple[np.ndarray, np.ndarray]:
+        """History rows and class counts of the finished trials, oldest first."""
+        n = min(self.n_done, self.max_trials)
+        order = (np.arange(n) + max(0, self.n_done - self.max_trials)) % self.max_trials
+        return self.history[order], self.history_counts[order]
+
+
+def decide_batch(output_spikes: np.ndarray, margin: int = 8) -> dict:
+    """The Decision rule applied to whole trials (N, n_classes, T) at once.
+
+    Returns dict of arrays: 'decision', 'early_class', 'early_step', 'counts'.
+    """
+    out = np.asarray(output_spikes)
+    if out.ndim != 3:
+        raise ValueError(f"expected (trials, classes, steps), got {out.shape}")
+    st = DecisionState(out.shape[1], margin=margin, max_trials=max(1, out.shape[0]))
+    for n in range(out.shape[0]):
+        for t in range(out.shape[2]):
+            st.update(out[n, :, t], trial=n)
+    st.flush()
+    hist, counts = st.finished()
+    return {"decision": hist[:, 2], "early_class": hist[:, 3], "early_step": hist[:, 4],
+            "counts": counts}

@@ -1,0 +1,247 @@
+"""Integer (fixed-point) dynamics of an exported SNN, in numpy.
+
+This is the one implementation of the deployed network's arithmetic: the
+fused Lava ProcessModel (:mod:`lava_proprio.deploy.models`) calls
+:meth:`FixedPointNetwork.step` every time step, and the batch API
+:meth:`FixedPointNetwork.run` loops over the same method.
+
+The arithmetic is SLAYER's fixed-point forward pass (lava-dl 0.6.0,
+``slayer/neuron/dynamics/{leaky_integrator,resonator}.py``), written on
+hardware-scaled integers, i.e. on the same numbers Lava's ``fixed_pt``
+models (``lava.proc.lif`` / ``lava.proc.rf_iz``) hold:
+
+* synaptic input ``a = sum(w_int over spiking inputs)`` (8-bit weights as
+  written by ``export_hdf5``), left-shifted by 6 (``state_exp``);
+* decays on 12 bits, products rounded toward zero
+  (``sign(x) * (|x| >> 12)``, SLAYER's ``right_shift_to_zero``);
+* CUBA: ``u = rtz(u * (4096 - iDecay)) + a``; ``v = rtz(v * (4096 - vDecay)) + u``;
+  spike when ``v > vThMant << 6``; ``v = 0`` after a spike;
+* RF-IZ: ``re' = rtz(cos*re) - rtz(sin*im) + a_re``;
+  ``im' = rtz(sin*re) + rtz(cos*im) + a_im``; spike when ``im' >= vThMant << 6``;
+  after a spike ``re = 0`` and ``im = vth - 1``;
+* one time step of delay per layer: layer ``l`` at step ``t`` integrates the
+  spikes layer ``l-1`` emitted at ``t-1`` (lava's ``Dense`` buffer; SLAYER's
+  ``delay_shift=True``).
+
+SLAYER's states are unbounded int64; Loihi's (and Lava's fixed-point models')
+are 24-bit registers: the CUBA current wraps around, the voltage and the
+resonator states saturate. ``limits='loihi'`` applies those limits, the
+default ``limits='slayer'`` does not. The two only differ once a state
+leaves +-2**23 (2048 in SLAYER's units, where a threshold is about 1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: Decay and sin/cos parameters are 12-bit fractions.
+DECAY_BITS = 12
+DECAY_UNITY = 1 << DECAY_BITS
+#: Synaptic input and thresholds are MSB-aligned by 6 bits in the neuron.
+STATE_EXP = 6
+#: Loihi's state registers are 24 bits wide.
+MAX_STATE = 1 << 23
+
+LIMITS = ("slayer", "loihi")
+
+
+def _rtz(x: np.ndarray) -> np.ndarray:
+    """``x / 4096`` rounded toward zero (SLAYER's ``right_shift_to_zero``)."""
+    return np.sign(x) * (np.abs(x) >> DECAY_BITS)
+
+
+@dataclass
+class LayerSpec:
+    """Integer parameters of one dense layer, as netx reads them.
+
+    Parameters
+    ----------
+    kind : {'cuba', 'rf_iz'}
+        Neuron model.
+    weight : np.ndarray
+        int64 (out, in) weights; for 'rf_iz' the real part.
+    vth_mant : int
+        ``vThMant`` (threshold * 64).
+    weight_imag : np.ndarray or None
+        int64 (out, in) imaginary weights of an 'rf_iz' layer.
+    i_decay, v_decay : int
+        CUBA current and voltage decays (12-bit).
+    sin_decay, cos_decay : int
+        RF-IZ decays (12-bit), ``(1 - decay) * sin/cos(2 pi / period)``.
+    """
+
+    kind: str
+    weight: np.ndarray
+    vth_mant: int
+    weight_imag: np.ndarray | None = None
+    i_decay: int = 0
+    v_decay: int = 0
+    sin_decay: int = 0
+    cos_decay: int = 0
+
+    def __post_init__(self):
+        if self.kind not in ("cuba", "rf_iz"):
+            raise ValueError(f"unsupported neuron kind {self.kind!r} (expected 'cuba' or 'rf_iz')")
+        self.weight = np.asarray(self.weight, dtype=np.int64)
+        if self.weight.ndim != 2:
+            raise ValueError(f"weight must be (out, in), got shape {self.weight.shape}")
+        if self.kind == "rf_iz":
+            if self.weight_imag is None:
+                raise ValueError("an rf_iz layer needs weight_imag")
+            self.weight_imag = np.asarray(self.weight_imag, dtype=np.int64)
+            if self.weight_imag.shape != self.weight.shape:
+                raise ValueError(
+                    f"weight_imag shape {self.weight_imag.shape} != weight shape {self.weight.shape}"
+                )
+
+    @property
+    def n_in(self) -> int:
+        return int(self.weight.shape[1])
+
+    @property
+    def n_out(self) -> int:
+        return int(self.weight.shape[0])
+
+
+@dataclass
+class _LayerState:
+    # transposed weights: row i holds input i's fan-out (contiguous gather)
+    wt: np.ndarray
+    wt_imag: np.ndarray | None
+    a: np.ndarray = field(default=None)       # buffered synaptic input (real)
+    a_imag: np.ndarray = field(default=None)  # buffered synaptic input (imag)
+    x: np.ndarray = field(default=None)       # u (cuba) or re (rf_iz)
+    y: np.ndarray = field(default=None)       # v (cuba) or im (rf_iz)
+    s: np.ndarray = field(default=None)       # last output spikes (bool)
+
+
+class FixedPointNetwork:
+    """Stateful integer simulation of a feed-forward dense SNN.
+
+    Parameters
+    ----------
+    layers : list of LayerSpec
+        Layers in order; ``layers[l].n_in == layers[l-1].n_out``.
+    limits : {'slayer', 'loihi'}
+        'slayer': unbounded states (bit-exact with SLAYER's forward pass);
+        'loihi': 24-bit wrap/saturation of Lava's fixed-point neuron models.
+    """
+
+    def __init__(self, layers: list[LayerSpec], limits: str = "slayer"):
+        if not layers:
+            raise ValueError("a network needs at least one layer")
+        if limits not in LIMITS:
+            raise ValueError(f"limits must be one of {LIMITS}, got {limits!r}")
+        for k in range(1, len(layers)):
+            if layers[k].n_in != layers[k - 1].n_out:
+                raise ValueError(
+                    f"layer {k} expects {layers[k].n_in} inputs but layer {k - 1} has "
+                    f"{layers[k - 1].n_out} neurons"
+                )
+        self.layers = list(layers)
+        self.limits = limits
+        self._state = [
+            _LayerState(
+                wt=np.ascontiguousarray(L.weight.T),
+                wt_imag=None if L.weight_imag is None else np.ascontiguousarray(L.weight_imag.T),
+            )
+            for L in self.layers
+        ]
+        self.reset()
+
+    @property
+    def n_inputs(self) -> int:
+        return self.layers[0].n_in
+
+    @property
+    def n_outputs(self) -> int:
+        return self.layers[-1].n_out
+
+    def reset(self) -> None:
+        """Zero every state, including the spikes in flight between layers."""
+        for L, st in zip(self.layers, self._state):
+            n = L.n_out
+            st.a = np.zeros(n, np.int64)
+            st.a_imag = np.zeros(n, np.int64) if L.kind == "rf_iz" else None
+            st.x = np.zeros(n, np.int64)
+            st.y = np.zeros(n, np.int64)
+            st.s = np.zeros(n, bool)
+
+    def _neuron_step(self, L: LayerSpec, st: _LayerState) -> np.ndarray:
+        vth = np.int64(L.vth_mant) << STATE_EXP
+        if L.kind == "cuba":
+            u = _rtz(st.x * (DECAY_UNITY - L.i_decay)) + (st.a << STATE_EXP)
+            if self.limits == "loihi":  # Lava's LIF wraps the 24-bit current
+                u = np.where(u > MAX_STATE, u - 2 * MAX_STATE, u)
+                u = np.where(u <= -MAX_STATE, u + 2 * MAX_STATE, u)
+            v = _rtz(st.y * (DECAY_UNITY - L.v_decay)) + u
+            if self.limits == "loihi":
+                np.clip(v, -MAX_STATE + 1, MAX_STATE - 1, out=v)
+            s = v > vth
+            v[s] = 0
+            st.x, st.y = u, v
+        else:
+            re, im = st.x, st.y
+            new_re = _rtz(L.cos_decay * re) - _rtz(L.sin_decay * im) + (st.a << STATE_EXP)
+            new_im = _rtz(L.sin_decay * re) + _rtz(L.cos_decay * im) + (st.a_imag << STATE_EXP)
+            if self.limits == "loihi":
+                np.clip(new_re, -MAX_STATE + 1, MAX_STATE - 1, out=new_re)
+                np.clip(new_im, -MAX_STATE + 1, MAX_STATE - 1, out=new_im)
+            s = new_im >= vth
+            new_re[s] = 0
+            new_im[s] = vth - 1
+            st.x, st.y = new_re, new_im
+        return s
+
+    def step(self, spikes_in) -> np.ndarray:
+        """Advance one time step; returns the output layer's spikes (bool).
+
+        Parameters
+        ----------
+        spikes_in : array-like, shape (n_inputs,)
+            Input spikes of this step (non-zero = spike).
+        """
+        # every neuron integrates what its synapse buffered last step ...
+        for L, st in zip(self.layers, self._state):
+            st.s = self._neuron_step(L, st)
+        # ... then every synapse buffers this step's presynaptic spikes
+        pre = np.flatnonzero(np.asarray(spikes_in).reshape(-1))
+        for k, st in enumerate(self._state):
+            if k > 0:
+                pre = np.flatnonzero(self._state[k - 1].s)
+            st.a = st.wt[pre].sum(axis=0)
+            if st.wt_imag is not None:
+                st.a_imag = st.wt_imag[pre].sum(axis=0)
+        return self._state[-1].s
+
+    def run(self, spikes: np.ndarray, reset: bool = True) -> np.ndarray:
+        """Output spikes for input spikes; batch API over :meth:`step`.
+
+        Parameters
+        ----------
+        spikes : np.ndarray
+            (n_inputs, T) or (N, n_inputs, T); each trial starts from rest.
+        reset : bool
+            Reset the state before (each) trial.
+
+        Returns
+        -------
+        np.ndarray
+            bool (n_outputs, T) or (N, n_outputs, T).
+        """
+        x = np.asarray(spikes)
+        if x.ndim == 2:
+            return self.run(x[None], reset=reset)[0]
+        if x.ndim != 3 or x.shape[1] != self.n_inputs:
+            raise ValueError(
+                f"expected spikes shaped (trials, {self.n_inputs}, steps), got {x.shape}"
+            )
+        out = np.zeros((x.shape[0], self.n_outputs, x.shape[2]), bool)
+        for n in range(x.shape[0]):
+            if reset:
+                self.reset()
+            for t in range(x.shape[2]):
+                out[n, :, t] = self.step(x[n, :, t])
+        return out

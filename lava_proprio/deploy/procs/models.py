@@ -1,0 +1,110 @@
+"""ProcessModels (CPU, ``fixed_pt``) of the deployment graph's Processes.
+
+Both keep their work in numpy objects shared with the batch API
+(:class:`~lava_proprio.deploy.fixed_point.FixedPointNetwork`,
+:class:`~lava_proprio.deploy.decision.DecisionState`) and touch as few ports
+per step as the graph needs: each port costs a channel transfer per step,
+which is most of a Lava step's price on the CPU.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from lava.magma.core.decorator import implements, requires, tag
+from lava.magma.core.model.py.model import PyLoihiProcessModel
+from lava.magma.core.model.py.ports import PyInPort, PyOutPort
+from lava.magma.core.model.py.type import LavaPyType
+from lava.magma.core.resources import CPU
+from lava.magma.core.sync.protocols.loihi_protocol import LoihiProtocol
+
+from lava_proprio.deploy.decision import DecisionState
+from lava_proprio.deploy.fixed_point import FixedPointNetwork
+from lava_proprio.deploy.procs.process import Decision, FusedNetwork
+
+
+@implements(proc=FusedNetwork, protocol=LoihiProtocol)
+@requires(CPU)
+@tag("fixed_pt")
+class PyFusedNetworkModel(PyLoihiProcessModel):
+    """Every layer's integer dynamics in one ``run_spk``."""
+
+    inp: PyInPort = LavaPyType(PyInPort.VEC_DENSE, np.int8, precision=1)
+    out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, np.int8, precision=1)
+    trial_in: PyInPort = LavaPyType(PyInPort.VEC_DENSE, np.int32, precision=32)
+    spike_count: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+
+    def __init__(self, proc_params):
+        super().__init__(proc_params)
+        self.net = FixedPointNetwork(proc_params["layers"], limits=proc_params["limits"])
+        self.has_trial = proc_params["trial_input"]
+        self._trial = -1
+
+    def run_spk(self):
+        x = self.inp.recv()
+        if self.has_trial:
+            trial = int(self.trial_in.recv()[0])
+            if trial != self._trial:
+                self._trial = trial
+                self.net.reset()
+        s = self.net.step(x)
+        self.spike_count += s
+        self.out.send(s)
+
+
+@implements(proc=Decision, protocol=LoihiProtocol)
+@requires(CPU)
+@tag("fixed_pt", "floating_pt")
+class PyDecisionModel(PyLoihiProcessModel):
+    """Counts, decides, reports and (optionally) paces to the wall clock."""
+
+    s_in: PyInPort = LavaPyType(PyInPort.VEC_DENSE, np.int32, precision=24)
+    trial_in: PyInPort = LavaPyType(PyInPort.VEC_DENSE, np.int32, precision=32)
+    status: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+    history: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+    history_counts: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+    n_done: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+
+    def __init__(self, proc_params):
+        super().__init__(proc_params)
+        p = proc_params
+        self.state = DecisionState(p["n_classes"], margin=p["margin"], labels=p["labels"],
+                                   window=p["window"], max_trials=p["max_trials"])
+        self.has_trial = p["trial_input"]
+        self.reporter = p["reporter"]
+        self.every = int(getattr(self.reporter, "every", 0) or 0)
+        self.period = None if p["realtime_hz"] is None else 1.0 / float(p["realtime_hz"])
+        self._t0 = None
+        self._n = 0
+
+    def _pace(self):
+        now = time.perf_counter()
+        if self._t0 is None:
+            self._t0 = now
+        deadline = self._t0 + (self._n + 1) * self.period
+        if now < deadline:
+            time.sleep(deadline - now)
+        else:  # this step finished after its slot on the 1 kHz clock
+            self.state.overruns += 1
+        self._n += 1
+
+    def run_spk(self):
+        s = self.s_in.recv()
+        trial = int(self.trial_in.recv()[0]) if self.has_trial else None
+        st = self.state
+        events = st.update(s, trial)
+        if events:
+            hist = st.finished()
+            n = len(hist[0])
+            self.history[:n] = hist[0]
+            self.history_counts[:n] = hist[1]
+            self.n_done[0] = st.n_done
+            if self.reporter is not None:
+                for kind, rec in events:
+                    (self.reporter.on_end if kind == "end" else self.reporter.on_early)(rec)
+        if self.every and st.trial >= 0 and st.step_in_trial % self.every == 0:
+            self.reporter.on_step(st)
+        if self.period is not None:
+            self._pace()
+        self.status[:] = st.status
