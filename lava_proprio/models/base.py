@@ -1,0 +1,183 @@
+"""The interface every classifier shares: fit, predict, accuracy over time,
+save and load.
+
+Saved models are ``torch.save`` files holding only tensors, numbers, strings
+and lists (class name, constructor kwargs, state dict, metadata), so that
+:func:`load_model` reads them with ``torch.load(..., weights_only=True)``:
+no pickled code is ever executed on load.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from lava_proprio.models.timeline import time_points
+
+FORMAT = "lava-proprio-model"
+FORMAT_VERSION = 1
+
+
+def atomic_torch_save(obj, path: Path) -> None:
+    """``torch.save`` through a temp file in the same directory, then rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        torch.save(obj, tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
+def check_labels(y, n_classes: int | None = None, what: str = "labels") -> np.ndarray:
+    y = np.asarray(y)
+    if y.ndim != 1:
+        raise ValueError(f"{what} must be one-dimensional, got shape {y.shape}")
+    if y.size and (y.min() < 0 or (n_classes is not None and y.max() >= n_classes)):
+        raise ValueError(f"{what} must lie in [0, {n_classes}), got range [{y.min()}, {y.max()}]")
+    return y.astype(np.int64)
+
+
+class ClassifierInterface:
+    """Shared helpers; subclasses provide ``predictions_over_time``."""
+
+    input_kind = "spikes"  # or "raw": which array of a dataset the model reads
+
+    def predictions_over_time(self, x, step_ms: int = 100, lengths=None, **kwargs):
+        raise NotImplementedError
+
+    def accuracy_over_time(self, x, y, step_ms: int = 100, lengths=None, **kwargs):
+        """Accuracy of the decision available at every ``step_ms`` (ms).
+
+        Returns
+        -------
+        t_ms : ndarray of int, accuracy : ndarray of float (same length)
+        """
+        y = check_labels(y)
+        t_ms, preds = self.predictions_over_time(x, step_ms=step_ms, lengths=lengths, **kwargs)
+        return t_ms, (preds == y[None, :]).mean(axis=1)
+
+    def score(self, x, y, lengths=None, **kwargs) -> float:
+        y = check_labels(y)
+        return float((self.predict(x, lengths=lengths, **kwargs) == y).mean())
+
+    # -- persistence ---------------------------------------------------------
+    def _payload(self) -> dict:
+        raise NotImplementedError
+
+    def save(self, path, metadata: dict | None = None) -> Path:
+        """Write the model to ``path`` (atomically); ``metadata`` must be JSON-like."""
+        payload = {
+            "format": FORMAT,
+            "version": FORMAT_VERSION,
+            "class": type(self).__name__,
+            "kwargs": self.config(),
+            "metadata": dict(metadata or {}),
+            **self._payload(),
+        }
+        atomic_torch_save(payload, Path(path))
+        return Path(path)
+
+    @classmethod
+    def load(cls, path, map_location="cpu"):
+        model = load_model(path, map_location=map_location)
+        if not isinstance(model, cls):
+            raise ValueError(f"{path} holds a {type(model).__name__}, not a {cls.__name__}")
+        return model
+
+
+def read_payload(path, map_location="cpu") -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no model file at {path}")
+    try:
+        payload = torch.load(path, map_location=map_location, weights_only=True)
+    except Exception as exc:  # corrupt or not ours
+        raise ValueError(f"{path} is not a readable lava-proprio model file: {exc}") from exc
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise ValueError(f"{path} is not a lava-proprio model file")
+    return payload
+
+
+def load_model(path, map_location="cpu"):
+    """Load any model saved by ``.save`` (``torch.load(weights_only=True)``)."""
+    from lava_proprio.models import MODEL_CLASSES
+
+    payload = read_payload(path, map_location)
+    name = payload["class"]
+    by_name = {c.__name__: c for c in MODEL_CLASSES.values()}
+    if name not in by_name:
+        raise ValueError(f"{path}: unknown model class {name!r}")
+    cls = by_name[name]
+    model = cls(**payload["kwargs"])
+    model._restore(payload)
+    model.metadata = payload.get("metadata", {})
+    return model
+
+
+class TorchClassifierMixin(ClassifierInterface):
+    """fit / predict / accuracy over time for the torch networks.
+
+    Subclasses implement ``forward``, ``config``, ``make_loss``, ``decide``,
+    ``_check_input``, ``_to_tensor``, ``_scores_over_time`` and
+    ``_duration_ms``.
+    """
+
+    @property
+    def device(self) -> torch.device:
+        return next(self.parameters()).device
+
+    def outputs(self, x, batch_size: int = 32, lengths=None):
+        """Yield ``(slice, output tensor)`` batch by batch, in eval mode."""
+        self._check_input(np.asarray(x) if not hasattr(x, "shape") else x)
+        was_training = self.training
+        self.eval()
+        try:
+            with torch.no_grad():
+                for start in range(0, len(x), batch_size):
+                    sl = slice(start, min(start + batch_size, len(x)))
+                    yield sl, self(self._to_tensor(x[sl], self.device))
+        finally:
+            self.train(was_training)
+
+    def predict(self, x, batch_size: int = 32, lengths=None) -> np.ndarray:
+        """Class index per trial from the whole trial."""
+        t_ms, preds = self.predictions_over_time(
+            x, step_ms=self._duration_ms(x), batch_size=batch_size, lengths=lengths
+        )
+        return preds[-1]
+
+    def predictions_over_time(self, x, step_ms: int = 100, batch_size: int = 32, lengths=None):
+        t_ms = time_points(self._duration_ms(x), step_ms)
+        preds = np.zeros((len(t_ms), len(x)), dtype=np.int64)
+        for sl, out in self.outputs(x, batch_size=batch_size):
+            ln = None if lengths is None else np.asarray(lengths)[sl]
+            preds[:, sl] = self._scores_over_time(out, t_ms, lengths=ln)
+        return t_ms, preds
+
+    def fit(self, x, y, **kwargs):
+        """Train in place; see :func:`lava_proprio.training.train_torch` for kwargs.
+
+        Returns the per-epoch history (list of dicts).
+        """
+        from lava_proprio.training.loop import train_torch
+
+        self._check_input(x)
+        check_labels(y, self.n_classes)
+        self.history = train_torch(self, x, y, **kwargs)
+        return self
+
+    # -- persistence ---------------------------------------------------------
+    def _payload(self) -> dict:
+        return {"state_dict": {k: v.detach().cpu() for k, v in self.state_dict().items()}}
+
+    def _restore(self, payload: dict) -> None:
+        self.load_state_dict(payload["state_dict"])

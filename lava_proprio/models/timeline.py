@@ -1,0 +1,29 @@
+"""Time grids for early-stage classification (accuracy over time)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def time_points(duration_ms: int, step_ms: int = 100) -> np.ndarray:
+    """Evaluation times ``step, 2*step, ...`` up to ``duration_ms`` (ms).
+
+    The trial's end is appended when the duration is not a multiple of the
+    step, so the last point always uses the whole trial.
+    """
+    duration_ms = int(duration_ms)
+    step_ms = int(step_ms)
+    if step_ms <= 0:
+        raise ValueError(f"step_ms must be positive, got {step_ms}")
+    if duration_ms <= 0:
+        raise ValueError(f"duration_ms must be positive, got {duration_ms}")
+    t = np.arange(step_ms, duration_ms + 1, step_ms, dtype=np.int64)
+    if t.size == 0 or t[-1] != duration_ms:
+        t = np.append(t, duration_ms)
+    return t
+
+
+def samples_by(t_ms, sample_rate_hz: float) -> np.ndarray:
+    """Number of raw samples recorded by time ``t_ms`` (at least 1)."""
+    n = np.floor(np.asarray(t_ms, dtype=np.float64) * float(sample_rate_hz) / 1000.0 + 1e-9)
+    return np.maximum(n.astype(np.int64), 1)

@@ -1,0 +1,181 @@
+"""The torch training loop shared by the SNNs and the LSTM.
+
+Adam on the model's own loss (``model.make_loss``: SLAYER's spike-rate loss
+for the SNNs, per-step cross-entropy for the LSTM), decisions by
+``model.decide``. Checkpoints ``last.pt`` (model, optimiser, history: the run
+resumes from it) and ``best.pt`` (the epoch with the best evaluation
+accuracy) are written atomically to ``checkpoint_dir`` after every epoch.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from lava_proprio.models.base import atomic_torch_save, check_labels
+
+
+def pick_device(device=None) -> torch.device:
+    """``device`` if given, else cuda when available, else CPU."""
+    if device is not None:
+        return torch.device(device)
+    return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+
+
+def enable_accel() -> bool:
+    """Turn on lava_proprio.accel's CPU kernels when that module exists.
+
+    ``LAVA_PROPRIO_ACCEL=0`` keeps them off (the accel module reads it too).
+    """
+    import os
+
+    if os.environ.get("LAVA_PROPRIO_ACCEL", "1") == "0":
+        return False
+    try:
+        from lava_proprio import accel
+    except ImportError:
+        return False
+    if not hasattr(accel, "enable"):  # module present but not (yet) complete
+        return False
+    accel.enable()
+    return bool(accel.is_enabled())
+
+
+def _epoch_order(n: int, seed: int, epoch: int) -> np.ndarray:
+    # A fresh generator per (seed, epoch): a resumed run shuffles exactly as an
+    # uninterrupted one.
+    return np.random.default_rng([int(seed), int(epoch)]).permutation(n)
+
+
+def train_torch(
+    model,
+    x,
+    y,
+    *,
+    epochs: int = 10,
+    lr: float = 1e-3,
+    batch_size: int = 32,
+    eval_data=None,
+    device=None,
+    seed: int = 0,
+    checkpoint_dir=None,
+    resume: bool = True,
+    progress: bool = True,
+    desc: str | None = None,
+    loss_kwargs: dict | None = None,
+    accel: bool = True,
+):
+    """Train ``model`` in place with Adam.
+
+    Parameters
+    ----------
+    model : a torch classifier from :mod:`lava_proprio.models`
+    x, y : input array (trials first) and int labels
+    epochs, lr, batch_size : the optimiser's schedule
+    eval_data : optional ``(x_eval, y_eval)`` evaluated after every epoch
+        (the protocol passes the test split, as lava-dl's tutorials do)
+    device : torch device; default cuda when available, else CPU
+    seed : seeds the weight-independent parts (batch order)
+    checkpoint_dir : where ``last.pt`` / ``best.pt`` go; None keeps nothing
+    resume : continue from ``checkpoint_dir/last.pt`` when it exists
+    progress : tqdm bars with loss and accuracy
+
+    Returns
+    -------
+    list of dict
+        One entry per epoch: ``epoch``, ``train_loss``, ``train_accuracy`` and,
+        with ``eval_data``, ``eval_loss``, ``eval_accuracy``.
+    """
+    from tqdm.auto import tqdm
+
+    epochs = int(epochs)
+    if epochs < 1:
+        raise ValueError(f"epochs must be at least 1, got {epochs}")
+    if batch_size < 1:
+        raise ValueError(f"batch_size must be at least 1, got {batch_size}")
+    if not lr > 0:
+        raise ValueError(f"lr must be positive, got {lr}")
+    y = check_labels(y, model.n_classes)
+    if len(x) != len(y) or len(y) == 0:
+        raise ValueError(f"need as many trials as labels (and at least one): {len(x)} vs {len(y)}")
+    if accel:
+        enable_accel()
+    device = pick_device(device)
+    model.to(device)
+    loss_fn = model.make_loss(**(loss_kwargs or {}))
+    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
+
+    history: list[dict] = []
+    best_acc = -math.inf
+    start_epoch = 0
+    ckdir = Path(checkpoint_dir) if checkpoint_dir is not None else None
+    if ckdir is not None and resume and (ckdir / "last.pt").is_file():
+        state = torch.load(ckdir / "last.pt", map_location=device, weights_only=True)
+        model.load_state_dict(state["state_dict"])
+        optimizer.load_state_dict(state["optimizer"])
+        history = list(state["history"])
+        best_acc = float(state["best_accuracy"])
+        start_epoch = int(state["epoch"]) + 1
+
+    def evaluate(xe, ye):
+        total_loss, correct = 0.0, 0
+        for sl, out in model.outputs(xe, batch_size=batch_size):
+            lab = torch.as_tensor(ye[sl], device=device)
+            total_loss += float(loss_fn(out, lab))
+            correct += int((model.decide(out) == lab).sum())
+        return total_loss / len(ye), correct / len(ye)
+
+    bar = tqdm(
+        range(start_epoch, epochs), desc=desc or type(model).__name__, disable=not progress,
+        initial=start_epoch, total=epochs, unit="epoch", leave=False,
+    )
+    for epoch in bar:
+        model.train()
+        order = _epoch_order(len(y), seed, epoch)
+        total_loss, correct = 0.0, 0
+        for start in range(0, len(order), batch_size):
+            idx = np.sort(order[start : start + batch_size])  # sorted: h5py-friendly
+            xb = model._to_tensor(x[idx], device)
+            yb = torch.as_tensor(y[idx], device=device)
+            out = model(xb)
+            loss = loss_fn(out, yb)
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            total_loss += float(loss.detach())
+            correct += int((model.decide(out.detach()) == yb).sum())
+            bar.set_postfix(loss=f"{float(loss):.3g}")
+        record = {
+            "epoch": epoch,
+            "train_loss": total_loss / len(y),
+            "train_accuracy": correct / len(y),
+        }
+        if eval_data is not None:
+            xe, ye = eval_data
+            record["eval_loss"], record["eval_accuracy"] = evaluate(xe, check_labels(ye, model.n_classes))
+        history.append(record)
+        acc = record.get("eval_accuracy", record["train_accuracy"])
+        bar.set_postfix(
+            loss=f"{record['train_loss']:.3g}", acc=f"{record['train_accuracy']:.2f}",
+            **({"eval_acc": f"{record['eval_accuracy']:.2f}"} if eval_data is not None else {}),
+        )
+        state_dict = {k: v.detach().cpu() for k, v in model.state_dict().items()}
+        if ckdir is not None:
+            if acc > best_acc:
+                atomic_torch_save({"epoch": epoch, "accuracy": acc, "state_dict": state_dict}, ckdir / "best.pt")
+            atomic_torch_save(
+                {
+                    "epoch": epoch,
+                    "state_dict": state_dict,
+                    "optimizer": optimizer.state_dict(),
+                    "history": history,
+                    "best_accuracy": max(best_acc, acc),
+                },
+                ckdir / "last.pt",
+            )
+        best_acc = max(best_acc, acc)
+    bar.close()
+    return history

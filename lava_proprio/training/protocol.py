@@ -1,0 +1,328 @@
+"""The paper's experiment protocol (Table III and Fig. 7).
+
+One stratified 80/20 split per run, shared by every model (``split.json``);
+``repeats`` trainings of each model with different seeds (seed + repeat);
+accuracy on the test split, its mean and standard deviation over repeats,
+and accuracy over time every 100 ms.
+
+RUN_DIR layout::
+
+    split.json                          {"seed", "train", "test", ...}
+    <model_key>/repeat_<k>/model.pt     last-epoch model (load_model)
+    <model_key>/repeat_<k>/config.json  class, kwargs, names, dataset path
+    <model_key>/repeat_<k>/last.pt      resumable checkpoint (torch models)
+    <model_key>/repeat_<k>/best.pt      best-epoch weights (torch models)
+    <model_key>/repeat_<k>/history.json per-epoch loss and accuracy
+    <model_key>/repeat_<k>/eval.json    test accuracy, over time, confusion
+    results.json, results.md, *.png
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from lava_proprio.models.timeline import time_points
+
+SNN_KEYS = ("hybrid", "cuba")
+TORCH_KEYS = ("hybrid", "cuba", "lstm")
+SPIKE_KEYS = ("hybrid", "cuba", "knn-spike")
+
+
+def write_json(path, obj) -> None:
+    """JSON through a temp file in the same directory, then ``os.replace``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(obj, fh, indent=1)
+            fh.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
+def read_json(path):
+    with open(path) as fh:
+        return json.load(fh)
+
+
+def resolve_models(models) -> list[str]:
+    """Model keys from a key, a comma list, ``all``, or a sequence of those."""
+    from lava_proprio.models import MODEL_KEYS
+
+    if isinstance(models, str):
+        models = [models]
+    keys: list[str] = []
+    for item in models:
+        for key in str(item).split(","):
+            key = key.strip()
+            if not key:
+                continue
+            if key == "all":
+                keys.extend(MODEL_KEYS)
+            elif key in MODEL_KEYS:
+                keys.append(key)
+            else:
+                raise ValueError(f"unknown model {key!r}; choose from {', '.join(MODEL_KEYS)} or all")
+    if not keys:
+        raise ValueError("no model given")
+    return list(dict.fromkeys(keys))
+
+
+def limit_indices(labels: np.ndarray, limit_per_class: int | None) -> np.ndarray:
+    """The first ``limit_per_class`` trials of every class (all when None)."""
+    if limit_per_class is None:
+        return np.arange(len(labels))
+    if int(limit_per_class) < 2:
+        raise ValueError(f"--limit-per-class must be at least 2 (one train, one test), got {limit_per_class}")
+    keep = [np.flatnonzero(labels == c)[: int(limit_per_class)] for c in np.unique(labels)]
+    return np.sort(np.concatenate(keep))
+
+
+def model_kwargs(key: str, data, hidden, lstm_hidden, window_ms, stride_ms, seed) -> dict:
+    n_classes = data.n_classes
+    if key in SNN_KEYS:
+        return {"n_inputs": int(data.spikes.shape[1]), "n_classes": n_classes, "hidden": list(hidden)}
+    if key == "lstm":
+        return {"n_inputs": data.n_channels, "n_classes": n_classes,
+                "hidden": list(lstm_hidden or hidden), "sample_rate_hz": float(data.sample_rate_hz)}
+    if key == "knn-raw":
+        return {"n_inputs": data.n_channels, "n_classes": n_classes,
+                "sample_rate_hz": float(data.sample_rate_hz), "seed": int(seed)}
+    if key == "knn-spike":
+        return {"n_inputs": int(data.spikes.shape[1]), "n_classes": n_classes,
+                "window_ms": int(window_ms), "stride_ms": int(stride_ms or window_ms), "seed": int(seed)}
+    raise ValueError(f"unknown model {key!r}")
+
+
+def _prepare_split(out: Path, data_path: str, labels, subset, seed, train_fraction, resume) -> dict:
+    from lava_proprio.data import stratified_split
+
+    tr, te = stratified_split(labels[subset], train_fraction=train_fraction, seed=seed)
+    split = {
+        "seed": int(seed),
+        "train": [int(i) for i in subset[tr]],
+        "test": [int(i) for i in subset[te]],
+        "train_fraction": float(train_fraction),
+        "dataset": str(data_path),
+    }
+    path = out / "split.json"
+    if path.is_file():
+        old = read_json(path)
+        if old.get("train") != split["train"] or old.get("test") != split["test"]:
+            if not resume:
+                raise ValueError(f"{path} exists with a different split; pass a new --out")
+            raise ValueError(
+                f"{path} holds a different split (seed {old.get('seed')}, {len(old.get('train', []))} train "
+                f"trials) than this run asks for; resume with the same data/--seed/--limit-per-class or "
+                f"use a new --out"
+            )
+    write_json(path, split)
+    return split
+
+
+def run_protocol(
+    data_path,
+    out,
+    models: str | Sequence[str] = "all",
+    epochs: int = 1000,
+    repeats: int = 5,
+    seed: int = 0,
+    limit_per_class: int | None = None,
+    batch_size: int = 32,
+    lr: float = 1e-3,
+    hidden: Sequence[int] = (400, 400),
+    lstm_hidden: Sequence[int] | None = None,
+    lstm_lr: float | None = None,
+    window_ms: int = 100,
+    stride_ms: int | None = None,
+    step_ms: int = 100,
+    train_fraction: float = 0.8,
+    device=None,
+    resume: bool = True,
+    progress: bool = True,
+    accel: bool = True,
+    report: bool = True,
+    log=print,
+) -> dict:
+    """Run the protocol on a dataset file and write RUN_DIR; returns results.json's dict.
+
+    Parameters
+    ----------
+    data_path : dataset file (``lava_proprio.data`` format); the SNNs and
+        ``knn-spike`` need its encoded spikes.
+    out : RUN_DIR (created; an interrupted run resumes from it)
+    models : ``"all"``, a key, a comma list or a sequence of keys
+        (``hybrid``, ``cuba``, ``lstm``, ``knn-raw``, ``knn-spike``)
+    epochs, repeats : the paper's 1000 and 5
+    seed : seed of the split; repeat k trains with seed + k
+    limit_per_class : use only the first K trials of every class
+    batch_size, lr : Adam's batches and learning rate (``lstm_lr`` for the LSTM)
+    hidden : SNN hidden sizes (the paper's 400, 400); ``lstm_hidden`` for the LSTM
+    window_ms, stride_ms : knn-spike's count windows
+    step_ms : spacing of accuracy over time
+    """
+    import torch
+
+    from lava_proprio.data import read_dataset
+    from lava_proprio.models import MODEL_CLASSES, load_model
+    from lava_proprio.training.loop import enable_accel, pick_device
+
+    keys = resolve_models(models)
+    epochs, repeats, batch_size = int(epochs), int(repeats), int(batch_size)
+    if epochs < 1:
+        raise ValueError(f"epochs must be at least 1, got {epochs}")
+    if repeats < 1:
+        raise ValueError(f"repeats must be at least 1, got {repeats}")
+    if batch_size < 1:
+        raise ValueError(f"batch size must be at least 1, got {batch_size}")
+    if not lr > 0:
+        raise ValueError(f"learning rate must be positive, got {lr}")
+    hidden = [int(h) for h in hidden]
+    data_path = str(data_path)
+    data = read_dataset(data_path, spikes=any(k in SPIKE_KEYS for k in keys))
+    needs_spikes = [k for k in keys if k in SPIKE_KEYS]
+    if needs_spikes and data.spikes is None:
+        raise ValueError(
+            f"{data_path} has no encoded spikes, which {', '.join(needs_spikes)} need; "
+            f"encode it first (lava_proprio.data.encode_dataset) or train only lstm/knn-raw"
+        )
+    if data.n_classes < 2:
+        raise ValueError(f"{data_path} has {data.n_classes} class(es); classification needs at least 2")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    subset = limit_indices(data.labels, limit_per_class)
+    split = _prepare_split(out, data_path, data.labels, subset, seed, train_fraction, resume)
+    train, test = np.asarray(split["train"]), np.asarray(split["test"])
+    if len(test) == 0:
+        raise ValueError(f"{data_path}: too few trials per class for a test split")
+    y_train, y_test = data.labels[train], data.labels[test]
+    dev = pick_device(device)
+    accel_on = enable_accel() if accel else False
+    settings = {
+        "models": keys, "epochs": epochs, "repeats": repeats, "seed": int(seed),
+        "limit_per_class": limit_per_class, "batch_size": batch_size, "lr": float(lr),
+        "lstm_lr": float(lstm_lr or lr), "hidden": hidden,
+        "lstm_hidden": [int(h) for h in (lstm_hidden or hidden)], "window_ms": int(window_ms),
+        "stride_ms": int(stride_ms or window_ms), "step_ms": int(step_ms),
+        "train_fraction": float(train_fraction), "device": str(dev), "accel": bool(accel_on),
+        "loss": {"snn": "slayer.loss.SpikeRate(true_rate=0.5, false_rate=0.1, reduction='sum')",
+                 "lstm": "cross-entropy at every time step"},
+    }
+    results = {
+        "dataset": data_path, "split_seed": int(seed), "settings": settings,
+        "n_train": int(len(train)), "n_test": int(len(test)),
+        "label_names": list(data.label_names), "channel_names": list(data.channel_names),
+        "model_keys": [],
+    }
+    if (out / "results.json").is_file():
+        old = read_json(out / "results.json")
+        results["model_keys"] = [k for k in old.get("model_keys", []) if k not in keys]
+        for k in results["model_keys"]:
+            results[k] = old[k]
+
+    for key in keys:
+        cls = MODEL_CLASSES[key]
+        x = data.spikes if cls.input_kind == "spikes" else data.raw
+        lengths_test = None if cls.input_kind == "spikes" else data.lengths[test]
+        repeat_evals = []
+        for k in range(repeats):
+            rdir = out / key / f"repeat_{k}"
+            rseed = int(seed) + k
+            done = rdir / "eval.json"
+            if resume and done.is_file() and read_json(done).get("epochs") == (epochs if key in TORCH_KEYS else None):
+                log(f"{key} repeat {k}: already done, kept")
+                repeat_evals.append(read_json(done))
+                continue
+            kwargs = model_kwargs(key, data, hidden, lstm_hidden, window_ms, stride_ms, rseed)
+            torch.manual_seed(rseed)
+            np.random.seed(rseed % (2**32))
+            model = cls(**kwargs)
+            t0 = time.perf_counter()
+            if key in TORCH_KEYS:
+                model.fit(
+                    x[train], y_train, epochs=epochs, lr=float(lstm_lr or lr) if key == "lstm" else float(lr),
+                    batch_size=batch_size, eval_data=(x[test], y_test), device=dev, seed=rseed,
+                    checkpoint_dir=rdir, resume=resume, progress=progress, desc=f"{key} #{k}",
+                    accel=accel,
+                )
+                history = model.history
+            else:
+                model.fit(x[train], y_train)
+                history = []
+            fit_s = time.perf_counter() - t0
+            config = {
+                "model_key": key, "model_class": cls.__name__, "kwargs": kwargs,
+                "input_kind": cls.input_kind, "channel_names": list(data.channel_names),
+                "label_names": list(data.label_names), "dataset": data_path,
+                "sample_rate_hz": float(data.sample_rate_hz), "repeat": k, "seed": rseed,
+                "n_steps": int(x.shape[-1]),
+            }
+            model.save(rdir / "model.pt", metadata=config)
+            write_json(rdir / "config.json", config)
+            write_json(rdir / "history.json", history)
+            ev = evaluate_model(model, x[test], y_test, step_ms=step_ms, lengths=lengths_test,
+                                n_classes=data.n_classes)
+            ev.update({"epochs": epochs if key in TORCH_KEYS else None, "fit_seconds": fit_s,
+                       "seed": rseed, "test_indices": [int(i) for i in test]})
+            if key not in TORCH_KEYS:
+                ev["k"] = int(model.k_)
+                ev["cv_scores"] = {str(a): b for a, b in model.cv_scores_.items()}
+            write_json(done, ev)
+            log(f"{key} repeat {k}: test accuracy {ev['accuracy']:.3f} ({fit_s:.1f} s)")
+            repeat_evals.append(ev)
+        results[key] = summarize(repeat_evals)
+        if key not in results["model_keys"]:
+            results["model_keys"].append(key)
+        write_json(out / "results.json", results)
+    if report:
+        from lava_proprio.training.report import write_report
+
+        write_report(out)
+    return results
+
+
+def evaluate_model(model, x, y, step_ms=100, lengths=None, n_classes=None) -> dict:
+    """Test accuracy, accuracy over time and confusion matrix of a fitted model."""
+    from sklearn.metrics import confusion_matrix
+
+    t_ms, preds = model.predictions_over_time(x, step_ms=step_ms, lengths=lengths)
+    final = preds[-1]
+    n_classes = n_classes or model.n_classes
+    return {
+        "accuracy": float((final == y).mean()),
+        "t_ms": [int(t) for t in t_ms],
+        "accuracy_over_time": [float(a) for a in (preds == y[None, :]).mean(axis=1)],
+        "predictions": [int(p) for p in final],
+        "labels": [int(v) for v in y],
+        "confusion": confusion_matrix(y, final, labels=list(range(n_classes))).tolist(),
+    }
+
+
+def summarize(evals: list[dict]) -> dict:
+    """Mean/std over repeats (population std, ddof=0)."""
+    acc = np.array([e["accuracy"] for e in evals], dtype=float)
+    aot = np.array([e["accuracy_over_time"] for e in evals], dtype=float)
+    conf = np.sum([np.asarray(e["confusion"]) for e in evals], axis=0)
+    return {
+        "accuracy_mean": float(acc.mean()),
+        "accuracy_std": float(acc.std()),
+        "accuracies": [float(a) for a in acc],
+        "accuracy_over_time": {
+            "t_ms": list(evals[0]["t_ms"]),
+            "mean": [float(v) for v in aot.mean(axis=0)],
+            "std": [float(v) for v in aot.std(axis=0)],
+        },
+        "confusion": conf.tolist(),
+        "repeats": len(evals),
+    }

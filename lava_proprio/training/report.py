@@ -1,0 +1,212 @@
+"""results.md and figures of a run directory, rebuilt from what the run saved.
+
+``write_report(run_dir)`` re-summarises every ``<model>/repeat_<k>/eval.json``
+(so results.json always agrees with the per-repeat files), then writes
+``results.md`` (laid out like the paper's Table III, with the paper's own
+numbers in a separate column) and the PNGs:
+
+- ``accuracy_over_time.png``: every model's mean accuracy (and spread over
+  repeats) every 100 ms, like the paper's Fig. 7;
+- ``confusion_<model>.png``: confusion matrix summed over repeats;
+- ``training_curves.png``: loss and accuracy per epoch of the torch models.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from lava_proprio.training.protocol import read_json, summarize, write_json
+
+#: Table III of the paper (its own recorded dataset): mean accuracy and std.
+PAPER_TABLE_III = {
+    "hybrid": ("Proposed SNN (hybrid)", 0.793, 0.002),
+    "cuba": ("SNN (CUBA)", 0.702, 0.006),
+    "lstm": ("LSTM (Raw)", 0.585, 0.056),
+    "knn-raw": ("kNN (Raw)", 0.4175, 0.047),
+    "knn-spike": ("kNN (Spike)", 0.6765, 0.028),
+}
+ORDER = tuple(PAPER_TABLE_III)
+COLOURS = {"hybrid": "tab:green", "cuba": "tab:blue", "lstm": "tab:orange",
+           "knn-raw": "tab:red", "knn-spike": "tab:purple"}
+
+
+def _repeat_dirs(run_dir: Path, key: str):
+    dirs = [p for p in (run_dir / key).glob("repeat_*") if (p / "eval.json").is_file()]
+    return sorted(dirs, key=lambda p: int(p.name.split("_")[1]))
+
+
+def collect(run_dir) -> dict:
+    """results.json's dict, re-summarised from the per-repeat eval.json files."""
+    run_dir = Path(run_dir)
+    path = run_dir / "results.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{run_dir} has no results.json (is it a lava-proprio train RUN_DIR?)")
+    try:
+        results = read_json(path)
+    except ValueError as exc:
+        raise ValueError(f"{path} is not valid JSON: {exc}") from exc
+    keys = [k for k in results.get("model_keys", []) if k in PAPER_TABLE_III]
+    for key in keys:
+        evals = [read_json(d / "eval.json") for d in _repeat_dirs(run_dir, key)]
+        if evals:
+            results[key] = summarize(evals)
+    results["model_keys"] = [k for k in ORDER if k in keys]
+    return results
+
+
+def _pct(v: float) -> str:
+    return f"{100 * v:.1f}%"
+
+
+def results_markdown(results: dict) -> str:
+    s = results.get("settings", {})
+    lines = [
+        "# Object classification accuracy (Table III layout)",
+        "",
+        f"Dataset `{results.get('dataset')}`: {results.get('n_train')} training and "
+        f"{results.get('n_test')} test trials (one stratified split, seed {results.get('split_seed')}), "
+        f"{len(results.get('label_names', []))} classes, {len(results.get('channel_names', []))} sensors. "
+        f"{s.get('epochs')} epochs, {s.get('repeats')} repeats, batch {s.get('batch_size')}, "
+        f"lr {s.get('lr')}, hidden {s.get('hidden')}, device {s.get('device')}.",
+        "",
+        "| Model | This run: accuracy (std) | Repeats | Paper, on its own recorded data: accuracy (std) |",
+        "|---|---|---|---|",
+    ]
+    for key in ORDER:
+        name, p_mean, p_std = PAPER_TABLE_III[key]
+        if key in results.get("model_keys", []):
+            r = results[key]
+            ours = f"{_pct(r['accuracy_mean'])} ({r['accuracy_std']:.3f})"
+            reps = str(len(r["accuracies"]))
+        else:
+            ours, reps = "not run", "-"
+        lines.append(f"| {name} | {ours} | {reps} | {100 * p_mean:.4g}% ({p_std:.3f}) |")
+    lines += [
+        "",
+        "The paper's column is copied from its Table III (its QB SoftHand recordings, 10 YCB objects, "
+        "100 trials each); it is not comparable trial for trial with this run's dataset.",
+        "",
+        "## Accuracy over time (early-stage classification, mean over repeats)",
+        "",
+    ]
+    keys = results.get("model_keys", [])
+    if keys:
+        grid = sorted({t for k in keys for t in results[k]["accuracy_over_time"]["t_ms"]})
+        show = [t for t in grid if t % 1000 == 0 or t == grid[-1]] or grid
+        lines.append("| t (ms) | " + " | ".join(PAPER_TABLE_III[k][0] for k in keys) + " |")
+        lines.append("|---" * (len(keys) + 1) + "|")
+        for t in show:
+            row = []
+            for k in keys:
+                a = results[k]["accuracy_over_time"]
+                row.append(_pct(a["mean"][a["t_ms"].index(t)]) if t in a["t_ms"] else "")
+            lines.append(f"| {t} | " + " | ".join(row) + " |")
+        lines += ["", "Figures: `accuracy_over_time.png`, `training_curves.png`, "
+                  + ", ".join(f"`confusion_{k}.png`" for k in keys) + "."]
+    return "\n".join(lines) + "\n"
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_accuracy_over_time(results: dict, path) -> Path:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for key in results["model_keys"]:
+        a = results[key]["accuracy_over_time"]
+        t = np.asarray(a["t_ms"]) / 1000.0
+        m, sd = np.asarray(a["mean"]), np.asarray(a.get("std", np.zeros_like(a["mean"])))
+        ax.plot(t, m, label=PAPER_TABLE_III[key][0], color=COLOURS[key])
+        ax.fill_between(t, m - sd, m + sd, color=COLOURS[key], alpha=0.2, linewidth=0)
+    n = len(results.get("label_names", [])) or 1
+    ax.axhline(1.0 / n, color="grey", linestyle=":", label="chance")
+    ax.set_xlabel("time since trial start (s)")
+    ax.set_ylabel("test accuracy")
+    ax.set_ylim(0, 1)
+    ax.set_title("Accuracy over time")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_confusion(results: dict, key: str, path) -> Path:
+    plt = _plt()
+    conf = np.asarray(results[key]["confusion"], dtype=float)
+    norm = conf / np.maximum(conf.sum(axis=1, keepdims=True), 1)
+    names = results.get("label_names") or [str(i) for i in range(len(conf))]
+    fig, ax = plt.subplots(figsize=(1.2 + 0.5 * len(names), 1 + 0.5 * len(names)))
+    im = ax.imshow(norm, vmin=0, vmax=1, cmap="Blues")
+    ax.set_xticks(range(len(names)), names, rotation=60, ha="right", fontsize=7)
+    ax.set_yticks(range(len(names)), names, fontsize=7)
+    ax.set_xlabel("predicted")
+    ax.set_ylabel("true")
+    ax.set_title(f"{PAPER_TABLE_III[key][0]} (sum over repeats)", fontsize=9)
+    fig.colorbar(im, ax=ax, fraction=0.046)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_training_curves(run_dir: Path, results: dict, path) -> Path | None:
+    curves = {}
+    for key in results["model_keys"]:
+        hs = [read_json(d / "history.json") for d in _repeat_dirs(run_dir, key)
+              if (d / "history.json").is_file()]
+        hs = [h for h in hs if h]
+        if hs:
+            curves[key] = hs
+    if not curves:
+        return None
+    plt = _plt()
+    fig, (ax_l, ax_a) = plt.subplots(1, 2, figsize=(10, 4))
+    for key, hs in curves.items():
+        for i, h in enumerate(hs):
+            ep = [r["epoch"] + 1 for r in h]
+            lab = PAPER_TABLE_III[key][0] if i == 0 else None
+            ax_l.plot(ep, [r["train_loss"] for r in h], color=COLOURS[key], alpha=0.7, label=lab)
+            ax_a.plot(ep, [r["train_accuracy"] for r in h], color=COLOURS[key], alpha=0.7,
+                      linestyle="--")
+            if "eval_accuracy" in h[0]:
+                ax_a.plot(ep, [r["eval_accuracy"] for r in h], color=COLOURS[key], alpha=0.9, label=lab)
+    ax_l.set_xlabel("epoch")
+    ax_l.set_ylabel("training loss per trial")
+    ax_l.set_yscale("log")
+    ax_l.legend(fontsize=8)
+    ax_a.set_xlabel("epoch")
+    ax_a.set_ylabel("accuracy (dashed: train, solid: test)")
+    ax_a.set_ylim(0, 1)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def write_report(run_dir) -> list[Path]:
+    """Rebuild results.json's summaries, results.md and the PNGs; returns the files written."""
+    run_dir = Path(run_dir)
+    results = collect(run_dir)
+    write_json(run_dir / "results.json", results)
+    md = run_dir / "results.md"
+    tmp = md.with_name(".results.md.tmp")
+    tmp.write_text(results_markdown(results))
+    tmp.replace(md)
+    written = [run_dir / "results.json", md]
+    if results["model_keys"]:
+        written.append(plot_accuracy_over_time(results, run_dir / "accuracy_over_time.png"))
+        for key in results["model_keys"]:
+            written.append(plot_confusion(results, key, run_dir / f"confusion_{key}.png"))
+        curves = plot_training_curves(run_dir, results, run_dir / "training_curves.png")
+        if curves is not None:
+            written.append(curves)
+    return written

@@ -1,0 +1,75 @@
+"""Small synthetic tasks for tests, the notebook and benchmarks.
+
+Each task is built so that only what a model claims to use separates the
+classes: ``timing_spikes`` gives every class the same spike count on every
+channel (only the timing differs), ``rate_spikes`` differs only in rates,
+``shape_raw`` differs only in the shape of the raw curves.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def timing_spikes(n_per_class: int, n_classes: int = 3, n_channels: int = 8, steps: int = 200,
+                  spikes_per_channel: int = 12, silent_ms: int = 0, seed: int = 0):
+    """Spike trains whose classes differ only in temporal structure.
+
+    Class c fires each channel's ``spikes_per_channel`` spikes in bursts of
+    ``2**c`` spikes, 1 ms apart, the bursts evenly spread with a random phase:
+    class 0 is regular, higher classes are burstier. Counts per channel are
+    identical across classes, so a rate code cannot separate them.
+    ``silent_ms`` leaves the first milliseconds empty (no information yet).
+
+    Returns
+    -------
+    spikes : bool (N, n_channels, steps), labels : int64 (N,)
+    """
+    rng = np.random.default_rng(seed)
+    n = n_per_class * n_classes
+    spikes = np.zeros((n, n_channels, steps), dtype=bool)
+    labels = np.repeat(np.arange(n_classes), n_per_class)
+    span = steps - silent_ms
+    for i, c in enumerate(labels):
+        burst = 2 ** int(c)
+        n_bursts = max(spikes_per_channel // burst, 1)
+        period = span // n_bursts
+        if period < burst + 1:
+            raise ValueError("steps too short for the requested bursts")
+        for ch in range(n_channels):
+            phase = rng.integers(0, period - burst + 1)
+            starts = silent_ms + phase + period * np.arange(n_bursts)
+            times = (starts[:, None] + np.arange(burst)[None, :]).ravel()
+            spikes[i, ch, times[times < steps]] = True
+    return spikes, labels
+
+
+def rate_spikes(n_per_class: int, n_classes: int = 3, n_channels: int = 8, steps: int = 300,
+                low_hz: float = 10.0, high_hz: float = 60.0, silent_ms: int = 0, seed: int = 0):
+    """Poisson spike trains; class c fires channels ``c, c+n_classes, ...`` at ``high_hz``."""
+    rng = np.random.default_rng(seed)
+    labels = np.repeat(np.arange(n_classes), n_per_class)
+    rates = np.full((len(labels), n_channels), low_hz)
+    for i, c in enumerate(labels):
+        rates[i, c::n_classes] = high_hz
+    spikes = rng.random((len(labels), n_channels, steps)) < (rates[..., None] / 1000.0)
+    spikes[..., :silent_ms] = False
+    return spikes, labels
+
+
+def shape_raw(n_per_class: int, n_classes: int = 3, n_channels: int = 4, samples: int = 105,
+              sample_rate_hz: float = 350.0, noise: float = 0.1, seed: int = 0):
+    """Raw stretch-like readings; class c is a sinusoid of ``c + 1`` cycles per trial.
+
+    Every class has the same mean and amplitude; only the shape over time
+    differs. Each trial gets a random amplitude (0.8..1.2) and Gaussian noise.
+    """
+    rng = np.random.default_rng(seed)
+    labels = np.repeat(np.arange(n_classes), n_per_class)
+    t = np.arange(samples) / samples
+    raw = np.empty((len(labels), n_channels, samples), dtype=np.float32)
+    for i, c in enumerate(labels):
+        amp = rng.uniform(0.8, 1.2, size=(n_channels, 1))
+        raw[i] = 0.5 + 0.3 * amp * np.sin(2 * np.pi * (c + 1) * t)[None, :] \
+            + noise * rng.standard_normal((n_channels, samples))
+    return raw, labels
