@@ -51,6 +51,19 @@ def _jit(fn):
     return numba.njit(parallel=True, cache=False, nogil=True)(fn)
 
 
+# Rows are processed in blocks of _BLOCK: the recurrences are latency bound
+# along time, and interleaving independent rows keeps the core busy (and lets
+# LLVM vectorize across rows).
+_BLOCK = 16
+
+
+@numba.njit(inline='always')
+def _shift_to_zero(x):
+    """lava-dl's ``right_shift_to_zero(x, 12)`` on one int64."""
+    sign = np.int64(1) if x > 0 else np.int64(-1)
+    return sign * ((sign * x) >> 12)
+
+
 @_jit
 def li_forward(inp, decay_int, state_int, mode, thr_f, thr_i, w_scale,
                out):
@@ -77,23 +90,30 @@ def li_forward(inp, decay_int, state_int, mode, thr_f, thr_i, w_scale,
     """
     rows, steps = inp.shape
     w_f = np.float32(w_scale)
-    for r in numba.prange(rows):
-        decay = decay_int[r]
-        old = state_int[r]
+    for blk in numba.prange((rows + _BLOCK - 1) // _BLOCK):
+        r0 = blk * _BLOCK
+        nb = min(_BLOCK, rows - r0)
+        old = np.zeros(_BLOCK, np.int64)
+        decay = np.zeros(_BLOCK, np.int64)
+        x = np.zeros(_BLOCK, np.float32)
+        y = np.zeros(_BLOCK, np.float32)
+        for j in range(nb):
+            old[j] = state_int[r0 + j]
+            decay[j] = decay_int[r0 + j]
         for n in range(steps):
-            prod = old * decay
-            if prod > 0:
-                prod = prod >> 12
-            else:
-                prod = -((-prod) >> 12)
-            new = prod + np.int64(w_f * inp[r, n])
-            if mode == THRESHOLD_FLOAT:
-                old = 0 if np.float32(new) >= thr_f else new
-            elif mode == THRESHOLD_INT:
-                old = 0 if new >= thr_i else new
-            else:
-                old = new
-            out[r, n] = np.float32(new) / w_f
+            for j in range(nb):
+                x[j] = inp[r0 + j, n]
+            for j in range(_BLOCK):
+                new = _shift_to_zero(old[j] * decay[j]) + np.int64(w_f * x[j])
+                if mode == THRESHOLD_FLOAT:
+                    old[j] = 0 if np.float32(new) >= thr_f else new
+                elif mode == THRESHOLD_INT:
+                    old[j] = 0 if new >= thr_i else new
+                else:
+                    old[j] = new
+                y[j] = np.float32(new) / w_f
+            for j in range(nb):
+                out[r0 + j, n] = y[j]
 
 
 @_jit
@@ -109,17 +129,30 @@ def li_backward(grad_out, output, decay, grad_in, grad_decay_terms):
         input gradient, written.
     grad_decay_terms : float32 (rows, steps - 1)
         ``grad_in[:, 1:] * output[:, :-1]``, written.
-
     """
     rows, steps = grad_out.shape
-    for r in numba.prange(rows):
-        d = decay[r]
-        g = grad_out[r, steps - 1]
-        grad_in[r, steps - 1] = g
+    for blk in numba.prange((rows + _BLOCK - 1) // _BLOCK):
+        r0 = blk * _BLOCK
+        nb = min(_BLOCK, rows - r0)
+        d = np.zeros(_BLOCK, np.float32)
+        g = np.zeros(_BLOCK, np.float32)
+        go = np.zeros(_BLOCK, np.float32)
+        o = np.zeros(_BLOCK, np.float32)
+        t = np.zeros(_BLOCK, np.float32)
+        for j in range(nb):
+            d[j] = decay[r0 + j]
+            g[j] = grad_out[r0 + j, steps - 1]
+            grad_in[r0 + j, steps - 1] = g[j]
         for n in range(steps - 2, -1, -1):
-            grad_decay_terms[r, n] = g * output[r, n]
-            g = d * g + grad_out[r, n]
-            grad_in[r, n] = g
+            for j in range(nb):
+                go[j] = grad_out[r0 + j, n]
+                o[j] = output[r0 + j, n]
+            for j in range(_BLOCK):
+                t[j] = g[j] * o[j]
+                g[j] = d[j] * g[j] + go[j]
+            for j in range(nb):
+                grad_decay_terms[r0 + j, n] = t[j]
+                grad_in[r0 + j, n] = g[j]
 
 
 @_jit
@@ -146,41 +179,55 @@ def res_forward(real_in, imag_in, sin_int, cos_int, real_state, imag_state,
     """
     rows, steps = real_in.shape
     w_f = np.float32(w_scale)
-    for r in numba.prange(rows):
-        s = sin_int[r]
-        c = cos_int[r]
-        re = real_state[r]
-        im = imag_state[r]
+    for blk in numba.prange((rows + _BLOCK - 1) // _BLOCK):
+        r0 = blk * _BLOCK
+        nb = min(_BLOCK, rows - r0)
+        s = np.zeros(_BLOCK, np.int64)
+        c = np.zeros(_BLOCK, np.int64)
+        re = np.zeros(_BLOCK, np.int64)
+        im = np.zeros(_BLOCK, np.int64)
+        xr = np.zeros(_BLOCK, np.float32)
+        xi = np.zeros(_BLOCK, np.float32)
+        yr = np.zeros(_BLOCK, np.float32)
+        yi = np.zeros(_BLOCK, np.float32)
+        for j in range(nb):
+            s[j] = sin_int[r0 + j]
+            c[j] = cos_int[r0 + j]
+            re[j] = real_state[r0 + j]
+            im[j] = imag_state[r0 + j]
         for n in range(steps):
-            a = c * re
-            a = a >> 12 if a > 0 else -((-a) >> 12)
-            b = s * im
-            b = b >> 12 if b > 0 else -((-b) >> 12)
-            e = s * re
-            e = e >> 12 if e > 0 else -((-e) >> 12)
-            f = c * im
-            f = f >> 12 if f > 0 else -((-f) >> 12)
-            re_new = a - b + np.int64(w_f * real_in[r, n])
-            im_new = e + f + np.int64(w_f * imag_in[r, n])
-            if mode == THRESHOLD_FLOAT:
-                if np.float32(im_new) >= thr_f:
-                    re = 0
-                    im = np.int64(thr_m1_f)
+            for j in range(nb):
+                xr[j] = real_in[r0 + j, n]
+                xi[j] = imag_in[r0 + j, n]
+            for j in range(_BLOCK):
+                re_new = (_shift_to_zero(c[j] * re[j])
+                          - _shift_to_zero(s[j] * im[j])
+                          + np.int64(w_f * xr[j]))
+                im_new = (_shift_to_zero(s[j] * re[j])
+                          + _shift_to_zero(c[j] * im[j])
+                          + np.int64(w_f * xi[j]))
+                if mode == THRESHOLD_FLOAT:
+                    if np.float32(im_new) >= thr_f:
+                        re[j] = 0
+                        im[j] = np.int64(thr_m1_f)
+                    else:
+                        re[j] = re_new
+                        im[j] = np.int64(np.float32(im_new))
+                elif mode == THRESHOLD_INT:
+                    if im_new >= thr_i:
+                        re[j] = 0
+                        im[j] = thr_i - 1
+                    else:
+                        re[j] = re_new
+                        im[j] = im_new
                 else:
-                    re = re_new
-                    im = np.int64(np.float32(im_new))
-            elif mode == THRESHOLD_INT:
-                if im_new >= thr_i:
-                    re = 0
-                    im = thr_i - 1
-                else:
-                    re = re_new
-                    im = im_new
-            else:
-                re = re_new
-                im = im_new
-            real_out[r, n] = np.float32(re_new) / w_f
-            imag_out[r, n] = np.float32(im_new) / w_f
+                    re[j] = re_new
+                    im[j] = im_new
+                yr[j] = np.float32(re_new) / w_f
+                yi[j] = np.float32(im_new) / w_f
+            for j in range(nb):
+                real_out[r0 + j, n] = yr[j]
+                imag_out[r0 + j, n] = yi[j]
 
 
 @_jit
@@ -202,36 +249,52 @@ def res_backward(grad_real, grad_imag, real, imag, sin_decay, cos_decay,
     -------
     bool
         True if no input or output gradient is NaN or infinite and no decay
-        gradient term is NaN (the cases where the reference raises).
+        gradient term is NaN (the reference raises in some of these cases).
     """
     rows, steps = grad_real.shape
     bad = 0
-    for r in numba.prange(rows):
-        s = sin_decay[r]
-        c = cos_decay[r]
-        ms = -s
-        gr = grad_real[r, steps - 1]
-        gi = grad_imag[r, steps - 1]
-        grad_real_in[r, steps - 1] = gr
-        grad_imag_in[r, steps - 1] = gi
-        row_bad = 0
+    for blk in numba.prange((rows + _BLOCK - 1) // _BLOCK):
+        r0 = blk * _BLOCK
+        nb = min(_BLOCK, rows - r0)
+        s = np.zeros(_BLOCK, np.float32)
+        c = np.zeros(_BLOCK, np.float32)
+        gr = np.zeros(_BLOCK, np.float32)
+        gi = np.zeros(_BLOCK, np.float32)
+        xr = np.zeros(_BLOCK, np.float32)
+        xi = np.zeros(_BLOCK, np.float32)
+        re = np.zeros(_BLOCK, np.float32)
+        im = np.zeros(_BLOCK, np.float32)
+        ts = np.zeros(_BLOCK, np.float32)
+        tc = np.zeros(_BLOCK, np.float32)
+        blk_bad = 0
+        for j in range(nb):
+            s[j] = sin_decay[r0 + j]
+            c[j] = cos_decay[r0 + j]
+            gr[j] = grad_real[r0 + j, steps - 1]
+            gi[j] = grad_imag[r0 + j, steps - 1]
+            grad_real_in[r0 + j, steps - 1] = gr[j]
+            grad_imag_in[r0 + j, steps - 1] = gi[j]
+            if not (np.isfinite(gr[j]) and np.isfinite(gi[j])):
+                blk_bad = 1
         for n in range(steps - 2, -1, -1):
-            re = real[r, n]
-            im = imag[r, n]
-            ts = (-gr) * im + gi * re
-            tc = gr * re + gi * im
-            grad_sin_terms[r, n] = ts
-            grad_cos_terms[r, n] = tc
-            if np.isnan(ts) or np.isnan(tc):
-                row_bad = 1
-            gr_new = c * gr + s * gi + grad_real[r, n]
-            gi = ms * gr + c * gi + grad_imag[r, n]
-            gr = gr_new
-            grad_real_in[r, n] = gr
-            grad_imag_in[r, n] = gi
-        for n in range(steps):
-            if not (np.isfinite(grad_real_in[r, n])
-                    and np.isfinite(grad_imag_in[r, n])):
-                row_bad = 1
-        bad += row_bad
+            for j in range(nb):
+                xr[j] = grad_real[r0 + j, n]
+                xi[j] = grad_imag[r0 + j, n]
+                re[j] = real[r0 + j, n]
+                im[j] = imag[r0 + j, n]
+            for j in range(_BLOCK):
+                ts[j] = (-gr[j]) * im[j] + gi[j] * re[j]
+                tc[j] = gr[j] * re[j] + gi[j] * im[j]
+                gr_new = c[j] * gr[j] + s[j] * gi[j] + xr[j]
+                gi[j] = (-s[j]) * gr[j] + c[j] * gi[j] + xi[j]
+                gr[j] = gr_new
+            for j in range(nb):
+                grad_sin_terms[r0 + j, n] = ts[j]
+                grad_cos_terms[r0 + j, n] = tc[j]
+                grad_real_in[r0 + j, n] = gr[j]
+                grad_imag_in[r0 + j, n] = gi[j]
+                if not (np.isfinite(gr[j]) and np.isfinite(gi[j])
+                        and not np.isnan(ts[j]) and not np.isnan(tc[j])):
+                    blk_bad = 1
+        bad += blk_bad
     return bad == 0
