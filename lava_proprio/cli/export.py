@@ -1,0 +1,28 @@
+"""``lava-proprio export RUN_DIR [--repeat K] --out model.net``."""
+
+from __future__ import annotations
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "export", help="export a trained SNN as a netx HDF5 model for the Lava graph",
+        description="Export RUN_DIR/<hybrid|cuba>/repeat_K (hybrid first) through lava-dl's "
+                    "netx export, recording channel layout, class names, calibration and "
+                    "encoder settings so `lava-proprio run` can build the graph from it alone.")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="training run directory")
+    p.add_argument("--repeat", type=int, default=0, help="which repeat's model (default 0)")
+    p.add_argument("--model", choices=["hybrid", "cuba"], default=None,
+                   help="model key (default: hybrid if present, else cuba)")
+    p.add_argument("--out", required=True, help="output .net file (written atomically)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from lava_proprio.deploy.export import export_netx, load_layers, read_model_info
+
+    out = export_netx(args.run_dir, args.out, repeat=args.repeat, model_key=args.model)
+    info = read_model_info(out)
+    layers = load_layers(out)
+    shape = " -> ".join([str(info.n_inputs)] + [f"{L.n_out} {L.kind}" for L in layers])
+    print(f"wrote {out}: {info.model_class} {shape}; classes: {', '.join(info.class_names)}")
+    return 0

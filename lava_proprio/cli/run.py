@@ -1,0 +1,75 @@
+"""``lava-proprio run model.net --source file:DATA.h5[:TRIALS] | serial:URL [--realtime]``."""
+
+from __future__ import annotations
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "run", help="run an exported model in the Lava graph, printing live decisions",
+        description="Build source -> SpindleEncoder -> network -> Decision from a model file and "
+                    "run it under Loihi2SimCfg(select_tag='fixed_pt'), printing the current class, "
+                    "its confidence and the time since the trial started; for files also the "
+                    "running accuracy.")
+    p.add_argument("model", help="model file from `lava-proprio export`")
+    p.add_argument("--source", required=True,
+                   help="file:DATA.h5[:TRIALS] (e.g. file:data.h5:0-9,15) or serial:URL "
+                        "(any pyserial URL: /dev/ttyUSB0, socket://host:port, ...)")
+    p.add_argument("--realtime", action="store_true",
+                   help="pace steps at 1 kHz wall clock and report overruns")
+    p.add_argument("--network", choices=["fused", "netx"], default="fused",
+                   help="fused: one process for all layers (default, real-time on a CPU); "
+                        "netx: netx's per-layer processes (the path to Loihi 2)")
+    p.add_argument("--margin", type=int, default=8,
+                   help="early decision when the leader is this many spikes ahead (default 8)")
+    p.add_argument("--every", type=int, default=250,
+                   help="print the current decision every N ms of a trial (0: only events)")
+    p.add_argument("--pause-ms", type=int, default=100, help="pause between file trials")
+    p.add_argument("--seconds", type=float, default=None,
+                   help="how long to run (required for serial sources; default for files: all trials)")
+    p.add_argument("--window-ms", type=int, default=None,
+                   help="decision window for serial sources (default: the trained trial length)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    import numpy as np
+
+    from lava_proprio.deploy.export import read_model_info
+    from lava_proprio.deploy.graph import build_graph, parse_source
+    from lava_proprio.deploy.report import ConsoleReporter
+
+    spec = parse_source(args.source)
+    if spec.kind == "serial" and args.seconds is None:
+        raise ValueError("a serial source runs until stopped: give --seconds")
+    if args.seconds is not None and args.seconds <= 0:
+        raise ValueError(f"--seconds must be positive, got {args.seconds}")
+    info = read_model_info(args.model)
+    reporter = ConsoleReporter(info.class_names, every=args.every)
+    graph = build_graph(args.model, spec, network=args.network, margin=args.margin,
+                        pause_ms=args.pause_ms, realtime=args.realtime, reporter=reporter,
+                        window_ms=args.window_ms)
+    n = graph.n_steps if args.seconds is None else int(round(args.seconds * 1000))
+    print(f"running {args.model} ({args.network} network) on {args.source}: {n} steps"
+          + (" paced at 1 kHz" if args.realtime else ""), flush=True)
+    try:
+        elapsed = graph.run(num_steps=n)
+        res = graph.results()
+    finally:
+        graph.stop()
+    hist = res["history"]
+    rate = n / elapsed if elapsed > 0 else float("inf")
+    print(f"{n} steps in {elapsed:.2f} s: {rate:.0f} steps/s (real-time factor {rate / 1000:.2f}, "
+          "including start-up)")
+    if args.realtime:
+        print(f"overruns: {int(res['status'][6])} of {n} steps finished after their 1 ms slot")
+    labelled = hist[hist[:, 1] >= 0]
+    if len(labelled):
+        acc = float(np.mean(labelled[:, 2] == labelled[:, 1]))
+        early = labelled[labelled[:, 3] >= 0]
+        line = f"accuracy: {acc:.3f} over {len(labelled)} trials"
+        if len(early):
+            line += (f"; early decisions on {len(early)} trials, accuracy "
+                     f"{np.mean(early[:, 3] == early[:, 1]):.3f}, median at "
+                     f"{int(np.median(early[:, 4]))} ms")
+        print(line)
+    return 0

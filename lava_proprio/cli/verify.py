@@ -1,0 +1,57 @@
+"""``lava-proprio verify model.net RUN_DIR DATA.h5 [--trials K]``."""
+
+from __future__ import annotations
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "verify", help="check the Lava graph against the torch model on the test split",
+        description="Encode the run's test trials, run them through the torch model and through "
+                    "the Lava graph (FileSource -> SpindleEncoder -> network -> Decision), and "
+                    "print per-trial class agreement and output spike-count correlation. The last "
+                    "line is `agreement: X`.")
+    p.add_argument("model", help="model file from `lava-proprio export`")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="training run (split.json, torch model)")
+    p.add_argument("data", metavar="DATA.h5", help="dataset with the raw trials")
+    p.add_argument("--trials", type=int, default=None, help="first K test trials (default: all)")
+    p.add_argument("--network", choices=["fused", "netx"], default="fused",
+                   help="Lava network implementation to check (default fused)")
+    p.add_argument("--repeat", type=int, default=None,
+                   help="torch model repeat (default: the exported one)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    import numpy as np
+
+    from lava_proprio.deploy.export import read_model_info
+    from lava_proprio.deploy.verify import verify
+
+    info = read_model_info(args.model)
+    rep = verify(args.model, args.run_dir, args.data, trials=args.trials, network=args.network,
+                 repeat=args.repeat, progress=True)
+    names = info.class_names
+
+    def nm(k):
+        return names[k] if 0 <= k < len(names) else str(k)
+
+    for j, i in enumerate(rep.trials):
+        same = rep.torch_class[j] == rep.lava_class[j]
+        r = rep.correlation[j]
+        print(f"trial {i:5d}  label {nm(int(rep.labels[j])):<12s} torch {nm(int(rep.torch_class[j])):<12s} "
+              f"lava {nm(int(rep.lava_class[j])):<12s} {'agree' if same else 'DIFFER'}  "
+              f"count r={r:.4f}  spikes {int(rep.torch_counts[j].sum())}/{int(rep.lava_counts[j].sum())}")
+    for note in rep.notes:
+        print(f"note: {note}")
+    if rep.encoder_match is not None:
+        print(f"batch encoder reproduces the dataset's spikes on {int(rep.encoder_match.sum())}/"
+              f"{len(rep.encoder_match)} trials")
+    if not np.array_equal(rep.steps_torch, rep.steps_lava):
+        print("note: trial lengths differ between torch and Lava on "
+              f"{int(np.sum(rep.steps_torch != rep.steps_lava))} trials")
+    print(f"torch accuracy {np.mean(rep.torch_class == rep.labels):.3f}, "
+          f"lava accuracy {np.mean(rep.lava_class == rep.labels):.3f}")
+    print(f"identical output counts on {rep.exact_counts:.3f} of trials; "
+          f"count correlation {rep.count_correlation:.4f}")
+    print(f"agreement: {rep.agreement:.4f}")
+    return 0

@@ -1,0 +1,264 @@
+"""The deployment graph: source -> SpindleEncoder -> network -> Decision.
+
+::
+
+    FileSource / SensorSource --s_out--> SpindleEncoder --s_out--> network --out--> Decision
+          |  (file only)  trial_out ----> trial_in (encoder, network, Decision)
+
+``network`` is the :class:`~lava_proprio.deploy.procs.FusedNetwork` (default:
+all layers in one process, fast enough for 1 kHz on a CPU) or netx's own
+per-layer processes (``network='netx'``: the path to Loihi 2).
+"""
+
+from __future__ import annotations
+
+import inspect
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from lava_proprio.deploy.export import ModelInfo, load_layers, read_model_info
+
+NETWORKS = ("fused", "netx")
+_TRIALS_RE = re.compile(r"^\s*\d+(\s*-\s*\d+)?(\s*,\s*\d+(\s*-\s*\d+)?)*\s*$")
+
+
+@dataclass
+class SourceSpec:
+    kind: str                       # 'file' or 'serial'
+    target: str                     # dataset path or pyserial URL
+    trials: list[int] | None = None
+
+
+def parse_trials(text: str) -> list[int]:
+    """'0-4,7,9' -> [0, 1, 2, 3, 4, 7, 9] (ranges inclusive)."""
+    if not _TRIALS_RE.match(text):
+        raise ValueError(f"bad trial list {text!r} (expected e.g. 0-4,7,9)")
+    out = []
+    for part in text.split(","):
+        if "-" in part:
+            a, b = (int(v) for v in part.split("-"))
+            if b < a:
+                raise ValueError(f"bad trial range {part.strip()!r} (end before start)")
+            out.extend(range(a, b + 1))
+        else:
+            out.append(int(part))
+    return out
+
+
+def parse_source(spec: str) -> SourceSpec:
+    """``file:DATA.h5[:TRIALS]`` or ``serial:URL`` (any pyserial URL)."""
+    if spec.startswith("file:"):
+        rest = spec[len("file:"):]
+        trials = None
+        head, sep, tail = rest.rpartition(":")
+        if sep and head and _TRIALS_RE.match(tail):
+            rest, trials = head, parse_trials(tail)
+        if not rest:
+            raise ValueError(f"source {spec!r}: no dataset path after 'file:'")
+        return SourceSpec("file", rest, trials)
+    if spec.startswith("serial:"):
+        url = spec[len("serial:"):]
+        if not url:
+            raise ValueError(f"source {spec!r}: no URL after 'serial:'")
+        return SourceSpec("serial", url)
+    raise ValueError(f"source {spec!r}: expected file:DATA.h5[:TRIALS] or serial:URL")
+
+
+def _accepted(cls, kwargs: dict) -> dict:
+    """The subset of ``kwargs`` that ``cls.__init__`` accepts."""
+    sig = inspect.signature(cls.__init__)
+    if any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values()):
+        return dict(kwargs)
+    return {k: v for k, v in kwargs.items() if k in sig.parameters and v is not None}
+
+
+def encoder_settings(info: ModelInfo) -> dict:
+    """Encoder keyword arguments recorded at export (seed, gammas, params)."""
+    enc = dict(info.encoder or {})
+    out = {}
+    for key in ("seed", "gamma_dynamic", "gamma_static"):
+        if key in enc:
+            out[key] = enc[key]
+    if enc.get("params"):
+        from lava_proprio.encoding import SpindleParams
+
+        p = enc["params"]
+        out["params"] = SpindleParams(**p) if isinstance(p, dict) else p
+    return out
+
+
+@dataclass
+class DeployGraph:
+    """The wired processes of one deployment, and how long a file run lasts."""
+
+    info: ModelInfo
+    source: object
+    encoder: object
+    network: object
+    decision: object
+    spec: SourceSpec
+    n_steps: int | None = None
+    trials: list[int] | None = None
+    labels: np.ndarray | None = None
+    network_kind: str = "fused"
+    _started: bool = field(default=False, repr=False)
+
+    def run(self, num_steps: int | None = None, chunk: int | None = None):
+        """Run (``num_steps`` or, for files, the whole schedule) under fixed_pt.
+
+        Returns the wall-clock seconds spent stepping (compilation excluded
+        when ``chunk`` splits the run, since the first chunk includes it).
+        """
+        from lava.magma.core.run_conditions import RunSteps
+        from lava.magma.core.run_configs import Loihi2SimCfg
+
+        n = num_steps if num_steps is not None else self.n_steps
+        if n is None:
+            raise ValueError("a serial source needs num_steps (it has no end)")
+        cfg = Loihi2SimCfg(select_tag="fixed_pt")
+        t0 = time.perf_counter()
+        done = 0
+        while done < n:
+            k = n - done if chunk is None else min(chunk, n - done)
+            self.decision.run(condition=RunSteps(num_steps=int(k)), run_cfg=cfg)
+            self._started = True
+            done += k
+        return time.perf_counter() - t0
+
+    def results(self) -> dict:
+        """Finished trials: 'history' rows (see Decision), 'counts', 'status'."""
+        n = int(np.asarray(self.decision.n_done.get()).reshape(-1)[0])
+        hist = np.asarray(self.decision.history.get()).astype(np.int64)
+        counts = np.asarray(self.decision.history_counts.get()).astype(np.int64)
+        status = np.asarray(self.decision.status.get()).astype(np.int64)
+        m = min(n, hist.shape[0])
+        return {"history": hist[:m], "counts": counts[:m], "status": status, "n_done": n}
+
+    def stop(self) -> None:
+        if self._started:
+            self.decision.stop()
+            self._started = False
+
+
+def file_schedule_steps(path, trials, pause_ms: int) -> tuple[int, np.ndarray]:
+    """Steps a FileSource needs to play ``trials`` (with pauses) and their labels."""
+    from lava_proprio.data import read_dataset
+
+    data = read_dataset(path)
+    idx = np.arange(data.n_trials) if trials is None else np.asarray(trials, np.int64)
+    bad = idx[(idx < 0) | (idx >= data.n_trials)]
+    if bad.size:
+        raise ValueError(f"{path}: trial {int(bad[0])} out of range (file has {data.n_trials})")
+    steps = np.floor(np.asarray(data.lengths)[idx] * 1000.0 / data.sample_rate_hz).astype(int)
+    # a pause before every trial and after the last, and 2 steps of slack for the
+    # one-step hand-offs between processes
+    return int(steps.sum() + pause_ms * (len(idx) + 1) + 2), np.asarray(data.labels), data
+
+
+def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8,
+                pause_ms: int = 100, realtime: bool = False, reporter=None,
+                window_ms: int | None = None, limits: str = "slayer",
+                n_channels: int | None = None, serial_kwargs: dict | None = None) -> DeployGraph:
+    """Wire source -> SpindleEncoder -> network -> Decision for a model file.
+
+    Parameters
+    ----------
+    model_path : path
+        netx file written by :func:`~lava_proprio.deploy.export.export_netx`.
+    source_spec : str or SourceSpec
+        ``file:DATA.h5[:TRIALS]`` (trial list like ``0-9,12``) or ``serial:URL``.
+    network : {'fused', 'netx'}
+        One fused process, or netx's per-layer processes (RF-IZ decays fixed).
+    margin : int
+        Early-decision margin in spikes.
+    pause_ms : int
+        FileSource's pause between trials.
+    realtime : bool
+        Pace the graph at 1 kHz wall clock (Decision counts overruns).
+    reporter : object, optional
+        Live reporter for the Decision (see ``Decision``).
+    window_ms : int, optional
+        Decision window for serial sources (default: the trial length
+        recorded at export, else 1000 ms).
+    limits : {'slayer', 'loihi'}
+        State limits of the fused network.
+    """
+    from lava_proprio.deploy.procs import Decision, FusedNetwork
+    from lava_proprio.encoding import SpindleEncoder
+
+    if network not in NETWORKS:
+        raise ValueError(f"network must be one of {NETWORKS}, got {network!r}")
+    model_path = Path(model_path)
+    info = read_model_info(model_path)
+    layers = load_layers(model_path)
+    spec = parse_source(source_spec) if isinstance(source_spec, str) else source_spec
+    n_sensors = info.n_sensors
+
+    n_steps, labels, trials = None, None, None
+    if spec.kind == "file":
+        from lava_proprio.sensors import FileSource
+
+        n_steps, labels, data = file_schedule_steps(spec.target, spec.trials, pause_ms)
+        if data.n_channels != n_sensors:
+            raise ValueError(
+                f"{spec.target}: {data.n_channels} sensor channels, but the model expects "
+                f"{n_sensors} ({', '.join(info.channel_names)})"
+            )
+        if info.sample_rate_hz and abs(float(data.sample_rate_hz) - float(info.sample_rate_hz)) > 1e-6:
+            # the encoder runs on the 1 ms grid either way; a different rate only
+            # changes how readings are held, but tell the user in the graph's info
+            info.provenance["sample_rate_mismatch"] = [float(data.sample_rate_hz),
+                                                      float(info.sample_rate_hz)]
+        trials = list(range(data.n_trials)) if spec.trials is None else list(spec.trials)
+        source = FileSource(spec.target, **_accepted(FileSource, {"trials": spec.trials,
+                                                                  "pause_ms": pause_ms}))
+        trial_port = source.trial_out
+        schedule = getattr(source, "schedule", None)
+        if schedule is not None:  # one idle step after the last trial closes it
+            n_steps = int(schedule.total_steps) + 2
+    else:
+        from lava_proprio.sensors import SensorSource
+
+        source = SensorSource(spec.target, **_accepted(
+            SensorSource, {"n_channels": n_channels or n_sensors, **(serial_kwargs or {})}))
+        trial_port = None
+
+    calibration = info.calibration
+    if spec.kind == "file" and calibration is None:
+        calibration = data.calibration
+    enc_kwargs = {"n_channels": n_sensors, "calibration": calibration,
+                  **encoder_settings(info)}
+    encoder = SpindleEncoder(**_accepted(SpindleEncoder, enc_kwargs))
+    source.s_out.connect(encoder.a_in)
+    if trial_port is not None:
+        trial_port.connect(encoder.trial_in)
+
+    if network == "fused":
+        net = FusedNetwork(layers, limits=limits, trial_input=trial_port is not None)
+        if trial_port is not None:
+            trial_port.connect(net.trial_in)
+        net_in, net_out = net.inp, net.out
+    else:
+        from lava_proprio.deploy.netx import load_network
+
+        net = load_network(model_path)
+        net_in, net_out = net.inp, net.out
+    encoder.s_out.connect(net_in)
+
+    window = None
+    if trial_port is None:
+        window = int(window_ms or info.trial_ms or 1000)
+    decision = Decision(info.n_classes, margin=margin, trial_input=trial_port is not None,
+                        window=window, labels=labels,
+                        max_trials=max(16, len(trials) + 1) if trials else 1024,
+                        reporter=reporter, realtime_hz=1000.0 if realtime else None)
+    net_out.connect(decision.s_in)
+    if trial_port is not None:
+        trial_port.connect(decision.trial_in)
+    return DeployGraph(info=info, source=source, encoder=encoder, network=net,
+                       decision=decision, spec=spec, n_steps=n_steps, trials=trials,
+                       labels=labels, network_kind=network)

@@ -1,0 +1,181 @@
+"""Equivalence of the deployed graph with the trained torch model.
+
+The same test trials (``RUN_DIR/split.json``) go (a) through the batch
+spindle encoder and the torch model, and (b) through the Lava graph
+FileSource -> SpindleEncoder -> network -> Decision. Both sides count output
+spikes over the whole trial and take the class with the most spikes.
+
+No alignment is needed: SLAYER's blocks are trained with ``delay_shift=True``,
+i.e. with the one-step delay per layer that Lava's Dense processes (and
+Loihi) add, and the Decision counts exactly the steps during which the source
+plays the trial, so step t of the torch output is step t of the trial in Lava.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class VerifyReport:
+    trials: list[int]
+    labels: np.ndarray
+    torch_class: np.ndarray
+    lava_class: np.ndarray
+    torch_counts: np.ndarray
+    lava_counts: np.ndarray
+    correlation: np.ndarray          # per trial (nan where both are constant)
+    steps_torch: np.ndarray
+    steps_lava: np.ndarray
+    encoder_match: np.ndarray | None = None  # batch encode == dataset spikes, per trial
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def agreement(self) -> float:
+        return float(np.mean(self.torch_class == self.lava_class)) if len(self.trials) else 0.0
+
+    @property
+    def count_correlation(self) -> float:
+        a, b = self.torch_counts.ravel(), self.lava_counts.ravel()
+        if a.std() == 0 or b.std() == 0:
+            return float(np.array_equal(a, b))
+        return float(np.corrcoef(a, b)[0, 1])
+
+    @property
+    def exact_counts(self) -> float:
+        return float(np.mean(np.all(self.torch_counts == self.lava_counts, axis=1)))
+
+
+def _corr(a, b) -> float:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if a.std() == 0 or b.std() == 0:
+        return 1.0 if np.array_equal(a, b) else float("nan")
+    return float(np.corrcoef(a, b)[0, 1])
+
+
+def split_test_indices(run_dir) -> list[int]:
+    path = Path(run_dir) / "split.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"no split file at {path}")
+    split = json.loads(path.read_text())
+    if "test" not in split:
+        raise ValueError(f"{path}: no 'test' index list")
+    return [int(i) for i in split["test"]]
+
+
+def encode_trials(data, trials, info) -> list[np.ndarray]:
+    """Batch-encode each trial alone, seeded by its own index (as the Lava encoder is)."""
+    from lava_proprio.deploy.graph import encoder_settings
+    from lava_proprio.encoding import encode
+
+    kw = encoder_settings(info)
+    cal = info.calibration if info.calibration is not None else data.calibration
+    params = inspect.signature(encode).parameters
+    out = []
+    for i in trials:
+        n = int(data.lengths[i])
+        raw = np.asarray(data.raw[i:i + 1, :, :n])
+        args = dict(calibration=cal, **{k: v for k, v in kw.items() if k in params})
+        if "trial_offset" in params:
+            args["trial_offset"] = int(i)
+        out.append(np.asarray(encode(raw, data.sample_rate_hz, **args))[0].astype(bool))
+    return out
+
+
+def torch_outputs(model, spikes_list, progress=False) -> list[np.ndarray]:
+    import torch
+
+    outs = []
+    it = spikes_list
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(spikes_list, desc="torch", unit="trial")
+    model.eval()
+    with torch.no_grad():
+        for s in it:
+            x = torch.as_tensor(s[None].astype(np.float32))
+            outs.append(model(x)[0].cpu().numpy() > 0)
+    return outs
+
+
+def verify(model_path, run_dir, data_path, trials: int | None = None, network: str = "fused",
+           repeat: int | None = None, progress: bool = False, pause_ms: int = 50) -> VerifyReport:
+    """Compare torch and Lava on the first ``trials`` test trials of a run.
+
+    Parameters
+    ----------
+    model_path : path
+        Exported netx file.
+    run_dir : path
+        Training run (split.json, the torch model).
+    data_path : path
+        Dataset file with the raw trials.
+    trials : int, optional
+        How many test trials (default: all).
+    network : {'fused', 'netx'}
+        Which Lava network implementation to check.
+    repeat : int, optional
+        Repeat of the torch model (default: the one recorded at export).
+    """
+    from lava_proprio.data import read_dataset
+    from lava_proprio.deploy.export import find_run_model, read_model_info
+    from lava_proprio.deploy.graph import SourceSpec, build_graph
+    from lava_proprio.models import load_model
+
+    info = read_model_info(model_path)
+    idx = split_test_indices(run_dir)
+    if trials is not None:
+        if int(trials) < 1:
+            raise ValueError(f"--trials must be at least 1, got {trials}")
+        idx = idx[: int(trials)]
+    if not idx:
+        raise ValueError(f"{run_dir}/split.json: empty test split")
+    data = read_dataset(data_path)
+    if data.n_channels * 2 != info.n_inputs:
+        raise ValueError(f"{data_path}: {data.n_channels} channels, the model expects "
+                         f"{info.n_inputs // 2}")
+    rep = int(info.provenance.get("repeat", 0)) if repeat is None else int(repeat)
+    key = {"HybridSNN": "hybrid", "CubaSNN": "cuba"}.get(info.model_class)
+    pt, _ = find_run_model(run_dir, rep, key)
+    model = load_model(pt)
+
+    spikes = encode_trials(data, idx, info)
+    enc_match = None
+    if data.spikes is not None:
+        enc_match = np.array([
+            s.shape[1] <= data.spikes.shape[2]
+            and np.array_equal(s, np.asarray(data.spikes[i, :, : s.shape[1]], bool))
+            for s, i in zip(spikes, idx)
+        ])
+    outs = torch_outputs(model, spikes, progress=progress)
+    t_counts = np.stack([o.sum(axis=1) for o in outs]).astype(np.int64)
+    t_class = t_counts.argmax(axis=1)
+
+    graph = build_graph(model_path, SourceSpec("file", str(data_path), list(idx)),
+                        network=network, pause_ms=pause_ms)
+    try:
+        graph.run()
+        res = graph.results()
+    finally:
+        graph.stop()
+    hist, l_counts = res["history"], res["counts"]
+    notes = []
+    if len(hist) != len(idx) or not np.array_equal(hist[:, 0], idx):
+        notes.append(f"the graph finished {len(hist)} trials, expected {len(idx)}")
+        n = min(len(hist), len(idx))
+        idx, hist, l_counts = idx[:n], hist[:n], l_counts[:n]
+        t_counts, t_class, spikes = t_counts[:n], t_class[:n], spikes[:n]
+    l_class = l_counts.argmax(axis=1)  # the torch rule (first on ties, 0 without spikes)
+    corr = np.array([_corr(a, b) for a, b in zip(t_counts, l_counts)])
+    return VerifyReport(
+        trials=list(idx), labels=np.asarray(data.labels)[idx], torch_class=t_class,
+        lava_class=l_class, torch_counts=t_counts, lava_counts=l_counts, correlation=corr,
+        steps_torch=np.array([s.shape[1] for s in spikes]), steps_lava=hist[:, 5],
+        encoder_match=enc_match, notes=notes,
+    )
