@@ -73,3 +73,34 @@ def shape_raw(n_per_class: int, n_classes: int = 3, n_channels: int = 4, samples
         raw[i] = 0.5 + 0.3 * amp * np.sin(2 * np.pi * (c + 1) * t)[None, :] \
             + noise * rng.standard_normal((n_channels, samples))
     return raw, labels
+
+
+def write_synthetic_dataset(path, n_per_class: int = 15, n_classes: int = 3, n_sensors: int = 4,
+                            steps: int = 300, sample_rate_hz: float = 350.0, with_spikes: bool = True,
+                            seed: int = 0) -> str:
+    """A small dataset file: ``shape_raw`` readings with ``timing_spikes`` spikes.
+
+    The raw readings and the spikes are made independently (the spikes are
+    not an encoding of the readings): each task tests what its models claim.
+    Written with :func:`lava_proprio.data.write_data`.
+    """
+    from lava_proprio.data import ProprioData, write_data
+
+    samples = int(round(steps * sample_rate_hz / 1000.0))
+    raw, labels = shape_raw(n_per_class, n_classes, n_sensors, samples, sample_rate_hz, seed=seed)
+    spikes = None
+    if with_spikes:
+        spikes, labels_s = timing_spikes(n_per_class, n_classes, 2 * n_sensors, steps, seed=seed)
+        assert (labels_s == labels).all()
+    data = ProprioData(
+        raw=raw, labels=labels, sample_rate_hz=float(sample_rate_hz),
+        label_names=[f"object{c}" for c in range(n_classes)],
+        channel_names=[f"sensor{s}" for s in range(n_sensors)],
+        calibration=np.stack([raw.min(axis=(0, 2)), raw.max(axis=(0, 2))], axis=1).astype(np.float64),
+        lengths=np.full(len(labels), samples, dtype=np.int64),
+        spikes=spikes, spike_lengths=None if spikes is None else np.full(len(labels), steps, dtype=np.int64),
+        encoder=None if spikes is None else {"synthetic": "timing_spikes", "seed": int(seed)},
+        attrs={"kind": "imported", "source": "lava_proprio.training.synthetic"},
+    )
+    write_data(path, data)
+    return str(path)

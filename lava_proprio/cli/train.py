@@ -1,0 +1,73 @@
+"""``lava-proprio train``: the paper's protocol on a dataset file."""
+
+from __future__ import annotations
+
+import argparse
+
+MODEL_CHOICES = ("hybrid", "cuba", "lstm", "knn-raw", "knn-spike", "all")
+
+
+def _sizes(text: str) -> list[int]:
+    try:
+        sizes = [int(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected two comma-separated sizes like 400,400, got {text!r}")
+    if len(sizes) != 2 or min(sizes) < 1:
+        raise argparse.ArgumentTypeError(f"expected two positive sizes like 400,400, got {text!r}")
+    return sizes
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "train",
+        help="train and compare the classifiers (the paper's Table III protocol)",
+        description=(
+            "Train the hybrid SNN, its CUBA ablation and the LSTM/kNN baselines on one stratified "
+            "80/20 split of DATA, repeated with different seeds; writes checkpoints, results.json, "
+            "results.md and figures to RUN_DIR. An interrupted run resumes when started again "
+            "with the same arguments."
+        ),
+    )
+    p.add_argument("data", metavar="DATA.h5", help="dataset file (the SNNs and knn-spike need its encoded spikes)")
+    p.add_argument("--model", default="all",
+                   help="hybrid, cuba, lstm, knn-raw, knn-spike, all, or a comma list (default: all)")
+    p.add_argument("--epochs", type=int, default=1000, help="training epochs (default: 1000, the paper's)")
+    p.add_argument("--repeats", type=int, default=5, help="trainings per model with seeds S..S+R-1 (default: 5)")
+    p.add_argument("--out", required=True, metavar="RUN_DIR", help="run directory")
+    p.add_argument("--seed", type=int, default=0, help="seed of the split; repeat k uses seed+k (default: 0)")
+    p.add_argument("--limit-per-class", type=int, default=None, metavar="K",
+                   help="use only the first K trials of each class")
+    p.add_argument("--batch-size", type=int, default=32, help="batch size (default: 32)")
+    p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default: 0.001)")
+    p.add_argument("--lstm-lr", type=float, default=None, help="learning rate of the LSTM (default: --lr)")
+    p.add_argument("--hidden", type=_sizes, default=[400, 400], help="SNN hidden sizes (default: 400,400)")
+    p.add_argument("--lstm-hidden", type=_sizes, default=None, help="LSTM sizes (default: --hidden)")
+    p.add_argument("--window-ms", type=int, default=100, help="knn-spike count window (default: 100)")
+    p.add_argument("--stride-ms", type=int, default=None, help="knn-spike window stride (default: window)")
+    p.add_argument("--step-ms", type=int, default=100, help="accuracy-over-time spacing (default: 100)")
+    p.add_argument("--device", default=None, help="torch device (default: cuda if available, else cpu)")
+    p.add_argument("--no-resume", action="store_true",
+                   help="retrain every repeat instead of continuing from RUN_DIR's checkpoints")
+    p.add_argument("--no-accel", action="store_true", help="do not enable lava_proprio.accel's CPU kernels")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from lava_proprio.training import run_protocol
+    from lava_proprio.training.protocol import resolve_models
+
+    keys = resolve_models(args.model)  # fails early, before the data are read
+    results = run_protocol(
+        args.data, args.out, models=keys, epochs=args.epochs, repeats=args.repeats, seed=args.seed,
+        limit_per_class=args.limit_per_class, batch_size=args.batch_size, lr=args.lr,
+        lstm_lr=args.lstm_lr, hidden=args.hidden, lstm_hidden=args.lstm_hidden,
+        window_ms=args.window_ms, stride_ms=args.stride_ms, step_ms=args.step_ms, device=args.device,
+        resume=not args.no_resume, progress=not args.quiet, accel=not args.no_accel,
+    )
+    for key in keys:
+        r = results[key]
+        print(f"{key:10s} accuracy {100 * r['accuracy_mean']:.1f}% (std {r['accuracy_std']:.3f}, "
+              f"{len(r['accuracies'])} repeats)")
+    print(f"results written to {args.out}/results.md")
+    return 0

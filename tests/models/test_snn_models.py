@@ -1,0 +1,121 @@
+"""HybridSNN / CubaSNN: lava-dl blocks, learning a timing-only task, persistence."""
+
+import h5py
+import numpy as np
+import pytest
+import torch
+
+import lava.lib.dl.slayer as slayer
+from lava_proprio.models import CubaSNN, HybridSNN, KNNSpike, load_model
+from lava_proprio.training.synthetic import timing_spikes
+
+SILENT_MS = 100  # the first 100 ms carry no spikes: accuracy there must be chance
+
+
+@pytest.fixture(scope="module")
+def timing_task():
+    x, y = timing_spikes(20, 3, 8, 300, silent_ms=SILENT_MS, seed=0)
+    xt, yt = timing_spikes(10, 3, 8, 300, silent_ms=SILENT_MS, seed=1)
+    return x, y, xt, yt
+
+
+@pytest.fixture(scope="module", params=[HybridSNN, CubaSNN])
+def trained(request, timing_task):
+    x, y, xt, yt = timing_task
+    torch.manual_seed(0)
+    model = request.param(8, 3, hidden=(32, 32))
+    model.fit(x, y, epochs=8, lr=0.01, batch_size=8, eval_data=(xt, yt), progress=False, seed=0)
+    return model
+
+
+def test_blocks_match_the_paper_layers():
+    hyb, cub = HybridSNN(8, 5, hidden=(12, 7)), CubaSNN(8, 5, hidden=(12, 7))
+    assert [type(b) for b in hyb.blocks] == [slayer.block.rf_iz.Dense, slayer.block.cuba.Dense,
+                                             slayer.block.cuba.Dense]
+    assert all(type(b) is slayer.block.cuba.Dense for b in cub.blocks)
+    rf = hyb.blocks[0].neuron
+    assert rf.threshold == pytest.approx(1.0)
+    assert float(np.ravel(rf.period)[0]) == pytest.approx(10.0, rel=0.01)
+    assert float(np.ravel(rf.decay)[0]) == pytest.approx(0.02, abs=1e-3)
+    for block in list(hyb.blocks[1:]) + list(cub.blocks):
+        n = block.neuron
+        assert n.threshold == pytest.approx(1.25)
+        # lava-dl keeps decays on Loihi's 12-bit fixed-point scale
+        assert float(n.current_decay) / n.p_scale == pytest.approx(0.25, abs=1e-3)
+        assert float(n.voltage_decay) / n.p_scale == pytest.approx(0.03, abs=1e-3)
+        assert block.delay is None  # no axonal delays: nothing netx would not get
+    out = hyb(torch.zeros(2, 8, 50))
+    assert out.shape == (2, 5, 50)
+
+
+def test_training_sees_the_exported_8bit_weights(tmp_path):
+    model = CubaSNN(8, 3, hidden=(16, 16))
+    syn = model.blocks[1].synapse
+    w = syn.weight
+    used = syn.pre_hook_fx(w)  # what forward multiplies with
+    assert not torch.equal(used, w)
+    model(torch.zeros(1, 8, 5))  # lava-dl blocks learn their neuron shape on the first forward
+    with torch.no_grad(), h5py.File(tmp_path / "net.h5", "w") as f:
+        for i, b in enumerate(model.blocks):
+            b.export_hdf5(f.create_group(f"layer/{i}"))
+        exported = f["layer/1/weight"][()]
+    # export_hdf5 writes the quantised weights as integers on the 8-bit grid ...
+    assert np.array_equal(exported, np.round(exported))
+    assert exported.min() >= -256 and exported.max() <= 255
+    # ... and those are exactly (up to the weight scale) what training used.
+    scale = used.abs().max().item() / np.abs(exported).max()
+    np.testing.assert_allclose(used.detach().numpy().reshape(exported.shape), exported * scale, rtol=1e-5, atol=1e-7)
+
+
+def test_snn_learns_a_timing_only_task_and_knn_on_counts_does_not(trained, timing_task):
+    x, y, xt, yt = timing_task
+    # equal spike counts on every channel: a rate code cannot tell the classes apart
+    counts = x.sum(axis=-1)
+    assert all(np.ptp(counts[y == c].mean(axis=0)) < 1.5 for c in range(3))
+    knn = KNNSpike(8, 3, window_ms=x.shape[-1]).fit(x, y)  # whole-trial counts
+    assert knn.score(xt, yt) < 0.5
+    acc = trained.score(xt, yt)
+    assert acc >= 0.6, f"{type(trained).__name__} test accuracy {acc:.2f} (chance 0.33)"
+
+
+def test_accuracy_over_time_is_chance_until_information_arrives(trained, timing_task):
+    _, _, xt, yt = timing_task
+    t_ms, acc = trained.accuracy_over_time(xt, yt, step_ms=50)
+    assert list(t_ms) == [50, 100, 150, 200, 250, 300]
+    # no input spikes yet -> no output spikes -> every trial gets the same answer
+    assert acc[0] == pytest.approx(1 / 3) and acc[1] == pytest.approx(1 / 3)
+    assert acc[-1] == pytest.approx(trained.score(xt, yt))
+    assert acc[-1] >= 0.6
+    # the decision at the end is slayer.classifier.Rate's on the whole output
+    with torch.no_grad():
+        trained.eval()
+        out = trained(torch.as_tensor(xt, dtype=torch.float32))
+    np.testing.assert_array_equal(slayer.classifier.Rate.predict(out).numpy(), trained.predict(xt))
+
+
+def test_save_load_round_trip_gives_identical_outputs(trained, timing_task, tmp_path):
+    _, _, xt, _ = timing_task
+    path = trained.save(tmp_path / "model.pt", metadata={"label_names": ["a", "b", "c"]})
+    payload = torch.load(path, weights_only=True)  # loadable without unpickling code
+    assert payload["class"] == type(trained).__name__
+    again = load_model(path)
+    assert type(again) is type(trained) and again.metadata["label_names"] == ["a", "b", "c"]
+    np.testing.assert_array_equal(again.predict(xt), trained.predict(xt))
+    with torch.no_grad():
+        a = trained.eval()(torch.as_tensor(xt[:4], dtype=torch.float32))
+        b = again.eval()(torch.as_tensor(xt[:4], dtype=torch.float32))
+    assert torch.equal(a, b)
+
+
+def test_bad_shapes_and_sizes_are_rejected():
+    with pytest.raises(ValueError, match="hidden"):
+        HybridSNN(8, 3, hidden=(16,))
+    with pytest.raises(ValueError, match="n_classes"):
+        CubaSNN(8, 1)
+    model = HybridSNN(8, 3, hidden=(8, 8))
+    with pytest.raises(ValueError, match=r"\(trials, 8, steps\)"):
+        model.predict(np.zeros((2, 6, 100), bool))
+    with pytest.raises(ValueError, match="epochs"):
+        model.fit(np.zeros((3, 8, 50), bool), [0, 1, 2], epochs=0)
+    with pytest.raises(ValueError, match="labels"):
+        model.fit(np.zeros((3, 8, 50), bool), [0, 1, 3], epochs=1)
