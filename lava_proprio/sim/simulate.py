@@ -1,0 +1,124 @@
+"""Simulated datasets: many exploration trials of many objects, written as one HDF5 file."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict
+from multiprocessing import get_context
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from lava_proprio.sim.hand import SENSOR_FINGERS, HandParams
+from lava_proprio.sim.objects import default_table_path, load_object_table, select_objects
+from lava_proprio.sim.protocol import Protocol
+from lava_proprio.sim.scene import build_scene
+from lava_proprio.sim.sensor import StretchSensorModel
+from lava_proprio.sim.trial import TrialRunner, Variation, trial_rng
+
+CHANNEL_NAMES = [f"stretch_{f}" for f in SENSOR_FINGERS]
+
+# Per-process cache of compiled scenes (one per object): compiling costs more than a trial.
+_RUNNERS: dict = {}
+_TABLE: dict = {}
+
+
+def _runner(name: str) -> TrialRunner:
+    if name not in _RUNNERS:
+        _RUNNERS[name] = TrialRunner(build_scene(_TABLE[name]))
+    return _RUNNERS[name]
+
+
+def _init_worker(table_path):
+    _TABLE.clear()
+    _TABLE.update(load_object_table(table_path))
+    _RUNNERS.clear()
+
+
+def _run_task(task):
+    name, trial, seed = task
+    res = _runner(name).run(trial_rng(seed, name, trial))
+    return name, trial, res.readings, res.warnings, res.finite
+
+
+def simulate_dataset(out, trials_per_object: int = 100, seed: int = 0, workers: int = 2, objects=None,
+                     progress: bool = True, object_table=None) -> str:
+    """Simulate the active exploration of every object and write the dataset.
+
+    Parameters
+    ----------
+    out : path of the HDF5 file (written atomically through ``lava_proprio.data.write_dataset``).
+    trials_per_object : trials of each object.
+    seed : master seed; trial k of object o uses a generator seeded by (seed, o, k), so the
+        result does not depend on ``workers``.
+    workers : processes (1: run in this process).
+    objects : names of objects from the table (default: all, in table order).
+    progress : show a tqdm progress bar.
+    object_table : path of an object table (default: the packaged ``objects.json``).
+
+    Returns
+    -------
+    str : the path written.
+    """
+    from lava_proprio.data import write_dataset
+
+    if int(trials_per_object) < 1:
+        raise ValueError(f"trials_per_object must be >= 1, got {trials_per_object}")
+    if int(workers) < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    table_path = str(object_table or default_table_path())
+    table = load_object_table(table_path)
+    chosen = select_objects(table, objects)
+    names = [o.name for o in chosen]
+    tasks = [(n, k, int(seed)) for n in names for k in range(int(trials_per_object))]
+    protocol = Protocol()
+    raw = np.empty((len(tasks), len(CHANNEL_NAMES), protocol.n_samples), np.float32)
+    index = {(n, k): i for i, (n, k, _) in enumerate(tasks)}
+    warnings = 0
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=len(tasks), desc="simulate", unit="trial")
+    try:
+        if int(workers) == 1:
+            _init_worker(table_path)
+            results = map(_run_task, tasks)
+            pool = None
+        else:
+            pool = get_context("fork").Pool(int(workers), initializer=_init_worker, initargs=(table_path,))
+            # object-major tasks, small chunks: each worker compiles few scenes
+            results = pool.imap_unordered(_run_task, tasks, chunksize=4)
+        for name, trial, readings, warn, finite in results:
+            if not finite:
+                raise RuntimeError(f"simulation of {name} trial {trial} (seed {seed}) became unstable")
+            raw[index[(name, trial)]] = readings
+            warnings += warn
+            if bar is not None:
+                bar.update(1)
+        if pool is not None:
+            pool.close()
+            pool.join()
+    finally:
+        if bar is not None:
+            bar.close()
+    labels = np.repeat(np.arange(len(names)), int(trials_per_object))
+    settings = {
+        "generator": "lava_proprio.sim",
+        "trials_per_object": int(trials_per_object), "seed": int(seed), "workers": int(workers),
+        "protocol": asdict(protocol), "hand": asdict(HandParams()),
+        "sensor": asdict(StretchSensorModel()), "variation": asdict(Variation()),
+        "objects": {o.name: {"ycb_id": o.ycb_id, "published": o.published, "mass": o.mass,
+                             "friction": o.friction, "contact": o.contact, "geoms": list(o.geoms)}
+                    for o in chosen},
+        "object_table": os.path.basename(table_path),
+        "mujoco_version": mujoco.__version__,
+        "mujoco_warnings": int(warnings),
+        "calibration": "per-channel min and max of all readings in this file",
+        "units": "mm of sensor stretch",
+    }
+    attrs = {"kind": "simulated", "settings": settings, "mujoco_version": mujoco.__version__,
+             "seed": int(seed), "trials_per_object": int(trials_per_object)}
+    return str(write_dataset(Path(out), raw, labels, protocol.sample_rate_hz, names,
+                             channel_names=CHANNEL_NAMES, attrs=attrs))

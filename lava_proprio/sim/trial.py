@@ -1,0 +1,182 @@
+"""One exploration trial: trial-to-trial variation, the physics loop and the readout."""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from lava_proprio.sim.hand import HandParams
+from lava_proprio.sim.protocol import Protocol, Timeline
+from lava_proprio.sim.scene import Scene
+from lava_proprio.sim.sensor import StretchSensorModel
+
+
+@dataclass(frozen=True)
+class Variation:
+    """Trial-to-trial spread of a real rig (standard deviations; placement is clipped)."""
+
+    placement_m: float = 0.004       # x, y of the object, clipped to +-1 cm
+    placement_max_m: float = 0.010
+    yaw_deg: float = 2.0             # about the vertical, clipped to +-5 deg
+    yaw_max_deg: float = 5.0
+    mass: float = 0.03               # relative
+    friction: float = 0.05           # relative
+    timing: float = 0.02             # relative, per phase
+    delay_s: float = 0.03            # uniform start delay of the grasp command
+
+
+@dataclass
+class TrialResult:
+    """Readings and the ground truth of one trial.
+
+    ``readings`` (4, samples) float32 is what the dataset stores. The physics-rate
+    arrays (``t``, ``stretch`` in metres, ``joints`` in rad, ``object_pos``,
+    ``wrist_pos``, ``motor_force``) are kept for tests and figures.
+    """
+
+    readings: np.ndarray
+    t: np.ndarray
+    stretch: np.ndarray
+    joints: np.ndarray
+    object_pos: np.ndarray
+    wrist_pos: np.ndarray
+    motor_force: np.ndarray
+    boundaries: dict
+    warnings: int
+    finite: bool
+    settings: dict = field(default_factory=dict)
+
+
+def trial_rng(seed: int, object_name: str, trial: int) -> np.random.Generator:
+    """The generator of one trial, a function of (seed, object name, trial) only.
+
+    Workers and the order trials run in therefore do not change results, and adding
+    an object to the table leaves the others' trials as they were.
+    """
+    key = zlib.crc32(object_name.encode("utf-8"))
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(key, int(trial))))
+
+
+def _quat_y(angle):
+    angle = np.asarray(angle, float)
+    z = np.zeros_like(angle)
+    return np.stack([np.cos(angle / 2), z, np.sin(angle / 2), z], -1)
+
+
+def wrist_pose(scene: Scene, timeline: Timeline, t):
+    """Mocap position (T, 3) and orientation (T, 4) of the wrist at times ``t``.
+
+    The hand turns palm up about the axis across the palm through the grasp centre,
+    fingertips going down first, so the curled fingers carry the object like a hook
+    while the palm is vertical.
+    """
+    t = np.asarray(t, float)
+    a = timeline.roll(t)
+    off = scene.wrist_offset
+    if timeline.p.turn_axis == "x":
+        rotated = np.stack([off[0] * np.ones_like(a),
+                            off[1] * np.cos(a) - off[2] * np.sin(a),
+                            off[1] * np.sin(a) + off[2] * np.cos(a)], -1)
+        z = np.zeros_like(a)
+        quat = np.stack([np.cos(a / 2), np.sin(a / 2), z, z], -1)
+    else:
+        rotated = np.stack([off[0] * np.cos(a) + off[2] * np.sin(a),
+                            off[1] * np.ones_like(a),
+                            -off[0] * np.sin(a) + off[2] * np.cos(a)], -1)
+        quat = _quat_y(a)
+    pos = scene.object_pos + rotated + timeline.height(t)[:, None] * np.array([0.0, 0.0, 1.0])
+    return pos, quat
+
+
+class TrialRunner:
+    """Runs trials of one compiled scene (keeps one MjData; not thread safe)."""
+
+    def __init__(self, scene: Scene, protocol: Protocol = Protocol(), hand: HandParams = HandParams(),
+                 sensor: StretchSensorModel = StretchSensorModel(), variation: Variation = Variation()):
+        self.scene, self.protocol, self.hand = scene, protocol, hand
+        self.sensor, self.variation = sensor, variation
+        m = scene.model
+        self.data = mujoco.MjData(m)
+        self.nominal_mass = m.body_mass.copy()
+        self.nominal_inertia = m.body_inertia.copy()
+        self.nominal_friction = m.geom_friction.copy()
+        # rest length of every stretch sensor: the open hand
+        mujoco.mj_resetData(m, self.data)
+        mujoco.mj_forward(m, self.data)
+        self.rest = self.data.sensordata[scene.sensors].copy()
+
+    def _vary(self, rng):
+        s, m, v = self.scene, self.scene.model, self.variation
+        m.body_mass[:] = self.nominal_mass
+        m.body_inertia[:] = self.nominal_inertia
+        m.geom_friction[:] = self.nominal_friction
+        dx, dy = np.clip(v.placement_m * rng.standard_normal(2), -v.placement_max_m, v.placement_max_m)
+        yaw = np.deg2rad(np.clip(v.yaw_deg * rng.standard_normal(), -v.yaw_max_deg, v.yaw_max_deg))
+        mass = float(np.clip(1.0 + v.mass * rng.standard_normal(), 0.85, 1.15))
+        fric = float(np.clip(1.0 + v.friction * rng.standard_normal(), 0.8, 1.2))
+        if s.object_body >= 0:
+            m.body_mass[s.object_body] *= mass
+            m.body_inertia[s.object_body] *= mass
+            m.geom_friction[s.object_geoms, 0] *= fric
+        return {"dx": float(dx), "dy": float(dy), "yaw": float(yaw), "mass_scale": mass, "friction_scale": fric}
+
+    def run(self, rng: np.random.Generator, full: bool = False, settle_s: float = 0.1) -> TrialResult:
+        """Simulate one trial; ``full`` also runs restore, put down and open."""
+        s, m, d, p = self.scene, self.scene.model, self.data, self.protocol
+        var = self._vary(rng)
+        proto = p.jittered(rng, self.variation.timing, self.variation.delay_s)
+        timeline = Timeline(proto)
+        mujoco.mj_resetData(m, d)
+        if s.object_qpos >= 0:
+            q = s.object_qpos
+            d.qpos[q:q + 3] = s.object_pos + [var["dx"], var["dy"], 0.0]
+            yaw = np.array([np.cos(var["yaw"] / 2), 0, 0, np.sin(var["yaw"] / 2)])
+            quat = np.empty(4)
+            mujoco.mju_mulQuat(quat, yaw, s.object_quat)
+            d.qpos[q + 3:q + 7] = quat
+        dt = m.opt.timestep
+        end = proto.total_s if full else proto.boundaries()["tail"][0] + p.record_s
+        end = max(end, p.record_s)
+        n_settle = int(round(settle_s / dt))
+        n = int(np.ceil(end / dt))
+        t = np.arange(-n_settle, n) * dt
+        ctrl = timeline.motor(t) * self.hand.full_closure
+        grip = np.clip(timeline.motor(t), 0.0, 1.0)
+        pos, quat = wrist_pose(s, timeline, t)
+        steps = len(t)
+        stretch = np.empty((steps, len(s.sensors)))
+        joints = np.empty((steps, len(s.finger_joints)))
+        obj = np.full((steps, 3), np.nan)
+        force = np.empty(steps)
+        sens, fj, qo = s.sensors, s.finger_joints, s.object_qpos
+        mocap = s.mocap
+        d.mocap_pos[mocap] = pos[0]
+        d.mocap_quat[mocap] = quat[0]
+        mujoco.mj_forward(m, d)
+        for k in range(steps):
+            d.ctrl[0] = ctrl[k]
+            d.ctrl[1:] = grip[k]
+            d.mocap_pos[mocap] = pos[k]
+            d.mocap_quat[mocap] = quat[k]
+            mujoco.mj_step(m, d)
+            stretch[k] = d.sensordata[sens]
+            joints[k] = d.qpos[fj]
+            force[k] = d.actuator_force[0]
+            if qo >= 0:
+                obj[k] = d.qpos[qo:qo + 3]
+        warnings = int(sum(w.number for w in d.warning))
+        finite = bool(np.isfinite(d.qpos).all() and np.isfinite(stretch).all())
+        # the state after step k belongs to time t[k] + dt; the readout samples at 350 Hz
+        t_state = t + dt
+        fs = p.sample_rate_hz
+        ts = np.arange(p.n_samples) / fs
+        true = np.stack([np.interp(ts, t_state, stretch[:, c]) for c in range(stretch.shape[1])])
+        readings = self.sensor.apply(true, self.rest, fs, rng)
+        keep = t_state >= 0
+        return TrialResult(readings=readings, t=t_state[keep], stretch=stretch[keep].T,
+                           joints=joints[keep].T, object_pos=obj[keep], wrist_pos=pos[keep],
+                           motor_force=force[keep], boundaries=proto.boundaries(),
+                           warnings=warnings, finite=finite, settings=var)
