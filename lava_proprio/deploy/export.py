@@ -167,6 +167,14 @@ def export_blocks(blocks, out, info: ModelInfo | None = None, **info_kwargs) -> 
         )
     info.layer_kinds = kinds
 
+    # SLAYER learns a neuron's shape on its first forward pass, and export_hdf5
+    # writes it: a freshly loaded model needs one (silent) step first
+    if any(b.neuron.shape is None for b in blocks):
+        with torch.no_grad():
+            x = torch.zeros(1, n_inputs, 1)
+            for b in blocks:
+                x = b(x)
+
     def write(h):
         layer = h.create_group("layer")
         with torch.no_grad():

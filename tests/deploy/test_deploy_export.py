@@ -1,0 +1,82 @@
+"""netx export: round trip, metadata, refusal of what Lava cannot reproduce."""
+
+import h5py
+import numpy as np
+import pytest
+import torch
+
+from conftest import make_blocks
+from lava_proprio.deploy import export_blocks, load_layers, read_model_info
+from lava_proprio.deploy.netx import rf_decay_roundtrip
+
+
+def test_round_trip_layers_and_metadata(hybrid_net):
+    blocks, path = hybrid_net
+    layers = load_layers(path)
+    assert [L.kind for L in layers] == ["rf_iz", "cuba", "cuba"]
+    assert [L.weight.shape for L in layers] == [(32, 8), (16, 32), (4, 16)]
+    rf = blocks[0]
+    np.testing.assert_array_equal(
+        layers[0].weight_imag,
+        rf.synapse.imag.pre_hook_fx(rf.synapse.imag.weight, descale=True)
+        .reshape(32, 8).detach().numpy().astype(int))
+    assert layers[0].sin_decay == rf.neuron.cx_sin_decay
+    assert layers[0].cos_decay == rf.neuron.cx_cos_decay
+    assert layers[1].i_decay == blocks[1].neuron.cx_current_decay
+    assert layers[1].vth_mant == 80  # threshold 1.25 * 64
+    info = read_model_info(path)
+    assert info.class_names == ["a", "b", "c", "d"]
+    assert info.channel_names == ["s0", "s1", "s2", "s3"]
+    assert info.n_inputs == 8 and info.n_classes == 4 and info.n_sensors == 4
+    assert info.layer_kinds == ["rf_iz", "cuba", "cuba"]
+
+
+def test_netx_loads_the_file_as_complex_dense_then_dense(hybrid_net):
+    from lava.lib.dl.netx import hdf5
+    from lava.lib.dl.netx.blocks.process import ComplexDense, Dense
+
+    _, path = hybrid_net
+    net = hdf5.Network(net_config=str(path))
+    assert [type(b) for b in net.layers] == [ComplexDense, Dense, Dense]
+    assert net.inp.shape == (8,) and net.out.shape == (4,)
+
+
+def test_netx_rf_decay_round_trip_truncates():
+    # the cause of the RF-IZ discrepancy: period/decay floats -> np.int32 truncation
+    assert rf_decay_roundtrip(2359, 3247) == (2359, 3246)
+    assert rf_decay_roundtrip(2167, 2982) == (2167, 2982)
+
+
+def test_unsupported_blocks_are_refused_and_old_file_kept(tmp_path):
+    import lava.lib.dl.slayer as slayer
+
+    out = tmp_path / "m.net"
+    out.write_bytes(b"previous model")
+    odd = make_blocks("cuba")
+    odd[1] = slayer.block.cuba.Dense({"threshold": 1.25, "current_decay": 0.25,
+                                     "voltage_decay": 0.03}, 32, 16, delay=True)
+    with pytest.raises(ValueError, match="block 1: axonal delays"):
+        export_blocks(odd, out)
+    sig = make_blocks("cuba")
+    sig[2] = slayer.block.sigma_delta.Dense({"threshold": 0.1, "activation": torch.relu}, 16, 4)
+    with pytest.raises(ValueError, match="only slayer cuba.Dense and rf_iz.Dense"):
+        export_blocks(sig, out)
+    with pytest.raises(ValueError, match="3 class names for a network with 4 outputs"):
+        export_blocks(make_blocks("cuba"), out, class_names=["a", "b", "c"])
+    assert out.read_bytes() == b"previous model"
+    assert list(tmp_path.iterdir()) == [out]  # no temp file left behind
+
+
+def test_reading_files_that_are_not_ours(tmp_path):
+    bare = tmp_path / "bare.net"
+    with h5py.File(bare, "w") as h:
+        h.create_group("layer")
+    with pytest.raises(ValueError, match="no lava_proprio metadata"):
+        read_model_info(bare)
+    other = tmp_path / "other.h5"
+    with h5py.File(other, "w") as h:
+        h["x"] = 1
+    with pytest.raises(ValueError, match="not a netx file"):
+        load_layers(other)
+    with pytest.raises(FileNotFoundError):
+        load_layers(tmp_path / "missing.net")

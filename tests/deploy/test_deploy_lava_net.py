@@ -1,0 +1,110 @@
+"""In Lava: fused network == netx processes (RF-IZ decays fixed) == SLAYER, and Decision.
+
+One Lava run drives four networks from the same input spikes: the fused
+network, netx's processes with our RF-IZ decay fix, netx unchanged, and the
+all-CUBA net through netx.
+"""
+
+import numpy as np
+import pytest
+
+from conftest import random_spikes, slayer_forward
+
+STEPS = 600
+
+
+@pytest.fixture(scope="module")
+def lava_outputs(hybrid_net, cuba_net):
+    from lava.magma.core.run_conditions import RunSteps
+    from lava.magma.core.run_configs import Loihi2SimCfg
+    from lava.proc.io.sink import RingBuffer as Sink
+    from lava.proc.io.source import RingBuffer as Source
+
+    from lava_proprio.deploy import load_layers
+    from lava_proprio.deploy.netx import load_network
+    from lava_proprio.deploy.procs import FusedNetwork
+
+    x = random_spikes(steps=STEPS, seed=11)
+    src = Source(data=x.astype(np.int8))
+    nets = {
+        "fused": FusedNetwork(load_layers(hybrid_net[1])),
+        "netx_fixed": load_network(hybrid_net[1]),
+        "netx_plain": load_network(hybrid_net[1], exact_rf_decays=False),
+        "netx_cuba": load_network(cuba_net[1]),
+    }
+    sinks = {}
+    for key, net in nets.items():
+        src.s_out.connect(net.inp)
+        sinks[key] = Sink(shape=net.out.shape, buffer=STEPS)
+        net.out.connect(sinks[key].a_in)
+    try:
+        src.run(condition=RunSteps(num_steps=STEPS), run_cfg=Loihi2SimCfg(select_tag="fixed_pt"))
+        out = {k: s.data.get().astype(bool) for k, s in sinks.items()}
+    finally:
+        src.stop()
+    return x, out
+
+
+def test_fused_network_is_bit_exact_with_slayer_and_netx(hybrid_net, lava_outputs):
+    x, out = lava_outputs
+    want = slayer_forward(hybrid_net[0], x)
+    assert want.sum() > 100
+    np.testing.assert_array_equal(out["fused"], want)
+    np.testing.assert_array_equal(out["netx_fixed"], want)
+
+
+def test_netx_cuba_matches_slayer_step_by_step(cuba_net, lava_outputs):
+    x, out = lava_outputs
+    want = slayer_forward(cuba_net[0], x)
+    assert want.sum() > 100
+    np.testing.assert_array_equal(out["netx_cuba"], want)
+
+
+def test_unpatched_netx_rf_iz_drifts(hybrid_net, lava_outputs):
+    from lava_proprio.deploy import load_layers
+    from lava_proprio.deploy.netx import rf_decay_roundtrip
+
+    L = load_layers(hybrid_net[1])[0]
+    assert rf_decay_roundtrip(L.sin_decay, L.cos_decay) != (L.sin_decay, L.cos_decay)
+    x, out = lava_outputs
+    want = slayer_forward(hybrid_net[0], x)
+    assert (out["netx_plain"] != want).sum() > 0
+
+
+def test_decision_process_counts_flags_and_resets():
+    from lava.magma.core.run_conditions import RunSteps
+    from lava.magma.core.run_configs import Loihi2SimCfg
+    from lava.proc.io.source import RingBuffer as Source
+
+    from lava_proprio.deploy.procs import Decision
+
+    # trial 4 for 10 steps, a 3-step pause, trial 7 for 8 steps, then idle
+    trial = np.array([4] * 10 + [-1] * 3 + [7] * 8 + [-1] * 2)
+    spikes = np.zeros((3, trial.size), np.int32)
+    spikes[1, [0, 2, 3, 4, 6]] = 1      # class 1 leads trial 4, by 3 after 5 steps
+    spikes[0, [1, 8]] = 1
+    spikes[2, 11] = 1                   # during the pause: ignored
+    spikes[2, [13, 14, 15, 16]] = 1     # class 2 in trial 7
+    spikes[0, [13, 20]] = 1
+    s_src, t_src = Source(data=spikes), Source(data=trial[None].astype(np.int32))
+    dec = Decision(3, margin=3, labels=np.array([0, 0, 0, 0, 1, 0, 0, 0]), trial_input=True)
+    s_src.s_out.connect(dec.s_in)
+    t_src.s_out.connect(dec.trial_in)
+    cfg = Loihi2SimCfg(select_tag="fixed_pt")
+    try:
+        dec.run(condition=RunSteps(num_steps=7), run_cfg=cfg)
+        mid = dec.status.get().astype(int)
+        dec.run(condition=RunSteps(num_steps=trial.size - 7), run_cfg=cfg)
+        n_done = int(dec.n_done.get()[0])
+        hist = dec.history.get().astype(int)[:n_done]
+        counts = dec.history_counts.get().astype(int)[:n_done]
+    finally:
+        dec.stop()
+    # status after 7 steps of trial 4: class 1, counts [1, 5, 0], flag up since step 5
+    assert mid[:6].tolist() == [4, 7, 1, 1, 1, 5]
+    assert mid[8:].tolist() == [1, 5, 0]
+    assert n_done == 2
+    # trial, label, decision, early_class, early_step, steps, spikes, margin
+    assert hist[0].tolist() == [4, 1, 1, 1, 5, 10, 7, 3]
+    assert hist[1].tolist() == [7, 0, 2, 2, 4, 8, 6, 2]
+    assert counts.tolist() == [[2, 5, 0], [2, 0, 4]]
