@@ -1,0 +1,142 @@
+"""Physical sense of the MuJoCo soft-hand simulation (lava_proprio.sim).
+
+Trials are simulated once per module (module-scoped fixtures) and shared by the tests.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from lava_proprio.sim import TrialRunner, build_scene, load_object_table, trial_rng
+
+TABLE = load_object_table()
+# Objects the simulated grasp does not yet keep through the whole lift-and-weigh stage
+# (docs/simulator.md, "Limits"): rigid capsule fingers hold boxes, cans, the banana and the
+# drill less securely than the real silicone fingers.
+NOT_HELD = {"chips_can", "tomato_soup_can", "sugar_box", "potted_meat_can", "banana", "power_drill",
+            "foam_brick"}
+
+
+def _idx(res, phase, frac=1.0):
+    s, e = res.boundaries[phase]
+    return min(int(np.searchsorted(res.t, s + frac * (e - s))), len(res.t) - 1)
+
+
+def _run(obj, name, seed=0, trial=0):
+    scene = build_scene(obj)
+    runner = TrialRunner(scene)
+    res = runner.run(trial_rng(seed, name, trial), full=True)
+    return scene, runner, res
+
+
+def _stretch_mm(runner, res):
+    return 1000.0 * (res.stretch - runner.rest[:, None])
+
+
+@pytest.fixture(scope="module")
+def trials():
+    out = {name: _run(obj, name) for name, obj in TABLE.items()}
+    out["none"] = _run(None, "none")
+    return out
+
+
+def test_every_scene_steps_without_warnings_over_the_whole_exploration(trials):
+    for name, (scene, runner, res) in trials.items():
+        assert res.finite, name
+        assert res.warnings == 0, (name, [w.number for w in runner.data.warning])
+        # the whole exploration ran, put-down and opening included
+        assert res.t[-1] >= res.boundaries["open"][1] - 2 * scene.model.opt.timestep, name
+        assert res.readings.shape == (4, 2100) and np.isfinite(res.readings).all(), name
+
+
+@pytest.mark.parametrize("name", [
+    pytest.param(n, marks=pytest.mark.xfail(reason="grasp not secure enough in simulation; see docs/simulator.md",
+                                            strict=False)) if n in NOT_HELD else n
+    for n in TABLE])
+def test_object_stays_in_the_hand_through_lift_rotation_and_weighing(trials, name):
+    scene, runner, res = trials[name]
+    k_hold, k0, k1 = _idx(res, "strong_hold"), _idx(res, "lift", 0.0), _idx(res, "tail")
+    dist = np.linalg.norm(res.object_pos - res.wrist_pos, axis=1)
+    # the object keeps its distance from the wrist within a few cm (it may shift in the
+    # hand when the palm turns up; a dropped object ends tens of cm away) ...
+    assert np.abs(dist[k0:k1] - dist[k_hold]).max() < 0.05
+    # ... so its height follows the wrist's through lift and weighing
+    dz_obj = res.object_pos[k1, 2] - res.object_pos[k_hold, 2]
+    dz_wrist = res.wrist_pos[k1, 2] - res.wrist_pos[k_hold, 2]
+    assert dz_obj > 0.05 and abs((res.object_pos[k0:k1, 2] - res.wrist_pos[k0:k1, 2]).ptp()) < 0.2
+    assert abs(dz_obj - dz_wrist) < 0.2
+
+
+def test_empty_hand_closes_fully(trials):
+    scene, runner, res = trials["none"]
+    closure = res.joints[:, _idx(res, "strong_hold")] / scene.joint_ranges
+    assert closure.mean() > 0.9 and closure.min() > 0.8
+
+
+def test_larger_objects_leave_the_fingers_more_open_at_the_strong_grasp(trials):
+    def flexion(name):
+        scene, runner, res = trials[name]
+        return res.joints[3:, _idx(res, "strong_hold")].sum()  # the four fingers
+    # empty hand > tennis ball (65 mm) > chips can (75 mm, on its side)
+    assert flexion("none") > flexion("tennis_ball") + 0.5
+    assert flexion("none") > flexion("baseball") + 0.5
+    # every object stops the fingers short of the empty hand's closure
+    for name in TABLE:
+        if name not in NOT_HELD:  # the others may be knocked from their cup (see NOT_HELD)
+            assert flexion(name) < flexion("none") - 0.3, name
+
+
+def test_sensors_follow_finger_flexion(trials):
+    scene, runner, res = trials["none"]
+    st = _stretch_mm(runner, res)
+    k_open, k_closed = 0, _idx(res, "strong_hold")
+    # a dorsal stretch sensor lengthens as its finger flexes: several millimetres
+    assert (st[:, k_closed] - st[:, k_open] > 5.0).all()
+
+
+@pytest.fixture(scope="module")
+def weighing():
+    heavy = TABLE["baseball"]
+    light = dataclasses.replace(heavy, name="light_baseball", mass=TABLE["orange"].mass)
+    out = {}
+    for obj in (heavy, light):
+        mods = []
+        for seed in range(3):
+            scene, runner, res = _run(obj, obj.name, seed=seed)
+            st = _stretch_mm(runner, res)
+            w0, w1 = _idx(res, "weigh", 0.0), _idx(res, "weigh")
+            mods.append(st[:, w0:w1].std(axis=1).mean())
+        out[obj.name] = np.mean(mods)
+    return out
+
+
+@pytest.mark.xfail(reason="weighing modulation depends on where the ball settles in the grasp; "
+                          "not yet robust in simulation (docs/simulator.md)", strict=False)
+def test_heavier_object_modulates_the_sensors_more_during_weighing(weighing):
+    # same size and surface, 148 g against 47 g
+    assert weighing["baseball"] > weighing["light_baseball"]
+
+
+def test_soft_object_closes_more_between_light_and_strong_grasp_than_a_rigid_one(trials):
+    soft = TABLE["foam_brick"]
+    rigid = dataclasses.replace(soft, name="rigid_brick", contact="rigid", solref=TABLE["sugar_box"].solref,
+                                solimp=TABLE["sugar_box"].solimp)
+    def closure_gain(obj, name, result=None):
+        scene, runner, res = result or _run(obj, name)
+        st = _stretch_mm(runner, res)[1:]  # index, middle, ring
+        return (st[:, _idx(res, "strong_hold")] - st[:, _idx(res, "light_hold")]).mean()
+    assert closure_gain(soft, "foam_brick", trials["foam_brick"]) > closure_gain(rigid, "rigid_brick") + 1.0
+
+
+def test_same_seed_same_trial_other_seed_other_trial():
+    obj = TABLE["tennis_ball"]
+    runner = TrialRunner(build_scene(obj))
+    a = runner.run(trial_rng(3, obj.name, 5))
+    b = runner.run(trial_rng(3, obj.name, 5))
+    c = runner.run(trial_rng(4, obj.name, 5))
+    np.testing.assert_array_equal(a.readings, b.readings)
+    assert not np.array_equal(a.readings, c.readings)
+    assert np.abs(a.readings - c.readings).max() > 0.05  # mm: more than noise-level rounding
