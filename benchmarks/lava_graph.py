@@ -1,0 +1,170 @@
+"""Steps per second of the deployment graph in Lava on the CPU, and its real-time factor.
+
+Graph: FileSource -> SpindleEncoder -> network -> Decision under
+Loihi2SimCfg(select_tag='fixed_pt'), with the paper's 8-400-400-10 hybrid SNN
+(random weights unless --model names an exported file), for
+
+* the fused network (one process for all layers; the default graph), and
+* netx's own per-layer processes (the path to Loihi 2), for comparison,
+
+and the network alone (RingBuffer input) both ways. Compilation and process
+start-up are excluded: a short warm-up run precedes the timed one. The last
+line is ``realtime_factor: X`` (whole fused graph, steps/s / 1000).
+
+    .venv/bin/python benchmarks/lava_graph.py [--steps 5000] [--model model.net] [--plot PNG]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+WARMUP = 100
+
+
+def paper_network(path: Path, n_sensors: int = 4, n_classes: int = 10, hidden=(400, 400)) -> Path:
+    """The paper's hybrid SNN, random weights, exported with metadata."""
+    import torch
+
+    from lava_proprio.deploy import export_blocks
+    from lava_proprio.models import HybridSNN
+
+    torch.manual_seed(0)
+    model = HybridSNN(2 * n_sensors, n_classes, hidden=hidden, weight_scale=2.0)
+    return export_blocks(model.blocks, path, class_names=[f"object{k}" for k in range(n_classes)],
+                         channel_names=[f"sensor{c}" for c in range(n_sensors)],
+                         model_class="HybridSNN")
+
+
+def bench_dataset(path: Path, n_sensors: int, seconds: float, n_trials: int = 3) -> Path:
+    """Raw trials (smooth random readings at 350 Hz) long enough for the timed run."""
+    from lava_proprio.data import write_dataset
+
+    fs = 350.0
+    samples = int(seconds * fs / n_trials) + 10
+    rng = np.random.default_rng(0)
+    t = np.arange(samples) / fs
+    raw = np.stack([
+        np.stack([0.5 + 0.4 * np.sin(2 * np.pi * (0.3 + 0.2 * c) * t + rng.uniform(0, 6))
+                  for c in range(n_sensors)]) for _ in range(n_trials)]).astype(np.float32)
+    write_dataset(path, raw, np.arange(n_trials) % 2, fs, ["object0", "object1"],
+                  calibration=np.tile([0.0, 1.0], (n_sensors, 1)))
+    return path
+
+
+def timed(run_warm, run_timed, n: int) -> float:
+    run_warm()
+    t0 = time.perf_counter()
+    run_timed()
+    return n / (time.perf_counter() - t0)
+
+
+def graph_rate(model: Path, data: Path, network: str, steps: int) -> float:
+    from lava.magma.core.run_conditions import RunSteps
+    from lava.magma.core.run_configs import Loihi2SimCfg
+
+    from lava_proprio.deploy.graph import build_graph
+
+    g = build_graph(model, f"file:{data}", network=network, pause_ms=0)
+    cfg = Loihi2SimCfg(select_tag="fixed_pt")
+    try:
+        return timed(lambda: g.decision.run(condition=RunSteps(num_steps=WARMUP), run_cfg=cfg),
+                     lambda: g.decision.run(condition=RunSteps(num_steps=steps), run_cfg=cfg), steps)
+    finally:
+        g.decision.stop()
+
+
+def network_rate(model: Path, network: str, steps: int) -> float:
+    from lava.magma.core.run_conditions import RunSteps
+    from lava.magma.core.run_configs import Loihi2SimCfg
+    from lava.proc.io.sink import RingBuffer as Sink
+    from lava.proc.io.source import RingBuffer as Source
+
+    from lava_proprio.deploy import load_layers
+    from lava_proprio.deploy.netx import load_network
+    from lava_proprio.deploy.procs import FusedNetwork
+
+    layers = load_layers(model)
+    net = FusedNetwork(layers) if network == "fused" else load_network(model)
+    x = np.random.default_rng(0).random((layers[0].n_in, WARMUP + steps)) < 0.05
+    src = Source(data=x.astype(np.int8))
+    sink = Sink(shape=net.out.shape, buffer=WARMUP + steps)
+    src.s_out.connect(net.inp)
+    net.out.connect(sink.a_in)
+    cfg = Loihi2SimCfg(select_tag="fixed_pt")
+    try:
+        return timed(lambda: src.run(condition=RunSteps(num_steps=WARMUP), run_cfg=cfg),
+                     lambda: src.run(condition=RunSteps(num_steps=steps), run_cfg=cfg), steps)
+    finally:
+        src.stop()
+
+
+def numpy_rate(model: Path, steps: int) -> float:
+    from lava_proprio.deploy import FixedPointNetwork, load_layers
+
+    net = FixedPointNetwork(load_layers(model))
+    x = np.random.default_rng(0).random((net.n_inputs, steps)) < 0.05
+    t0 = time.perf_counter()
+    net.run(x)
+    return steps / (time.perf_counter() - t0)
+
+
+def plot(rates: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    names = list(rates)
+    ax.barh(names, [rates[k] for k in names], color=["C0" if "fused" in k else "C1" for k in names])
+    ax.axvline(1000, color="k", ls="--", lw=1)
+    ax.text(1000, -0.6, " 1 kHz (real time)", va="bottom", fontsize=8)
+    ax.set_xlabel("Lava steps per second (fixed_pt, CPU)")
+    ax.invert_yaxis()
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--steps", type=int, default=5000, help="timed steps per configuration")
+    ap.add_argument("--model", default=None, help="exported model (default: random paper network)")
+    ap.add_argument("--plot", default=None, help="write a bar chart PNG here")
+    ap.add_argument("--skip-netx", action="store_true", help="only the fused network")
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        model = Path(args.model) if args.model else paper_network(tmp / "paper.net")
+        from lava_proprio.deploy import load_layers, read_model_info
+
+        info = read_model_info(model)
+        shape = "-".join([str(info.n_inputs)] + [str(L.n_out) for L in load_layers(model)])
+        data = bench_dataset(tmp / "bench.h5", info.n_sensors, (WARMUP + args.steps) / 1000 + 1)
+        print(f"network {shape} ({'/'.join(info.layer_kinds)}), {args.steps} timed steps "
+              f"after {WARMUP} warm-up steps", flush=True)
+        rates = {}
+        rates["numpy FixedPointNetwork (no Lava)"] = numpy_rate(model, min(args.steps, 2000))
+        rates["network alone: fused"] = network_rate(model, "fused", args.steps)
+        if not args.skip_netx:
+            rates["network alone: netx processes"] = network_rate(model, "netx", args.steps)
+            rates["whole graph: netx processes"] = graph_rate(model, data, "netx", args.steps)
+        rates["whole graph: fused"] = graph_rate(model, data, "fused", args.steps)
+        for k, v in rates.items():
+            print(f"{k:40s} {v:8.0f} steps/s  (x{v / 1000:.2f} real time)", flush=True)
+        if args.plot:
+            plot({k: v for k, v in rates.items() if not k.startswith("numpy")}, Path(args.plot))
+            print(f"plot: {args.plot}")
+    print(f"realtime_factor: {rates['whole graph: fused'] / 1000:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
