@@ -1,0 +1,50 @@
+"""The sources of the Lava graph: a dataset file and the live sensor board.
+
+- :class:`FileSource`: replays trials of a dataset file on the 1 ms grid.
+- :class:`SensorSource`: reads the ESP32 stream through any pyserial URL.
+- :mod:`~lava_proprio.sensors.protocol`: the wire protocol (docs/serial-protocol.md).
+- :class:`SerialStream`: the non-blocking reader both the SensorSource and
+  ``lava-proprio record`` use.
+- :mod:`~lava_proprio.sensors.emulator`: an ESP32 emulator for tests and demos.
+
+The Lava Processes are imported on first use so that the protocol and the
+reader load without Lava.
+"""
+
+from lava_proprio.sensors.graph import stop_graph
+from lava_proprio.sensors.protocol import LineParser, ProtocolError, checksum, format_line, parse_line
+from lava_proprio.sensors.stream import (
+    Sample,
+    SensorDisconnected,
+    SensorError,
+    SensorStalled,
+    SerialStream,
+)
+
+__all__ = [
+    "FileSource",
+    "LineParser",
+    "ProtocolError",
+    "Sample",
+    "SensorDisconnected",
+    "SensorError",
+    "SensorSource",
+    "SensorStalled",
+    "SerialStream",
+    "checksum",
+    "format_line",
+    "parse_line",
+    "stop_graph",
+]
+
+
+def __getattr__(name):
+    if name == "FileSource":
+        from lava_proprio.sensors.procs.file_source import FileSource
+
+        return FileSource
+    if name == "SensorSource":
+        from lava_proprio.sensors.procs.sensor_source import SensorSource
+
+        return SensorSource
+    raise AttributeError(f"module 'lava_proprio.sensors' has no attribute {name!r}")

@@ -1,0 +1,154 @@
+"""FileSource: a Lava Process that replays the trials of a dataset file."""
+
+from __future__ import annotations
+
+import numpy as np
+from lava.magma.core.decorator import implements, requires, tag
+from lava.magma.core.model.py.model import PyLoihiProcessModel
+from lava.magma.core.model.py.ports import PyOutPort
+from lava.magma.core.model.py.type import LavaPyType
+from lava.magma.core.process.ports.ports import OutPort
+from lava.magma.core.process.process import AbstractProcess
+from lava.magma.core.process.variable import Var
+from lava.magma.core.resources import CPU
+from lava.magma.core.sync.protocols.loihi_protocol import LoihiProtocol
+
+from lava_proprio.data.hdf5 import DatasetFile
+from lava_proprio.sensors.replay import Schedule, grid_steps, hold_on_grid
+
+__all__ = ["FileSource", "PyFileSourceModel"]
+
+
+class FileSource(AbstractProcess):
+    """Replays the raw readings of chosen trials of a dataset file on the 1 ms grid.
+
+    Each trial plays at its recorded rate: reading ``k`` becomes visible at step
+    ``ceil(k * 1000 / fs)`` and is held until the next one (see
+    :func:`lava_proprio.sensors.replay.hold_indices`), for
+    ``floor(length * 1000 / fs)`` steps. A pause of ``pause_ms`` steps follows each
+    trial; during a pause ``trial_out`` is -1 and ``s_out`` holds the last reading
+    of the trial just played.
+
+    Parameters
+    ----------
+    path : str or Path
+        Dataset file (docs/dataset-format.md).
+    trials : sequence of int, optional
+        File indices of the trials to play, in order; default all.
+    pause_ms : int
+        Steps between trials (default 100).
+    loop : bool
+        Start again from the first trial after the last (and its pause);
+        otherwise idle with ``trial_out = -1`` after the last trial.
+
+    Ports
+    -----
+    s_out : OutPort (C,)
+        The readings visible at this step (float).
+    trial_out : OutPort (1,)
+        File index of the trial being played, -1 during pauses (int32).
+
+    Vars
+    ----
+    trial : (1,) int
+        As ``trial_out``.
+    label : (1,) int
+        The playing trial's class index (-1 during pauses).
+    trial_step : (1,) int
+        Steps since the playing trial started (-1 during pauses).
+
+    Attributes
+    ----------
+    schedule : Schedule
+        Start and length of every trial; ``schedule.total_steps`` plays them all.
+    label_names, channel_names : list of str
+    labels : ndarray
+        Class index of each scheduled trial.
+    """
+
+    def __init__(self, path, trials=None, pause_ms: int = 100, loop: bool = False, name=None, log_config=None):
+        with DatasetFile(path) as f:
+            n_channels = f.n_channels
+            fs = f.sample_rate_hz
+            chosen = np.arange(f.n_trials) if trials is None else np.asarray(trials, dtype=np.int64).reshape(-1)
+            if chosen.size == 0:
+                raise ValueError(f"{path}: FileSource needs at least one trial")
+            bad = chosen[(chosen < 0) | (chosen >= f.n_trials)]
+            if bad.size:
+                raise ValueError(f"{path}: trial {int(bad[0])} out of range (file has {f.n_trials} trials)")
+            steps = grid_steps(f.lengths[chosen], fs)
+            if np.any(steps < 1):
+                j = int(np.flatnonzero(steps < 1)[0])
+                raise ValueError(f"{path}: trial {int(chosen[j])} is shorter than one 1 ms step")
+            for i in np.unique(chosen):  # fail here, not inside the running graph
+                f.raw_trial(int(i))
+            labels = f.labels[chosen].copy()
+            self.label_names = list(f.label_names)
+            self.channel_names = list(f.channel_names)
+            self.calibration = f.calibration.copy()
+        if int(pause_ms) < 0:
+            raise ValueError(f"FileSource: pause_ms must be >= 0, got {pause_ms}")
+        self.schedule = Schedule.build(chosen, steps, int(pause_ms), loop)
+        self.labels = labels
+        self.sample_rate_hz = fs
+        super().__init__(path=str(path), schedule=self.schedule, labels=labels, sample_rate_hz=fs,
+                         name=name, log_config=log_config)
+        self.s_out = OutPort(shape=(n_channels,))
+        self.trial_out = OutPort(shape=(1,))
+        self.trial = Var(shape=(1,), init=np.array([-1]))
+        self.label = Var(shape=(1,), init=np.array([-1]))
+        self.trial_step = Var(shape=(1,), init=np.array([-1]))
+
+    @property
+    def n_channels(self) -> int:
+        return self.s_out.shape[0]
+
+
+@implements(proc=FileSource, protocol=LoihiProtocol)
+@requires(CPU)
+@tag("floating_pt", "fixed_pt")
+class PyFileSourceModel(PyLoihiProcessModel):
+    """Plays the schedule; reads each trial from the file when it starts."""
+
+    s_out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, float)
+    trial_out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, np.int32, precision=32)
+    trial: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+    label: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+    trial_step: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+
+    def __init__(self, proc_params):
+        super().__init__(proc_params)
+        self._path = proc_params["path"]
+        self._schedule: Schedule = proc_params["schedule"]
+        self._labels = proc_params["labels"]
+        self._fs = proc_params["sample_rate_hz"]
+        self._file = None
+        self._loaded = -1       # schedule position whose grid is in memory
+        self._grid = None       # (C, n_steps) readings held on the 1 ms grid
+        self._trial_out = np.full((1,), -1, dtype=np.int32)
+
+    def _load(self, j: int):
+        if self._file is None:
+            self._file = DatasetFile(self._path)
+        raw = self._file.raw_trial(int(self._schedule.trials[j]))
+        self._grid = np.ascontiguousarray(
+            hold_on_grid(raw.astype(np.float64), self._fs, int(self._schedule.n_steps[j])))
+        self._loaded = j
+
+    def run_spk(self):
+        j, k = self._schedule.locate(self.time_step - 1)
+        if j != self._loaded:
+            self._load(j)
+        n = self._grid.shape[1]
+        if k < n:
+            self.trial[0] = self._schedule.trials[j]
+            self.label[0] = self._labels[j]
+            self.trial_step[0] = k
+            self.s_out.send(self._grid[:, k])
+        else:  # pause after trial j: hold its last reading
+            self.trial[0] = -1
+            self.label[0] = -1
+            self.trial_step[0] = -1
+            self.s_out.send(self._grid[:, n - 1])
+        self._trial_out[0] = self.trial[0]
+        self.trial_out.send(self._trial_out)
