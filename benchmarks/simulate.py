@@ -1,0 +1,49 @@
+"""Simulator speed: time per trial, simulated physics steps per second, and the time the
+full 10 x 100 dataset would take on this machine (extrapolated unless --trials is given).
+
+    python benchmarks/simulate.py                 # 3 trials per object, extrapolated
+    python benchmarks/simulate.py --trials 100    # the full dataset, timed
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+from lava_proprio.sim import Protocol, TrialRunner, build_scene, load_object_table, simulate_dataset, trial_rng
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--trials", type=int, default=3, help="trials per object")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args()
+    table = load_object_table()
+    # single process: CPU cost per trial and steps per second
+    steps = 0
+    t0 = time.perf_counter()
+    for name, obj in table.items():
+        runner = TrialRunner(build_scene(obj))
+        res = runner.run(trial_rng(0, name, 0))
+        steps += len(res.t)
+    single = time.perf_counter() - t0
+    dt = build_scene(None).model.opt.timestep
+    print(f"one trial per object, 1 process: {single:.2f} s for {len(table)} trials "
+          f"({single / len(table):.3f} s/trial incl. compiling), {steps / single:,.0f} steps/s "
+          f"(timestep {dt * 1e3:.1f} ms, {Protocol().record_s:.0f} s recorded per trial)")
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        simulate_dataset(Path(tmp) / "bench.h5", trials_per_object=args.trials, seed=0,
+                         workers=args.workers, progress=False)
+        wall = time.perf_counter() - t0
+    n = args.trials * len(table)
+    print(f"simulate_dataset {len(table)} x {args.trials} with {args.workers} workers: {wall:.1f} s "
+          f"({n / wall:.2f} trials/s)")
+    if args.trials < 100:
+        print(f"extrapolated 10 x 100: {wall / n * 1000:.0f} s (target <= 600 s)")
+
+
+if __name__ == "__main__":
+    main()
