@@ -1,4 +1,4 @@
-"""Integer (fixed-point) dynamics of an exported SNN, in numpy.
+"""Integer (fixed-point) dynamics of an exported SNN (numpy arrays, numba loops).
 
 This is the one implementation of the deployed network's arithmetic: the
 fused Lava ProcessModel (:mod:`lava_proprio.deploy.models`) calls
@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 #: Decay and sin/cos parameters are 12-bit fractions.
@@ -47,9 +48,55 @@ MAX_STATE = 1 << 23
 LIMITS = ("slayer", "loihi")
 
 
-def _rtz(x: np.ndarray) -> np.ndarray:
+@numba.njit(cache=True, inline="always")
+def _rtz(x):
     """``x / 4096`` rounded toward zero (SLAYER's ``right_shift_to_zero``)."""
-    return np.sign(x) * (np.abs(x) >> DECAY_BITS)
+    q = abs(x) >> DECAY_BITS
+    return -q if x < 0 else q
+
+
+@numba.njit(cache=True)
+def _synapse(wt, pre, a):
+    """``a = sum of wt[i] over the inputs i that spiked`` (wt is (in, out))."""
+    a[:] = 0
+    for i in range(pre.size):
+        if pre[i]:
+            a += wt[i]
+
+
+@numba.njit(cache=True)
+def _cuba_step(u, v, a, i_decay, v_decay, vth, loihi, s):
+    for n in range(u.size):
+        un = _rtz(u[n] * (DECAY_UNITY - i_decay)) + (a[n] << STATE_EXP)
+        if loihi:  # Lava's LIF wraps the 24-bit current ...
+            if un > MAX_STATE:
+                un -= 2 * MAX_STATE
+            elif un <= -MAX_STATE:
+                un += 2 * MAX_STATE
+        vn = _rtz(v[n] * (DECAY_UNITY - v_decay)) + un
+        if loihi:  # ... and saturates the voltage
+            vn = min(max(vn, -MAX_STATE + 1), MAX_STATE - 1)
+        s[n] = vn > vth
+        u[n] = un
+        v[n] = 0 if s[n] else vn
+
+
+@numba.njit(cache=True)
+def _rf_iz_step(re, im, a_re, a_im, sin_decay, cos_decay, vth, loihi, s):
+    for n in range(re.size):
+        r, i = re[n], im[n]
+        rn = _rtz(cos_decay * r) - _rtz(sin_decay * i) + (a_re[n] << STATE_EXP)
+        imn = _rtz(sin_decay * r) + _rtz(cos_decay * i) + (a_im[n] << STATE_EXP)
+        if loihi:
+            rn = min(max(rn, -MAX_STATE + 1), MAX_STATE - 1)
+            imn = min(max(imn, -MAX_STATE + 1), MAX_STATE - 1)
+        s[n] = imn >= vth
+        if s[n]:  # Izhikevich reset: real part to 0, imaginary just below threshold
+            re[n] = 0
+            im[n] = vth - 1
+        else:
+            re[n] = rn
+            im[n] = imn
 
 
 @dataclass
@@ -169,32 +216,6 @@ class FixedPointNetwork:
             st.y = np.zeros(n, np.int64)
             st.s = np.zeros(n, bool)
 
-    def _neuron_step(self, L: LayerSpec, st: _LayerState) -> np.ndarray:
-        vth = np.int64(L.vth_mant) << STATE_EXP
-        if L.kind == "cuba":
-            u = _rtz(st.x * (DECAY_UNITY - L.i_decay)) + (st.a << STATE_EXP)
-            if self.limits == "loihi":  # Lava's LIF wraps the 24-bit current
-                u = np.where(u > MAX_STATE, u - 2 * MAX_STATE, u)
-                u = np.where(u <= -MAX_STATE, u + 2 * MAX_STATE, u)
-            v = _rtz(st.y * (DECAY_UNITY - L.v_decay)) + u
-            if self.limits == "loihi":
-                np.clip(v, -MAX_STATE + 1, MAX_STATE - 1, out=v)
-            s = v > vth
-            v[s] = 0
-            st.x, st.y = u, v
-        else:
-            re, im = st.x, st.y
-            new_re = _rtz(L.cos_decay * re) - _rtz(L.sin_decay * im) + (st.a << STATE_EXP)
-            new_im = _rtz(L.sin_decay * re) + _rtz(L.cos_decay * im) + (st.a_imag << STATE_EXP)
-            if self.limits == "loihi":
-                np.clip(new_re, -MAX_STATE + 1, MAX_STATE - 1, out=new_re)
-                np.clip(new_im, -MAX_STATE + 1, MAX_STATE - 1, out=new_im)
-            s = new_im >= vth
-            new_re[s] = 0
-            new_im[s] = vth - 1
-            st.x, st.y = new_re, new_im
-        return s
-
     def step(self, spikes_in) -> np.ndarray:
         """Advance one time step; returns the output layer's spikes (bool).
 
@@ -203,17 +224,23 @@ class FixedPointNetwork:
         spikes_in : array-like, shape (n_inputs,)
             Input spikes of this step (non-zero = spike).
         """
+        loihi = self.limits == "loihi"
         # every neuron integrates what its synapse buffered last step ...
         for L, st in zip(self.layers, self._state):
-            st.s = self._neuron_step(L, st)
+            vth = L.vth_mant << STATE_EXP
+            if L.kind == "cuba":
+                _cuba_step(st.x, st.y, st.a, L.i_decay, L.v_decay, vth, loihi, st.s)
+            else:
+                _rf_iz_step(st.x, st.y, st.a, st.a_imag, L.sin_decay, L.cos_decay, vth, loihi,
+                            st.s)
         # ... then every synapse buffers this step's presynaptic spikes
-        pre = np.flatnonzero(np.asarray(spikes_in).reshape(-1))
+        pre = np.asarray(spikes_in).reshape(-1) != 0
         for k, st in enumerate(self._state):
             if k > 0:
-                pre = np.flatnonzero(self._state[k - 1].s)
-            st.a = st.wt[pre].sum(axis=0)
+                pre = self._state[k - 1].s
+            _synapse(st.wt, pre, st.a)
             if st.wt_imag is not None:
-                st.a_imag = st.wt_imag[pre].sum(axis=0)
+                _synapse(st.wt_imag, pre, st.a_imag)
         return self._state[-1].s
 
     def run(self, spikes: np.ndarray, reset: bool = True) -> np.ndarray:
