@@ -24,11 +24,9 @@ import os
 import tempfile
 import time
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Sequence
 
 import numpy as np
-
-from lava_proprio.models.timeline import time_points
 
 SNN_KEYS = ("hybrid", "cuba")
 TORCH_KEYS = ("hybrid", "cuba", "lstm")
@@ -175,7 +173,7 @@ def run_protocol(
     import torch
 
     from lava_proprio.data import read_dataset
-    from lava_proprio.models import MODEL_CLASSES, load_model
+    from lava_proprio.models import MODEL_CLASSES
     from lava_proprio.training.loop import enable_accel, pick_device
 
     keys = resolve_models(models)
@@ -262,7 +260,7 @@ def run_protocol(
                 history = []
             fit_s = time.perf_counter() - t0
             config = {
-                "model_key": key, "model_class": cls.__name__, "kwargs": kwargs,
+                "model_key": key, "model_class": cls.__name__, "kwargs": model.config(),
                 "input_kind": cls.input_kind, "channel_names": list(data.channel_names),
                 "label_names": list(data.label_names), "dataset": data_path,
                 "sample_rate_hz": float(data.sample_rate_hz), "repeat": k, "seed": rseed,

@@ -1,0 +1,162 @@
+"""run_protocol, the train/report CLI, checkpoints and resume."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from lava_proprio.cli import main
+from lava_proprio.data import read_dataset
+from lava_proprio.models import CubaSNN, load_model
+from lava_proprio.training import run_protocol, train_torch
+from lava_proprio.training.synthetic import timing_spikes, write_synthetic_dataset
+
+KEYS = ["hybrid", "cuba", "lstm", "knn-raw", "knn-spike"]
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    return write_synthetic_dataset(tmp_path_factory.mktemp("data") / "syn.h5", n_per_class=10,
+                                   n_classes=3, n_sensors=2, steps=200)
+
+
+@pytest.fixture(scope="module")
+def run(dataset, tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "RUN"
+    code = main(["train", dataset, "--model", "all", "--epochs", "2", "--repeats", "2", "--out", str(out),
+                 "--hidden", "8,8", "--batch-size", "8", "--lr", "0.01", "--limit-per-class", "8", "--quiet"])
+    assert code == 0
+    return out
+
+
+def test_run_dir_layout_and_split(run, dataset):
+    split = json.loads((run / "split.json").read_text())
+    assert split["seed"] == 0
+    train, test = split["train"], split["test"]
+    assert not set(train) & set(test)
+    labels = read_dataset(dataset, spikes=False).labels
+    # --limit-per-class 8: the first 8 trials of each class, 80/20 per class
+    used = sorted(train + test)
+    assert used == sorted(np.concatenate([np.flatnonzero(labels == c)[:8] for c in range(3)]).tolist())
+    assert [int((labels[test] == c).sum()) for c in range(3)] == [2, 2, 2]
+    for key in KEYS:
+        for k in range(2):
+            rdir = run / key / f"repeat_{k}"
+            cfg = json.loads((rdir / "config.json").read_text())
+            assert cfg["model_key"] == key and cfg["dataset"] == dataset and cfg["seed"] == k
+            assert cfg["label_names"] == ["object0", "object1", "object2"]
+            assert cfg["channel_names"] == ["sensor0", "sensor1"]
+            model = load_model(rdir / "model.pt")
+            assert type(model).__name__ == cfg["model_class"]
+            assert model.config() == cfg["kwargs"]
+            if key in ("hybrid", "cuba", "lstm"):
+                assert (rdir / "last.pt").is_file() and (rdir / "best.pt").is_file()
+                assert len(json.loads((rdir / "history.json").read_text())) == 2
+    for png in ["accuracy_over_time.png", "training_curves.png"] + [f"confusion_{k}.png" for k in KEYS]:
+        assert (run / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_results_json_schema_and_values(run, dataset):
+    res = json.loads((run / "results.json").read_text())
+    assert res["dataset"] == dataset and res["split_seed"] == 0
+    assert res["settings"]["epochs"] == 2 and res["settings"]["repeats"] == 2
+    assert res["model_keys"] == KEYS
+    for key in KEYS:
+        r = res[key]
+        assert len(r["accuracies"]) == 2
+        assert r["accuracy_mean"] == pytest.approx(np.mean(r["accuracies"]))
+        assert r["accuracy_std"] == pytest.approx(np.std(r["accuracies"]))
+        aot = r["accuracy_over_time"]
+        assert aot["t_ms"] == [100, 200] or aot["t_ms"] == [100, 200][: len(aot["t_ms"])]
+        assert len(aot["mean"]) == len(aot["t_ms"])
+        assert aot["mean"][-1] == pytest.approx(r["accuracy_mean"])
+        # every repeat's accuracy is recomputable from its saved predictions
+        for k in range(2):
+            ev = json.loads((run / key / f"repeat_{k}" / "eval.json").read_text())
+            assert r["accuracies"][k] == pytest.approx(np.mean(np.array(ev["predictions"]) == ev["labels"]))
+    # the raw task is easy for kNN on raw curves; the spike task is timing-only
+    assert res["knn-raw"]["accuracy_mean"] >= 0.8
+
+
+def test_results_md_has_ours_and_the_papers_column(run):
+    md = (run / "results.md").read_text()
+    assert "Paper, on its own recorded data" in md
+    for name, paper in [("Proposed SNN (hybrid)", "79.3%"), ("SNN (CUBA)", "70.2%"), ("LSTM (Raw)", "58.5%"),
+                        ("kNN (Raw)", "41.75%"), ("kNN (Spike)", "67.65%")]:
+        line = next(l for l in md.splitlines() if l.startswith(f"| {name} |"))
+        assert paper in line
+    res = json.loads((run / "results.json").read_text())
+    assert f"{100 * res['knn-raw']['accuracy_mean']:.1f}%" in md
+
+
+def test_report_rebuilds_results_md_and_figures(run, capsys):
+    md = (run / "results.md").read_text()
+    (run / "results.md").unlink()
+    (run / "accuracy_over_time.png").unlink()
+    assert main(["report", str(run)]) == 0
+    assert (run / "results.md").read_text() == md
+    assert (run / "accuracy_over_time.png").is_file()
+    assert main(["report", str(run / "nope")]) == 1
+    assert "no results.json" in capsys.readouterr().err
+
+
+def test_rerun_resumes_instead_of_retraining(run, dataset):
+    model_pt = run / "knn-raw" / "repeat_0" / "model.pt"
+    before = model_pt.stat().st_mtime_ns
+    logs = []
+    run_protocol(dataset, run, models="knn-raw,cuba", epochs=2, repeats=2, hidden=(8, 8), batch_size=8,
+                 lr=0.01, limit_per_class=8, progress=False, log=logs.append)
+    assert model_pt.stat().st_mtime_ns == before
+    assert all("already done" in line for line in logs)
+    with pytest.raises(ValueError, match="different split"):
+        run_protocol(dataset, run, models="knn-raw", epochs=1, repeats=1, seed=5, limit_per_class=8,
+                     progress=False)
+
+
+def test_train_torch_resume_matches_an_uninterrupted_run(tmp_path):
+    x, y = timing_spikes(4, 2, 4, 60, spikes_per_channel=4, seed=0)
+
+    def fresh():
+        torch.manual_seed(3)
+        return CubaSNN(4, 2, hidden=(6, 6))
+
+    straight = fresh()
+    h_straight = train_torch(straight, x, y, epochs=3, lr=0.01, batch_size=4, seed=1, progress=False,
+                             checkpoint_dir=tmp_path / "a")
+    first = fresh()
+    train_torch(first, x, y, epochs=1, lr=0.01, batch_size=4, seed=1, progress=False,
+                checkpoint_dir=tmp_path / "b")
+    resumed = fresh()  # a new process would start from fresh weights too
+    h_resumed = train_torch(resumed, x, y, epochs=3, lr=0.01, batch_size=4, seed=1, progress=False,
+                            checkpoint_dir=tmp_path / "b")
+    assert [h["epoch"] for h in h_resumed] == [0, 1, 2]
+    assert h_resumed == h_straight
+    for a, b in zip(straight.state_dict().values(), resumed.state_dict().values()):
+        assert torch.equal(a, b)
+    best = torch.load(tmp_path / "a" / "best.pt", weights_only=True)
+    accs = [h["train_accuracy"] for h in h_straight]
+    assert best["epoch"] == int(np.argmax(accs))
+
+
+def test_bad_configurations_fail_with_clear_messages(dataset, tmp_path, capsys):
+    no_spikes = write_synthetic_dataset(tmp_path / "raw_only.h5", n_per_class=4, n_sensors=2, steps=100,
+                                        with_spikes=False)
+    with pytest.raises(ValueError, match="unknown model 'resnet'"):
+        run_protocol(dataset, tmp_path / "r1", models="resnet")
+    with pytest.raises(ValueError, match="epochs must be at least 1"):
+        run_protocol(dataset, tmp_path / "r2", models="hybrid", epochs=0)
+    with pytest.raises(ValueError, match="no encoded spikes.*hybrid"):
+        run_protocol(no_spikes, tmp_path / "r3", models="hybrid", epochs=1)
+    assert not (tmp_path / "r3").exists()  # nothing half-written
+    for argv, msg in [
+        (["--model", "resnet"], "unknown model"),
+        (["--epochs", "0"], "epochs must be at least 1"),
+        (["--model", "knn-spike", "--epochs", "1"], "no encoded spikes"),
+    ]:
+        data = no_spikes if "knn-spike" in argv else dataset
+        assert main(["train", data, "--out", str(tmp_path / "cli"), *argv]) == 1
+        assert msg in capsys.readouterr().err
+    # a raw-only dataset is fine for the raw models
+    res = run_protocol(no_spikes, tmp_path / "raw_ok", models="knn-raw", repeats=1, progress=False, log=lambda line: None)
+    assert res["knn-raw"]["accuracies"]
