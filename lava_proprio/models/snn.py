@@ -87,6 +87,11 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
                 slayer.block.cuba.Dense(cuba, hidden[1], self.n_classes, weight_scale=self.weight_scale),
             ]
         )
+        # lava-dl blocks learn their neuron shape on the first forward pass and
+        # export_hdf5 needs it: one silent step makes a fresh or loaded model
+        # exportable straight away.
+        with torch.no_grad():
+            self(torch.zeros(1, self.n_inputs, 1))
 
     # -- the network ---------------------------------------------------------
     def forward(self, spikes: torch.Tensor) -> torch.Tensor:
