@@ -144,21 +144,6 @@ class DeployGraph:
             self._started = False
 
 
-def file_schedule_steps(path, trials, pause_ms: int) -> tuple[int, np.ndarray]:
-    """Steps a FileSource needs to play ``trials`` (with pauses) and their labels."""
-    from lava_proprio.data import read_dataset
-
-    data = read_dataset(path)
-    idx = np.arange(data.n_trials) if trials is None else np.asarray(trials, np.int64)
-    bad = idx[(idx < 0) | (idx >= data.n_trials)]
-    if bad.size:
-        raise ValueError(f"{path}: trial {int(bad[0])} out of range (file has {data.n_trials})")
-    steps = np.floor(np.asarray(data.lengths)[idx] * 1000.0 / data.sample_rate_hz).astype(int)
-    # a pause before every trial and after the last, and 2 steps of slack for the
-    # one-step hand-offs between processes
-    return int(steps.sum() + pause_ms * (len(idx) + 1) + 2), np.asarray(data.labels), data
-
-
 def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8,
                 pause_ms: int = 100, realtime: bool = False, reporter=None,
                 window_ms: int | None = None, limits: str = "slayer",
@@ -202,24 +187,23 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
     if spec.kind == "file":
         from lava_proprio.sensors import FileSource
 
-        n_steps, labels, data = file_schedule_steps(spec.target, spec.trials, pause_ms)
-        if data.n_channels != n_sensors:
-            raise ValueError(
-                f"{spec.target}: {data.n_channels} sensor channels, but the model expects "
-                f"{n_sensors} ({', '.join(info.channel_names)})"
-            )
-        if info.sample_rate_hz and abs(float(data.sample_rate_hz) - float(info.sample_rate_hz)) > 1e-6:
-            # the encoder runs on the 1 ms grid either way; a different rate only
-            # changes how readings are held, but tell the user in the graph's info
-            info.provenance["sample_rate_mismatch"] = [float(data.sample_rate_hz),
-                                                      float(info.sample_rate_hz)]
-        trials = list(range(data.n_trials)) if spec.trials is None else list(spec.trials)
         source = FileSource(spec.target, **_accepted(FileSource, {"trials": spec.trials,
                                                                   "pause_ms": pause_ms}))
+        if source.n_channels != n_sensors:
+            raise ValueError(
+                f"{spec.target}: {source.n_channels} sensor channels, but the model expects "
+                f"{n_sensors} ({', '.join(info.channel_names)})"
+            )
+        fs = float(source.sample_rate_hz)
+        if info.sample_rate_hz and abs(fs - float(info.sample_rate_hz)) > 1e-6:
+            # the encoder works on the 1 ms grid either way; record the mismatch
+            info.provenance["sample_rate_mismatch"] = [fs, float(info.sample_rate_hz)]
+        trials = [int(t) for t in np.asarray(source.schedule.trials).reshape(-1)]
+        labels = np.full(max(trials) + 1, -1, np.int64)
+        labels[trials] = np.asarray(source.labels).reshape(-1)
+        # one idle step after the last trial closes it in the Decision
+        n_steps = int(source.schedule.total_steps) + 2
         trial_port = source.trial_out
-        schedule = getattr(source, "schedule", None)
-        if schedule is not None:  # one idle step after the last trial closes it
-            n_steps = int(schedule.total_steps) + 2
     else:
         from lava_proprio.sensors import SensorSource
 
@@ -229,7 +213,7 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
 
     calibration = info.calibration
     if spec.kind == "file" and calibration is None:
-        calibration = data.calibration
+        calibration = source.calibration
     enc_kwargs = {"n_channels": n_sensors, "calibration": calibration,
                   **encoder_settings(info)}
     encoder = SpindleEncoder(**_accepted(SpindleEncoder, enc_kwargs))

@@ -1,0 +1,65 @@
+"""export / run / verify on a tiny SNN trained with the project's own protocol."""
+
+import re
+
+import numpy as np
+import pytest
+
+pytest.importorskip("lava_proprio.encoding", reason="needs the spindle encoder")
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory):
+    from lava_proprio.training.protocol import run_protocol
+    from lava_proprio.training.synthetic import write_synthetic_dataset
+
+    tmp = tmp_path_factory.mktemp("run")
+    data = write_synthetic_dataset(tmp / "data.h5", n_per_class=5, n_classes=3, n_sensors=4,
+                                   steps=300, seed=0)
+    run_dir = tmp / "run"
+    run_protocol(data, run_dir, models="hybrid", epochs=3, repeats=1, hidden=(24, 24),
+                 progress=False, report=False, log=lambda *a, **k: None)
+    return data, run_dir
+
+
+def test_export_run_and_verify(trained_run, tmp_path, capfd):
+    from lava_proprio.cli import main
+    from lava_proprio.deploy import read_model_info
+
+    data, run_dir = trained_run
+    model = tmp_path / "model.net"
+    assert main(["export", str(run_dir), "--out", str(model)]) == 0
+    info = read_model_info(model)
+    assert info.class_names == ["object0", "object1", "object2"]
+    assert info.channel_names == ["sensor0", "sensor1", "sensor2", "sensor3"]
+    assert info.model_class == "HybridSNN" and info.sample_rate_hz == 350.0
+    capfd.readouterr()
+
+    assert main(["run", str(model), "--source", f"file:{data}:0-2", "--every", "100",
+                 "--pause-ms", "10", "--realtime"]) == 0
+    out = capfd.readouterr().out
+    done = re.findall(r"trial +(\d+) +done after (\d+) ms: (\S+) .*label (\S+) (ok|WRONG)", out)
+    assert [(int(t), int(ms)) for t, ms, *_ in done] == [(0, 300), (1, 300), (2, 300)]
+    assert len(re.findall(r"t= +100 ms +class=", out)) == 3  # a live line per trial at 100 ms
+    n_ok = sum(r[4] == "ok" for r in done)
+    assert f"accuracy: {n_ok / 3:.3f} over 3 trials" in out
+    m = re.search(r"overruns: (\d+) of (\d+) steps", out)
+    assert m and int(m.group(2)) >= 900
+    rate = float(re.search(r"([0-9.]+) steps/s", out).group(1))
+    assert rate <= 1000 * 1.05  # paced at 1 kHz: never faster than the wall clock
+
+    assert main(["verify", str(model), str(run_dir), str(data), "--trials", "3"]) == 0
+    lines = capfd.readouterr().out.strip().splitlines()
+    assert lines[-1] == "agreement: 1.0000"
+    per_trial = [l for l in lines if l.startswith("trial ")]
+    assert len(per_trial) == 3 and all(" agree " in l for l in per_trial)
+
+
+def test_cli_errors_are_one_line(tmp_path, capfd):
+    from lava_proprio.cli import main
+
+    assert main(["export", str(tmp_path / "nope"), "--out", str(tmp_path / "m.net")]) == 1
+    assert "no run directory" in capfd.readouterr().err
+    (tmp_path / "m.net").write_bytes(b"")
+    assert main(["run", str(tmp_path / "m.net"), "--source", "tcp://x"]) == 1
+    assert "expected file:DATA.h5" in capfd.readouterr().err
