@@ -157,6 +157,7 @@ class SensorEmulator:
                     break
                 if self.disconnect_after_s is not None and elapsed >= self.disconnect_after_s:
                     self.injected["disconnect"] += 1
+                    time.sleep(0.05)  # let the last lines reach the reader (a pty hang-up drops them)
                     if self._close:
                         self._close()
                     self.disconnected.set()
@@ -263,11 +264,13 @@ class PtyEmulator:
 class TcpEmulator:
     """A TCP server on 127.0.0.1 that streams a :class:`SensorEmulator` to one client.
 
-    ``url`` is ``socket://127.0.0.1:<port>`` for pyserial. Writing starts when a
-    client connects (after :meth:`start`).
+    ``url`` is ``socket://127.0.0.1:<port>`` for pyserial. Writing starts
+    ``connect_delay_s`` after a client connects (after :meth:`start`): pyserial's
+    ``socket://`` discards whatever arrived while it was still opening.
     """
 
-    def __init__(self, port: int = 0, **emulator_kwargs):
+    def __init__(self, port: int = 0, connect_delay_s: float = 0.1, **emulator_kwargs):
+        self.connect_delay_s = float(connect_delay_s)
         self._server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         self._server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self._server.bind(("127.0.0.1", port))
@@ -290,6 +293,7 @@ class TcpEmulator:
             return
         self._conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self.connected.set()
+        time.sleep(self.connect_delay_s)
         self.emulator.run()
 
     def start(self) -> "TcpEmulator":

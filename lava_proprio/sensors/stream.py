@@ -58,19 +58,21 @@ class SerialStream:
     read_timeout_s : float
         How long one read waits for the first byte; bounds how fast :meth:`close`
         returns.
+    capture : bool
+        Queue every sample from the first one on (as :meth:`start_capture`).
     **serial_kwargs
         Passed to ``serial.serial_for_url``.
     """
 
     def __init__(self, url, n_channels: int, baudrate: int = 115200, read_timeout_s: float = 0.02,
-                 **serial_kwargs):
+                 capture: bool = False, **serial_kwargs):
         self.url = url if isinstance(url, str) else getattr(url, "name", None) or repr(url)
         self.n_channels = int(n_channels)
         self.parser = LineParser(self.n_channels)
         self._lock = threading.Lock()
         self._new = threading.Condition(self._lock)
         self._latest: Sample | None = None
-        self._capture: collections.deque | None = None
+        self._capture: collections.deque | None = collections.deque() if capture else None
         self._error: BaseException | None = None
         self._stop = threading.Event()
         self.opened_at = time.monotonic()

@@ -67,6 +67,8 @@ class FileSource(AbstractProcess):
     """
 
     def __init__(self, path, trials=None, pause_ms: int = 100, loop: bool = False, name=None, log_config=None):
+        # AbstractProcess first: its __del__ needs it even when validation below fails.
+        super().__init__(path=str(path), name=name, log_config=log_config)
         with DatasetFile(path) as f:
             n_channels = f.n_channels
             fs = f.sample_rate_hz
@@ -91,8 +93,9 @@ class FileSource(AbstractProcess):
         self.schedule = Schedule.build(chosen, steps, int(pause_ms), loop)
         self.labels = labels
         self.sample_rate_hz = fs
-        super().__init__(path=str(path), schedule=self.schedule, labels=labels, sample_rate_hz=fs,
-                         name=name, log_config=log_config)
+        self.proc_params["schedule"] = self.schedule
+        self.proc_params["labels"] = labels
+        self.proc_params["sample_rate_hz"] = fs
         self.s_out = OutPort(shape=(n_channels,))
         self.trial_out = OutPort(shape=(1,))
         self.trial = Var(shape=(1,), init=np.array([-1]))

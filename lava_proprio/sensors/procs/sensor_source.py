@@ -80,6 +80,9 @@ class SensorSource(AbstractProcess):
 
     def __init__(self, url: str, n_channels: int = 4, baudrate: int = 115200, stall_timeout_s: float = 0.5,
                  on_stall: str = "hold", startup_timeout_s: float = 5.0, name=None, log_config=None):
+        super().__init__(url=str(url), n_channels=int(n_channels), baudrate=int(baudrate),
+                         stall_timeout_s=float(stall_timeout_s), on_stall=on_stall,
+                         startup_timeout_s=float(startup_timeout_s), name=name, log_config=log_config)
         if on_stall not in ("hold", "raise"):
             raise ValueError(f"SensorSource: on_stall must be 'hold' or 'raise', got {on_stall!r}")
         if int(n_channels) < 1:
@@ -88,10 +91,7 @@ class SensorSource(AbstractProcess):
             raise ValueError("SensorSource: stall_timeout_s and startup_timeout_s must be positive")
         fd, self._error_path = tempfile.mkstemp(prefix="lava-proprio-sensor-", suffix=".err")
         os.close(fd)
-        super().__init__(url=str(url), n_channels=int(n_channels), baudrate=int(baudrate),
-                         stall_timeout_s=float(stall_timeout_s), on_stall=on_stall,
-                         startup_timeout_s=float(startup_timeout_s), error_path=self._error_path,
-                         name=name, log_config=log_config)
+        self.proc_params["error_path"] = self._error_path
         self.url = str(url)
         self.s_out = OutPort(shape=(int(n_channels),))
         self.stalled = Var(shape=(1,), init=np.zeros(1, dtype=np.int64))
