@@ -108,3 +108,31 @@ def test_decision_process_counts_flags_and_resets():
     assert hist[0].tolist() == [4, 1, 1, 1, 5, 10, 7, 3]
     assert hist[1].tolist() == [7, 0, 2, 2, 4, 8, 6, 2]
     assert counts.tolist() == [[2, 5, 0], [2, 0, 4]]
+
+
+def test_decision_paces_the_graph_to_the_wall_clock():
+    import time
+
+    from lava.magma.core.run_conditions import RunSteps
+    from lava.magma.core.run_configs import Loihi2SimCfg
+    from lava.proc.io.source import RingBuffer as Source
+
+    from lava_proprio.deploy.procs import Decision
+
+    n = 400
+    src = Source(data=np.zeros((2, n + 20), np.int32))
+    dec = Decision(2, margin=2, trial_input=False, window=100, realtime_hz=1000.0)
+    src.s_out.connect(dec.s_in)
+    cfg = Loihi2SimCfg(select_tag="fixed_pt")
+    try:
+        dec.run(condition=RunSteps(num_steps=20), run_cfg=cfg)  # start-up, not timed
+        t0 = time.perf_counter()
+        dec.run(condition=RunSteps(num_steps=n), run_cfg=cfg)
+        wall = time.perf_counter() - t0
+        status = dec.status.get().astype(int)
+        n_done = int(dec.n_done.get()[0])
+    finally:
+        dec.stop()
+    assert wall >= (n - 1) / 1000.0  # 1 kHz: never ahead of the clock
+    assert 0 <= status[6] <= n + 20  # overruns counted, at most one per step
+    assert n_done == 4 and status[1] == 20  # 420 steps = 4 windows of 100 + 20

@@ -77,6 +77,7 @@ class PyDecisionModel(PyLoihiProcessModel):
         self.period = None if p["realtime_hz"] is None else 1.0 / float(p["realtime_hz"])
         self._t0 = None
         self._n = 0
+        self.max_lag_s = 0.05  # lateness beyond which the clock restarts
 
     def _pace(self):
         now = time.perf_counter()
@@ -87,6 +88,10 @@ class PyDecisionModel(PyLoihiProcessModel):
             time.sleep(deadline - now)
         else:  # this step finished after its slot on the 1 kHz clock
             self.state.overruns += 1
+            if now - deadline > self.max_lag_s:
+                # a stall (or the host pausing the run): restart the clock here
+                # instead of racing through the backlog
+                self._t0, self._n = now, -1
         self._n += 1
 
     def run_spk(self):
