@@ -38,7 +38,7 @@ class HandParams:
     finger_radius: float = 0.0085
     # (proximal, middle, distal) phalanx lengths
     finger_lengths: dict = field(default_factory=lambda: {
-        "thumb": (0.045, 0.035, 0.030),
+        "thumb": (0.050, 0.040, 0.035),
         "index": (0.048, 0.030, 0.025),
         "middle": (0.052, 0.033, 0.026),
         "ring": (0.049, 0.031, 0.025),
@@ -47,7 +47,7 @@ class HandParams:
     finger_y: dict = field(default_factory=lambda: {
         "index": -0.028, "middle": -0.009, "ring": 0.010, "little": 0.029})
     finger_range: tuple = (1.57, 1.57, 1.40)     # flexion limits (rad) per joint
-    thumb_range: tuple = (1.10, 1.10, 1.20)
+    thumb_range: tuple = (1.30, 1.20, 1.20)
     # N m / rad, (MCP, PIP, DIP): the proximal joint is the most compliant, so a finger
     # first swings in as a whole and then curls around what it meets (enveloping grasp)
     stiffness: tuple = (0.15, 0.22, 0.25)
@@ -63,14 +63,15 @@ class HandParams:
     thumb_open_deg: float = 20.0                 # open thumb, back from the vertical
     # The thumb's springs are preloaded against its open stop (rad of spring travel), so
     # the fingers close first and the thumb follows once the tendon pulls harder.
-    thumb_preload: float = 0.4
+    thumb_preload: float = 0.15
     motor_kp: float = 6000.0                     # N / m of tendon length error
-    motor_force: float = 80.0                    # N, the motor's current limit
+    motor_force: float = 120.0                    # N, the motor's current limit
     sensor_height: float = 0.0025                # m above the finger surface (sensor thickness)
     pad_stiffness: float = 600.0                 # N / m, the palm's soft pad
     pad_damping: float = 3.0
     hand_friction: float = 1.0                   # the rubber glove
     grip_force: float = 8.0                      # N of adhesion per phalanx at full grasp
+    palm_grip_force: float = 10.0                # N of adhesion of the palm pad
     timestep: float = 0.002
 
     @property
@@ -170,6 +171,7 @@ def hand_xml(p: HandParams) -> str:
         for seg in ("proximal", "middle", "distal"):
             actuator.append(f'<adhesion name="grip_{name}_{seg}" body="{name}_{seg}" ctrlrange="0 1" '
                             f'gain="{p.grip_force:.6g}"/>')
+    actuator.append(f'<adhesion name="grip_palm" body="palm_pad" ctrlrange="0 1" gain="{p.palm_grip_force:.6g}"/>')
     sensor = [f'<tendonpos name="stretch_{n}" tendon="stretch_{n}"/>' for n in SENSOR_FINGERS]
     sensor.append('<actuatorfrc name="motor_force" actuator="motor"/>')
     return "\n".join(body), "\n".join(tendon), "\n".join(actuator), "\n".join(sensor)

@@ -37,7 +37,7 @@ class Protocol:
     lift_height: float = 0.10       # m
     weigh_amplitude: float = 0.04   # m, peak-to-peak of each up-and-down
     weigh_cycles: int = 2
-    roll: float = np.pi             # palm down -> palm up
+    roll: float = -np.pi  # palm down -> palm up
     turn_axis: str = "y"            # x: about the forearm; y: across the palm, fingertips first
     record_s: float = 6.0           # recording window from the grasp command
     sample_rate_hz: float = 350.0

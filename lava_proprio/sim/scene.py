@@ -67,7 +67,7 @@ def _f(v) -> str:
 def object_extent(obj: ObjectSpec) -> tuple[float, float, float, float]:
     """(bottom_z, top_z, far_x, half_xy) of the object's geometry in its own frame.
 
-    half_xy is the smaller horizontal half extent (it sizes the cup).
+    half_xy is the larger horizontal half extent (it sizes the cup).
 
     The table's ``top_z``/``bottom_z``/``far_x`` override the bounding box.
     """
@@ -89,7 +89,7 @@ def object_extent(obj: ObjectSpec) -> tuple[float, float, float, float]:
     bottom = obj.bottom_z if obj.bottom_z is not None else lo
     top = obj.top_z if obj.top_z is not None else hi
     far = obj.extra.get("far_x", far)
-    return float(bottom), float(top), float(far), float(0.5 * (xy_hi - xy_lo).min())
+    return float(bottom), float(top), float(far), float(0.5 * (xy_hi - xy_lo).max())
 
 
 def scene_xml(obj: ObjectSpec | None, hand: HandParams = HandParams()) -> tuple[str, np.ndarray, np.ndarray]:
@@ -105,7 +105,7 @@ def scene_xml(obj: ObjectSpec | None, hand: HandParams = HandParams()) -> tuple[
     wrist_offset = np.array([-grasp_x, 0.0, top + CLEARANCE + pad_depth + pz])
     object_pos = np.array([0.0, 0.0, OBJECT_HEIGHT])
     stand_top = OBJECT_HEIGHT + bottom
-    ring = float(np.clip(0.6 * half_xy, 0.012, 0.025))
+    ring = float(np.clip(0.85 * half_xy, 0.012, 0.035))
     objxml = ""
     if obj is not None:
         solref = " ".join(f"{v:.6g}" for v in obj.solref)

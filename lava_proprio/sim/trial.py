@@ -123,8 +123,12 @@ class TrialRunner:
             m.geom_friction[s.object_geoms, 0] *= fric
         return {"dx": float(dx), "dy": float(dy), "yaw": float(yaw), "mass_scale": mass, "friction_scale": fric}
 
-    def run(self, rng: np.random.Generator, full: bool = False, settle_s: float = 0.1) -> TrialResult:
-        """Simulate one trial; ``full`` also runs restore, put down and open."""
+    def run(self, rng: np.random.Generator, full: bool = False, settle_s: float = 0.1,
+            callback=None) -> TrialResult:
+        """Simulate one trial; ``full`` also runs restore, put down and open.
+
+        ``callback(t, data)``, if given, is called after every physics step (for rendering).
+        """
         s, m, d, p = self.scene, self.scene.model, self.data, self.protocol
         var = self._vary(rng)
         proto = p.jittered(rng, self.variation.timing, self.variation.delay_s)
@@ -144,7 +148,9 @@ class TrialRunner:
         n = int(np.ceil(end / dt))
         t = np.arange(-n_settle, n) * dt
         ctrl = timeline.motor(t) * self.hand.full_closure
-        grip = np.clip(timeline.motor(t), 0.0, 1.0)
+        # the glove's grip builds up only beyond the light grasp's squeeze
+        lvl = proto.light_level
+        grip = np.clip((timeline.motor(t) - lvl) / max(1.0 - lvl, 1e-6), 0.0, 1.0)
         pos, quat = wrist_pose(s, timeline, t)
         steps = len(t)
         stretch = np.empty((steps, len(s.sensors)))
@@ -167,6 +173,8 @@ class TrialRunner:
             force[k] = d.actuator_force[0]
             if qo >= 0:
                 obj[k] = d.qpos[qo:qo + 3]
+            if callback is not None:
+                callback(t[k] + dt, d)
         warnings = int(sum(w.number for w in d.warning))
         finite = bool(np.isfinite(d.qpos).all() and np.isfinite(stretch).all())
         # the state after step k belongs to time t[k] + dt; the readout samples at 350 Hz

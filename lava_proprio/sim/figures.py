@@ -1,0 +1,159 @@
+"""Figures of docs/simulator.md: renders of each object in the hand, the protocol timeline
+and the four sensor traces per object.
+
+    MUJOCO_GL=osmesa python -m lava_proprio.sim.figures docs/figures
+
+Rendering needs an offscreen OpenGL (OSMesa: Debian's libosmesa6, or EGL); nothing else in
+the package or its tests renders.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+os.environ.setdefault("MUJOCO_GL", "osmesa")
+
+
+def render_phases(obj, name, phases, size=240, seed=0, azimuth=120.0, elevation=-15.0):
+    """Images (list of HxWx3 uint8) of one trial at the end of each named phase."""
+    import mujoco
+
+    from lava_proprio.sim.protocol import Timeline
+    from lava_proprio.sim.scene import build_scene
+    from lava_proprio.sim.trial import TrialRunner, trial_rng
+
+    scene = build_scene(obj)
+    runner = TrialRunner(scene)
+    rng = trial_rng(seed, name, 0)
+    # boundaries of this trial's jittered protocol: a dry run gives them
+    bounds = runner.run(trial_rng(seed, name, 0), full=True).boundaries
+    times = [bounds[p][1] for p in phases]
+    renderer = mujoco.Renderer(scene.model, size, size)
+    cam = mujoco.MjvCamera()
+    cam.distance, cam.azimuth, cam.elevation = 0.42, azimuth, elevation
+    images, state = [], {"i": 0}
+    timeline = Timeline(runner.protocol)
+
+    def grab(t, data):
+        i = state["i"]
+        if i < len(times) and t >= times[i]:
+            cam.lookat[:] = scene.object_pos + [0.02, 0.0, 0.01 + timeline.height(t)]
+            renderer.update_scene(data, cam)
+            images.append(renderer.render().copy())
+            state["i"] += 1
+
+    runner.run(rng, full=True, callback=grab)
+    renderer.close()
+    return images
+
+
+def figure_objects(out: Path, phases=("light_hold", "strong_hold", "rotate", "weigh")):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from lava_proprio.sim.objects import load_object_table
+
+    table = load_object_table()
+    fig, axes = plt.subplots(len(table), len(phases), figsize=(1.6 * len(phases), 1.6 * len(table)))
+    for r, (name, obj) in enumerate(table.items()):
+        for c, img in enumerate(render_phases(obj, name, phases, size=200)):
+            ax = axes[r, c]
+            ax.imshow(img)
+            ax.set_xticks([]), ax.set_yticks([])
+            if r == 0:
+                ax.set_title(phases[c].replace("_", " "), fontsize=8)
+            if c == 0:
+                ax.set_ylabel(name.replace("_", " "), fontsize=7)
+    fig.tight_layout(pad=0.2)
+    fig.savefig(out, dpi=80)
+    plt.close(fig)
+
+
+def figure_timeline(out: Path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from lava_proprio.sim.protocol import RECORDED, Protocol, Timeline
+
+    p = Protocol()
+    tl = Timeline(p)
+    t = np.linspace(0, p.total_s, 2000)
+    fig, axes = plt.subplots(3, 1, figsize=(7, 4), sharex=True)
+    axes[0].plot(t, tl.motor(t), color="k")
+    axes[0].set_ylabel("motor\n(x full)")
+    axes[1].plot(t, 100 * tl.height(t), color="C0")
+    axes[1].set_ylabel("lift (cm)")
+    axes[2].plot(t, np.rad2deg(tl.roll(t)), color="C1")
+    axes[2].set_ylabel("turn (deg)")
+    axes[2].set_xlabel("time from the grasp command (s)")
+    for name, (s, e) in tl.b.items():
+        if name == "delay" or e <= s:
+            continue
+        for ax in axes:
+            ax.axvspan(s, e, color="0.9" if PHASES_INDEX(name) % 2 else "1.0", zorder=0)
+        axes[0].text((s + e) / 2, 1.2, name.replace("_", "\n"), ha="center", va="bottom", fontsize=6)
+    for ax in axes:
+        ax.axvline(p.record_s, color="r", lw=1)
+    axes[0].set_ylim(0, 1.6)
+    axes[2].text(p.record_s + 0.05, 90, "recording\nends", color="r", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+
+
+def PHASES_INDEX(name):
+    from lava_proprio.sim.protocol import PHASES
+    return PHASES.index(name)
+
+
+def figure_traces(out: Path, trials=3):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from lava_proprio.sim.hand import SENSOR_FINGERS
+    from lava_proprio.sim.objects import load_object_table
+    from lava_proprio.sim.scene import build_scene
+    from lava_proprio.sim.trial import TrialRunner, trial_rng
+
+    table = load_object_table()
+    fig, axes = plt.subplots(2, 5, figsize=(12, 4.5), sharex=True, sharey=True)
+    for ax, (name, obj) in zip(axes.ravel(), table.items()):
+        runner = TrialRunner(build_scene(obj))
+        for k in range(trials):
+            res = runner.run(trial_rng(0, name, k))
+            ts = np.arange(res.readings.shape[1]) / 350.0
+            for c in range(4):
+                ax.plot(ts, res.readings[c], color=f"C{c}", lw=0.6, alpha=0.8,
+                        label=SENSOR_FINGERS[c] if k == 0 else None)
+        ax.set_title(name.replace("_", " "), fontsize=9)
+    for ax in axes[1]:
+        ax.set_xlabel("time (s)")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("stretch (mm)")
+    axes[0, 0].legend(fontsize=6, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(out, dpi=80)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    out = Path(argv[0] if argv else "docs/figures")
+    out.mkdir(parents=True, exist_ok=True)
+    figure_timeline(out / "sim_timeline.png")
+    figure_traces(out / "sim_traces.png")
+    figure_objects(out / "sim_objects.png")
+    for f in sorted(out.glob("sim_*.png")):
+        print(f, f.stat().st_size // 1024, "KB")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
