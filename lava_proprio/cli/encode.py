@@ -1,0 +1,31 @@
+"""``lava-proprio encode IN.h5 [--out OUT.h5]``: add spindle spikes to a dataset file."""
+
+from __future__ import annotations
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "encode", help="encode a dataset's readings into muscle-spindle spikes",
+        description="Encode every trial of a dataset file with the muscle-spindle model "
+                    "(Ia and II afferent per sensor, 1 ms steps) and store the spikes in the file "
+                    "(or in --out). The file is replaced atomically.")
+    p.add_argument("file", help="dataset file (.h5)")
+    p.add_argument("--out", default=None, help="write the encoded dataset here instead of replacing FILE")
+    p.add_argument("--seed", type=int, default=0, help="base seed of the Poisson spikes (trial k uses (seed, k))")
+    p.add_argument("--gamma-dynamic", type=float, default=70.0, help="dynamic fusimotor drive, pps (default 70)")
+    p.add_argument("--gamma-static", type=float, default=70.0, help="static fusimotor drive, pps (default 70)")
+    p.add_argument("--batch", type=int, default=32, help="trials per encoder call (default 32)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from lava_proprio.data import encode_dataset
+    from lava_proprio.data.layout import summarize
+
+    out = encode_dataset(args.file, out=args.out, seed=args.seed, gamma_dynamic=args.gamma_dynamic,
+                         gamma_static=args.gamma_static, batch_trials=args.batch, progress=not args.quiet)
+    sp = summarize(out)["spikes"]
+    print(f"encoded {args.file} -> {out}: {sp['channels']} afferent channels x {sp['steps']} steps, "
+          f"seed {sp['seed']}, mean rate {sp['mean_rate_hz']:.1f} Hz")
+    return 0
