@@ -45,6 +45,8 @@ def register(subparsers) -> None:
     p.add_argument("--window-ms", type=int, default=100, help="knn-spike count window (default: 100)")
     p.add_argument("--stride-ms", type=int, default=None, help="knn-spike window stride (default: window)")
     p.add_argument("--step-ms", type=int, default=100, help="accuracy-over-time spacing (default: 100)")
+    p.add_argument("--eval-every", type=int, default=1, metavar="N",
+                   help="evaluate the test split during training every N epochs (default: 1)")
     p.add_argument("--device", default=None, help="torch device (default: cuda if available, else cpu)")
     p.add_argument("--no-resume", action="store_true",
                    help="retrain every repeat instead of continuing from RUN_DIR's checkpoints")
@@ -64,6 +66,7 @@ def run(args) -> int:
         lstm_lr=args.lstm_lr, hidden=args.hidden, lstm_hidden=args.lstm_hidden,
         window_ms=args.window_ms, stride_ms=args.stride_ms, step_ms=args.step_ms, device=args.device,
         resume=not args.no_resume, progress=not args.quiet, accel=not args.no_accel,
+        eval_every=args.eval_every,
     )
     for key in keys:
         r = results[key]

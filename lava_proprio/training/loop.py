@@ -67,6 +67,7 @@ def train_torch(
     desc: str | None = None,
     loss_kwargs: dict | None = None,
     accel: bool = True,
+    eval_every: int = 1,
 ):
     """Train ``model`` in place with Adam.
 
@@ -82,6 +83,8 @@ def train_torch(
     checkpoint_dir : where ``last.pt`` / ``best.pt`` go; None keeps nothing
     resume : continue from ``checkpoint_dir/last.pt`` when it exists
     progress : tqdm bars with loss and accuracy
+    eval_every : evaluate ``eval_data`` every this many epochs (and after the
+        last); ``best.pt`` is chosen among evaluated epochs
 
     Returns
     -------
@@ -94,6 +97,8 @@ def train_torch(
     epochs = int(epochs)
     if epochs < 1:
         raise ValueError(f"epochs must be at least 1, got {epochs}")
+    if int(eval_every) < 1:
+        raise ValueError(f"eval_every must be at least 1, got {eval_every}")
     if batch_size < 1:
         raise ValueError(f"batch_size must be at least 1, got {batch_size}")
     if not lr > 0:
@@ -153,14 +158,15 @@ def train_torch(
             "train_loss": total_loss / len(y),
             "train_accuracy": correct / len(y),
         }
-        if eval_data is not None:
+        evaluated = eval_data is not None and ((epoch + 1) % int(eval_every) == 0 or epoch == epochs - 1)
+        if evaluated:
             xe, ye = eval_data
             record["eval_loss"], record["eval_accuracy"] = evaluate(xe, check_labels(ye, model.n_classes))
         history.append(record)
-        acc = record.get("eval_accuracy", record["train_accuracy"])
+        acc = record.get("eval_accuracy", record["train_accuracy"] if eval_data is None else -math.inf)
         bar.set_postfix(
             loss=f"{record['train_loss']:.3g}", acc=f"{record['train_accuracy']:.2f}",
-            **({"eval_acc": f"{record['eval_accuracy']:.2f}"} if eval_data is not None else {}),
+            **({"eval_acc": f"{record['eval_accuracy']:.2f}"} if evaluated else {}),
         )
         state_dict = {k: v.detach().cpu() for k, v in model.state_dict().items()}
         if ckdir is not None:

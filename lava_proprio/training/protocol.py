@@ -151,6 +151,7 @@ def run_protocol(
     progress: bool = True,
     accel: bool = True,
     report: bool = True,
+    eval_every: int = 1,
     log=print,
 ) -> dict:
     """Run the protocol on a dataset file and write RUN_DIR; returns results.json's dict.
@@ -169,6 +170,8 @@ def run_protocol(
     hidden : SNN hidden sizes (the paper's 400, 400); ``lstm_hidden`` for the LSTM
     window_ms, stride_ms : knn-spike's count windows
     step_ms : spacing of accuracy over time
+    eval_every : evaluate the test split during training every this many epochs
+        (for the curves and best.pt; the final evaluation always runs)
     """
     import torch
 
@@ -214,6 +217,7 @@ def run_protocol(
         "lstm_hidden": [int(h) for h in (lstm_hidden or hidden)], "window_ms": int(window_ms),
         "stride_ms": int(stride_ms or window_ms), "step_ms": int(step_ms),
         "train_fraction": float(train_fraction), "device": str(dev), "accel": bool(accel_on),
+        "eval_every": int(eval_every),
         "loss": {"snn": "slayer.loss.SpikeRate(true_rate=0.5, false_rate=0.1, reduction='sum')",
                  "lstm": "cross-entropy at every time step"},
     }
@@ -252,7 +256,7 @@ def run_protocol(
                     x[train], y_train, epochs=epochs, lr=float(lstm_lr or lr) if key == "lstm" else float(lr),
                     batch_size=batch_size, eval_data=(x[test], y_test), device=dev, seed=rseed,
                     checkpoint_dir=rdir, resume=resume, progress=progress, desc=f"{key} #{k}",
-                    accel=accel,
+                    accel=accel, eval_every=eval_every,
                 )
                 history = model.history
             else:

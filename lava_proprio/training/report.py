@@ -177,8 +177,9 @@ def plot_training_curves(run_dir: Path, results: dict, path) -> Path | None:
             ax_l.plot(ep, [r["train_loss"] for r in h], color=COLOURS[key], alpha=0.7, label=lab)
             ax_a.plot(ep, [r["train_accuracy"] for r in h], color=COLOURS[key], alpha=0.7,
                       linestyle="--")
-            if "eval_accuracy" in h[0]:
-                ax_a.plot(ep, [r["eval_accuracy"] for r in h], color=COLOURS[key], alpha=0.9, label=lab)
+            ev = [(r["epoch"] + 1, r["eval_accuracy"]) for r in h if "eval_accuracy" in r]
+            if ev:
+                ax_a.plot(*zip(*ev), color=COLOURS[key], alpha=0.9, label=lab)
     ax_l.set_xlabel("epoch")
     ax_l.set_ylabel("training loss per trial")
     ax_l.set_yscale("log")

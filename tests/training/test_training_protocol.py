@@ -160,3 +160,15 @@ def test_bad_configurations_fail_with_clear_messages(dataset, tmp_path, capsys):
     # a raw-only dataset is fine for the raw models
     res = run_protocol(no_spikes, tmp_path / "raw_ok", models="knn-raw", repeats=1, progress=False, log=lambda line: None)
     assert res["knn-raw"]["accuracies"]
+
+
+def test_eval_every_evaluates_only_some_epochs_and_always_the_last(tmp_path):
+    x, y = timing_spikes(4, 2, 4, 60, spikes_per_channel=4, seed=0)
+    torch.manual_seed(0)
+    h = train_torch(CubaSNN(4, 2, hidden=(6, 6)), x, y, epochs=5, eval_data=(x, y), eval_every=2,
+                    batch_size=4, progress=False, checkpoint_dir=tmp_path)
+    assert ["eval_accuracy" in r for r in h] == [False, True, False, True, True]
+    best = torch.load(tmp_path / "best.pt", weights_only=True)
+    assert best["epoch"] in (1, 3, 4)
+    with pytest.raises(ValueError, match="eval_every"):
+        train_torch(CubaSNN(4, 2, hidden=(6, 6)), x, y, epochs=1, eval_every=0, progress=False)
