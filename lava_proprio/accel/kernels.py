@@ -15,7 +15,9 @@ operation:
 * the resonator's Izhikevich reset ``spike * (thr - 1) + (1 - spike) * imag``
   is a float32 expression in torch (int64 tensor times Python float), so the
   kept imaginary state is rounded to float32 and truncated back to int64;
-* ``state / w_scale`` is a float32 division of the float32-rounded state;
+* ``state / w_scale`` is a float32 division of the float32-rounded state
+  (a multiplication by the exact reciprocal when ``w_scale`` is a power of
+  two, which gives the same bits);
 * the backward recurrences are float32 multiply then add, in the reference's
   left-to-right order; no fused multiply-add (numba leaves ``fastmath`` off,
   so LLVM does not contract them).
@@ -51,17 +53,29 @@ def _jit(fn):
     return numba.njit(parallel=True, cache=False, nogil=True)(fn)
 
 
-# Rows are processed in blocks of _BLOCK: the recurrences are latency bound
-# along time, and interleaving independent rows keeps the core busy (and lets
-# LLVM vectorize across rows).
+# The forward kernels process rows in blocks of _BLOCK: their recurrences are
+# latency bound along time, and interleaving independent rows keeps the core
+# busy and lets LLVM vectorize across rows. The backward kernels are memory
+# bound and run fastest row by row.
 _BLOCK = 16
+_INT64_MIN = np.int64(-(2 ** 63))
 
 
 @numba.njit(inline='always')
 def _shift_to_zero(x):
-    """lava-dl's ``right_shift_to_zero(x, 12)`` on one int64."""
-    sign = np.int64(1) if x > 0 else np.int64(-1)
-    return sign * ((sign * x) >> 12)
+    """lava-dl's ``right_shift_to_zero(x, 12)`` on one int64, branch free:
+    ``sign(x) * (|x| >> 12)`` is ``trunc(x / 4096)``, and at INT64_MIN, where
+    ``|x|`` wraps around in torch, it is ``2**51``."""
+    y = (x + ((x >> 63) & 4095)) >> 12
+    return np.int64(2 ** 51) if x == _INT64_MIN else y
+
+
+@numba.njit(inline='always')
+def _descale(value, w_f, inv, pow2):
+    """``float32(value) / w_scale``; multiplying by the reciprocal of a power
+    of two is exact and gives the same bits as the division."""
+    f = np.float32(value)
+    return f * inv if pow2 else f / w_f
 
 
 @_jit
@@ -90,6 +104,8 @@ def li_forward(inp, decay_int, state_int, mode, thr_f, thr_i, w_scale,
     """
     rows, steps = inp.shape
     w_f = np.float32(w_scale)
+    inv = np.float32(1.0) / w_f
+    pow2 = w_scale > 0 and (w_scale & (w_scale - 1)) == 0
     for blk in numba.prange((rows + _BLOCK - 1) // _BLOCK):
         r0 = blk * _BLOCK
         nb = min(_BLOCK, rows - r0)
@@ -111,7 +127,7 @@ def li_forward(inp, decay_int, state_int, mode, thr_f, thr_i, w_scale,
                     old[j] = 0 if new >= thr_i else new
                 else:
                     old[j] = new
-                y[j] = np.float32(new) / w_f
+                y[j] = _descale(new, w_f, inv, pow2)
             for j in range(nb):
                 out[r0 + j, n] = y[j]
 
@@ -131,28 +147,14 @@ def li_backward(grad_out, output, decay, grad_in, grad_decay_terms):
         ``grad_in[:, 1:] * output[:, :-1]``, written.
     """
     rows, steps = grad_out.shape
-    for blk in numba.prange((rows + _BLOCK - 1) // _BLOCK):
-        r0 = blk * _BLOCK
-        nb = min(_BLOCK, rows - r0)
-        d = np.zeros(_BLOCK, np.float32)
-        g = np.zeros(_BLOCK, np.float32)
-        go = np.zeros(_BLOCK, np.float32)
-        o = np.zeros(_BLOCK, np.float32)
-        t = np.zeros(_BLOCK, np.float32)
-        for j in range(nb):
-            d[j] = decay[r0 + j]
-            g[j] = grad_out[r0 + j, steps - 1]
-            grad_in[r0 + j, steps - 1] = g[j]
+    for r in numba.prange(rows):
+        d = decay[r]
+        g = grad_out[r, steps - 1]
+        grad_in[r, steps - 1] = g
         for n in range(steps - 2, -1, -1):
-            for j in range(nb):
-                go[j] = grad_out[r0 + j, n]
-                o[j] = output[r0 + j, n]
-            for j in range(_BLOCK):
-                t[j] = g[j] * o[j]
-                g[j] = d[j] * g[j] + go[j]
-            for j in range(nb):
-                grad_decay_terms[r0 + j, n] = t[j]
-                grad_in[r0 + j, n] = g[j]
+            grad_decay_terms[r, n] = g * output[r, n]
+            g = d * g + grad_out[r, n]
+            grad_in[r, n] = g
 
 
 @_jit
@@ -179,6 +181,9 @@ def res_forward(real_in, imag_in, sin_int, cos_int, real_state, imag_state,
     """
     rows, steps = real_in.shape
     w_f = np.float32(w_scale)
+    inv = np.float32(1.0) / w_f
+    pow2 = w_scale > 0 and (w_scale & (w_scale - 1)) == 0
+    reset_f = np.int64(thr_m1_f)
     for blk in numba.prange((rows + _BLOCK - 1) // _BLOCK):
         r0 = blk * _BLOCK
         nb = min(_BLOCK, rows - r0)
@@ -207,24 +212,19 @@ def res_forward(real_in, imag_in, sin_int, cos_int, real_state, imag_state,
                           + _shift_to_zero(c[j] * im[j])
                           + np.int64(w_f * xi[j]))
                 if mode == THRESHOLD_FLOAT:
-                    if np.float32(im_new) >= thr_f:
-                        re[j] = 0
-                        im[j] = np.int64(thr_m1_f)
-                    else:
-                        re[j] = re_new
-                        im[j] = np.int64(np.float32(im_new))
+                    spike = np.float32(im_new) >= thr_f
+                    re[j] = 0 if spike else re_new
+                    im[j] = reset_f if spike \
+                        else np.int64(np.float32(im_new))
                 elif mode == THRESHOLD_INT:
-                    if im_new >= thr_i:
-                        re[j] = 0
-                        im[j] = thr_i - 1
-                    else:
-                        re[j] = re_new
-                        im[j] = im_new
+                    spike = im_new >= thr_i
+                    re[j] = 0 if spike else re_new
+                    im[j] = thr_i - 1 if spike else im_new
                 else:
                     re[j] = re_new
                     im[j] = im_new
-                yr[j] = np.float32(re_new) / w_f
-                yi[j] = np.float32(im_new) / w_f
+                yr[j] = _descale(re_new, w_f, inv, pow2)
+                yi[j] = _descale(im_new, w_f, inv, pow2)
             for j in range(nb):
                 real_out[r0 + j, n] = yr[j]
                 imag_out[r0 + j, n] = yi[j]
@@ -249,52 +249,34 @@ def res_backward(grad_real, grad_imag, real, imag, sin_decay, cos_decay,
     -------
     bool
         True if no input or output gradient is NaN or infinite and no decay
-        gradient term is NaN (the reference raises in some of these cases).
+        gradient term is NaN: the reference raises in some of these cases,
+        so the caller reruns it whenever this is False (the test on sums can
+        only err towards False).
     """
     rows, steps = grad_real.shape
     bad = 0
-    for blk in numba.prange((rows + _BLOCK - 1) // _BLOCK):
-        r0 = blk * _BLOCK
-        nb = min(_BLOCK, rows - r0)
-        s = np.zeros(_BLOCK, np.float32)
-        c = np.zeros(_BLOCK, np.float32)
-        gr = np.zeros(_BLOCK, np.float32)
-        gi = np.zeros(_BLOCK, np.float32)
-        xr = np.zeros(_BLOCK, np.float32)
-        xi = np.zeros(_BLOCK, np.float32)
-        re = np.zeros(_BLOCK, np.float32)
-        im = np.zeros(_BLOCK, np.float32)
-        ts = np.zeros(_BLOCK, np.float32)
-        tc = np.zeros(_BLOCK, np.float32)
-        blk_bad = 0
-        for j in range(nb):
-            s[j] = sin_decay[r0 + j]
-            c[j] = cos_decay[r0 + j]
-            gr[j] = grad_real[r0 + j, steps - 1]
-            gi[j] = grad_imag[r0 + j, steps - 1]
-            grad_real_in[r0 + j, steps - 1] = gr[j]
-            grad_imag_in[r0 + j, steps - 1] = gi[j]
-            if not (np.isfinite(gr[j]) and np.isfinite(gi[j])):
-                blk_bad = 1
+    for r in numba.prange(rows):
+        s = sin_decay[r]
+        c = cos_decay[r]
+        ms = -s
+        gr = grad_real[r, steps - 1]
+        gi = grad_imag[r, steps - 1]
+        grad_real_in[r, steps - 1] = gr
+        grad_imag_in[r, steps - 1] = gi
+        row_bad = 0 if np.isfinite(gr + gi) else 1
         for n in range(steps - 2, -1, -1):
-            for j in range(nb):
-                xr[j] = grad_real[r0 + j, n]
-                xi[j] = grad_imag[r0 + j, n]
-                re[j] = real[r0 + j, n]
-                im[j] = imag[r0 + j, n]
-            for j in range(_BLOCK):
-                ts[j] = (-gr[j]) * im[j] + gi[j] * re[j]
-                tc[j] = gr[j] * re[j] + gi[j] * im[j]
-                gr_new = c[j] * gr[j] + s[j] * gi[j] + xr[j]
-                gi[j] = (-s[j]) * gr[j] + c[j] * gi[j] + xi[j]
-                gr[j] = gr_new
-            for j in range(nb):
-                grad_sin_terms[r0 + j, n] = ts[j]
-                grad_cos_terms[r0 + j, n] = tc[j]
-                grad_real_in[r0 + j, n] = gr[j]
-                grad_imag_in[r0 + j, n] = gi[j]
-                if not (np.isfinite(gr[j]) and np.isfinite(gi[j])
-                        and not np.isnan(ts[j]) and not np.isnan(tc[j])):
-                    blk_bad = 1
-        bad += blk_bad
+            re = real[r, n]
+            im = imag[r, n]
+            ts = (-gr) * im + gi * re
+            tc = gr * re + gi * im
+            grad_sin_terms[r, n] = ts
+            grad_cos_terms[r, n] = tc
+            gr_new = c * gr + s * gi + grad_real[r, n]
+            gi = ms * gr + c * gi + grad_imag[r, n]
+            gr = gr_new
+            grad_real_in[r, n] = gr
+            grad_imag_in[r, n] = gi
+            if np.isnan(ts + tc) or not np.isfinite(gr + gi):
+                row_bad = 1
+        bad += row_bad
     return bad == 0
