@@ -1,0 +1,207 @@
+"""``lava-proprio record``: record trials from the sensor board into a dataset file.
+
+Each trial is appended to the file as soon as it is complete (the file is
+rebuilt in a temporary file and renamed, see
+:func:`lava_proprio.data.append_trial`), so Ctrl-C, an unplugged board or a
+crash loses at most the trial in progress. Running it again appends; a new
+``--label`` extends the file's class list.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import os
+import signal
+import sys
+import threading
+import time
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "record", help="record trials from the sensor board into a dataset file",
+        description="Record trials from the sensor stream (docs/serial-protocol.md) and append each one, "
+                    "labelled, to a dataset file as soon as it is complete.")
+    p.add_argument("--port", required=True,
+                   help="pyserial URL of the board: /dev/ttyUSB0, COM3, socket://host:port, a pty path")
+    p.add_argument("--label", required=True, help="class name of the trials (new names extend the class list)")
+    p.add_argument("--trials", type=int, default=1, help="number of trials to record (default 1)")
+    p.add_argument("--duration", type=float, default=6.0, help="seconds per trial (default 6.0, the paper's)")
+    p.add_argument("--out", required=True, help="dataset file to create or append to")
+    p.add_argument("--channels", type=int, default=None,
+                   help="values per line (default: the file's, else 4)")
+    p.add_argument("--channel-names", default=None,
+                   help="comma-separated channel names for a new file (default thumb,index,middle,ring for 4)")
+    p.add_argument("--rate", type=float, default=None,
+                   help="the board's sample rate in Hz (default: the file's, else 350)")
+    p.add_argument("--baudrate", type=int, default=115200, help="UART baud rate (default 115200)")
+    p.add_argument("--auto", action="store_true", help="start trials automatically instead of on Enter")
+    p.add_argument("--pause", type=float, default=2.0, help="seconds between trials with --auto (default 2)")
+    p.add_argument("--stall-timeout", type=float, default=1.0,
+                   help="seconds without a valid sample that abort the trial (default 1)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=run)
+
+
+_DEFAULT_NAMES = {4: ["thumb", "index", "middle", "ring"]}
+
+
+@contextlib.contextmanager
+def _sigint_deferred():
+    """Hold Ctrl-C while a trial is being saved, then deliver it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught = []
+    previous = signal.signal(signal.SIGINT, lambda *a: caught.append(a))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if caught:
+            raise KeyboardInterrupt
+
+
+def _existing(path):
+    from lava_proprio.data import DatasetFile
+
+    if not os.path.exists(path):
+        return None
+    with DatasetFile(path) as f:
+        return {"n_trials": f.n_trials, "n_channels": f.n_channels, "rate": f.sample_rate_hz,
+                "channel_names": list(f.channel_names), "settings": dict(f.attrs.get("settings") or {})}
+
+
+def _on_board_grid(samples, rate, n_samples):
+    """Readings (C, n_samples) at the nominal rate, placed by their board timestamps.
+
+    Slot ``j`` (at ``t0 + j / rate``) takes the latest sample taken by then (half a
+    period of jitter allowed), so a line lost to a bad checksum or noise leaves
+    the previous reading held in its slot instead of shifting the rest of the
+    trial earlier. Returns (readings, number of filled slots, measured rate).
+    """
+    import numpy as np
+
+    ts = np.array([s.timestamp_us for s in samples], dtype=np.float64)
+    values = np.stack([s.values for s in samples], axis=1)
+    period_us = 1e6 / rate
+    slots = ts[0] + np.arange(n_samples) * period_us
+    idx = np.clip(np.searchsorted(ts, slots + period_us / 2, side="right") - 1, 0, len(ts) - 1)
+    filled = int(np.sum(idx[1:] == idx[:-1]))
+    dt = np.diff(ts)
+    measured = 1e6 / float(np.median(dt)) if dt.size and np.median(dt) > 0 else float("nan")
+    return values[:, idx], filled, measured
+
+
+def _now() -> str:
+    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+
+
+def run(args) -> int:
+    import numpy as np
+    from tqdm import tqdm
+
+    from lava_proprio import __version__
+    from lava_proprio.data import append_trial
+    from lava_proprio.sensors import SensorError, SerialStream
+
+    if args.trials < 1:
+        raise ValueError(f"--trials must be at least 1, got {args.trials}")
+    if not args.duration > 0:
+        raise ValueError(f"--duration must be positive, got {args.duration}")
+    out = args.out
+    have = _existing(out)
+    if have is not None:
+        if args.channels is not None and args.channels != have["n_channels"]:
+            raise ValueError(f"{out}: has {have['n_channels']} channels, --channels is {args.channels}")
+        if args.rate is not None and abs(args.rate - have["rate"]) > 1e-9:
+            raise ValueError(f"{out}: is at {have['rate']:g} Hz, --rate is {args.rate:g}")
+        n_channels, rate, names = have["n_channels"], have["rate"], have["channel_names"]
+        if args.channel_names and args.channel_names.split(",") != names:
+            raise ValueError(f"{out}: channels are {names}, --channel-names is {args.channel_names}")
+        settings = have["settings"]
+        saved = have["n_trials"]
+    else:
+        n_channels = args.channels if args.channels is not None else 4
+        rate = args.rate if args.rate is not None else 350.0
+        if args.channel_names:
+            names = [s.strip() for s in args.channel_names.split(",")]
+            if len(names) != n_channels:
+                raise ValueError(f"--channel-names has {len(names)} names for {n_channels} channels")
+        else:
+            names = _DEFAULT_NAMES.get(n_channels, [f"ch{i}" for i in range(n_channels)])
+        settings = {"recorder": "lava-proprio record"}
+        saved = 0
+    if not rate > 0:
+        raise ValueError(f"--rate must be positive, got {rate}")
+    n_samples = int(round(args.duration * rate))
+    session = {"started": _now(), "port": args.port, "label": args.label, "duration_s": args.duration,
+               "rate_hz": rate, "baudrate": args.baudrate, "lava_proprio_version": __version__, "trials": []}
+    settings.setdefault("sessions", []).append(session)
+
+    def say(msg):
+        print(msg, file=sys.stderr, flush=True)
+
+    stream = None
+    k = 0
+    try:
+        stream = SerialStream(args.port, n_channels, baudrate=args.baudrate)
+        first = stream.wait_first(max(args.stall_timeout, 2.0))
+        say(f"recording from {args.port}: {n_channels} channels at {rate:g} Hz, "
+            f"first reading {np.array2string(first.values, precision=3)}")
+        for k in range(args.trials):
+            title = f"trial {k + 1}/{args.trials} '{args.label}'"
+            if args.auto:
+                if k > 0 and args.pause > 0:
+                    say(f"next trial in {args.pause:g} s")
+                    time.sleep(args.pause)
+            else:
+                try:
+                    input(f"{title}: press Enter to record {args.duration:g} s (Ctrl-C to stop) ")
+                except EOFError:
+                    raise ValueError("standard input closed before the trial started; use --auto to record "
+                                     "without a keyboard") from None
+            stream.start_capture()
+            samples = [stream.next_sample(args.stall_timeout)]
+            period_us = 1e6 / rate
+            last_slot_us = (n_samples - 1) * period_us
+            with tqdm(total=n_samples, desc=title, unit="sample", disable=args.quiet, leave=False,
+                      file=sys.stderr) as bar:
+                bar.update(1)
+                # The trial lasts `duration` on the board's clock (not the host's).
+                while samples[-1].timestamp_us - samples[0].timestamp_us < last_slot_us - period_us / 2:
+                    samples.append(stream.next_sample(args.stall_timeout))
+                    done = min(n_samples, int((samples[-1].timestamp_us - samples[0].timestamp_us)
+                                              / period_us + 0.5) + 1)
+                    bar.update(done - bar.n)
+            stream.stop_capture()
+            raw, filled, measured = _on_board_grid(samples, rate, n_samples)
+            session["trials"].append({"index": saved, "measured_rate_hz": round(float(measured), 3),
+                                      "filled_samples": filled, "counts": stream.counts})
+            with _sigint_deferred():
+                index = append_trial(out, raw, args.label, sample_rate_hz=rate, channel_names=names,
+                                     attrs={"settings": settings})
+            saved = index + 1
+            note = ""
+            if filled:
+                note += f", {filled} missing samples filled with the previous reading"
+            if np.isfinite(measured) and abs(measured - rate) > 0.05 * rate:
+                note += f", board clock says {measured:.1f} Hz (expected {rate:g})"
+            say(f"saved {title} as trial {index} of {out} ({n_samples} samples{note}); file has {saved} trials")
+    except KeyboardInterrupt:
+        say(f"interrupted: trial {k + 1} discarded; {out} keeps {saved} trials")
+        return 130
+    except SensorError as exc:
+        say(f"lava-proprio record: error: {exc}; the trial in progress was discarded, {out} keeps {saved} trials")
+        return 1
+    finally:
+        if stream is not None:
+            c = stream.counts
+            skipped = c["bad_checksum"] + c["malformed"] + c["wrong_channels"] + c["partial"]
+            if skipped or c["garbage_bytes"]:
+                say(f"stream: {c['samples']} samples, skipped {c['bad_checksum']} bad-checksum, "
+                    f"{c['malformed']} malformed, {c['wrong_channels']} wrong-channel-count and "
+                    f"{c['partial']} partial lines, {c['garbage_bytes']} garbage bytes")
+            stream.close()
+    return 0

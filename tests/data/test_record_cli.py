@@ -1,0 +1,127 @@
+"""`lava-proprio record` against the ESP32 emulator on a real pseudo-terminal."""
+
+import io
+import os
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from lava_proprio.cli import main
+from lava_proprio.data import read_dataset
+from lava_proprio.sensors.emulator import PtyEmulator
+
+
+def _record(url, out, label, trials, *extra, duration="0.2"):
+    return main(["record", "--port", url, "--label", label, "--trials", str(trials), "--duration", duration,
+                 "--out", str(out), "--quiet", *extra])
+
+
+def _watch(path, n_trials, action):
+    """Run ``action`` once ``path`` holds ``n_trials`` trials (polls the file as a reader would)."""
+    def loop():
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            try:
+                if os.path.exists(path) and read_dataset(path).n_trials >= n_trials:
+                    time.sleep(0.15)   # well into the next trial
+                    action()
+                    return
+            except (ValueError, OSError):
+                pass
+            time.sleep(0.02)
+    t = threading.Thread(target=loop, daemon=True)
+    t.start()
+    return t
+
+
+def _block_of(written, trial):
+    """Where ``trial`` starts in the board's output; checks it is what the board sent, slot by slot.
+
+    The emulator writes line k at k / 350 s; lines it corrupted on purpose are absent from
+    ``written`` and must show up in the trial as the previous reading, held.
+    """
+    ts = np.array([t for t, _ in written])
+    values = np.array([v for _, v in written])
+    start = int(np.flatnonzero(np.all(np.isclose(values, trial[:, 0]), axis=1))[0])
+    k0 = int(round(ts[start] * 350 / 1e6))
+    line_of = {int(round(t * 350 / 1e6)): i for i, t in enumerate(ts)}
+    row = start
+    for j in range(trial.shape[1]):
+        row = line_of.get(k0 + j, row)      # a corrupted line: the previous one is held
+        np.testing.assert_allclose(trial[:, j], values[row], atol=1e-6)
+    return start
+
+
+def test_auto_records_appends_and_extends_classes(tmp_path):
+    out = tmp_path / "rec.h5"
+    with PtyEmulator(bad_checksum_every=17, garbage_every=23) as link:
+        link.start()
+        assert _record(link.url, out, "apple", 2, "--auto", "--pause", "0.05") == 0
+        assert _record(link.url, out, "tennis ball", 1, "--auto") == 0
+        written = list(link.emulator.values_written)
+    d = read_dataset(out)
+    assert d.n_trials == 3 and d.label_names == ["apple", "tennis ball"]
+    np.testing.assert_array_equal(d.labels, [0, 0, 1])
+    np.testing.assert_array_equal(d.lengths, [70, 70, 70])            # 0.2 s at 350 Hz
+    assert d.sample_rate_hz == 350.0 and d.channel_names == ["thumb", "index", "middle", "ring"]
+    assert d.attrs["kind"] == "recorded"
+    # Each trial is a run of consecutive intact lines the board sent, in order.
+    starts = [_block_of(written, d.trial(i)) for i in range(3)]
+    assert starts[0] < starts[1] < starts[2]
+    assert starts[1] - starts[0] >= 66
+    sessions = d.attrs["settings"]["sessions"]
+    assert [s["label"] for s in sessions] == ["apple", "tennis ball"]
+    assert [t["index"] for t in sessions[0]["trials"]] == [0, 1]
+    assert sessions[0]["trials"][0]["measured_rate_hz"] == pytest.approx(350.0, rel=0.01)
+    assert sum(t["filled_samples"] for s in sessions for t in s["trials"]) > 0   # 1 line in 17 was bad
+    np.testing.assert_allclose(d.calibration[:, 0], d.raw.min(axis=(0, 2)))
+
+
+def test_enter_starts_each_trial_and_closed_stdin_stops_cleanly(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "enter.h5"
+    with PtyEmulator() as link:
+        link.start()
+        monkeypatch.setattr("sys.stdin", io.StringIO("\n"))   # one Enter, then end of input
+        rc = _record(link.url, out, "cup", 2)
+    assert rc == 1
+    assert "use --auto" in capsys.readouterr().err
+    assert read_dataset(out).n_trials == 1                     # the trial recorded is kept
+
+
+def test_ctrl_c_loses_only_the_trial_in_progress(tmp_path, capsys):
+    out = tmp_path / "int.h5"
+    with PtyEmulator() as link:
+        link.start()
+        _watch(str(out), 1, lambda: os.kill(os.getpid(), signal.SIGINT))
+        rc = _record(link.url, out, "mug", 3, "--auto", "--pause", "0", duration="1.0")
+    assert rc == 130
+    assert "discarded" in capsys.readouterr().err
+    d = read_dataset(out)
+    assert d.n_trials == 1 and d.lengths.tolist() == [350]
+    assert [p.name for p in tmp_path.iterdir()] == ["int.h5"]  # no temporary file left behind
+
+
+def test_unplugged_board_keeps_saved_trials(tmp_path, capsys):
+    out = tmp_path / "unplug.h5"
+    with PtyEmulator() as link:
+        link.start()
+        _watch(str(out), 2, link.close)
+        rc = _record(link.url, out, "box", 4, "--auto", "--pause", "0", duration="0.6")
+    assert rc == 1
+    err = capsys.readouterr().err
+    assert "disconnected" in err and "keeps 2 trials" in err
+    assert read_dataset(out).n_trials == 2
+
+
+def test_mismatched_file_is_refused_before_recording(tmp_path, capsys):
+    out = tmp_path / "m.h5"
+    with PtyEmulator() as link:
+        link.start()
+        assert _record(link.url, out, "a", 1, "--auto") == 0
+        assert _record(link.url, out, "a", 1, "--auto", "--channels", "3") == 1
+        assert "has 4 channels" in capsys.readouterr().err
+        assert _record(link.url, out, "a", 1, "--auto", "--rate", "100") == 1
+    assert read_dataset(out).n_trials == 1
