@@ -18,7 +18,30 @@ def register(subparsers) -> None:
                    help="Lava network implementation to check (default fused)")
     p.add_argument("--repeat", type=int, default=None,
                    help="torch model repeat (default: the exported one)")
+    p.add_argument("--plot", default=None,
+                   help="write a PNG: torch vs Lava output spike counts per trial and class")
     p.set_defaults(func=run)
+
+
+def plot_counts(rep, path) -> None:
+    """Scatter of per-class output counts, torch vs Lava, one dot per (trial, class)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    a, b = rep.torch_counts.ravel(), rep.lava_counts.ravel()
+    fig, ax = plt.subplots(figsize=(4.2, 4.0))
+    hi = max(1, int(max(a.max(initial=0), b.max(initial=0))))
+    ax.plot([0, hi], [0, hi], color="0.7", lw=1)
+    ax.scatter(a, b, s=10, alpha=0.6)
+    ax.set_xlabel("torch (SLAYER) output spikes per trial and class")
+    ax.set_ylabel("Lava graph output spikes")
+    ax.set_title(f"{len(rep.trials)} test trials: agreement {rep.agreement:.3f}, "
+                 f"r = {rep.count_correlation:.4f}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def run(args) -> int:
@@ -53,5 +76,8 @@ def run(args) -> int:
           f"lava accuracy {np.mean(rep.lava_class == rep.labels):.3f}")
     print(f"identical output counts on {rep.exact_counts:.3f} of trials; "
           f"count correlation {rep.count_correlation:.4f}")
+    if args.plot:
+        plot_counts(rep, args.plot)
+        print(f"plot: {args.plot}")
     print(f"agreement: {rep.agreement:.4f}")
     return 0

@@ -4,6 +4,11 @@ import numpy as np
 import pytest
 import torch
 
+# Lava sets multiprocessing's start method when its runtime is first imported,
+# which fails once anything else has used the default context (training does):
+# import it while collecting, before any test runs.
+import lava.magma.runtime.message_infrastructure.multiprocessing  # noqa: F401,E402
+
 CUBA = {"threshold": 1.25, "current_decay": 0.25, "voltage_decay": 0.03}
 RF_IZ = {"threshold": 1.0, "period": 10.0, "decay": 0.02}
 
@@ -54,3 +59,18 @@ def cuba_net(tmp_path_factory):
 
     blocks = make_blocks("cuba", seed=3)
     return blocks, export_blocks(blocks, tmp_path_factory.mktemp("net") / "cuba.net")
+
+
+@pytest.fixture(scope="session")
+def trained_run(tmp_path_factory):
+    """A tiny hybrid SNN trained by the project's protocol: (dataset, RUN_DIR)."""
+    from lava_proprio.training.protocol import run_protocol
+    from lava_proprio.training.synthetic import write_synthetic_dataset
+
+    tmp = tmp_path_factory.mktemp("run")
+    data = write_synthetic_dataset(tmp / "data.h5", n_per_class=5, n_classes=3, n_sensors=4,
+                                   steps=300, seed=0)
+    run_dir = tmp / "run"
+    run_protocol(data, run_dir, models="hybrid", epochs=3, repeats=1, hidden=(24, 24),
+                 progress=False, report=False, log=lambda *a, **k: None)
+    return data, run_dir

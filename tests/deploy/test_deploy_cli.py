@@ -5,21 +5,10 @@ import re
 import numpy as np
 import pytest
 
-pytest.importorskip("lava_proprio.encoding", reason="needs the spindle encoder")
-
-
-@pytest.fixture(scope="module")
-def trained_run(tmp_path_factory):
-    from lava_proprio.training.protocol import run_protocol
-    from lava_proprio.training.synthetic import write_synthetic_dataset
-
-    tmp = tmp_path_factory.mktemp("run")
-    data = write_synthetic_dataset(tmp / "data.h5", n_per_class=5, n_classes=3, n_sensors=4,
-                                   steps=300, seed=0)
-    run_dir = tmp / "run"
-    run_protocol(data, run_dir, models="hybrid", epochs=3, repeats=1, hidden=(24, 24),
-                 progress=False, report=False, log=lambda *a, **k: None)
-    return data, run_dir
+try:
+    from lava_proprio.encoding import SpindleEncoder, encode  # noqa: F401
+except ImportError:  # pragma: no cover - the encoder stage not merged yet
+    pytest.skip("needs lava_proprio.encoding (encode, SpindleEncoder)", allow_module_level=True)
 
 
 def test_export_run_and_verify(trained_run, tmp_path, capfd):

@@ -80,3 +80,29 @@ def test_reading_files_that_are_not_ours(tmp_path):
         load_layers(other)
     with pytest.raises(FileNotFoundError):
         load_layers(tmp_path / "missing.net")
+
+
+def test_export_netx_from_a_training_run(trained_run, tmp_path):
+    import torch
+
+    from lava_proprio.data import read_dataset
+    from lava_proprio.deploy import FixedPointNetwork, export_netx
+    from lava_proprio.models import load_model
+
+    data_path, run_dir = trained_run
+    out = export_netx(run_dir, tmp_path / "m.net")
+    info = read_model_info(out)
+    data = read_dataset(data_path)
+    assert info.model_class == "HybridSNN"
+    assert info.class_names == data.label_names and info.channel_names == data.channel_names
+    assert info.sample_rate_hz == data.sample_rate_hz and info.trial_ms == 300
+    np.testing.assert_allclose(info.calibration, data.calibration)
+    assert info.provenance["repeat"] == 0
+    # the exported integers reproduce the trained torch model on its own training inputs
+    model = load_model(run_dir / "hybrid" / "repeat_0" / "model.pt")
+    x = data.spikes[:6]
+    with torch.no_grad():
+        want = model(torch.as_tensor(x.astype(np.float32))).numpy() > 0
+    np.testing.assert_array_equal(FixedPointNetwork(load_layers(out)).run(x), want)
+    with pytest.raises(FileNotFoundError, match="no hybrid or cuba model for repeat 3"):
+        export_netx(run_dir, tmp_path / "x.net", repeat=3)
