@@ -1,0 +1,232 @@
+"""Batch API: :func:`encode` (sensor readings -> spikes) and :func:`spindle_rates`."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from . import kernel
+from .conditioning import (DT, calibrate, calibration_from_data, check_calibration, check_finite,
+                           check_fs, check_lengths, check_raw, resample)
+from .params import SpindleParams
+from .stream import _check_index, check_gamma, interleave_probabilities, poisson_spikes, trial_rng
+
+#: Spindles integrated per kernel call in :func:`encode` (bounds memory: ~3 x 8 B x steps each).
+BLOCK_SPINDLES = 1024
+
+
+class ClippingWarning(UserWarning):
+    """Readings outside the calibration range were clipped to the length range."""
+
+
+@dataclass(frozen=True)
+class EncodeStats:
+    """What :func:`encode` did to the input, returned with ``return_stats=True``.
+
+    Attributes
+    ----------
+    calibration : ndarray (C, 2)
+        (min, max) reading per channel that was mapped onto the length range
+        (given, or taken from the data).
+    clipped : ndarray (trials, C) int
+        Valid samples per trial and channel outside the calibration range,
+        clipped to the ends of the length range.
+    samples : ndarray (trials,) int
+        Valid samples per trial.
+    steps : ndarray (trials,) int
+        Valid 1 ms steps per trial (spikes after them are False).
+    """
+
+    calibration: np.ndarray
+    clipped: np.ndarray
+    samples: np.ndarray
+    steps: np.ndarray
+
+    @property
+    def clipped_total(self) -> int:
+        """All clipped samples."""
+        return int(self.clipped.sum())
+
+    @property
+    def clipped_fraction(self) -> float:
+        """Clipped samples over all valid samples (all channels)."""
+        total = int(self.samples.sum()) * self.clipped.shape[1]
+        return self.clipped_total / total if total else 0.0
+
+
+def _count_clipped(raw: np.ndarray, lengths: np.ndarray, cal: np.ndarray) -> np.ndarray:
+    valid = np.arange(raw.shape[2])[None, None, :] < lengths[:, None, None]
+    outside = (raw < cal[None, :, 0:1]) | (raw > cal[None, :, 1:2])
+    return (outside & valid).sum(axis=2).astype(np.int64)
+
+
+def encode(raw, fs, calibration=None, seed=0, gamma_dynamic=70.0, gamma_static=70.0,
+           params: Optional[SpindleParams] = None, lengths=None, *, trial_offset: int = 0,
+           return_stats: bool = False, progress: bool = False):
+    """Encode sensor readings into muscle-spindle spikes on the 1 ms grid.
+
+    Parameters
+    ----------
+    raw : array (trials, channels, samples)
+        Sensor readings at ``fs`` Hz.
+    fs : float
+        Sample rate (Hz), any value > 0; samples are held onto the 1 ms grid
+        causally (step n holds sample floor(n * fs / 1000)).
+    calibration : array (channels, 2), optional
+        (min, max) reading per channel, mapped onto ``params.length_range``
+        ([0.95, 1.08] L0). Default: min and max of each channel over all
+        trials' valid samples. Readings outside are clipped (counted in the
+        stats; a :class:`ClippingWarning` says where).
+    seed : int
+        Base seed. Trial ``k`` of the batch draws its Poisson spikes from
+        ``trial_rng(seed, trial_offset + k)``, its own generator.
+    gamma_dynamic, gamma_static : float or array (channels,)
+        Fusimotor drives (pps), 70 by default as in the seed paper.
+    params : SpindleParams, optional
+        Model parameters (Table 1 defaults).
+    lengths : array (trials,), optional
+        Valid samples per trial for padded data; spikes after a trial's last
+        step (floor(lengths[k] * 1000 / fs)) are False.
+    trial_offset : int
+        Index of the first trial of ``raw`` in the whole batch. To reproduce
+        trial ``k`` of an encoded batch alone, pass ``raw[k:k + 1]``,
+        ``trial_offset=k`` and the batch's calibration (``stats.calibration``
+        or :func:`calibration_from_data` of the whole batch): the spikes
+        are identical.
+    return_stats : bool
+        Also return an :class:`EncodeStats`.
+    progress : bool
+        Show a tqdm progress bar over blocks of trials.
+
+    Returns
+    -------
+    spikes : ndarray of bool (trials, 2 * channels, steps)
+        ``steps = floor(samples * 1000 / fs)``; channel ``2c`` is the Ia
+        (primary) afferent of sensor ``c``, ``2c + 1`` its II (secondary).
+    stats : EncodeStats
+        Only with ``return_stats=True``.
+    """
+    raw = check_raw(raw)
+    fs = check_fs(fs)
+    n_trials, n_ch, n_samples = raw.shape
+    trial_offset = _check_index(trial_offset, "trial_offset")
+    _check_index(seed, "seed")
+    lengths = check_lengths(lengths, n_trials, n_samples)
+    check_finite(raw, lengths, trial_offset)
+    if calibration is None:
+        cal = calibration_from_data(raw, lengths)
+    else:
+        cal = check_calibration(calibration, n_ch)
+    gd = check_gamma(gamma_dynamic, n_ch, "gamma_dynamic")
+    gs = check_gamma(gamma_static, n_ch, "gamma_static")
+    params = SpindleParams() if params is None else params
+    if not isinstance(params, SpindleParams):
+        raise ValueError(f"params must be a SpindleParams, got {type(params).__name__}")
+
+    clipped = _count_clipped(raw, lengths, cal)
+    if calibration is not None and clipped.any():
+        where = np.argwhere(clipped)
+        listed = ", ".join(f"trial {k + trial_offset} channel {c}: {clipped[k, c]}" for k, c in where[:5])
+        more = f" and {len(where) - 5} more trial/channel pairs" if len(where) > 5 else ""
+        warnings.warn(f"{int(clipped.sum())} readings were outside the calibration range and were "
+                      f"clipped to {params.length_range} L0 ({listed}{more})", ClippingWarning,
+                      stacklevel=2)
+
+    grid, steps = resample(raw, fs, lengths)
+    total = grid.shape[2]
+    spikes = np.zeros((n_trials, 2 * n_ch, total), dtype=bool)
+    stats = EncodeStats(calibration=cal, clipped=clipped, samples=lengths, steps=steps)
+    if total == 0:
+        return (spikes, stats) if return_stats else spikes
+
+    fib, tau1, tau2, occlusion, substeps = kernel.kernel_args(params)
+    alpha = kernel.filter_alpha(params, DT)
+    per_block = max(1, BLOCK_SPINDLES // n_ch)
+    starts = range(0, n_trials, per_block)
+    if progress:
+        from tqdm import tqdm
+        starts = tqdm(starts, total=math.ceil(n_trials / per_block), desc="encode", unit="block")
+    for start in starts:
+        stop = min(start + per_block, n_trials)
+        b = stop - start
+        cal_min = np.tile(cal[:, 0:1], (b, 1))
+        cal_max = np.tile(cal[:, 1:2], (b, 1))
+        length, _ = calibrate(grid[start:stop].reshape(b * n_ch, total), cal_min, cal_max,
+                              params.length_range)
+        g_dyn = np.tile(gd, b)
+        g_stat = np.tile(gs, b)
+        state = kernel.steady_state(length[:, 0], g_dyn, g_stat, params)
+        ia = np.empty_like(length)
+        ii = np.empty_like(length)
+        kernel.integrate_parallel(length, g_dyn, g_stat, state, fib, tau1, tau2, occlusion,
+                                  substeps, DT, alpha, ia, ii)
+        for j in range(b):
+            k = start + j
+            n = int(steps[k])
+            if n == 0:
+                continue
+            rows = slice(j * n_ch, (j + 1) * n_ch)
+            prob = interleave_probabilities(ia[rows, :n], ii[rows, :n])
+            spikes[k, :, :n] = poisson_spikes(prob, trial_rng(seed, trial_offset + k)).T
+    return (spikes, stats) if return_stats else spikes
+
+
+def spindle_rates(length, dt=1e-3, gamma_dynamic=70.0, gamma_static=70.0,
+                  params: Optional[SpindleParams] = None) -> tuple:
+    """Afferent firing rates of spindles driven by fascicle length.
+
+    Parameters
+    ----------
+    length : array (..., T)
+        Fascicle length in L0 on a grid of ``dt`` seconds (no calibration or
+        clipping is applied). Velocity and acceleration are derived inside,
+        by the same causal filter as :func:`encode` (``params.filter_tau``).
+    dt : float
+        Grid step (s), 1 ms by default.
+    gamma_dynamic, gamma_static : float or array broadcastable to ``length.shape[:-1]``
+        Fusimotor drives (pps).
+    params : SpindleParams, optional
+        Model parameters (Table 1 defaults).
+
+    Returns
+    -------
+    ia, ii : ndarray, same shape as ``length``
+        Primary and secondary afferent rates (pps, >= 0). Each spindle starts
+        in the steady state of its first length sample.
+    """
+    arr = np.asarray(length, dtype=np.float64)
+    if arr.ndim < 1 or arr.shape[-1] == 0:
+        raise ValueError(f"length must be an array (..., T) with T >= 1, got shape {arr.shape}")
+    bad = np.argwhere(~np.isfinite(arr) | (arr <= 0))
+    if bad.size:
+        raise ValueError(f"length must be finite and > 0 (L0); bad value {arr[tuple(bad[0])]} at "
+                         f"index {tuple(int(v) for v in bad[0])}")
+    dt = float(dt)
+    if not math.isfinite(dt) or dt <= 0:
+        raise ValueError(f"dt must be a finite step > 0 (s), got {dt!r}")
+    params = SpindleParams() if params is None else params
+    if not isinstance(params, SpindleParams):
+        raise ValueError(f"params must be a SpindleParams, got {type(params).__name__}")
+    lead = arr.shape[:-1]
+    flat = np.ascontiguousarray(arr.reshape(-1, arr.shape[-1]))
+    n = flat.shape[0]
+    gains = []
+    for g, name in ((gamma_dynamic, "gamma_dynamic"), (gamma_static, "gamma_static")):
+        try:
+            g_arr = np.broadcast_to(np.asarray(g, dtype=np.float64), lead).reshape(n)
+        except ValueError:
+            raise ValueError(f"{name} must broadcast to length.shape[:-1] = {lead}, got shape "
+                             f"{np.shape(g)}") from None
+        gains.append(check_gamma(g_arr, n, name))
+    g_dyn, g_stat = gains
+    fib, tau1, tau2, occlusion, substeps = kernel.kernel_args(params)
+    state = kernel.steady_state(flat[:, 0], g_dyn, g_stat, params)
+    ia = np.empty_like(flat)
+    ii = np.empty_like(flat)
+    kernel.integrate_parallel(flat, g_dyn, g_stat, state, fib, tau1, tau2, occlusion, substeps, dt,
+                              kernel.filter_alpha(params, dt), ia, ii)
+    return ia.reshape(arr.shape), ii.reshape(arr.shape)

@@ -1,0 +1,181 @@
+"""The streaming spindle encoder: state plus a step function.
+
+:class:`SpindleStream` is the one implementation of "readings on the 1 ms
+grid -> spindle spikes" for ``C`` channels. The batch :func:`encode` runs the
+same pieces (:func:`~.conditioning.calibrate`, :func:`~.kernel.steady_state`,
+the kernel, :func:`poisson_spikes`) over blocks of trials, and the Lava
+``SpindleEncoder`` process model calls :meth:`SpindleStream.step` once per
+time step, so all three give identical spikes for the same input and seed.
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+from . import kernel
+from .conditioning import DT, calibrate, check_calibration
+from .params import SpindleParams
+
+
+def trial_rng(seed: int, trial: int) -> np.random.Generator:
+    """The Poisson generator of trial ``trial``: PCG64 seeded by ``SeedSequence([seed, trial])``.
+
+    Every trial has its own stream, so one trial can be re-encoded alone and
+    give the same spikes as inside its batch.
+    """
+    seed = _check_index(seed, "seed")
+    trial = _check_index(trial, "trial index")
+    return np.random.default_rng(np.random.SeedSequence([seed, trial]))
+
+
+def _check_index(value, what: str) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise ValueError(f"{what} must be an int >= 0, got {value!r}")
+    return int(value)
+
+
+def check_gamma(gamma, n_channels: int, name: str) -> np.ndarray:
+    """A fusimotor drive (scalar or one per channel, pps >= 0) as float64 (channels,)."""
+    arr = np.asarray(gamma, dtype=np.float64)
+    if arr.ndim == 0:
+        arr = np.full(n_channels, float(arr))
+    if arr.shape != (n_channels,):
+        raise ValueError(f"{name} must be a number or one value per channel ({n_channels}), "
+                         f"got shape {arr.shape}")
+    bad = np.flatnonzero(~np.isfinite(arr) | (arr < 0))
+    if bad.size:
+        raise ValueError(f"{name} of channel {int(bad[0])} must be finite and >= 0 pps, got {arr[bad[0]]}")
+    return arr
+
+
+def interleave_probabilities(ia: np.ndarray, ii: np.ndarray, dt: float = DT) -> np.ndarray:
+    """Spike probabilities per step, (steps, 2C): column 2c = Ia of channel c, 2c+1 = II.
+
+    ``ia``/``ii`` are (C, steps) rates in pps; P(spike in a step) = rate * dt.
+    """
+    n_ch, steps = ia.shape
+    prob = np.empty((steps, 2 * n_ch))
+    np.multiply(ia.T, dt, out=prob[:, 0::2])
+    np.multiply(ii.T, dt, out=prob[:, 1::2])
+    return prob
+
+
+def poisson_spikes(prob: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Bernoulli draws per step: (steps, 2C) bool, one uniform per channel and step.
+
+    Draws ``rng.random(prob.shape)`` row by row (step by step), so drawing the
+    steps one at a time consumes the generator identically.
+    """
+    return rng.random(prob.shape) < prob
+
+
+class SpindleStream:
+    """Causal spindle encoder for ``C`` channels, one 1 ms step at a time.
+
+    Parameters
+    ----------
+    calibration : array (C, 2)
+        (min, max) reading per channel, mapped onto ``params.length_range``.
+        Kept by reference: changing its values in place takes effect at the
+        next step (the Lava model relies on this for its Vars).
+    gamma_dynamic, gamma_static : float or array (C,)
+        Fusimotor drives (pps); kept by reference like ``calibration``.
+    params : SpindleParams, optional
+        Model parameters (Table 1 defaults).
+    seed : int
+        Base seed; trial ``k`` draws from ``trial_rng(seed, k)``.
+
+    Notes
+    -----
+    Call :meth:`reset` with the first reading of a trial (it starts the
+    spindles in the steady state of that reading and seeds the generator for
+    the trial), then :meth:`step` for every reading of the trial, the first
+    one included. :meth:`run` does many steps at once with the same result.
+    """
+
+    def __init__(self, calibration, gamma_dynamic=70.0, gamma_static=70.0,
+                 params: Optional[SpindleParams] = None, seed: int = 0) -> None:
+        self.params = SpindleParams() if params is None else params
+        if not isinstance(self.params, SpindleParams):
+            raise ValueError(f"params must be a SpindleParams, got {type(self.params).__name__}")
+        cal = np.asarray(calibration, dtype=np.float64)
+        self.n_channels = cal.shape[0] if cal.ndim == 2 else -1
+        self.calibration = check_calibration(cal, self.n_channels)
+        self.gamma_dynamic = check_gamma(gamma_dynamic, self.n_channels, "gamma_dynamic")
+        self.gamma_static = check_gamma(gamma_static, self.n_channels, "gamma_static")
+        self.seed = _check_index(seed, "seed")
+        self._fib, self._tau1, self._tau2, self._occlusion, self._substeps = kernel.kernel_args(self.params)
+        self._alpha = kernel.filter_alpha(self.params, DT)
+        self.state = np.zeros((self.n_channels, kernel.STATE_WIDTH))
+        self.trial: Optional[int] = None
+        self.rng: Optional[np.random.Generator] = None
+        #: Steps whose reading was clipped, per channel, since the last reset.
+        self.clipped = np.zeros(self.n_channels, dtype=np.int64)
+        self._length1 = np.empty((self.n_channels, 1))
+        self._ia1 = np.empty((self.n_channels, 1))
+        self._ii1 = np.empty((self.n_channels, 1))
+
+    def _lengths(self, readings: np.ndarray, out=None) -> np.ndarray:
+        cal = self.calibration
+        lengths, clipped = calibrate(readings, cal[:, 0:1], cal[:, 1:2], self.params.length_range, out=out)
+        self.clipped += clipped.sum(axis=1)
+        return lengths
+
+    def reset(self, reading, trial: int = 0) -> None:
+        """Start trial ``trial`` in the steady state of ``reading`` (C,)."""
+        reading = self._check_reading(reading)
+        cal = self.calibration
+        length, _ = calibrate(reading, cal[:, 0], cal[:, 1], self.params.length_range)
+        kernel.steady_state(length, self.gamma_dynamic, self.gamma_static, self.params, out=self.state)
+        self.rng = trial_rng(self.seed, trial)
+        self.trial = int(trial)
+        self.clipped[:] = 0
+
+    def _check_reading(self, reading) -> np.ndarray:
+        reading = np.asarray(reading, dtype=np.float64)
+        if reading.shape != (self.n_channels,):
+            raise ValueError(f"a reading must have one value per channel ({self.n_channels}), "
+                             f"got shape {reading.shape}")
+        bad = np.flatnonzero(~np.isfinite(reading))
+        if bad.size:
+            raise ValueError(f"reading of channel {int(bad[0])} is not finite ({reading[bad[0]]}) "
+                             f"in trial {self.trial}")
+        return reading
+
+    def _integrate(self, lengths: np.ndarray, ia: np.ndarray, ii: np.ndarray) -> None:
+        kernel.integrate_serial(lengths, self.gamma_dynamic, self.gamma_static, self.state, self._fib,
+                                self._tau1, self._tau2, self._occlusion, self._substeps, DT,
+                                self._alpha, ia, ii)
+
+    def step(self, reading) -> np.ndarray:
+        """Advance one 1 ms step; returns the (2C,) bool spikes of the step."""
+        if self.rng is None:
+            raise RuntimeError("SpindleStream.reset(first_reading, trial) must be called first")
+        reading = self._check_reading(reading)
+        lengths = self._lengths(reading[:, None], out=self._length1)
+        self._integrate(lengths, self._ia1, self._ii1)
+        return poisson_spikes(interleave_probabilities(self._ia1, self._ii1), self.rng)[0]
+
+    def rates(self, readings) -> tuple:
+        """Advance ``T`` steps of (C, T) readings; returns (ia, ii) rates (C, T) in pps."""
+        if self.rng is None:
+            raise RuntimeError("SpindleStream.reset(first_reading, trial) must be called first")
+        readings = np.asarray(readings, dtype=np.float64)
+        if readings.ndim != 2 or readings.shape[0] != self.n_channels:
+            raise ValueError(f"readings must be (channels={self.n_channels}, steps), got {readings.shape}")
+        bad = np.argwhere(~np.isfinite(readings))
+        if bad.size:
+            c, t = (int(v) for v in bad[0])
+            raise ValueError(f"reading of channel {c} at step {t} is not finite in trial {self.trial}")
+        lengths = self._lengths(readings)
+        ia = np.empty_like(lengths)
+        ii = np.empty_like(lengths)
+        self._integrate(lengths, ia, ii)
+        return ia, ii
+
+    def run(self, readings) -> np.ndarray:
+        """Advance ``T`` steps of (C, T) readings; returns (2C, T) bool spikes."""
+        ia, ii = self.rates(readings)
+        return poisson_spikes(interleave_probabilities(ia, ii), self.rng).T
