@@ -103,8 +103,10 @@ class ProprioData:
         return self.raw[index, :, : int(self.lengths[index])]
 
     def durations_ms(self) -> np.ndarray:
-        """Duration of each trial in ms (whole 1 ms steps, floored)."""
-        return np.floor(self.lengths * 1000.0 / self.sample_rate_hz + 1e-9).astype(np.int64)
+        """Duration of each trial in ms (whole 1 ms steps, floored, as the encoder counts them)."""
+        from lava_proprio.sensors.replay import grid_steps
+
+        return grid_steps(self.lengths, self.sample_rate_hz)
 
 
 # --------------------------------------------------------------------------- helpers

@@ -15,8 +15,12 @@ __all__ = ["grid_steps", "hold_indices", "hold_on_grid", "Schedule"]
 
 
 def grid_steps(n_samples, fs: float):
-    """Duration of ``n_samples`` readings at ``fs`` Hz in whole 1 ms steps (floored)."""
-    return np.floor(np.asarray(n_samples, dtype=np.float64) * 1000.0 / float(fs) + 1e-9).astype(np.int64)
+    """Duration of ``n_samples`` readings at ``fs`` Hz in whole 1 ms steps (floored).
+
+    The encoder's own rule (:func:`lava_proprio.encoding.conditioning.n_steps`), so a
+    replayed trial lasts exactly as many steps as ``encode`` gives it.
+    """
+    return _conditioning().n_steps(n_samples, float(fs))
 
 
 def hold_indices(n_steps: int, fs: float) -> np.ndarray:
@@ -25,10 +29,17 @@ def hold_indices(n_steps: int, fs: float) -> np.ndarray:
     Reading ``k`` is taken at ``k / fs`` seconds, so step ``n`` (at ``n`` ms) sees
     ``k = floor(n * fs / 1000)``: reading ``k`` becomes visible at step
     ``ceil(k * 1000 / fs)`` and is held until the next one arrives. This is the
-    causal sample-and-hold of :func:`lava_proprio.encoding.encode`.
+    encoder's causal zero-order hold
+    (:func:`lava_proprio.encoding.conditioning.resample_indices`), used here
+    rather than re-derived so FileSource -> SpindleEncoder sees what ``encode`` sees.
     """
-    n = np.arange(int(n_steps), dtype=np.float64)
-    return np.floor(n * float(fs) / 1000.0 + 1e-9).astype(np.int64)
+    return _conditioning().resample_indices(int(n_steps), float(fs))
+
+
+def _conditioning():
+    from lava_proprio.encoding import conditioning
+
+    return conditioning
 
 
 def hold_on_grid(readings: np.ndarray, fs: float, n_steps: int | None = None) -> np.ndarray:
