@@ -15,7 +15,7 @@ def register(subparsers) -> None:
                    help="file:DATA.h5[:TRIALS] (e.g. file:data.h5:0-9,15) or serial:URL "
                         "(any pyserial URL: /dev/ttyUSB0, socket://host:port, ...)")
     p.add_argument("--realtime", action="store_true",
-                   help="pace steps at 1 kHz wall clock and report overruns")
+                   help="pace steps at 1 kHz wall clock and report overruns (always on for serial)")
     p.add_argument("--network", choices=["fused", "netx"], default="fused",
                    help="fused: one process for all layers (default, real-time on a CPU); "
                         "netx: netx's per-layer processes (the path to Loihi 2)")
@@ -44,13 +44,14 @@ def run(args) -> int:
     if args.seconds is not None and args.seconds <= 0:
         raise ValueError(f"--seconds must be positive, got {args.seconds}")
     info = read_model_info(args.model)
+    realtime = args.realtime or spec.kind == "serial"  # a live stream is read at 1 ms steps
     reporter = ConsoleReporter(info.class_names, every=args.every)
     graph = build_graph(args.model, spec, network=args.network, margin=args.margin,
-                        pause_ms=args.pause_ms, realtime=args.realtime, reporter=reporter,
+                        pause_ms=args.pause_ms, realtime=realtime, reporter=reporter,
                         window_ms=args.window_ms)
     n = graph.n_steps if args.seconds is None else int(round(args.seconds * 1000))
     print(f"running {args.model} ({args.network} network) on {args.source}: {n} steps"
-          + (" paced at 1 kHz" if args.realtime else ""), flush=True)
+          + (" paced at 1 kHz" if realtime else ""), flush=True)
     try:
         elapsed = graph.run(num_steps=n)
         res = graph.results()
@@ -60,7 +61,7 @@ def run(args) -> int:
     rate = n / elapsed if elapsed > 0 else float("inf")
     print(f"{n} steps in {elapsed:.2f} s: {rate:.0f} steps/s (real-time factor {rate / 1000:.2f}, "
           "including start-up)")
-    if args.realtime:
+    if realtime:
         print(f"overruns: {int(res['status'][6])} of {n} steps finished after their 1 ms slot")
     labelled = hist[hist[:, 1] >= 0]
     if len(labelled):

@@ -107,7 +107,7 @@ class DeployGraph:
     network_kind: str = "fused"
     _started: bool = field(default=False, repr=False)
 
-    def run(self, num_steps: int | None = None, chunk: int | None = None):
+    def run(self, num_steps: int | None = None, chunk: int | None = None) -> float:
         """Run (``num_steps`` or, for files, the whole schedule) under fixed_pt.
 
         Returns the wall-clock seconds spent stepping (compilation excluded
@@ -139,8 +139,11 @@ class DeployGraph:
         return {"history": hist[:m], "counts": counts[:m], "status": status, "n_done": n}
 
     def stop(self) -> None:
+        """Stop the runtime, also after a process failed (a disconnected sensor)."""
         if self._started:
-            self.decision.stop()
+            from lava_proprio.sensors.graph import stop_graph
+
+            stop_graph(self.decision)
             self._started = False
 
 

@@ -52,3 +52,22 @@ def test_cli_errors_are_one_line(tmp_path, capfd):
     (tmp_path / "m.net").write_bytes(b"")
     assert main(["run", str(tmp_path / "m.net"), "--source", "tcp://x"]) == 1
     assert "expected file:DATA.h5" in capfd.readouterr().err
+
+
+def test_run_from_a_serial_board(trained_run, tmp_path, capfd):
+    from lava_proprio.cli import main
+    from lava_proprio.sensors.emulator import PtyEmulator
+
+    _, run_dir = trained_run
+    model = tmp_path / "model.net"
+    assert main(["export", str(run_dir), "--out", str(model)]) == 0
+    with PtyEmulator(n_channels=4) as emu:
+        emu.start()
+        rc = main(["run", str(model), "--source", f"serial:{emu.url}", "--seconds", "0.7",
+                   "--window-ms", "200", "--every", "0"])
+    assert rc == 0
+    out = capfd.readouterr().out
+    assert "paced at 1 kHz" in out  # a live stream is always paced
+    windows = re.findall(r"trial +(\d+) +done after (\d+) ms", out)
+    assert [(int(k), int(ms)) for k, ms in windows] == [(0, 200), (1, 200), (2, 200)]
+    assert "label" not in out  # no labels, no accuracy, from a live board
