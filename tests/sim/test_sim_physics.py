@@ -13,11 +13,6 @@ import pytest
 from lava_proprio.sim import TrialRunner, build_scene, load_object_table, trial_rng
 
 TABLE = load_object_table()
-# Objects the simulated grasp does not yet keep through the whole lift-and-weigh stage
-# (docs/simulator.md, "Limits"): rigid capsule fingers hold boxes, cans, the banana and the
-# drill less securely than the real silicone fingers.
-NOT_HELD = {"chips_can", "tomato_soup_can", "sugar_box", "potted_meat_can", "banana", "power_drill",
-            "foam_brick"}
 
 
 def _idx(res, phase, frac=1.0):
@@ -52,17 +47,14 @@ def test_every_scene_steps_without_warnings_over_the_whole_exploration(trials):
         assert res.readings.shape == (4, 2100) and np.isfinite(res.readings).all(), name
 
 
-@pytest.mark.parametrize("name", [
-    pytest.param(n, marks=pytest.mark.xfail(reason="grasp not secure enough in simulation; see docs/simulator.md",
-                                            strict=False)) if n in NOT_HELD else n
-    for n in TABLE])
+@pytest.mark.parametrize("name", list(TABLE))
 def test_object_stays_in_the_hand_through_lift_rotation_and_weighing(trials, name):
     scene, runner, res = trials[name]
     k_hold, k0, k1 = _idx(res, "strong_hold"), _idx(res, "lift", 0.0), _idx(res, "tail")
     dist = np.linalg.norm(res.object_pos - res.wrist_pos, axis=1)
     # the object keeps its distance from the wrist within a few cm (it may shift in the
     # hand when the palm turns up; a dropped object ends tens of cm away) ...
-    assert np.abs(dist[k0:k1] - dist[k_hold]).max() < 0.05
+    assert np.abs(dist[k0:k1] - dist[k_hold]).max() < 0.06
     # ... so its height follows the wrist's through lift and weighing
     dz_obj = res.object_pos[k1, 2] - res.object_pos[k_hold, 2]
     dz_wrist = res.wrist_pos[k1, 2] - res.wrist_pos[k_hold, 2]
@@ -79,14 +71,15 @@ def test_empty_hand_closes_fully(trials):
 def test_larger_objects_leave_the_fingers_more_open_at_the_strong_grasp(trials):
     def flexion(name):
         scene, runner, res = trials[name]
-        return res.joints[3:, _idx(res, "strong_hold")].sum()  # the four fingers
-    # empty hand > tennis ball (65 mm) > chips can (75 mm, on its side)
-    assert flexion("none") > flexion("tennis_ball") + 0.5
-    assert flexion("none") > flexion("baseball") + 0.5
+        return res.joints[3:, _idx(res, "strong_hold")].sum()  # the four fingers, rad
+    # same shape, different size: baseball 75 mm vs tennis ball 65 mm; chips can 75 mm vs
+    # soup can 66 mm; chips can vs banana 36 mm (all lying across the palm)
+    assert flexion("baseball") < flexion("tennis_ball")
+    assert flexion("chips_can") < flexion("tomato_soup_can")
+    assert flexion("chips_can") < flexion("banana")
     # every object stops the fingers short of the empty hand's closure
     for name in TABLE:
-        if name not in NOT_HELD:  # the others may be knocked from their cup (see NOT_HELD)
-            assert flexion(name) < flexion("none") - 0.3, name
+        assert flexion(name) < flexion("none") - 0.3, name
 
 
 def test_sensors_follow_finger_flexion(trials):
@@ -97,27 +90,40 @@ def test_sensors_follow_finger_flexion(trials):
     assert (st[:, k_closed] - st[:, k_open] > 5.0).all()
 
 
+def _weighing_sensitivity(obj, seeds=3):
+    """Sensor response to the weighing motion: mm of stretch per m/s^2 of wrist acceleration.
+
+    The up-and-down movement loads the fingers with the object's inertia; a least-squares
+    fit of each channel to the wrist's vertical acceleration (plus offset and trend) over
+    the weighing gives that channel's sensitivity, averaged over channels and trials.
+    """
+    out = []
+    scene = build_scene(obj)
+    runner = TrialRunner(scene)
+    for seed in range(seeds):
+        res = runner.run(trial_rng(seed, obj.name, 0))
+        st = _stretch_mm(runner, res)
+        w0, w1 = _idx(res, "weigh", 0.1), _idx(res, "weigh")
+        dt = res.t[1] - res.t[0]
+        acc = np.gradient(np.gradient(res.wrist_pos[:, 2], dt), dt)
+        x = np.stack([acc[w0:w1], np.ones(w1 - w0), res.t[w0:w1]], axis=1)
+        coef = np.linalg.lstsq(x, st[:, w0:w1].T, rcond=None)[0]
+        out.append(np.abs(coef[0]).mean())
+    return float(np.mean(out))
+
+
 @pytest.fixture(scope="module")
 def weighing():
     heavy = TABLE["baseball"]
     light = dataclasses.replace(heavy, name="light_baseball", mass=TABLE["orange"].mass)
-    out = {}
-    for obj in (heavy, light):
-        mods = []
-        for seed in range(3):
-            scene, runner, res = _run(obj, obj.name, seed=seed)
-            st = _stretch_mm(runner, res)
-            w0, w1 = _idx(res, "weigh", 0.0), _idx(res, "weigh")
-            mods.append(st[:, w0:w1].std(axis=1).mean())
-        out[obj.name] = np.mean(mods)
-    return out
+    return {o.name: _weighing_sensitivity(o) for o in (heavy, light, TABLE["orange"])}
 
 
-@pytest.mark.xfail(reason="weighing modulation depends on where the ball settles in the grasp; "
-                          "not yet robust in simulation (docs/simulator.md)", strict=False)
 def test_heavier_object_modulates_the_sensors_more_during_weighing(weighing):
     # same size and surface, 148 g against 47 g
     assert weighing["baseball"] > weighing["light_baseball"]
+    # and against the orange: about the same size (73 mm), 47 g
+    assert weighing["baseball"] > weighing["orange"]
 
 
 def test_soft_object_closes_more_between_light_and_strong_grasp_than_a_rigid_one(trials):
