@@ -51,7 +51,20 @@ def render_phases(obj, name, phases, size=240, seed=0, azimuth=120.0, elevation=
     return images
 
 
-def figure_objects(out: Path, phases=("light_hold", "strong_hold", "rotate", "weigh")):
+def _save_small(fig, out: Path, dpi: int, colors: int = 96):
+    """Save a PNG with a reduced palette (the renders would otherwise be large)."""
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    buf.seek(0)
+    Image.open(buf).convert("RGB").quantize(colors=colors).save(out, optimize=True)
+
+
+def figure_objects(out: Path, phases=("strong_hold", "weigh")):
+    """Each object at the end of the strong grasp (palm down) and of the weighing (palm up)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -59,18 +72,18 @@ def figure_objects(out: Path, phases=("light_hold", "strong_hold", "rotate", "we
     from lava_proprio.sim.objects import load_object_table
 
     table = load_object_table()
-    fig, axes = plt.subplots(len(table), len(phases), figsize=(1.6 * len(phases), 1.6 * len(table)))
-    for r, (name, obj) in enumerate(table.items()):
-        for c, img in enumerate(render_phases(obj, name, phases, size=200)):
-            ax = axes[r, c]
+    cols = 2 * len(phases)
+    rows = int(np.ceil(len(table) / 2))
+    fig, axes = plt.subplots(rows, cols, figsize=(1.5 * cols, 1.55 * rows))
+    for i, (name, obj) in enumerate(table.items()):
+        r, c0 = i // 2, (i % 2) * len(phases)
+        for j, img in enumerate(render_phases(obj, name, phases, size=180)):
+            ax = axes[r, c0 + j]
             ax.imshow(img)
             ax.set_xticks([]), ax.set_yticks([])
-            if r == 0:
-                ax.set_title(phases[c].replace("_", " "), fontsize=8)
-            if c == 0:
-                ax.set_ylabel(name.replace("_", " "), fontsize=7)
+            ax.set_title(f"{name.replace('_', ' ')}: {phases[j].replace('_', ' ')}", fontsize=6)
     fig.tight_layout(pad=0.2)
-    fig.savefig(out, dpi=80)
+    _save_small(fig, out, dpi=90)
     plt.close(fig)
 
 
@@ -79,12 +92,12 @@ def figure_timeline(out: Path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from lava_proprio.sim.protocol import RECORDED, Protocol, Timeline
+    from lava_proprio.sim.protocol import PHASES, Protocol, Timeline
 
     p = Protocol()
     tl = Timeline(p)
     t = np.linspace(0, p.total_s, 2000)
-    fig, axes = plt.subplots(3, 1, figsize=(7, 4), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(7, 3.6), sharex=True, gridspec_kw={"height_ratios": [1.4, 1, 1]})
     axes[0].plot(t, tl.motor(t), color="k")
     axes[0].set_ylabel("motor\n(x full)")
     axes[1].plot(t, 100 * tl.height(t), color="C0")
@@ -96,20 +109,15 @@ def figure_timeline(out: Path):
         if name == "delay" or e <= s:
             continue
         for ax in axes:
-            ax.axvspan(s, e, color="0.9" if PHASES_INDEX(name) % 2 else "1.0", zorder=0)
-        axes[0].text((s + e) / 2, 1.2, name.replace("_", "\n"), ha="center", va="bottom", fontsize=6)
+            ax.axvspan(s, e, color="0.9" if PHASES.index(name) % 2 else "1.0", zorder=0)
+        axes[0].text((s + e) / 2, 1.25, name.replace("_", "\n"), ha="center", va="bottom", fontsize=6)
     for ax in axes:
         ax.axvline(p.record_s, color="r", lw=1)
-    axes[0].set_ylim(0, 1.6)
-    axes[2].text(p.record_s + 0.05, 90, "recording\nends", color="r", fontsize=7)
+    axes[0].set_ylim(0, 1.75)
+    axes[2].text(p.record_s + 0.05, -150, "recording\nends", color="r", fontsize=7)
     fig.tight_layout()
     fig.savefig(out, dpi=90)
     plt.close(fig)
-
-
-def PHASES_INDEX(name):
-    from lava_proprio.sim.protocol import PHASES
-    return PHASES.index(name)
 
 
 def figure_traces(out: Path, trials=3):
