@@ -29,9 +29,9 @@ class HandParams:
     """Geometry, elasticity and actuation of the simulated hand (SI units).
 
     Sizes follow a human-sized hand like the QB SoftHand (palm about 100 x 85 mm,
-    fingers 90 to 100 mm). Joint stiffnesses and the tendon's pulley radius are
-    chosen so that the free hand closes fully at about two thirds of the motor's
-    force limit.
+    fingers 90 to 125 mm). Joint stiffnesses and the tendon's pulley radius are
+    chosen so that the free hand closes fully at about 45 N of tendon force, well
+    inside the motor's force limit.
     """
 
     palm_half: tuple = (0.05, 0.0425, 0.0125)   # box half sizes, x from the wrist

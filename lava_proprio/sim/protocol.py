@@ -38,7 +38,7 @@ class Protocol:
     weigh_amplitude: float = 0.04   # m, peak-to-peak of each up-and-down
     weigh_cycles: int = 2
     roll: float = -np.pi  # palm down -> palm up
-    turn_axis: str = "y"            # x: about the forearm; y: across the palm, fingertips first
+    turn_axis: str = "y"            # y: across the palm (fingertips up first); x: about the forearm
     record_s: float = 6.0           # recording window from the grasp command
     sample_rate_hz: float = 350.0
 

@@ -69,9 +69,10 @@ def _quat_y(angle):
 def wrist_pose(scene: Scene, timeline: Timeline, t):
     """Mocap position (T, 3) and orientation (T, 4) of the wrist at times ``t``.
 
-    The hand turns palm up about the axis across the palm through the grasp centre,
-    fingertips going down first, so the curled fingers carry the object like a hook
-    while the palm is vertical.
+    With ``turn_axis='y'`` (the default) the hand turns palm up about the axis across the
+    palm through the grasp centre, fingertips going up first (``roll`` = -pi), so that
+    while the palm is vertical the object rests on the thumb and the palm rather than
+    hanging from the fingertips; ``'x'`` turns it about the forearm axis.
     """
     t = np.asarray(t, float)
     a = timeline.roll(t)
