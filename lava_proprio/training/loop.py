@@ -44,6 +44,20 @@ def enable_accel() -> bool:
     return bool(accel.is_enabled())
 
 
+def lava_before_tqdm() -> None:
+    """Import Lava's message infrastructure before the first progress bar.
+
+    Importing it calls ``multiprocessing.set_start_method('fork')``, which
+    raises once anything has fixed the start method - and tqdm's first bar
+    does (it creates a ``multiprocessing.RLock``). Importing Lava first keeps
+    Lava usable in a process that trains and then deploys.
+    """
+    try:
+        import lava.magma.runtime.message_infrastructure.multiprocessing  # noqa: F401
+    except (ImportError, RuntimeError):  # no Lava, or a start method fixed by someone else
+        pass
+
+
 def _epoch_order(n: int, seed: int, epoch: int) -> np.ndarray:
     # A fresh generator per (seed, epoch): a resumed run shuffles exactly as an
     # uninterrupted one.
@@ -92,8 +106,6 @@ def train_torch(
         One entry per epoch: ``epoch``, ``train_loss``, ``train_accuracy`` and,
         with ``eval_data``, ``eval_loss``, ``eval_accuracy``.
     """
-    from tqdm.auto import tqdm
-
     epochs = int(epochs)
     if epochs < 1:
         raise ValueError(f"epochs must be at least 1, got {epochs}")
@@ -132,6 +144,9 @@ def train_torch(
             total_loss += float(loss_fn(out, lab))
             correct += int((model.decide(out) == lab).sum())
         return total_loss / len(ye), correct / len(ye)
+
+    lava_before_tqdm()  # even a disabled bar takes tqdm's multiprocessing lock
+    from tqdm.auto import tqdm
 
     bar = tqdm(
         range(start_epoch, epochs), desc=desc or type(model).__name__, disable=not progress,

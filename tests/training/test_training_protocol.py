@@ -172,3 +172,22 @@ def test_eval_every_evaluates_only_some_epochs_and_always_the_last(tmp_path):
     assert best["epoch"] in (1, 3, 4)
     with pytest.raises(ValueError, match="eval_every"):
         train_torch(CubaSNN(4, 2, hidden=(6, 6)), x, y, epochs=1, eval_every=0, progress=False)
+
+
+def test_lava_still_imports_after_training_in_the_same_process():
+    # tqdm's first bar fixes multiprocessing's start method; Lava's import then
+    # fails unless training imported Lava first. Needs a fresh interpreter.
+    import subprocess
+    import sys
+
+    code = (
+        "from lava_proprio.models import CubaSNN\n"
+        "from lava_proprio.training.synthetic import timing_spikes\n"
+        "x, y = timing_spikes(2, 2, 4, 40, spikes_per_channel=2)\n"
+        "CubaSNN(4, 2, hidden=(4, 4)).fit(x, y, epochs=1, progress=True)\n"
+        "import lava.magma.core.process.process\n"
+        "print('lava ok')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "lava ok" in out.stdout
