@@ -110,7 +110,7 @@ def _finger_chain(name: str, lengths, ranges, stiffness, p: HandParams, springre
     return lines + closes[1:]
 
 
-def hand_xml(p: HandParams) -> str:
+def hand_xml(p: HandParams) -> tuple[str, str, str, str]:
     """The hand as an MJCF ``<body>`` (mocap) with its tendons, motor and sensors.
 
     Returns a tuple of XML fragments: (body, tendon, actuator, sensor).

@@ -32,7 +32,7 @@ class Protocol:
         "light_grasp": 0.50, "light_hold": 0.40, "release": 0.40, "strong_grasp": 0.60,
         "strong_hold": 0.40, "lift": 0.70, "rotate": 0.90, "weigh": 2.00, "tail": 0.10,
         "restore": 0.90, "put_down": 0.70, "open": 0.50})
-    light_level: float = 0.62
+    light_level: float = 0.75
     strong_level: float = 1.10
     lift_height: float = 0.10       # m
     weigh_amplitude: float = 0.04   # m, peak-to-peak of each up-and-down

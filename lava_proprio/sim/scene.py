@@ -111,7 +111,7 @@ def scene_xml(obj: ObjectSpec | None, hand: HandParams = HandParams()) -> tuple[
         solref = " ".join(f"{v:.6g}" for v in obj.solref)
         solimp = " ".join(f"{v:.6g}" for v in obj.solimp)
         objxml = (
-            f'<body name="object" pos="{OBJECT_HEIGHT * 0:.6g} 0 {OBJECT_HEIGHT:.6g}">'
+            f'<body name="object" pos="0 0 {OBJECT_HEIGHT:.6g}">'
             '<freejoint name="object"/>'
             + "".join(_geom_xml(g, obj, k) for k, g in enumerate(obj.geoms))
             + "</body>")
