@@ -75,19 +75,43 @@ def shape_raw(n_per_class: int, n_classes: int = 3, n_channels: int = 4, samples
     return raw, labels
 
 
+def grasp_raw(n_per_class: int, n_classes: int = 3, n_channels: int = 4, samples: int = 105,
+              sample_rate_hz: float = 350.0, noise: float = 0.02, seed: int = 0):
+    """Raw readings of a grasp: each finger stretches from 0 to a class-dependent plateau.
+
+    Class c closes every finger to ``0.3 + 0.6 * c / (n_classes - 1)`` (x a
+    random 0.9..1.1 per finger and trial) over the first third of the trial,
+    then holds; Gaussian noise on top. Bigger objects stop the fingers earlier,
+    so the classes differ in how far, and how fast, the sensors stretch.
+    """
+    rng = np.random.default_rng(seed)
+    labels = np.repeat(np.arange(n_classes), n_per_class)
+    ramp = np.minimum(np.arange(samples) / max(samples / 3.0, 1.0), 1.0)
+    raw = np.empty((len(labels), n_channels, samples), dtype=np.float32)
+    for i, c in enumerate(labels):
+        level = (0.3 + 0.6 * c / max(n_classes - 1, 1)) * rng.uniform(0.9, 1.1, size=(n_channels, 1))
+        raw[i] = level * ramp[None, :] + noise * rng.standard_normal((n_channels, samples))
+    return raw, labels
+
+
 def write_synthetic_dataset(path, n_per_class: int = 15, n_classes: int = 3, n_sensors: int = 4,
                             steps: int = 300, sample_rate_hz: float = 350.0, with_spikes: bool = True,
-                            seed: int = 0) -> str:
-    """A small dataset file: ``shape_raw`` readings with ``timing_spikes`` spikes.
+                            seed: int = 0, raw_kind: str = "shape") -> str:
+    """A small dataset file: ``shape_raw`` (or ``grasp_raw``) readings with ``timing_spikes`` spikes.
 
     The raw readings and the spikes are made independently (the spikes are
     not an encoding of the readings): each task tests what its models claim.
-    Written with :func:`lava_proprio.data.write_data`.
+    With ``with_spikes=False`` the file holds readings only, ready for
+    :func:`lava_proprio.data.encode_dataset`. Written with
+    :func:`lava_proprio.data.write_data`.
     """
     from lava_proprio.data import ProprioData, write_data
 
     samples = int(round(steps * sample_rate_hz / 1000.0))
-    raw, labels = shape_raw(n_per_class, n_classes, n_sensors, samples, sample_rate_hz, seed=seed)
+    makers = {"shape": shape_raw, "grasp": grasp_raw}
+    if raw_kind not in makers:
+        raise ValueError(f"raw_kind must be one of {sorted(makers)}, got {raw_kind!r}")
+    raw, labels = makers[raw_kind](n_per_class, n_classes, n_sensors, samples, sample_rate_hz, seed=seed)
     spikes = None
     if with_spikes:
         spikes, labels_s = timing_spikes(n_per_class, n_classes, 2 * n_sensors, steps, seed=seed)
