@@ -118,8 +118,10 @@ class _KNNBase(ClassifierInterface):
         feats = self._prepare(x)
         n_tr, n = len(self.train_labels_), len(x)
         preds = np.zeros((len(t_ms), n), dtype=np.int64)
+        duration = self._duration_ms(x)
         for i, t in enumerate(t_ms):
-            length = self._length_by(t)
+            # at the trial's end: every feature (s * 1000 / fs need not be whole ms)
+            length = self._length_by(t) if t < duration else feats.shape[-1]
             preds[i] = self._classify(
                 self.train_features_[..., :length].reshape(n_tr, -1),
                 feats[..., :length].reshape(n, -1),

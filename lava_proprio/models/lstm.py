@@ -117,7 +117,9 @@ class LSTMClassifier(TorchClassifierMixin, torch.nn.Module):
 
     def _scores_over_time(self, output, t_ms, lengths=None) -> np.ndarray:
         s = output.shape[-1]
-        idx = np.minimum(samples_by(t_ms, self.sample_rate_hz), s)[:, None]  # (times, 1)
+        idx = np.minimum(samples_by(t_ms, self.sample_rate_hz), s)
+        # the trial's end means every sample, also when s * 1000 / fs is not whole ms
+        idx = np.where(np.asarray(t_ms) >= self._duration_ms(output), s, idx)[:, None]  # (times, 1)
         if lengths is not None:  # padded trials: decide at the last real sample
             idx = np.minimum(idx, np.maximum(np.asarray(lengths)[None, :], 1))
         idx = np.broadcast_to(idx, (len(t_ms), output.shape[0])) - 1

@@ -111,3 +111,20 @@ def test_knn_spike_round_trip_and_bad_input(tmp_path):
     (tmp_path / "junk.pt").write_bytes(b"not a model")
     with pytest.raises(ValueError, match="junk.pt"):
         load_model(tmp_path / "junk.pt")
+
+
+def test_raw_models_use_every_sample_when_the_trial_length_is_not_whole_ms():
+    # 100 samples at 350 Hz = 285.7 ms; only the last sample tells the classes apart
+    rng = np.random.default_rng(0)
+    y = np.repeat(np.arange(3), 6)
+    x = (0.01 * rng.standard_normal((18, 2, 100))).astype(np.float32)
+    x[:, :, -1] += y[:, None]
+    xt = (0.01 * rng.standard_normal((18, 2, 100))).astype(np.float32)
+    xt[:, :, -1] += y[:, None]
+    knn = KNNRaw(2, 3, sample_rate_hz=FS, k_grid=(1,)).fit(x, y)
+    assert knn.score(xt, y) == 1.0
+    torch.manual_seed(0)
+    lstm = LSTMClassifier(2, 3, hidden=(4, 4), sample_rate_hz=FS)
+    with torch.no_grad():
+        out = lstm.eval()(torch.as_tensor(xt))
+    np.testing.assert_array_equal(lstm.predict(xt), out[:, :, -1].argmax(1).numpy())
