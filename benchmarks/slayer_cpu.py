@@ -17,6 +17,7 @@ Usage::
 import argparse
 import math
 import os
+import resource
 import sys
 import time
 
@@ -48,18 +49,27 @@ def input_spikes(batch, channels, steps, seed=0):
     return (torch.rand(batch, channels, steps, generator=gen) < rate).float()
 
 
+def cpu_seconds():
+    """CPU time of this process, all threads (user + system)."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
 def forward_backward(net, spikes):
     """One forward and one backward pass; returns (output, grads, t_fwd,
-    t_bwd)."""
+    t_bwd, cpu): wall-clock seconds of each pass and the CPU seconds of
+    both."""
     net.zero_grad(set_to_none=True)
+    cpu = cpu_seconds()
     start = time.perf_counter()
     out = net(spikes)
     mid = time.perf_counter()
     # A loss that reaches every output neuron at every step.
     (out * spikes.new_tensor(1.0 / out.numel())).sum().backward()
     end = time.perf_counter()
+    cpu = cpu_seconds() - cpu
     grads = [p.grad.clone() for p in net.parameters() if p.grad is not None]
-    return out.detach(), grads, mid - start, end - mid
+    return out.detach(), grads, mid - start, end - mid, cpu
 
 
 def main(argv=None):
@@ -89,9 +99,11 @@ def main(argv=None):
           f'input density {spikes.mean().item():.3f} spikes/step, '
           f'{torch.get_num_threads()} threads')
 
-    ref_out, ref_grads, ref_fwd, ref_bwd = forward_backward(net, spikes)
+    ref_out, ref_grads, ref_fwd, ref_bwd, ref_cpu = forward_backward(
+        net, spikes)
     print(f'lava-dl CPU path : forward {ref_fwd:8.2f} s  backward '
-          f'{ref_bwd:8.2f} s  total {ref_fwd + ref_bwd:8.2f} s')
+          f'{ref_bwd:8.2f} s  total {ref_fwd + ref_bwd:8.2f} s  '
+          f'(CPU time {ref_cpu:.2f} s)')
 
     if not accel.enable():
         print('LAVA_PROPRIO_ACCEL=0: kernels are switched off', file=sys.stderr)
@@ -103,12 +115,12 @@ def main(argv=None):
           f'{time.perf_counter() - start:.2f} s')
     best = None
     for _ in range(max(args.repeats, 1)):
-        out, grads, fwd, bwd = forward_backward(net, spikes)
+        out, grads, fwd, bwd, cpu = forward_backward(net, spikes)
         if best is None or fwd + bwd < best[0] + best[1]:
-            best = (fwd, bwd)
-    fwd, bwd = best
+            best = (fwd, bwd, cpu)
+    fwd, bwd, cpu = best
     print(f'lava_proprio     : forward {fwd:8.2f} s  backward {bwd:8.2f} s  '
-          f'total {fwd + bwd:8.2f} s')
+          f'total {fwd + bwd:8.2f} s  (CPU time {cpu:.2f} s)')
     same = torch.equal(out, ref_out) and len(grads) == len(ref_grads) and all(
         torch.equal(a, b) for a, b in zip(grads, ref_grads))
     print(f'outputs and weight gradients identical: {same}')

@@ -103,8 +103,9 @@ def li_dynamics_fwd(input, decay, state, threshold, w_scale,
     return output
 
 
-def li_dynamics_bwd(grad_output, output, decay):
-    """Compiled ``leaky_integrator._li_dynamics_bwd``."""
+def li_dynamics_bwd(grad_output, output, decay, decay_grad=True):
+    """Compiled ``leaky_integrator._li_dynamics_bwd``; with
+    ``decay_grad=False`` the decay gradient is skipped (returned as None)."""
     original = originals['_li_dynamics_bwd']
     shape = grad_output.shape[:-1]
     if (
@@ -120,15 +121,19 @@ def li_dynamics_bwd(grad_output, output, decay):
 
     decay = 1 - decay / (1 << _P_BITS)
     steps = grad_output.shape[-1]
-    terms = torch.empty(*shape, steps - 1, dtype=grad_output.dtype)
+    with_terms = decay_grad and steps > 1
+    terms = torch.empty(*shape, steps - 1 if decay_grad else 0,
+                        dtype=grad_output.dtype)
     kernels.li_backward(
         grad_output.detach().contiguous().reshape(-1, steps).numpy(),
         output.detach().reshape(-1, steps).numpy(),
         _flat_rows(decay, shape),
         grad_input.view(-1, steps).numpy(),
-        terms.view(-1, steps - 1).numpy() if steps > 1
-        else _EMPTY_TERMS,
+        terms.view(-1, steps - 1).numpy() if with_terms else _EMPTY_TERMS,
+        with_terms,
     )
+    if not decay_grad:
+        return grad_input, None
     # The reference's reduction of grad_input[..., 1:] * output[..., :-1].
     if torch.numel(decay) == 1:
         grad_decay = torch.sum(terms.flatten(), dim=0, keepdim=True)
@@ -182,8 +187,10 @@ def res_dynamics_fwd(real_input, imag_input, sin_decay, cos_decay,
     return real, imag
 
 
-def res_dynamics_bwd(grad_real, grad_imag, real, imag, sin_decay, cos_decay):
-    """Compiled ``resonator._res_dynamics_bwd``."""
+def res_dynamics_bwd(grad_real, grad_imag, real, imag, sin_decay, cos_decay,
+                     decay_grad=True):
+    """Compiled ``resonator._res_dynamics_bwd``; with ``decay_grad=False``
+    the decay gradients are skipped (returned as None)."""
     original = originals['_res_dynamics_bwd']
     args = (grad_real, grad_imag, real, imag, sin_decay, cos_decay)
     shape = grad_real.shape[:-1]
@@ -203,7 +210,8 @@ def res_dynamics_bwd(grad_real, grad_imag, real, imag, sin_decay, cos_decay):
     cos_decay = cos_decay / (1 << _P_BITS)
     sin_decay = sin_decay / (1 << _P_BITS)
     steps = grad_real.shape[-1]
-    terms_shape = (*shape, steps - 1)
+    with_terms = decay_grad and steps > 1
+    terms_shape = (*shape, steps - 1 if decay_grad else 0)
     grad_sin_decay = torch.empty(terms_shape, dtype=grad_real.dtype)
     grad_cos_decay = torch.empty(terms_shape, dtype=grad_real.dtype)
     finite = kernels.res_backward(
@@ -214,14 +222,17 @@ def res_dynamics_bwd(grad_real, grad_imag, real, imag, sin_decay, cos_decay):
         _flat_rows(sin_decay, shape), _flat_rows(cos_decay, shape),
         grad_real_input.view(-1, steps).numpy(),
         grad_imag_input.view(-1, steps).numpy(),
-        grad_sin_decay.view(-1, steps - 1).numpy() if steps > 1
+        grad_sin_decay.view(-1, steps - 1).numpy() if with_terms
         else _EMPTY_TERMS,
-        grad_cos_decay.view(-1, steps - 1).numpy() if steps > 1
+        grad_cos_decay.view(-1, steps - 1).numpy() if with_terms
         else _EMPTY_TERMS,
+        with_terms,
     )
     if not finite:
         # The reference prints diagnostics and raises here; let it.
         return original(*args)
+    if not decay_grad:
+        return grad_real_input, grad_imag_input, None, None
 
     # The reference's reductions.
     if torch.numel(cos_decay) == 1:
@@ -242,3 +253,37 @@ def res_dynamics_bwd(grad_real, grad_imag, real, imag, sin_decay, cos_decay):
                 grad_cos_decay.reshape(grad_cos_decay.shape[0], -1), dim=1,
             )
     return grad_real_input, grad_imag_input, grad_sin_decay, grad_cos_decay
+
+
+def li_function_backward(ctx, grad_output):
+    """Drop-in ``leaky_integrator._LIDynamics.backward``: the same, except
+    that the decay gradient is not computed when the decay does not require
+    one (lava-dl's neurons by default), as torch's own operators do."""
+    from lava.lib.dl.slayer.neuron.dynamics import leaky_integrator
+    if ctx.needs_input_grad[1] or leaky_integrator._LIDynamics.DEBUG:
+        return originals['_LIDynamics.backward'](ctx, grad_output)
+    output, decay = ctx.saved_tensors
+    grad_input, _ = leaky_integrator._li_dynamics_bwd(
+        grad_output, output, decay, **_decay_grad_kwarg(
+            leaky_integrator._li_dynamics_bwd, li_dynamics_bwd))
+    return grad_input, None, None, None, None
+
+
+def res_function_backward(ctx, grad_real, grad_imag):
+    """Drop-in ``resonator._ResDynamics.backward``, skipping the decay
+    gradients when the decays do not require them."""
+    from lava.lib.dl.slayer.neuron.dynamics import resonator
+    if (ctx.needs_input_grad[2] or ctx.needs_input_grad[3]
+            or resonator._ResDynamics.DEBUG):
+        return originals['_ResDynamics.backward'](ctx, grad_real, grad_imag)
+    real, imag, sin_decay, cos_decay = ctx.saved_tensors
+    grad_real_input, grad_imag_input, _, _ = resonator._res_dynamics_bwd(
+        grad_real, grad_imag, real, imag, sin_decay, cos_decay,
+        **_decay_grad_kwarg(resonator._res_dynamics_bwd, res_dynamics_bwd))
+    return grad_real_input, grad_imag_input, None, None, \
+        None, None, None, None
+
+
+def _decay_grad_kwarg(installed, ours):
+    """``decay_grad=False`` if our function is the one installed."""
+    return {'decay_grad': False} if installed is ours else {}

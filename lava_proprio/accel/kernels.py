@@ -133,7 +133,8 @@ def li_forward(inp, decay_int, state_int, mode, thr_f, thr_i, w_scale,
 
 
 @_jit
-def li_backward(grad_out, output, decay, grad_in, grad_decay_terms):
+def li_backward(grad_out, output, decay, grad_in, grad_decay_terms,
+                with_terms):
     """Leaky integrator backward.
 
     Parameters
@@ -144,17 +145,24 @@ def li_backward(grad_out, output, decay, grad_in, grad_decay_terms):
     grad_in : float32 (rows, steps)
         input gradient, written.
     grad_decay_terms : float32 (rows, steps - 1)
-        ``grad_in[:, 1:] * output[:, :-1]``, written.
+        ``grad_in[:, 1:] * output[:, :-1]``, written if ``with_terms``.
+    with_terms : bool
+        whether the decay gradient is wanted.
     """
     rows, steps = grad_out.shape
     for r in numba.prange(rows):
         d = decay[r]
         g = grad_out[r, steps - 1]
         grad_in[r, steps - 1] = g
-        for n in range(steps - 2, -1, -1):
-            grad_decay_terms[r, n] = g * output[r, n]
-            g = d * g + grad_out[r, n]
-            grad_in[r, n] = g
+        if with_terms:
+            for n in range(steps - 2, -1, -1):
+                grad_decay_terms[r, n] = g * output[r, n]
+                g = d * g + grad_out[r, n]
+                grad_in[r, n] = g
+        else:
+            for n in range(steps - 2, -1, -1):
+                g = d * g + grad_out[r, n]
+                grad_in[r, n] = g
 
 
 @_jit
@@ -232,7 +240,8 @@ def res_forward(real_in, imag_in, sin_int, cos_int, real_state, imag_state,
 
 @_jit
 def res_backward(grad_real, grad_imag, real, imag, sin_decay, cos_decay,
-                 grad_real_in, grad_imag_in, grad_sin_terms, grad_cos_terms):
+                 grad_real_in, grad_imag_in, grad_sin_terms, grad_cos_terms,
+                 with_terms):
     """Resonator backward.
 
     Parameters
@@ -243,7 +252,10 @@ def res_backward(grad_real, grad_imag, real, imag, sin_decay, cos_decay,
     grad_real_in, grad_imag_in : float32 (rows, steps)
         written.
     grad_sin_terms, grad_cos_terms : float32 (rows, steps - 1)
-        per-step decay gradient terms, written.
+        per-step decay gradient terms, written if ``with_terms`` (they are
+        computed, and checked for NaN, either way).
+    with_terms : bool
+        whether the decay gradients are wanted.
 
     Returns
     -------
@@ -269,8 +281,9 @@ def res_backward(grad_real, grad_imag, real, imag, sin_decay, cos_decay,
             im = imag[r, n]
             ts = (-gr) * im + gi * re
             tc = gr * re + gi * im
-            grad_sin_terms[r, n] = ts
-            grad_cos_terms[r, n] = tc
+            if with_terms:
+                grad_sin_terms[r, n] = ts
+                grad_cos_terms[r, n] = tc
             gr_new = c * gr + s * gi + grad_real[r, n]
             gi = ms * gr + c * gi + grad_imag[r, n]
             gr = gr_new
