@@ -100,11 +100,16 @@ class LSTMClassifier(TorchClassifierMixin, torch.nn.Module):
         return torch.as_tensor(np.asarray(x), dtype=torch.float32, device=device)
 
     def make_loss(self):
-        """Cross-entropy against the trial's label at every time step."""
+        """Cross-entropy against the trial's label at every time step.
+
+        Averaged over steps and summed over trials (like the SNNs' summed
+        spike-rate loss, so per-trial losses add up across batches).
+        """
 
         def loss(output, labels):
             n, _, s = output.shape
-            return torch.nn.functional.cross_entropy(output, labels[:, None].expand(n, s))
+            ce = torch.nn.functional.cross_entropy(output, labels[:, None].expand(n, s), reduction="none")
+            return ce.mean(dim=1).sum()
 
         return loss
 
