@@ -136,6 +136,11 @@ def train_torch(
         history = list(state["history"])
         best_acc = float(state["best_accuracy"])
         start_epoch = int(state["epoch"]) + 1
+        if start_epoch > epochs:
+            raise ValueError(
+                f"{ckdir / 'last.pt'} has already trained {start_epoch} epochs, more than the {epochs} "
+                f"asked for; ask for at least {start_epoch}, or start afresh (resume=False / --no-resume)"
+            )
 
     def evaluate(xe, ye):
         total_loss, correct = 0.0, 0

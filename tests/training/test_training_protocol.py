@@ -134,6 +134,8 @@ def test_train_torch_resume_matches_an_uninterrupted_run(tmp_path):
     assert h_resumed == h_straight
     for a, b in zip(straight.state_dict().values(), resumed.state_dict().values()):
         assert torch.equal(a, b)
+    with pytest.raises(ValueError, match="already trained 3 epochs"):
+        train_torch(fresh(), x, y, epochs=2, batch_size=4, progress=False, checkpoint_dir=tmp_path / "b")
     best = torch.load(tmp_path / "a" / "best.pt", weights_only=True)
     accs = [h["train_accuracy"] for h in h_straight]
     assert best["epoch"] == int(np.argmax(accs))
