@@ -123,7 +123,7 @@ def scene_xml(obj: ObjectSpec | None, hand: HandParams = HandParams()) -> tuple[
     wx, wy, wz = object_pos + wrist_offset
     xml = f"""<mujoco model="softhand_{obj.name if obj else 'empty'}">
 <compiler angle="radian" autolimits="true"/>
-<option timestep="{hand.timestep:.6g}" integrator="implicitfast" cone="elliptic" impratio="10" noslip_iterations="10"/>
+<option timestep="{hand.timestep:.6g}" integrator="implicitfast" cone="elliptic" impratio="10"/>
 <visual><global offwidth="640" offheight="480"/><quality shadowsize="1024"/></visual>
 <default>
   <default class="hand"><geom contype="1" conaffinity="0" condim="4" friction="{hand.hand_friction:.6g} 0.005 0.0001"
