@@ -392,6 +392,7 @@ def write_data(path, data: ProprioData) -> str:
             h.flush()
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
+        os.chmod(tmp, _target_mode(path))  # mkstemp makes 0600; a dataset gets the usual mode
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -408,6 +409,16 @@ def write_data(path, data: ProprioData) -> str:
     except OSError:
         pass
     return str(path)
+
+
+def _target_mode(path: Path) -> int:
+    """The replaced file's mode, or what a new file would get under the umask."""
+    try:
+        return os.stat(path).st_mode & 0o7777
+    except FileNotFoundError:
+        mask = os.umask(0)
+        os.umask(mask)
+        return 0o666 & ~mask
 
 
 def _json_default(o):

@@ -152,6 +152,16 @@ def test_write_rejects_bad_input_and_leaves_old_file(tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["good.h5"]  # no temp files left
 
 
+def test_written_files_get_the_usual_permissions(tmp_path):
+    path = _good(tmp_path)
+    mask = os.umask(0)
+    os.umask(mask)
+    assert os.stat(path).st_mode & 0o777 == 0o666 & ~mask       # not mkstemp's 0600
+    os.chmod(path, 0o640)
+    append_trial(path, np.zeros((2, 10)), "a")
+    assert os.stat(path).st_mode & 0o777 == 0o640                # a replaced file keeps its mode
+
+
 def test_interrupted_write_leaves_old_file(tmp_path, monkeypatch):
     path = _good(tmp_path)
     before = path.read_bytes()
