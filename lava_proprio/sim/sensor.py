@@ -15,13 +15,15 @@ class StretchSensorModel:
     rounded to ``quantum_mm``. Gain and offset vary from trial to trial (the sensors sit
     a little differently in the finger cots each time); drift is a linear creep plus a
     small random walk; noise is white. Magnitudes are assumptions for a soft capacitive
-    stretch sensor of the Bend Labs kind, chosen so that noise stays below the
-    weighing signal of a light object.
+    stretch sensor of the Bend Labs kind: white noise below the weighing signal of a light
+    object, and a trial-to-trial offset (1 mm) and gain (5 %) spread of the order that a
+    sensor end sliding in its finger cot gives.
     """
 
     prestretch_mm: tuple = (3.0, 2.5, 2.5, 2.5)   # mounting pre-tension per channel
-    offset_spread_mm: float = 0.15
-    gain_spread: float = 0.02
+    # the sensor's free end sits in a finger cot that shifts a little between grasps
+    offset_spread_mm: float = 1.0
+    gain_spread: float = 0.05
     drift_rate_mm_s: float = 0.01                 # std of the linear creep rate
     drift_walk_mm_sqrt_s: float = 0.005           # random-walk intensity
     noise_mm: float = 0.02
