@@ -24,12 +24,14 @@ from .kernels import _jit
 # The original slayer.synapse.layer.Dense.forward, set by accel.enable().
 originals = {}
 
-_TILE = 64  # time steps accumulated per task: (_TILE, out) floats in cache
+# Time steps accumulated per task. Long tiles make the scan over each input
+# row a long contiguous read (the scan is latency bound with short ones).
+_TILE = 1024
 _MAX_EXACT = float(1 << 24)  # float32 represents every integer up to 2**24
 
 
 @_jit
-def spike_matmul(spikes, weight_t, out):
+def spike_matmul(spikes, weight_t, out, tile):
     """``out[n, :, t] = sum_i weight_t[i, :] * spikes[n, i, t]`` for 0/1
     spikes, accumulating only the spikes.
 
@@ -40,6 +42,8 @@ def spike_matmul(spikes, weight_t, out):
         the transposed weight.
     out : float32 (batch, out, steps)
         written.
+    tile : int
+        time steps accumulated per parallel task.
 
     Returns
     -------
@@ -48,13 +52,13 @@ def spike_matmul(spikes, weight_t, out):
     """
     batch, n_in, steps = spikes.shape
     n_out = weight_t.shape[1]
-    tiles = (steps + _TILE - 1) // _TILE
+    tiles = (steps + tile - 1) // tile
     bad = 0
     for job in numba.prange(batch * tiles):
         n = job // tiles
-        t0 = (job % tiles) * _TILE
-        tb = min(_TILE, steps - t0)
-        acc = np.zeros((_TILE, n_out), np.float32)
+        t0 = (job % tiles) * tile
+        tb = min(tile, steps - t0)
+        acc = np.zeros((tile, n_out), np.float32)
         job_bad = 0
         for i in range(n_in):
             for t in range(tb):
@@ -101,7 +105,7 @@ class _SpikeDense(torch.autograd.Function):
         weight_t = weight.detach().reshape(weight.shape[0], -1).t()
         ok = spike_matmul(
             input.detach().contiguous().numpy(),
-            weight_t.contiguous().numpy(), out.numpy(),
+            weight_t.contiguous().numpy(), out.numpy(), min(_TILE, steps),
         )
         if not ok:  # graded input: lava-dl's dense product instead
             out = reference(input.detach(), weight.detach())

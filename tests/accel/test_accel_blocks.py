@@ -188,14 +188,15 @@ def test_graded_input_takes_dense_path_and_matches():
     assert torch.equal(dense.weight.grad, grad_w)
 
 
-def test_binary_input_event_driven_forward_and_conv_backward():
+@pytest.mark.parametrize('steps', [1, 70, 2100])  # 2100: several time tiles
+def test_binary_input_event_driven_forward_and_conv_backward(steps):
     torch.manual_seed(4)
     dense = slayer.synapse.Dense(40, 11)
     dense.pre_hook_fx = lambda w: torch.round(w * 32) / 32
-    x = spikes((3, 40, 70), 0.1, seed=2).requires_grad_()
+    x = spikes((3, 40, steps), 0.1, seed=2).requires_grad_()
     with accel.disabled():
         expected = dense(x)
-    weights = torch.randn(3, 11, 70)
+    weights = torch.randn(3, 11, steps)
     with accel.disabled():
         dense(x).mul(weights).sum().backward()
     grads = (x.grad.clone(), dense.weight.grad.clone())
