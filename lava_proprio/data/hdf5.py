@@ -17,7 +17,6 @@ import tempfile
 import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Sequence
 
 import numpy as np
 

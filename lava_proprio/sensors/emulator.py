@@ -23,7 +23,7 @@ import tty
 
 import numpy as np
 
-from lava_proprio.sensors.protocol import checksum, format_line
+from lava_proprio.sensors.protocol import format_line
 
 __all__ = ["SensorEmulator", "PtyEmulator", "TcpEmulator", "grasp_signal"]
 
@@ -279,7 +279,6 @@ class TcpEmulator:
         self.url = f"socket://127.0.0.1:{self.port}"
         self._conn = None
         self._thread = None
-        self._emulator_kwargs = emulator_kwargs
         self.emulator = SensorEmulator(self._send, close=self.close, **emulator_kwargs)
         self.connected = threading.Event()
 

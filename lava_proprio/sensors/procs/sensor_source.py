@@ -18,7 +18,7 @@ from lava.magma.core.process.variable import Var
 from lava.magma.core.resources import CPU
 from lava.magma.core.sync.protocols.loihi_protocol import LoihiProtocol
 
-from lava_proprio.sensors.stream import SensorDisconnected, SensorError, SensorStalled, SerialStream
+from lava_proprio.sensors.stream import SensorError, SensorStalled, SerialStream
 
 __all__ = ["SensorSource", "PySensorSourceModel", "COUNT_NAMES"]
 
