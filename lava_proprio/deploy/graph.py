@@ -217,6 +217,11 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
     calibration = info.calibration
     if spec.kind == "file" and calibration is None:
         calibration = source.calibration
+    if calibration is None:
+        raise ValueError(
+            f"{model_path} records no sensor calibration, which a live stream needs; export it "
+            "from a run whose dataset file is still present"
+        )
     enc_kwargs = {"n_channels": n_sensors, "calibration": calibration,
                   **encoder_settings(info)}
     encoder = SpindleEncoder(**_accepted(SpindleEncoder, enc_kwargs))
