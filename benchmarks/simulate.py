@@ -21,18 +21,20 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
     table = load_object_table()
-    # single process: CPU cost per trial and steps per second
+    # single process: wall and CPU time per trial (compiling excluded), physics steps per second
+    runners = {name: TrialRunner(build_scene(obj)) for name, obj in table.items()}
     steps = 0
-    t0 = time.perf_counter()
-    for name, obj in table.items():
-        runner = TrialRunner(build_scene(obj))
+    t0, c0 = time.perf_counter(), time.process_time()
+    for name, runner in runners.items():
         res = runner.run(trial_rng(0, name, 0))
         steps += len(res.t)
-    single = time.perf_counter() - t0
+    single, cpu = time.perf_counter() - t0, time.process_time() - c0
     dt = build_scene(None).model.opt.timestep
-    print(f"one trial per object, 1 process: {single:.2f} s for {len(table)} trials "
-          f"({single / len(table):.3f} s/trial incl. compiling), {steps / single:,.0f} steps/s "
+    print(f"one trial per object, 1 process: {single / len(table):.3f} s/trial wall, "
+          f"{cpu / len(table):.3f} s/trial CPU, {steps / cpu:,.0f} steps per CPU second "
           f"(timestep {dt * 1e3:.1f} ms, {Protocol().record_s:.0f} s recorded per trial)")
+    print(f"CPU-time estimate of 10 x 100 on {args.workers} idle cores: "
+          f"{1000 * cpu / len(table) / args.workers:.0f} s (wall time depends on the machine's load)")
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         simulate_dataset(Path(tmp) / "bench.h5", trials_per_object=args.trials, seed=0,
