@@ -102,7 +102,8 @@ def test_environment_variable_keeps_it_off(monkeypatch):
         accel.dynamics.originals['_li_dynamics_fwd']
 
 
-def test_uncacheable_function_compiles_without_cache():
+def test_uncacheable_function_compiles_without_cache(monkeypatch):
+    monkeypatch.delenv('LAVA_PROPRIO_ACCEL_CACHE', raising=False)
     namespace = {}
     exec(compile('def double(x):\n    return 2 * x\n',
                  '<no file to cache next to>', 'exec'), namespace)
