@@ -192,6 +192,8 @@ def test_append_creates_extends_classes_and_keeps_earlier_trials(tmp_path):
     np.testing.assert_array_equal(d.labels, [0, 1, 0])
     np.testing.assert_array_equal(d.lengths, [5, 7, 3])
     np.testing.assert_array_equal(d.trial(0), t0)
+    np.testing.assert_array_equal(d.raw[0, :, 5:], 1.0)   # widened for trial 1: trial 0 held
+    np.testing.assert_array_equal(d.raw[2, :, 3:], 5.0)
     np.testing.assert_array_equal(d.calibration, [[1.0, 5.0], [1.0, 5.0]])  # follows the data
     assert "modified" in d.attrs
     with pytest.raises(ValueError, match="3 channels, the file has 2"):
@@ -212,7 +214,9 @@ def test_append_crash_mid_write_keeps_all_earlier_trials(tmp_path, monkeypatch):
     def dying_create(self, *a, **k):  # dies while the new file is being written
         raise SystemExit("power cut")
 
+    # Dies while the new file is being made, whichever way append_trial takes.
     monkeypatch.setattr(real_h5py.Group, "create_dataset", dying_create)
+    monkeypatch.setattr(real_h5py.Dataset, "resize", dying_create)
     with pytest.raises(SystemExit):
         append_trial(path, np.full((2, 4), 9.0), "b")
     monkeypatch.undo()
@@ -243,3 +247,32 @@ def test_attrs_json_round_trip(tmp_path):
     assert a["objects"] == ["apple", "ball"] and a["note"] == "hi" and a["n"] == 3
     with h5py.File(path, "r") as h:
         assert json.loads(h.attrs["settings"]) == {}
+
+
+def test_file_written_by_hand_from_the_docs_reads_and_appends(tmp_path):
+    """A third-party writer following docs/dataset-format.md with plain h5py (no chunking)."""
+    path = tmp_path / "hand.h5"
+    raw = np.arange(2 * 3 * 5, dtype=np.float32).reshape(2, 3, 5)
+    with h5py.File(path, "w") as h:
+        h.attrs["format"] = "lava-proprio-dataset"
+        h.attrs["format_version"] = 1
+        h.attrs["sample_rate_hz"] = 350.0
+        h.attrs["kind"] = "imported"
+        h["raw"] = raw
+        h["labels"] = np.array([1, 0])
+        h["lengths"] = np.array([5, 4])
+        h["label_names"] = np.array([b"cup", b"mug"])
+        h["channel_names"] = np.array([b"a", b"b", b"c"])
+        h["calibration"] = np.array([[0.0, 30.0]] * 3)
+    d = read_dataset(path)
+    assert d.label_names == ["cup", "mug"] and d.channel_names == ["a", "b", "c"]
+    assert d.attrs["kind"] == "imported" and d.attrs.get("settings", {}) == {}
+    assert append_trial(path, np.ones((3, 6)), "bowl") == 2       # not resizable: rebuilt
+    d = read_dataset(path)
+    assert d.label_names == ["cup", "mug", "bowl"] and d.lengths.tolist() == [5, 4, 6]
+    np.testing.assert_array_equal(d.trial(1), raw[1, :, :4])
+    np.testing.assert_array_equal(d.raw[1, :, 4:], np.repeat(raw[1, :, 3:4], 2, axis=1))
+    assert append_trial(path, np.ones((3, 2)), "cup") == 3         # now resizable: in place
+    assert read_dataset(path).labels.tolist() == [1, 0, 2, 0]
+    # No calibration_source attribute: the writer's calibration is kept, not recomputed.
+    np.testing.assert_array_equal(read_dataset(path).calibration, [[0.0, 30.0]] * 3)
