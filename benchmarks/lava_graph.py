@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 
 WARMUP = 100
+#: The configuration `lava-proprio run` uses by default (its rate is the last line).
+DEFAULT = "whole graph: fused with Decision (3 procs)"
 
 
 def paper_network(path: Path, n_sensors: int = 4, n_classes: int = 10, hidden=(400, 400)) -> Path:
@@ -64,13 +66,13 @@ def timed(run_warm, run_timed, n: int) -> float:
     return n / (time.perf_counter() - t0)
 
 
-def graph_rate(model: Path, data: Path, network: str, steps: int) -> float:
+def graph_rate(model: Path, data: Path, network: str, steps: int, merge: bool = False) -> float:
     from lava.magma.core.run_conditions import RunSteps
     from lava.magma.core.run_configs import Loihi2SimCfg
 
     from lava_proprio.deploy.graph import build_graph
 
-    g = build_graph(model, f"file:{data}", network=network, pause_ms=0)
+    g = build_graph(model, f"file:{data}", network=network, pause_ms=0, merge_decision=merge)
     cfg = Loihi2SimCfg(select_tag="fixed_pt")
     try:
         return timed(lambda: g.decision.run(condition=RunSteps(num_steps=WARMUP), run_cfg=cfg),
@@ -156,13 +158,15 @@ def main(argv=None) -> int:
         if not args.skip_netx:
             rates["network alone: netx processes"] = network_rate(model, "netx", args.steps)
             rates["whole graph: netx processes"] = graph_rate(model, data, "netx", args.steps)
-        rates["whole graph: fused"] = graph_rate(model, data, "fused", args.steps)
+        rates["whole graph: fused + Decision (4 procs)"] = graph_rate(model, data, "fused", args.steps)
+        rates["whole graph: fused with Decision (3 procs)"] = graph_rate(model, data, "fused",
+                                                                        args.steps, merge=True)
         for k, v in rates.items():
             print(f"{k:40s} {v:8.0f} steps/s  (x{v / 1000:.2f} real time)", flush=True)
         if args.plot:
             plot({k: v for k, v in rates.items() if not k.startswith("numpy")}, Path(args.plot))
             print(f"plot: {args.plot}")
-    print(f"realtime_factor: {rates['whole graph: fused'] / 1000:.2f}")
+    print(f"realtime_factor: {rates[DEFAULT] / 1000:.2f}")
     return 0
 
 

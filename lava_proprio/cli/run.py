@@ -28,6 +28,9 @@ def register(subparsers) -> None:
                    help="how long to run (required for serial sources; default for files: all trials)")
     p.add_argument("--window-ms", type=int, default=None,
                    help="decision window for serial sources (default: the trained trial length)")
+    p.add_argument("--separate-decision", action="store_true",
+                   help="fused network: run the Decision as its own Lava process instead of inside "
+                        "the network's (slower on a CPU, same results)")
     p.set_defaults(func=run)
 
 
@@ -48,7 +51,8 @@ def run(args) -> int:
     reporter = ConsoleReporter(info.class_names, every=args.every)
     graph = build_graph(args.model, spec, network=args.network, margin=args.margin,
                         pause_ms=args.pause_ms, realtime=realtime, reporter=reporter,
-                        window_ms=args.window_ms)
+                        window_ms=args.window_ms,
+                        merge_decision=None if args.network == "netx" else not args.separate_decision)
     n = graph.n_steps if args.seconds is None else int(round(args.seconds * 1000))
     print(f"running {args.model} ({args.network} network) on {args.source}: {n} steps"
           + (" paced at 1 kHz" if realtime else ""), flush=True)

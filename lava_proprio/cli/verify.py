@@ -20,6 +20,9 @@ def register(subparsers) -> None:
                    help="torch model repeat (default: the exported one)")
     p.add_argument("--plot", default=None,
                    help="write a PNG: torch vs Lava output spike counts per trial and class")
+    p.add_argument("--separate-decision", action="store_true",
+                   help="fused network: run the Decision as its own Lava process instead of inside "
+                        "the network's (slower on a CPU, same results)")
     p.set_defaults(func=run)
 
 
@@ -52,7 +55,8 @@ def run(args) -> int:
 
     info = read_model_info(args.model)
     rep = verify(args.model, args.run_dir, args.data, trials=args.trials, network=args.network,
-                 repeat=args.repeat, progress=True)
+                 repeat=args.repeat, progress=True,
+                 merge_decision=None if args.network == "netx" else not args.separate_decision)
     names = info.class_names
 
     def nm(k):

@@ -99,7 +99,7 @@ class DeployGraph:
     source: object
     encoder: object
     network: object
-    decision: object
+    decision: object            # the Process holding the Decision Vars
     spec: SourceSpec
     n_steps: int | None = None
     trials: list[int] | None = None
@@ -150,7 +150,8 @@ class DeployGraph:
 def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8,
                 pause_ms: int = 100, realtime: bool = False, reporter=None,
                 window_ms: int | None = None, limits: str = "slayer",
-                n_channels: int | None = None, serial_kwargs: dict | None = None) -> DeployGraph:
+                n_channels: int | None = None, serial_kwargs: dict | None = None,
+                merge_decision: bool | None = None) -> DeployGraph:
     """Wire source -> SpindleEncoder -> network -> Decision for a model file.
 
     Parameters
@@ -174,8 +175,14 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
         recorded at export, else 1000 ms).
     limits : {'slayer', 'loihi'}
         State limits of the fused network.
+    merge_decision : bool, optional
+        Run the Decision inside the fused network's process
+        (:class:`~lava_proprio.deploy.procs.DecidingNetwork`): one Lava process
+        fewer per step (1.7x the steps/s on 2 cores), same results. Default:
+        True for the fused network; the netx network always feeds a separate
+        :class:`~lava_proprio.deploy.procs.Decision` process.
     """
-    from lava_proprio.deploy.procs import Decision, FusedNetwork
+    from lava_proprio.deploy.procs import DecidingNetwork, Decision, FusedNetwork
     from lava_proprio.encoding import SpindleEncoder
 
     if network not in NETWORKS:
@@ -229,28 +236,35 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
     if trial_port is not None:
         trial_port.connect(encoder.trial_in)
 
-    if network == "fused":
+    window = None
+    if trial_port is None:
+        window = int(window_ms or info.trial_ms or 1000)
+    decision_kwargs = dict(margin=margin, window=window, labels=labels,
+                           max_trials=max(16, len(trials) + 1) if trials else 1024,
+                           reporter=reporter, realtime_hz=1000.0 if realtime else None)
+    if merge_decision is None:
+        merge_decision = network == "fused"
+    if merge_decision and network != "fused":
+        raise ValueError("merge_decision needs the fused network (netx's layers are separate processes)")
+
+    if network == "fused" and merge_decision:
+        net = DecidingNetwork(layers, limits=limits, trial_input=trial_port is not None,
+                              decision=decision_kwargs)
+        decision = net
+    elif network == "fused":
         net = FusedNetwork(layers, limits=limits, trial_input=trial_port is not None)
-        if trial_port is not None:
-            trial_port.connect(net.trial_in)
-        net_in, net_out = net.inp, net.out
     else:
         from lava_proprio.deploy.netx import load_network
 
         net = load_network(model_path)
-        net_in, net_out = net.inp, net.out
-    encoder.s_out.connect(net_in)
-
-    window = None
-    if trial_port is None:
-        window = int(window_ms or info.trial_ms or 1000)
-    decision = Decision(info.n_classes, margin=margin, trial_input=trial_port is not None,
-                        window=window, labels=labels,
-                        max_trials=max(16, len(trials) + 1) if trials else 1024,
-                        reporter=reporter, realtime_hz=1000.0 if realtime else None)
-    net_out.connect(decision.s_in)
-    if trial_port is not None:
-        trial_port.connect(decision.trial_in)
+    if network == "fused" and trial_port is not None:
+        trial_port.connect(net.trial_in)
+    encoder.s_out.connect(net.inp)
+    if not merge_decision:
+        decision = Decision(info.n_classes, trial_input=trial_port is not None, **decision_kwargs)
+        net.out.connect(decision.s_in)
+        if trial_port is not None:
+            trial_port.connect(decision.trial_in)
     return DeployGraph(info=info, source=source, encoder=encoder, network=net,
                        decision=decision, spec=spec, n_steps=n_steps, trials=trials,
                        labels=labels, network_kind=network)

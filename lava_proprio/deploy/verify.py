@@ -105,7 +105,8 @@ def torch_outputs(model, spikes_list, progress=False) -> list[np.ndarray]:
 
 
 def verify(model_path, run_dir, data_path, trials: int | None = None, network: str = "fused",
-           repeat: int | None = None, progress: bool = False, pause_ms: int = 50) -> VerifyReport:
+           repeat: int | None = None, progress: bool = False, pause_ms: int = 50,
+           merge_decision: bool | None = None) -> VerifyReport:
     """Compare torch and Lava on the first ``trials`` test trials of a run.
 
     Parameters
@@ -158,7 +159,7 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
     t_class = t_counts.argmax(axis=1)
 
     graph = build_graph(model_path, SourceSpec("file", str(data_path), list(idx)),
-                        network=network, pause_ms=pause_ms)
+                        network=network, pause_ms=pause_ms, merge_decision=merge_decision)
     try:
         graph.run()
         res = graph.results()

@@ -26,14 +26,15 @@ def raw_dataset(tmp_path_factory):
     return path
 
 
-def test_file_graph_decides_every_trial_like_the_batch_pipeline(hybrid_net, raw_dataset):
+@pytest.mark.parametrize("merge", [False, True], ids=["decision-process", "merged"])
+def test_file_graph_decides_every_trial_like_the_batch_pipeline(hybrid_net, raw_dataset, merge):
     from lava_proprio.data import read_dataset
     from lava_proprio.deploy import FixedPointNetwork, load_layers, read_model_info
     from lava_proprio.deploy.graph import build_graph
     from lava_proprio.deploy.verify import encode_trials
 
     _, model = hybrid_net
-    g = build_graph(model, f"file:{raw_dataset}:2,0", margin=4, pause_ms=20)
+    g = build_graph(model, f"file:{raw_dataset}:2,0", margin=4, pause_ms=20, merge_decision=merge)
     assert g.trials == [2, 0]
     try:
         g.run()

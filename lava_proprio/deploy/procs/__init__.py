@@ -5,6 +5,6 @@ compiler imports every module next to a Process when it looks for models.
 """
 
 from lava_proprio.deploy.procs import models  # noqa: F401  registers the ProcessModels
-from lava_proprio.deploy.procs.process import Decision, FusedNetwork
+from lava_proprio.deploy.procs.process import Decision, DecidingNetwork, FusedNetwork
 
-__all__ = ["Decision", "FusedNetwork"]
+__all__ = ["Decision", "DecidingNetwork", "FusedNetwork"]

@@ -1,10 +1,11 @@
 """ProcessModels (CPU, ``fixed_pt``) of the deployment graph's Processes.
 
-Both keep their work in numpy objects shared with the batch API
+All keep their work in numpy objects shared with the batch API
 (:class:`~lava_proprio.deploy.fixed_point.FixedPointNetwork`,
 :class:`~lava_proprio.deploy.decision.DecisionState`) and touch as few ports
-per step as the graph needs: each port costs a channel transfer per step,
-which is most of a Lava step's price on the CPU.
+per step as the graph needs: on a CPU each port costs a channel transfer (and
+thread wake-ups) per step, and each process a round trip with Lava's runtime,
+which is most of a step's price.
 """
 
 from __future__ import annotations
@@ -21,14 +22,63 @@ from lava.magma.core.sync.protocols.loihi_protocol import LoihiProtocol
 
 from lava_proprio.deploy.decision import DecisionState
 from lava_proprio.deploy.fixed_point import FixedPointNetwork
-from lava_proprio.deploy.procs.process import Decision, FusedNetwork
+from lava_proprio.deploy.procs.process import Decision, DecidingNetwork, FusedNetwork
 
 
-@implements(proc=FusedNetwork, protocol=LoihiProtocol)
-@requires(CPU)
-@tag("fixed_pt")
-class PyFusedNetworkModel(PyLoihiProcessModel):
-    """Every layer's integer dynamics in one ``run_spk``."""
+class _DecisionRunner:
+    """The per-step work of a Decision: count, publish Vars, report, pace.
+
+    Shared by :class:`PyDecisionModel` and :class:`PyDecidingNetworkModel`
+    (``model`` is the ProcessModel whose Vars it writes).
+    """
+
+    max_lag_s = 0.05  # lateness beyond which the realtime clock restarts
+
+    def __init__(self, p: dict):
+        self.state = DecisionState(p["n_classes"], margin=p["margin"], labels=p["labels"],
+                                   window=p["window"], max_trials=p["max_trials"])
+        self.reporter = p["reporter"]
+        self.every = int(getattr(self.reporter, "every", 0) or 0)
+        self.period = None if p["realtime_hz"] is None else 1.0 / float(p["realtime_hz"])
+        self._t0 = None
+        self._n = 0
+
+    def _pace(self):
+        now = time.perf_counter()
+        if self._t0 is None:
+            self._t0 = now
+        deadline = self._t0 + (self._n + 1) * self.period
+        if now < deadline:
+            time.sleep(deadline - now)
+        else:  # this step finished after its slot on the 1 kHz clock
+            self.state.overruns += 1
+            if now - deadline > self.max_lag_s:
+                # a stall (or the host pausing the run): restart the clock here
+                # instead of racing through the backlog
+                self._t0, self._n = now, -1
+        self._n += 1
+
+    def step(self, model, spikes, trial):
+        st = self.state
+        events = st.update(spikes, trial)
+        if events:
+            hist = st.finished()
+            n = len(hist[0])
+            model.history[:n] = hist[0]
+            model.history_counts[:n] = hist[1]
+            model.n_done[0] = st.n_done
+            if self.reporter is not None:
+                for kind, rec in events:
+                    (self.reporter.on_end if kind == "end" else self.reporter.on_early)(rec)
+        if self.every and st.trial >= 0 and st.step_in_trial % self.every == 0:
+            self.reporter.on_step(st)
+        if self.period is not None:
+            self._pace()
+        model.status[:] = st.status
+
+
+class _AbstractFusedNetworkModel(PyLoihiProcessModel):
+    """Every layer's integer dynamics in one ``run_spk`` (base of the two models below)."""
 
     inp: PyInPort = LavaPyType(PyInPort.VEC_DENSE, np.int8, precision=1)
     out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, np.int8, precision=1)
@@ -41,16 +91,52 @@ class PyFusedNetworkModel(PyLoihiProcessModel):
         self.has_trial = proc_params["trial_input"]
         self._trial = -1
 
-    def run_spk(self):
+    def _network_step(self):
         x = self.inp.recv()
+        trial = None
         if self.has_trial:
             trial = int(self.trial_in.recv()[0])
-            if trial != self._trial:
+            if trial != self._trial:  # a new trial starts from rest, as in training
                 self._trial = trial
                 self.net.reset()
         s = self.net.step(x)
         self.spike_count += s
+        return s, trial
+
+    def run_spk(self):
+        raise NotImplementedError
+
+
+@implements(proc=FusedNetwork, protocol=LoihiProtocol)
+@requires(CPU)
+@tag("fixed_pt")
+class PyFusedNetworkModel(_AbstractFusedNetworkModel):
+    """The network only: spikes in, spikes out."""
+
+    def run_spk(self):
+        s, _ = self._network_step()
         self.out.send(s)
+
+
+@implements(proc=DecidingNetwork, protocol=LoihiProtocol)
+@requires(CPU)
+@tag("fixed_pt")
+class PyDecidingNetworkModel(_AbstractFusedNetworkModel):
+    """The fused network and the Decision in one ``run_spk`` (one process fewer)."""
+
+    status: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+    history: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+    history_counts: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+    n_done: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+
+    def __init__(self, proc_params):
+        super().__init__(proc_params)
+        self.decision = _DecisionRunner(proc_params["decision"])
+
+    def run_spk(self):
+        s, trial = self._network_step()
+        self.out.send(s)
+        self.decision.step(self, s, trial)
 
 
 @implements(proc=Decision, protocol=LoihiProtocol)
@@ -68,48 +154,14 @@ class PyDecisionModel(PyLoihiProcessModel):
 
     def __init__(self, proc_params):
         super().__init__(proc_params)
-        p = proc_params
-        self.state = DecisionState(p["n_classes"], margin=p["margin"], labels=p["labels"],
-                                   window=p["window"], max_trials=p["max_trials"])
-        self.has_trial = p["trial_input"]
-        self.reporter = p["reporter"]
-        self.every = int(getattr(self.reporter, "every", 0) or 0)
-        self.period = None if p["realtime_hz"] is None else 1.0 / float(p["realtime_hz"])
-        self._t0 = None
-        self._n = 0
-        self.max_lag_s = 0.05  # lateness beyond which the clock restarts
+        self.has_trial = proc_params["trial_input"]
+        self.runner = _DecisionRunner(proc_params)
 
-    def _pace(self):
-        now = time.perf_counter()
-        if self._t0 is None:
-            self._t0 = now
-        deadline = self._t0 + (self._n + 1) * self.period
-        if now < deadline:
-            time.sleep(deadline - now)
-        else:  # this step finished after its slot on the 1 kHz clock
-            self.state.overruns += 1
-            if now - deadline > self.max_lag_s:
-                # a stall (or the host pausing the run): restart the clock here
-                # instead of racing through the backlog
-                self._t0, self._n = now, -1
-        self._n += 1
+    @property
+    def state(self) -> DecisionState:
+        return self.runner.state
 
     def run_spk(self):
         s = self.s_in.recv()
         trial = int(self.trial_in.recv()[0]) if self.has_trial else None
-        st = self.state
-        events = st.update(s, trial)
-        if events:
-            hist = st.finished()
-            n = len(hist[0])
-            self.history[:n] = hist[0]
-            self.history_counts[:n] = hist[1]
-            self.n_done[0] = st.n_done
-            if self.reporter is not None:
-                for kind, rec in events:
-                    (self.reporter.on_end if kind == "end" else self.reporter.on_early)(rec)
-        if self.every and st.trial >= 0 and st.step_in_trial % self.every == 0:
-            self.reporter.on_step(st)
-        if self.period is not None:
-            self._pace()
-        self.status[:] = st.status
+        self.runner.step(self, s, trial)

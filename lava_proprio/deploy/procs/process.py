@@ -109,3 +109,33 @@ class Decision(AbstractProcess):
         self.history = Var(shape=(int(max_trials), len(HISTORY_FIELDS)), init=-1)
         self.history_counts = Var(shape=(int(max_trials), int(n_classes)), init=0)
         self.n_done = Var(shape=(1,), init=0)
+
+
+class DecidingNetwork(FusedNetwork):
+    """:class:`FusedNetwork` and :class:`Decision` in one Process.
+
+    On a CPU every Lava process costs a runtime round trip and its channels
+    per step; merging the last two stages of the graph saves one process and
+    two channels. The network and the decision are the same code as in the
+    separate Processes (tests show identical results). Takes the parameters of
+    both (``decision`` holds Decision's keyword arguments) and has both sets of
+    ports and Vars (``out`` stays available for probing).
+    """
+
+    def __init__(self, layers, limits: str = "slayer", trial_input: bool = False,
+                 decision: ty.Optional[dict] = None, name: ty.Optional[str] = None):
+        d = dict(decision or {})
+        n_classes = layers[-1].n_out
+        params = dict(n_classes=n_classes, margin=int(d.get("margin", 8)),
+                      trial_input=bool(trial_input), window=d.get("window"),
+                      labels=None if d.get("labels") is None else np.asarray(d["labels"], np.int64),
+                      max_trials=int(d.get("max_trials", 1024)), reporter=d.get("reporter"),
+                      realtime_hz=d.get("realtime_hz"))
+        if not trial_input and params["window"] is None:
+            raise ValueError("a decision without trial_in needs a window (steps)")
+        super().__init__(layers, limits=limits, trial_input=trial_input, name=name)
+        self.proc_params.overwrite("decision", params)
+        self.status = Var(shape=(len(STATUS_FIELDS) + n_classes,), init=-1)
+        self.history = Var(shape=(params["max_trials"], len(HISTORY_FIELDS)), init=-1)
+        self.history_counts = Var(shape=(params["max_trials"], n_classes), init=0)
+        self.n_done = Var(shape=(1,), init=0)
