@@ -53,3 +53,28 @@ def test_file_graph_decides_every_trial_like_the_batch_pipeline(hybrid_net, raw_
     assert hist[:, 5].tolist() == [s.shape[1] for s in spikes]  # steps counted per trial
     np.testing.assert_array_equal(counts, want)
     np.testing.assert_array_equal(hist[:, 2], np.where(want.sum(1) > 0, want.argmax(1), -1))
+
+
+def test_netx_graph_matches_once_states_have_decayed(hybrid_net, raw_dataset):
+    """The chip path: netx's processes (RF-IZ fix) in the same graph.
+
+    netx's processes cannot be reset from the graph; a 600 ms pause lets every
+    integer state decay to exactly 0, after which the next trial is again
+    bit-exact with the batch pipeline.
+    """
+    from lava_proprio.data import read_dataset
+    from lava_proprio.deploy import FixedPointNetwork, load_layers, read_model_info
+    from lava_proprio.deploy.graph import build_graph
+    from lava_proprio.deploy.verify import encode_trials
+
+    _, model = hybrid_net
+    g = build_graph(model, f"file:{raw_dataset}:1,2", network="netx", pause_ms=600)
+    try:
+        g.run()
+        res = g.results()
+    finally:
+        g.stop()
+    spikes = encode_trials(read_dataset(raw_dataset), [1, 2], read_model_info(model))
+    net = FixedPointNetwork(load_layers(model))
+    want = np.stack([net.run(s).sum(axis=1) for s in spikes])
+    np.testing.assert_array_equal(res["counts"], want)
