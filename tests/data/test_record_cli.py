@@ -14,9 +14,9 @@ from lava_proprio.data import read_dataset
 from lava_proprio.sensors.emulator import PtyEmulator
 
 
-def _record(url, out, label, trials, *extra, duration="0.2"):
+def _record(url, out, label, trials, *extra, duration="0.2", quiet=True):
     return main(["record", "--port", url, "--label", label, "--trials", str(trials), "--duration", duration,
-                 "--out", str(out), "--quiet", *extra])
+                 "--out", str(out), *(["--quiet"] if quiet else []), *extra])
 
 
 def _watch(path, n_trials, action):
@@ -85,9 +85,11 @@ def test_enter_starts_each_trial_and_closed_stdin_stops_cleanly(tmp_path, monkey
     with PtyEmulator() as link:
         link.start()
         monkeypatch.setattr("sys.stdin", io.StringIO("\n"))   # one Enter, then end of input
-        rc = _record(link.url, out, "cup", 2)
+        rc = _record(link.url, out, "cup", 2, quiet=False)
     assert rc == 1
-    assert "use --auto" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "use --auto" in err
+    assert "trial 1/2 'cup'" in err and "sample" in err      # the trial's progress bar
     assert read_dataset(out).n_trials == 1                     # the trial recorded is kept
 
 
