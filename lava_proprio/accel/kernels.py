@@ -30,7 +30,17 @@ import os
 import warnings
 
 import numba
+import numba.np.ufunc.parallel
 import numpy as np
+
+# numba picks GNU OpenMP for its threads by default on Linux, which kills any
+# forked child that later runs a parallel kernel ("fork() called from a
+# process already using GNU OpenMP"); Lava and torch's data loaders fork.
+# Ask for a fork-safe layer (TBB if installed, else numba's workqueue),
+# unless the user chose one or numba's threads are already running.
+if ('NUMBA_THREADING_LAYER' not in os.environ
+        and not numba.np.ufunc.parallel._is_initialized):
+    numba.config.THREADING_LAYER = 'forksafe'
 
 # Threshold handling of the forward kernels, mirroring the Python types the
 # reference sees: no reset, a float threshold (float32 comparison) or an int

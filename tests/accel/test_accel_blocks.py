@@ -310,3 +310,29 @@ def test_benchmark_quick_run_reports_identical_results():
     assert 'outputs and weight gradients identical: True' in lines
     assert lines[-1].startswith('speedup: ')
     assert float(lines[-1].split()[-1]) > 0
+
+
+FORK_SCRIPT = '''
+import os, sys, torch
+import lava.lib.dl.slayer as slayer
+from lava_proprio import accel
+accel.enable()
+block = slayer.block.cuba.Dense(
+    {'threshold': 1.25, 'current_decay': 0.25, 'voltage_decay': 0.03}, 6, 5)
+x = (torch.rand(2, 6, 50) < 0.2).float()
+expected = block(x)
+pid = os.fork()
+if pid == 0:  # Lava and torch's data loaders fork like this
+    os._exit(0 if torch.equal(block(x), expected) else 3)
+_, status = os.waitpid(pid, 0)
+sys.exit(os.waitstatus_to_exitcode(status))
+'''
+
+
+@pytest.mark.skipif(not hasattr(os, 'fork'), reason='needs fork')
+def test_forked_child_can_run_kernels():
+    """numba's GNU OpenMP layer would kill the child; accel asks for a
+    fork-safe threading layer."""
+    result = subprocess.run([sys.executable, '-c', FORK_SCRIPT],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
