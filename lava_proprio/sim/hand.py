@@ -67,7 +67,7 @@ class HandParams:
     motor_kp: float = 6000.0                     # N / m of tendon length error
     motor_force: float = 120.0                    # N, the motor's current limit
     sensor_height: float = 0.0025                # m above the finger surface (sensor thickness)
-    pad_stiffness: float = 600.0                 # N / m, the palm's soft pad
+    pad_stiffness: float = 250.0                 # N / m, the palm's soft pad
     pad_damping: float = 3.0
     hand_friction: float = 1.0                   # the rubber glove
     grip_force: float = 8.0                      # N of adhesion per phalanx at full grasp
@@ -121,7 +121,7 @@ def hand_xml(p: HandParams) -> tuple[str, str, str, str]:
         f'<geom name="palm" class="hand" type="box" pos="{px:.6g} 0 0" size="{_fmt(p.palm_half)}"/>',
         # the soft palm pad on a spring: the object's weight and inertia press into it
         f'<body name="palm_pad" pos="{px:.6g} 0 {-pz:.6g}">',
-        f'<joint name="palm_pad" type="slide" axis="0 0 1" range="-0.006 0.004" '
+        f'<joint name="palm_pad" type="slide" axis="0 0 1" range="-0.012 0.012" '
         f'stiffness="{p.pad_stiffness:.6g}" damping="{p.pad_damping:.6g}" armature="0.01"/>',
         f'<geom name="palm_pad_geom" class="hand" type="box" pos="0 0 -0.003" '
         f'size="{px * 0.9:.6g} {py * 0.9:.6g} 0.003" mass="0.02"/>',

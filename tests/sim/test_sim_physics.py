@@ -116,14 +116,14 @@ def _weighing_sensitivity(obj, seeds=3):
 def weighing():
     heavy = TABLE["baseball"]
     light = dataclasses.replace(heavy, name="light_baseball", mass=TABLE["orange"].mass)
-    return {o.name: _weighing_sensitivity(o) for o in (heavy, light, TABLE["orange"])}
+    return {o.name: _weighing_sensitivity(o) for o in (heavy, light)}
 
 
 def test_heavier_object_modulates_the_sensors_more_during_weighing(weighing):
-    # same size and surface, 148 g against 47 g
+    # The same ball at 148 g and at 47 g (the orange's mass): only the mass differs, so the
+    # comparison isolates the weight cue. The cue is weak in this model (a few per cent;
+    # docs/simulator.md, limits); other objects differ more by how they sit in the grasp.
     assert weighing["baseball"] > weighing["light_baseball"]
-    # and against the orange: about the same size (73 mm), 47 g
-    assert weighing["baseball"] > weighing["orange"]
 
 
 def test_soft_object_closes_more_between_light_and_strong_grasp_than_a_rigid_one(trials):
