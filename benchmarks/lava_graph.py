@@ -111,6 +111,7 @@ def numpy_rate(model: Path, steps: int) -> float:
 
     net = FixedPointNetwork(load_layers(model))
     x = np.random.default_rng(0).random((net.n_inputs, steps)) < 0.05
+    net.run(x[:, :WARMUP])  # numba compiles (or loads its cache) here
     t0 = time.perf_counter()
     net.run(x)
     return steps / (time.perf_counter() - t0)
@@ -141,6 +142,9 @@ def main(argv=None) -> int:
     ap.add_argument("--model", default=None, help="exported model (default: random paper network)")
     ap.add_argument("--plot", default=None, help="write a bar chart PNG here")
     ap.add_argument("--skip-netx", action="store_true", help="only the fused network")
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="runs per configuration, interleaved; the best is reported (the machine "
+                         "is shared: the best run is the one least disturbed)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -152,17 +156,25 @@ def main(argv=None) -> int:
         data = bench_dataset(tmp / "bench.h5", info.n_sensors, (WARMUP + args.steps) / 1000 + 1)
         print(f"network {shape} ({'/'.join(info.layer_kinds)}), {args.steps} timed steps "
               f"after {WARMUP} warm-up steps", flush=True)
-        rates = {}
-        rates["numpy FixedPointNetwork (no Lava)"] = numpy_rate(model, min(args.steps, 2000))
-        rates["network alone: fused"] = network_rate(model, "fused", args.steps)
+        configs = {
+            "numpy FixedPointNetwork (no Lava)": lambda: numpy_rate(model, min(args.steps, 2000)),
+            "network alone: fused": lambda: network_rate(model, "fused", args.steps),
+        }
         if not args.skip_netx:
-            rates["network alone: netx processes"] = network_rate(model, "netx", args.steps)
-            rates["whole graph: netx processes"] = graph_rate(model, data, "netx", args.steps)
-        rates["whole graph: fused + Decision (4 procs)"] = graph_rate(model, data, "fused", args.steps)
-        rates["whole graph: fused with Decision (3 procs)"] = graph_rate(model, data, "fused",
-                                                                        args.steps, merge=True)
+            configs["network alone: netx processes"] = lambda: network_rate(model, "netx", args.steps)
+            configs["whole graph: netx processes"] = lambda: graph_rate(model, data, "netx", args.steps)
+        configs["whole graph: fused + Decision (4 procs)"] = lambda: graph_rate(
+            model, data, "fused", args.steps, merge=False)
+        configs[DEFAULT] = lambda: graph_rate(model, data, "fused", args.steps, merge=True)
+        runs = {k: [] for k in configs}
+        for r in range(max(1, args.repeats)):
+            for k, f in configs.items():
+                runs[k].append(f())
+        rates = {k: max(v) for k, v in runs.items()}
+        spread = {k: (min(v), float(np.median(v))) for k, v in runs.items()}
         for k, v in rates.items():
-            print(f"{k:40s} {v:8.0f} steps/s  (x{v / 1000:.2f} real time)", flush=True)
+            print(f"{k:44s} {v:6.0f} steps/s best (x{v / 1000:.2f} real time); "
+                  f"median {spread[k][1]:.0f}, worst {spread[k][0]:.0f}", flush=True)
         if args.plot:
             plot({k: v for k, v in rates.items() if not k.startswith("numpy")}, Path(args.plot))
             print(f"plot: {args.plot}")
