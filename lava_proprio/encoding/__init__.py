@@ -11,10 +11,10 @@ Streaming (one 1 ms step at a time): :class:`SpindleStream`. Lava:
 docs/encoding.md.
 """
 
-from .batch import ClippingWarning, EncodeStats, encode, spindle_rates
-from .conditioning import calibration_from_data, resample_indices
-from .params import LENGTH_RANGE, FibreParams, SpindleParams
-from .stream import SpindleStream, trial_rng
+from lava_proprio.encoding.batch import ClippingWarning, EncodeStats, encode, spindle_rates
+from lava_proprio.encoding.conditioning import calibration_from_data, resample_indices
+from lava_proprio.encoding.params import LENGTH_RANGE, FibreParams, SpindleParams
+from lava_proprio.encoding.stream import SpindleStream, trial_rng
 
 __all__ = [
     "ClippingWarning", "EncodeStats", "FibreParams", "LENGTH_RANGE", "SpindleEncoder",
@@ -25,6 +25,6 @@ __all__ = [
 
 def __getattr__(name):
     if name == "SpindleEncoder":
-        from .process import SpindleEncoder
+        from lava_proprio.encoding.spindle_encoder import SpindleEncoder
         return SpindleEncoder
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

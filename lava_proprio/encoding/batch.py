@@ -3,20 +3,60 @@
 from __future__ import annotations
 
 import math
+import os
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
 
-from . import kernel
-from .conditioning import (DT, calibrate, calibration_from_data, check_calibration, check_finite,
-                           check_fs, check_lengths, check_raw, resample)
-from .params import SpindleParams
-from .stream import _check_index, check_gamma, interleave_probabilities, poisson_spikes, trial_rng
+from lava_proprio.encoding import kernel
+from lava_proprio.encoding.conditioning import (DT, calibrate, calibration_from_data,
+                                                check_calibration, check_finite, check_fs,
+                                                check_lengths, check_raw, resample)
+from lava_proprio.encoding.params import SpindleParams
+from lava_proprio.encoding.stream import (check_gamma, check_index, interleave_probabilities,
+                                          poisson_spikes, trial_rng)
 
 #: Spindles integrated per kernel call in :func:`encode` (bounds memory: ~3 x 8 B x steps each).
-BLOCK_SPINDLES = 1024
+BLOCK_SPINDLES = 512
+
+
+def _workers() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _map_blocks(work, starts, progress: bool) -> None:
+    """Run ``work(start)`` for every block, on one thread per CPU.
+
+    The kernel releases the GIL, so threads run blocks in parallel; they are
+    joined before returning (nothing is left running when Lava forks).
+    """
+    starts = list(starts)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=len(starts), desc="encode", unit="block")
+    try:
+        workers = min(_workers(), len(starts))
+        if workers <= 1:
+            for start in starts:
+                work(start)
+                if bar is not None:
+                    bar.update()
+            return
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for future in [pool.submit(work, start) for start in starts]:
+                future.result()
+                if bar is not None:
+                    bar.update()
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 class ClippingWarning(UserWarning):
@@ -113,8 +153,8 @@ def encode(raw, fs, calibration=None, seed=0, gamma_dynamic=70.0, gamma_static=7
     raw = check_raw(raw)
     fs = check_fs(fs)
     n_trials, n_ch, n_samples = raw.shape
-    trial_offset = _check_index(trial_offset, "trial_offset")
-    _check_index(seed, "seed")
+    trial_offset = check_index(trial_offset, "trial_offset")
+    check_index(seed, "seed")
     lengths = check_lengths(lengths, n_trials, n_samples)
     check_finite(raw, lengths, trial_offset)
     if calibration is None:
@@ -146,11 +186,8 @@ def encode(raw, fs, calibration=None, seed=0, gamma_dynamic=70.0, gamma_static=7
     fib, tau1, tau2, occlusion, substeps = kernel.kernel_args(params)
     alpha = kernel.filter_alpha(params, DT)
     per_block = max(1, BLOCK_SPINDLES // n_ch)
-    starts = range(0, n_trials, per_block)
-    if progress:
-        from tqdm import tqdm
-        starts = tqdm(starts, total=math.ceil(n_trials / per_block), desc="encode", unit="block")
-    for start in starts:
+
+    def encode_block(start: int) -> None:
         stop = min(start + per_block, n_trials)
         b = stop - start
         cal_min = np.tile(cal[:, 0:1], (b, 1))
@@ -162,8 +199,8 @@ def encode(raw, fs, calibration=None, seed=0, gamma_dynamic=70.0, gamma_static=7
         state = kernel.steady_state(length[:, 0], g_dyn, g_stat, params)
         ia = np.empty_like(length)
         ii = np.empty_like(length)
-        kernel.integrate_parallel(length, g_dyn, g_stat, state, fib, tau1, tau2, occlusion,
-                                  substeps, DT, alpha, ia, ii)
+        kernel.integrate(length, g_dyn, g_stat, state, fib, tau1, tau2, occlusion, substeps, DT,
+                         alpha, ia, ii)
         for j in range(b):
             k = start + j
             n = int(steps[k])
@@ -172,6 +209,8 @@ def encode(raw, fs, calibration=None, seed=0, gamma_dynamic=70.0, gamma_static=7
             rows = slice(j * n_ch, (j + 1) * n_ch)
             prob = interleave_probabilities(ia[rows, :n], ii[rows, :n])
             spikes[k, :, :n] = poisson_spikes(prob, trial_rng(seed, trial_offset + k)).T
+
+    _map_blocks(encode_block, range(0, n_trials, per_block), progress)
     return (spikes, stats) if return_stats else spikes
 
 
@@ -227,6 +266,12 @@ def spindle_rates(length, dt=1e-3, gamma_dynamic=70.0, gamma_static=70.0,
     state = kernel.steady_state(flat[:, 0], g_dyn, g_stat, params)
     ia = np.empty_like(flat)
     ii = np.empty_like(flat)
-    kernel.integrate_parallel(flat, g_dyn, g_stat, state, fib, tau1, tau2, occlusion, substeps, dt,
-                              kernel.filter_alpha(params, dt), ia, ii)
+    alpha = kernel.filter_alpha(params, dt)
+
+    def rates_block(start: int) -> None:
+        rows = slice(start, min(start + BLOCK_SPINDLES, n))
+        kernel.integrate(flat[rows], g_dyn[rows], g_stat[rows], state[rows], fib, tau1, tau2,
+                         occlusion, substeps, dt, alpha, ia[rows], ii[rows])
+
+    _map_blocks(rates_block, range(0, n, BLOCK_SPINDLES), False)
     return ia.reshape(arr.shape), ii.reshape(arr.shape)

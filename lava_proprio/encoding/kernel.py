@@ -1,12 +1,12 @@
 """The compiled spindle kernel: conditioning filter + fibre dynamics + afferents.
 
 Everything that advances a spindle by one 1 ms step lives in one function,
-:func:`integrate_steps` (the Python source of ``_integrate``), compiled twice
-by numba from the same source: a serial build (used per step by the streaming
-encoder and the Lava process model) and a ``parallel=True`` build over
-spindles (used by the batch :func:`~lava_proprio.encoding.encode`). The
-arithmetic per spindle is identical in both, so their results agree bit for
-bit. The uncompiled source (``_integrate``) is the plain-Python baseline of
+``_integrate``, compiled once by numba (:data:`integrate`, ``nogil``). The
+streaming encoder and the Lava process model call it for one step at a time,
+the batch :func:`~lava_proprio.encoding.encode` for whole trials, from a few
+threads over blocks of spindles (no OpenMP: Lava forks its processes, and
+GNU OpenMP does not survive a fork). The uncompiled source
+(:data:`integrate_python`) is the plain-Python baseline of
 ``benchmarks/encoder.py``.
 
 State layout, one row per spindle (``STATE_WIDTH`` columns)::
@@ -37,7 +37,7 @@ import math
 import numba
 import numpy as np
 
-from .params import FIBRE_COLUMNS, SpindleParams, fibre_table
+from lava_proprio.encoding.params import FIBRE_COLUMNS, SpindleParams, fibre_table
 
 STATE_WIDTH = 20
 _COL = {name: i for i, name in enumerate(FIBRE_COLUMNS)}
@@ -82,7 +82,7 @@ def _integrate(lengths, gamma_dyn, gamma_stat, state, fib, tau1, tau2, occlusion
     h = dt / substeps
     decay1 = 1.0 - math.exp(-h / tau1)
     decay2 = 1.0 - math.exp(-h / tau2)
-    for i in numba.prange(n):
+    for i in range(n):
         # Fusimotor activation targets (Eq. 1); chain follows gamma_static at once.
         gd = gamma_dyn[i]
         gs = gamma_stat[i]
@@ -208,11 +208,8 @@ def _integrate(lengths, gamma_dyn, gamma_stat, state, fib, tau1, tau2, occlusion
         state[i, 4] = f_stat
 
 
-_JIT_OPTIONS = dict(cache=True, nogil=True, error_model="numpy", fastmath=False)
-#: Serial build (per-step streaming, Lava).
-integrate_serial = numba.njit(**_JIT_OPTIONS)(_integrate)
-#: Parallel build over spindles (batch encode); same source, same arithmetic.
-integrate_parallel = numba.njit(parallel=True, **_JIT_OPTIONS)(_integrate)
+#: The compiled kernel (releases the GIL, so blocks of spindles can run in threads).
+integrate = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=False)(_integrate)
 #: The uncompiled source: the plain-Python baseline of benchmarks/encoder.py.
 integrate_python = _integrate
 

@@ -14,9 +14,9 @@ from typing import Optional
 
 import numpy as np
 
-from . import kernel
-from .conditioning import DT, calibrate, check_calibration
-from .params import SpindleParams
+from lava_proprio.encoding import kernel
+from lava_proprio.encoding.conditioning import DT, calibrate, check_calibration
+from lava_proprio.encoding.params import SpindleParams
 
 
 def trial_rng(seed: int, trial: int) -> np.random.Generator:
@@ -25,12 +25,12 @@ def trial_rng(seed: int, trial: int) -> np.random.Generator:
     Every trial has its own stream, so one trial can be re-encoded alone and
     give the same spikes as inside its batch.
     """
-    seed = _check_index(seed, "seed")
-    trial = _check_index(trial, "trial index")
+    seed = check_index(seed, "seed")
+    trial = check_index(trial, "trial index")
     return np.random.default_rng(np.random.SeedSequence([seed, trial]))
 
 
-def _check_index(value, what: str) -> int:
+def check_index(value, what: str) -> int:
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < 0:
         raise ValueError(f"{what} must be an int >= 0, got {value!r}")
     return int(value)
@@ -105,7 +105,7 @@ class SpindleStream:
         self.calibration = check_calibration(cal, self.n_channels)
         self.gamma_dynamic = check_gamma(gamma_dynamic, self.n_channels, "gamma_dynamic")
         self.gamma_static = check_gamma(gamma_static, self.n_channels, "gamma_static")
-        self.seed = _check_index(seed, "seed")
+        self.seed = check_index(seed, "seed")
         self._fib, self._tau1, self._tau2, self._occlusion, self._substeps = kernel.kernel_args(self.params)
         self._alpha = kernel.filter_alpha(self.params, DT)
         self.state = np.zeros((self.n_channels, kernel.STATE_WIDTH))
@@ -145,7 +145,7 @@ class SpindleStream:
         return reading
 
     def _integrate(self, lengths: np.ndarray, ia: np.ndarray, ii: np.ndarray) -> None:
-        kernel.integrate_serial(lengths, self.gamma_dynamic, self.gamma_static, self.state, self._fib,
+        kernel.integrate(lengths, self.gamma_dynamic, self.gamma_static, self.state, self._fib,
                                 self._tau1, self._tau2, self._occlusion, self._substeps, DT,
                                 self._alpha, ia, ii)
 

@@ -1,0 +1,107 @@
+"""Encoder demo (what ``make demo`` runs for now): a grasp-like stretch profile
+of four sensors at 350 Hz, encoded into spindle spikes and plotted.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from lava_proprio.encoding.batch import encode
+from lava_proprio.encoding.conditioning import calibrate, resample
+from lava_proprio.encoding.stream import SpindleStream
+
+
+def grasp_profile(duration_s: float = 4.0, fs: float = 350.0, n_sensors: int = 4,
+                  seed: int = 0) -> np.ndarray:
+    """Readings (n_sensors, samples) of stretch sensors on fingers that close,
+    hold, lift and release an object, in ADC-like counts with sensor noise.
+
+    Each finger closes along a smooth (logistic) curve with its own delay and
+    depth, trembles slightly while holding, stretches a little more during the
+    lift (the object's weight) and opens again.
+    """
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(round(duration_s * fs))) / fs
+    raw = np.empty((n_sensors, t.size))
+    for c in range(n_sensors):
+        baseline = 300.0 + 40.0 * c
+        depth = 260.0 + 60.0 * rng.random()
+        close_at = 0.15 * duration_s + 0.03 * c
+        open_at = 0.8 * duration_s + 0.02 * c
+        closing = 1.0 / (1.0 + np.exp(-(t - close_at) / 0.06))
+        opening = 1.0 / (1.0 + np.exp(-(t - open_at) / 0.08))
+        lift = 0.12 * np.exp(-0.5 * ((t - 0.55 * duration_s) / (0.08 * duration_s)) ** 2)
+        tremor = 0.01 * np.sin(2 * np.pi * 9.0 * t + rng.random() * 6.3)
+        shape = closing * (1.0 - opening) * (1.0 + lift + tremor)
+        raw[c] = baseline + depth * shape + rng.normal(0.0, 2.0, t.size)
+    return raw
+
+
+def plot_encoding(raw: np.ndarray, fs: float, path, seed: int = 0, title: str = "") -> Path:
+    """Encode one trial (channels, samples) and write a PNG of length, rates and spikes."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    raw = np.asarray(raw, dtype=np.float64)
+    spikes, stats = encode(raw[None], fs, seed=seed, return_stats=True)
+    grid, _ = resample(raw[None], fs)
+    grid = grid[0]
+    cal = stats.calibration
+    stream = SpindleStream(cal, seed=seed)
+    stream.reset(grid[:, 0], 0)
+    ia, ii = stream.rates(grid)
+    length, _ = calibrate(grid, cal[:, 0:1], cal[:, 1:2], stream.params.length_range)
+    t = np.arange(grid.shape[1]) * 1e-3
+    n_ch = raw.shape[0]
+    colors = plt.cm.tab10(np.arange(n_ch))
+
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True,
+                             gridspec_kw=dict(height_ratios=[1, 1.3, 1.3]))
+    for c in range(n_ch):
+        axes[0].plot(t, length[c], color=colors[c], lw=1.2, label=f"sensor {c}")
+        axes[1].plot(t, ia[c], color=colors[c], lw=1.2)
+        axes[1].plot(t, ii[c], color=colors[c], lw=1.0, ls="--")
+    axes[0].set_ylabel("length (L0)")
+    axes[0].legend(loc="center right", fontsize=8)
+    axes[1].set_ylabel("rate (pps)")
+    axes[1].plot([], [], color="k", lw=1.2, label="Ia (primary)")
+    axes[1].plot([], [], color="k", lw=1.0, ls="--", label="II (secondary)")
+    axes[1].legend(loc="upper right", fontsize=8)
+    for ch in range(2 * n_ch):
+        times = t[spikes[0, ch]]
+        axes[2].vlines(times, ch + 0.6, ch + 1.4, color=colors[ch // 2], lw=0.6)
+    axes[2].set_yticks(np.arange(1, 2 * n_ch + 1))
+    axes[2].set_yticklabels([f"{'Ia' if ch % 2 == 0 else 'II'} {ch // 2}" for ch in range(2 * n_ch)],
+                            fontsize=8)
+    axes[2].set_ylim(0.3, 2 * n_ch + 0.7)
+    axes[2].invert_yaxis()
+    axes[2].set_ylabel("spikes")
+    axes[2].set_xlabel("time (s)")
+    fig.suptitle(title or f"{n_ch} sensors at {fs:g} Hz -> {2 * n_ch} spindle afferents "
+                          f"(gamma_dynamic = gamma_static = 70 pps)")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
+    try:
+        fig.savefig(tmp, dpi=110)
+        os.replace(tmp, path)
+    finally:
+        plt.close(fig)
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def run_encoder_demo(out_dir) -> Path:
+    """Encode a generated grasp profile (4 sensors, 350 Hz, 4 s) and plot it.
+
+    Returns the path of ``out_dir/encoder_demo.png``.
+    """
+    fs = 350.0
+    raw = grasp_profile(duration_s=4.0, fs=fs, n_sensors=4, seed=0)
+    return plot_encoding(raw, fs, Path(out_dir) / "encoder_demo.png", seed=0)

@@ -1,0 +1,76 @@
+"""Process model of :class:`~lava_proprio.encoding.process.SpindleEncoder`.
+
+One CPU model, tagged both 'floating_pt' and 'fixed_pt' (netx networks run
+under ``Loihi2SimCfg(select_tag='fixed_pt')``). Each time step it hands the
+reading to :meth:`SpindleStream.step`, the code path of the batch encoder.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from lava.magma.core.decorator import implements, requires, tag
+from lava.magma.core.model.py.model import PyLoihiProcessModel
+from lava.magma.core.model.py.ports import PyInPort, PyOutPort
+from lava.magma.core.model.py.type import LavaPyType
+from lava.magma.core.resources import CPU
+from lava.magma.core.sync.protocols.loihi_protocol import LoihiProtocol
+
+from lava_proprio.encoding.params import SpindleParams
+from lava_proprio.encoding.spindle_encoder.process import SpindleEncoder
+from lava_proprio.encoding.stream import SpindleStream
+
+
+@implements(proc=SpindleEncoder, protocol=LoihiProtocol)
+@requires(CPU)
+@tag("floating_pt", "fixed_pt")
+class PySpindleEncoderModel(PyLoihiProcessModel):
+    """CPU model: readings in, Poisson spindle spikes out, same numbers as ``encode``."""
+
+    a_in: PyInPort = LavaPyType(PyInPort.VEC_DENSE, float)
+    trial_in: PyInPort = LavaPyType(PyInPort.VEC_DENSE, float)
+    s_out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, bool, precision=1)
+    calibration: np.ndarray = LavaPyType(np.ndarray, float)
+    gamma_dynamic: np.ndarray = LavaPyType(np.ndarray, float)
+    gamma_static: np.ndarray = LavaPyType(np.ndarray, float)
+    seed: np.ndarray = LavaPyType(np.ndarray, int)
+    trial: np.ndarray = LavaPyType(np.ndarray, int)
+    clipped: np.ndarray = LavaPyType(np.ndarray, int)
+
+    def __init__(self, proc_params) -> None:
+        super().__init__(proc_params)
+        self._params = SpindleParams.from_dict(proc_params["params"])
+        self._n_channels = int(proc_params["n_channels"])
+        self._stream = None
+        self._playing = None  # trial index being encoded; -1 idle; None before the first step
+        self._silent = np.zeros(2 * self._n_channels, dtype=bool)
+
+    def _make_stream(self) -> SpindleStream:
+        # The stream keeps references to the Var arrays, so Var.set() (in place)
+        # takes effect at the next step.
+        stream = SpindleStream(self.calibration, params=self._params, seed=int(self.seed[0]))
+        stream.calibration = self.calibration
+        stream.gamma_dynamic = self.gamma_dynamic
+        stream.gamma_static = self.gamma_static
+        stream.clipped = self.clipped
+        return stream
+
+    def run_spk(self) -> None:
+        reading = self.a_in.recv()
+        if self.trial_in.csp_ports:
+            index = int(round(float(self.trial_in.recv()[0])))
+        else:
+            index = int(self.trial[0]) if self._playing is None else self._playing
+        if self._stream is None:
+            self._stream = self._make_stream()
+        if index < 0:
+            if self._playing != -1:
+                self._playing = -1
+                self.trial[0] = -1
+            self.s_out.send(self._silent)
+            return
+        if index != self._playing:
+            self._stream.seed = int(self.seed[0])
+            self._stream.reset(reading, index)
+            self._playing = index
+            self.trial[0] = index
+        self.s_out.send(self._stream.step(reading))
