@@ -95,15 +95,24 @@ def test_enter_starts_each_trial_and_closed_stdin_stops_cleanly(tmp_path, monkey
 
 def test_ctrl_c_loses_only_the_trial_in_progress(tmp_path, capsys):
     out = tmp_path / "int.h5"
+    # A process started in the background inherits SIGINT ignored; Ctrl-C must raise here.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        _interrupt_second_trial(out)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert "discarded" in capsys.readouterr().err
+    d = read_dataset(out)
+    assert d.n_trials == 1 and d.lengths.tolist() == [350]
+    assert [p.name for p in tmp_path.iterdir()] == ["int.h5"]  # no temporary file left behind
+
+
+def _interrupt_second_trial(out):
     with PtyEmulator() as link:
         link.start()
         _watch(str(out), 1, lambda: os.kill(os.getpid(), signal.SIGINT))
         rc = _record(link.url, out, "mug", 3, "--auto", "--pause", "0", duration="1.0")
     assert rc == 130
-    assert "discarded" in capsys.readouterr().err
-    d = read_dataset(out)
-    assert d.n_trials == 1 and d.lengths.tolist() == [350]
-    assert [p.name for p in tmp_path.iterdir()] == ["int.h5"]  # no temporary file left behind
 
 
 def test_unplugged_board_keeps_saved_trials(tmp_path, capsys):
