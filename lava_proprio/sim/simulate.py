@@ -71,13 +71,15 @@ def simulate_dataset(out, trials_per_object: int = 100, seed: int = 0, workers: 
     table_path = str(object_table or default_table_path())
     table = load_object_table(table_path)
     chosen = select_objects(table, objects)
+    if not chosen:
+        raise ValueError("objects: the list of objects to simulate is empty")
     names = [o.name for o in chosen]
     tasks = [(n, k, int(seed)) for n in names for k in range(int(trials_per_object))]
     protocol = Protocol()
     raw = np.empty((len(tasks), len(CHANNEL_NAMES), protocol.n_samples), np.float32)
     index = {(n, k): i for i, (n, k, _) in enumerate(tasks)}
     warnings = 0
-    bar = None
+    bar = pool = None
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=len(tasks), desc="simulate", unit="trial")
@@ -85,7 +87,6 @@ def simulate_dataset(out, trials_per_object: int = 100, seed: int = 0, workers: 
         if int(workers) == 1:
             _init_worker(table_path)
             results = map(_run_task, tasks)
-            pool = None
         else:
             pool = get_context("fork").Pool(int(workers), initializer=_init_worker, initargs=(table_path,))
             # object-major tasks, small chunks: each worker compiles few scenes
@@ -100,7 +101,11 @@ def simulate_dataset(out, trials_per_object: int = 100, seed: int = 0, workers: 
         if pool is not None:
             pool.close()
             pool.join()
+            pool = None
     finally:
+        if pool is not None:  # an error or an interrupt: stop the workers, write nothing
+            pool.terminate()
+            pool.join()
         if bar is not None:
             bar.close()
     labels = np.repeat(np.arange(len(names)), int(trials_per_object))

@@ -81,3 +81,11 @@ def test_bad_object_table_and_names_are_reported(tmp_path):
     with pytest.raises(ValueError, match="unknown object"):
         simulate_dataset(tmp_path / "x.h5", trials_per_object=1, objects=["teapot"], progress=False)
     assert not (tmp_path / "x.h5").exists()
+    # a file the user already had survives a failed run unchanged
+    kept = tmp_path / "kept.h5"
+    kept.write_bytes(b"the user's data")
+    with pytest.raises(ValueError, match="trials_per_object"):
+        simulate_dataset(kept, trials_per_object=0, progress=False)
+    with pytest.raises(ValueError, match="empty"):
+        simulate_dataset(kept, trials_per_object=1, objects=[], progress=False)
+    assert kept.read_bytes() == b"the user's data"
