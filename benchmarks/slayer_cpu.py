@@ -132,6 +132,8 @@ def main(argv=None):
           f'({batches} batches of {args.batch}): lava-dl '
           f'{batches * (ref_fwd + ref_bwd) * scale / 60:.1f} min, '
           f'lava_proprio {batches * (fwd + bwd) * scale / 60:.1f} min')
+    print(f'CPU-time ratio (steadier on a shared machine): '
+          f'{ref_cpu / cpu:.1f}')
     print(f'speedup: {(ref_fwd + ref_bwd) / (fwd + bwd):.1f}')
     return 0 if same else 1
 
