@@ -35,6 +35,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    import lava.magma.core.process.process  # noqa: F401  (before tqdm/torch: start method)
     import numpy as np
 
     from lava_proprio.deploy.export import read_model_info

@@ -41,6 +41,8 @@ def register(subparsers) -> None:
     p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default: 0.001)")
     p.add_argument("--lstm-lr", type=float, default=None, help="learning rate of the LSTM (default: --lr)")
     p.add_argument("--hidden", type=_sizes, default=[400, 400], help="SNN hidden sizes (default: 400,400)")
+    p.add_argument("--weight-norm", action="store_true",
+                   help="lava-dl weight normalisation in the SNN blocks (export writes the effective weights)")
     p.add_argument("--lstm-hidden", type=_sizes, default=None, help="LSTM sizes (default: --hidden)")
     p.add_argument("--window-ms", type=int, default=100, help="knn-spike count window (default: 100)")
     p.add_argument("--stride-ms", type=int, default=None, help="knn-spike window stride (default: window)")
@@ -66,7 +68,7 @@ def run(args) -> int:
         lstm_lr=args.lstm_lr, hidden=args.hidden, lstm_hidden=args.lstm_hidden,
         window_ms=args.window_ms, stride_ms=args.stride_ms, step_ms=args.step_ms, device=args.device,
         resume=not args.no_resume, progress=not args.quiet, accel=not args.no_accel,
-        eval_every=args.eval_every,
+        eval_every=args.eval_every, weight_norm=args.weight_norm,
     )
     for key in keys:
         r = results[key]

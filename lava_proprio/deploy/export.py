@@ -323,6 +323,9 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
             if not class_names or class_names[0] == "class_0":
                 class_names = list(data.label_names)
             encoder = dict(data.encoder or {})
+            if encoder.get("calibration") is not None:
+                # the calibration the training spikes were encoded with
+                calibration = np.asarray(encoder["calibration"], np.float64)
             trial_ms = int(np.max(data.lengths) * 1000 // data.sample_rate_hz)
     if channel_names is None:
         n_in = int(model.blocks[0].synapse.in_channels)

@@ -87,7 +87,7 @@ def encoder_settings(info: ModelInfo) -> dict:
         from lava_proprio.encoding import SpindleParams
 
         p = enc["params"]
-        out["params"] = SpindleParams(**p) if isinstance(p, dict) else p
+        out["params"] = SpindleParams.from_dict(p) if isinstance(p, dict) else p
     return out
 
 

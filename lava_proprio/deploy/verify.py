@@ -87,8 +87,15 @@ def encode_trials(data, trials, info) -> list[np.ndarray]:
     return out
 
 
-def torch_outputs(model, spikes_list, progress=False) -> list[np.ndarray]:
+def torch_outputs(model, spikes_list, progress=False, accel=True) -> list[np.ndarray]:
+    """Output spikes of the torch model per trial (lava_proprio.accel's kernels when on:
+    bit-equal to SLAYER's, tests/deploy/test_deploy_fixed_point.py)."""
     import torch
+
+    if accel:
+        from lava_proprio import accel as accel_mod
+
+        accel_mod.enable()
 
     outs = []
     it = spikes_list
@@ -124,6 +131,10 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
     repeat : int, optional
         Repeat of the torch model (default: the one recorded at export).
     """
+    # Lava sets multiprocessing's start method on import, which fails once tqdm
+    # or torch have used the default context: import it first.
+    import lava.magma.core.process.process  # noqa: F401
+
     from lava_proprio.data import read_dataset
     from lava_proprio.deploy.export import find_run_model, read_model_info
     from lava_proprio.deploy.graph import SourceSpec, build_graph
