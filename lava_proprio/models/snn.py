@@ -44,6 +44,9 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         Sizes of the two hidden layers (the paper: 400, 400).
     weight_scale : float
         lava-dl's weight initialisation scale for every block.
+    weight_norm : bool
+        lava-dl's weight normalisation (as in its NMNIST tutorial); export
+        writes the effective (quantised) weights either way.
     """
 
     input_kind = "spikes"
@@ -55,6 +58,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         n_classes: int,
         hidden: Sequence[int] = (400, 400),
         weight_scale: float = 1.0,
+        weight_norm: bool = False,
     ):
         super().__init__()
         import lava.lib.dl.slayer as slayer
@@ -70,21 +74,18 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         self.n_classes = int(n_classes)
         self.hidden = hidden
         self.weight_scale = float(weight_scale)
+        self.weight_norm = bool(weight_norm)
+        common = {"weight_scale": self.weight_scale, "weight_norm": self.weight_norm}
         cuba = {**CUBA_PARAMS, **CUBA_GRAD}
         if self.first_layer == "rf_iz":
-            first = slayer.block.rf_iz.Dense(
-                {**RF_IZ_PARAMS, **RF_IZ_GRAD}, self.n_inputs, hidden[0],
-                weight_scale=self.weight_scale,
-            )
+            first = slayer.block.rf_iz.Dense({**RF_IZ_PARAMS, **RF_IZ_GRAD}, self.n_inputs, hidden[0], **common)
         else:
-            first = slayer.block.cuba.Dense(
-                cuba, self.n_inputs, hidden[0], weight_scale=self.weight_scale
-            )
+            first = slayer.block.cuba.Dense(cuba, self.n_inputs, hidden[0], **common)
         self.blocks = torch.nn.ModuleList(
             [
                 first,
-                slayer.block.cuba.Dense(cuba, hidden[0], hidden[1], weight_scale=self.weight_scale),
-                slayer.block.cuba.Dense(cuba, hidden[1], self.n_classes, weight_scale=self.weight_scale),
+                slayer.block.cuba.Dense(cuba, hidden[0], hidden[1], **common),
+                slayer.block.cuba.Dense(cuba, hidden[1], self.n_classes, **common),
             ]
         )
         # lava-dl blocks learn their neuron shape on the first forward pass and
@@ -107,6 +108,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             "n_classes": self.n_classes,
             "hidden": list(self.hidden),
             "weight_scale": self.weight_scale,
+            "weight_norm": self.weight_norm,
         }
 
     # -- hooks for the shared torch training loop ----------------------------

@@ -87,10 +87,11 @@ def limit_indices(labels: np.ndarray, limit_per_class: int | None) -> np.ndarray
     return np.sort(np.concatenate(keep))
 
 
-def model_kwargs(key: str, data, hidden, lstm_hidden, window_ms, stride_ms, seed) -> dict:
+def model_kwargs(key: str, data, hidden, lstm_hidden, window_ms, stride_ms, seed, weight_norm=False) -> dict:
     n_classes = data.n_classes
     if key in SNN_KEYS:
-        return {"n_inputs": int(data.spikes.shape[1]), "n_classes": n_classes, "hidden": list(hidden)}
+        return {"n_inputs": int(data.spikes.shape[1]), "n_classes": n_classes, "hidden": list(hidden),
+                "weight_norm": bool(weight_norm)}
     if key == "lstm":
         return {"n_inputs": data.n_channels, "n_classes": n_classes,
                 "hidden": list(lstm_hidden or hidden), "sample_rate_hz": float(data.sample_rate_hz)}
@@ -152,6 +153,7 @@ def run_protocol(
     accel: bool = True,
     report: bool = True,
     eval_every: int = 1,
+    weight_norm: bool = False,
     log=print,
 ) -> dict:
     """Run the protocol on a dataset file and write RUN_DIR; returns results.json's dict.
@@ -170,6 +172,7 @@ def run_protocol(
     hidden : SNN hidden sizes (the paper's 400, 400); ``lstm_hidden`` for the LSTM
     window_ms, stride_ms : knn-spike's count windows
     step_ms : spacing of accuracy over time
+    weight_norm : lava-dl weight normalisation in the SNN blocks (default off)
     eval_every : evaluate the test split during training every this many epochs
         (for the curves and best.pt; the final evaluation always runs)
     """
@@ -217,7 +220,7 @@ def run_protocol(
         "lstm_hidden": [int(h) for h in (lstm_hidden or hidden)], "window_ms": int(window_ms),
         "stride_ms": int(stride_ms or window_ms), "step_ms": int(step_ms),
         "train_fraction": float(train_fraction), "device": str(dev), "accel": bool(accel_on),
-        "eval_every": int(eval_every),
+        "eval_every": int(eval_every), "weight_norm": bool(weight_norm),
         "loss": {"snn": "slayer.loss.SpikeRate(true_rate=0.5, false_rate=0.1, reduction='sum')",
                  "lstm": "cross-entropy at every time step"},
     }
@@ -246,7 +249,7 @@ def run_protocol(
                 log(f"{key} repeat {k}: already done, kept")
                 repeat_evals.append(read_json(done))
                 continue
-            kwargs = model_kwargs(key, data, hidden, lstm_hidden, window_ms, stride_ms, rseed)
+            kwargs = model_kwargs(key, data, hidden, lstm_hidden, window_ms, stride_ms, rseed, weight_norm)
             torch.manual_seed(rseed)
             np.random.seed(rseed % (2**32))
             model = cls(**kwargs)

@@ -119,3 +119,18 @@ def test_bad_shapes_and_sizes_are_rejected():
         model.fit(np.zeros((3, 8, 50), bool), [0, 1, 2], epochs=0)
     with pytest.raises(ValueError, match="labels"):
         model.fit(np.zeros((3, 8, 50), bool), [0, 1, 3], epochs=1)
+
+
+def test_weight_norm_option_round_trips_and_exports_quantised_weights(tmp_path):
+    torch.manual_seed(0)
+    model = HybridSNN(4, 2, hidden=(6, 5), weight_norm=True)
+    x = torch.as_tensor(timing_spikes(2, 2, 4, 60, spikes_per_channel=4)[0], dtype=torch.float32)
+    again = load_model(model.save(tmp_path / "wn.pt"))
+    assert again.weight_norm is True
+    with torch.no_grad():
+        assert torch.equal(model.eval()(x), again.eval()(x))
+        with h5py.File(tmp_path / "wn.h5", "w") as f:
+            for i, b in enumerate(again.blocks):
+                b.export_hdf5(f.create_group(f"layer/{i}"))
+            w = f["layer/1/weight"][()]
+    assert w.shape == (5, 6) and np.array_equal(w, np.round(w))
