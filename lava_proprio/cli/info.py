@@ -13,6 +13,8 @@ def register(subparsers) -> None:
     p.add_argument("file", help="dataset file (.h5)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--layout", action="store_true", help="also print the HDF5 layout (h5dump -H style)")
+    p.add_argument("--plot", metavar="PNG", default=None,
+                   help="also draw the readings per class (and trial 0's spikes, if encoded) into PNG")
     p.set_defaults(func=run)
 
 
@@ -70,4 +72,8 @@ def run(args) -> int:
     if args.layout:
         print()
         print(describe_layout(args.file))
+    if args.plot:
+        from lava_proprio.data.plot import plot_dataset
+
+        print(f"plot: {plot_dataset(args.file, args.plot)}")
     return 0

@@ -77,6 +77,13 @@ def test_encode_and_info_commands(raw_file, capsys):
     assert main(["info", str(raw_file), "--layout"]) == 0
     layout = capsys.readouterr().out
     assert 'DATASET "packed"' in layout and "CHUNKED ( 1, 8, 75 )" in layout
+    png = raw_file.parent / "grasps.png"
+    assert main(["info", str(raw_file), "--plot", str(png)]) == 0
+    import matplotlib.image
+
+    img = matplotlib.image.imread(png)
+    assert img.shape[1] == 1100 and img.shape[0] > 1000       # 4 channel panels + the spike raster
+    assert img[..., :3].std() > 0.05                            # something was drawn
 
 
 def test_commands_report_bad_files_in_one_line(tmp_path, capsys):
