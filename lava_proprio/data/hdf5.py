@@ -167,6 +167,17 @@ def _stack_trials(raw, lengths, path):
     return arr, own
 
 
+def _as_integers(values, path, fieldname: str) -> np.ndarray:
+    arr = np.asarray(values)
+    if arr.ndim != 1:
+        raise _fail(path, f"field '{fieldname}' must be 1-D (one per trial), got shape {arr.shape}")
+    if arr.dtype.kind in "iu":
+        return arr.astype(np.int64)
+    if arr.dtype.kind in "fb" and np.all(np.isfinite(arr)) and np.all(np.mod(arr, 1) == 0):
+        return arr.astype(np.int64)
+    raise _fail(path, f"field '{fieldname}' must hold integers, got {arr.dtype}: {arr[:5].tolist()}")
+
+
 def _pad_hold(raw: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     """Fill each trial's padding with its last valid reading (a held sensor)."""
     s = raw.shape[2]
@@ -294,18 +305,17 @@ def write_dataset(path, raw, labels, sample_rate_hz, label_names, channel_names=
         The path written.
     """
     raw, lengths = _stack_trials(raw, lengths, path)
-    labels = np.asarray(labels)
-    if labels.ndim != 1 or not np.issubdtype(labels.dtype, np.integer):
-        if labels.ndim == 1 and labels.size and np.all(np.mod(labels, 1) == 0):
-            labels = labels.astype(np.int64)
-        else:
-            raise _fail(path, f"field 'labels' must be a 1-D integer array, got {labels.dtype} {labels.shape}")
-    lengths = np.asarray(lengths)
-    if lengths.ndim != 1 or (lengths.size and not np.all(np.mod(lengths, 1) == 0)):
-        raise _fail(path, "field 'lengths' must be a 1-D integer array")
-    lengths = lengths.astype(np.int64)
+    labels = _as_integers(labels, path, "labels")
+    lengths = _as_integers(lengths, path, "lengths")
+    try:
+        sample_rate_hz = float(sample_rate_hz)
+    except (TypeError, ValueError):
+        raise _fail(path, f"attribute '{F.ATTR_RATE}' must be a positive number, got {sample_rate_hz!r}") from None
     n, c, _ = raw.shape
-    label_names = _as_names(label_names, len(list(label_names)), "class", path, "label_names")
+    if isinstance(label_names, str):
+        raise _fail(path, f"field 'label_names' must be a sequence of names, got the string {label_names!r}")
+    label_names = list(label_names)
+    label_names = _as_names(label_names, len(label_names), "class", path, "label_names")
     channel_names = _as_names(channel_names, c, "ch", path, "channel_names")
     attrs = dict(attrs or {})
     if calibration is None:

@@ -146,6 +146,14 @@ def test_write_rejects_bad_input_and_leaves_old_file(tmp_path):
         write_dataset(path, _raw(n=2, c=2, s=10), [0, 2], 350.0, ["a", "b"])
     with pytest.raises(ValueError, match="sample_rate_hz"):
         write_dataset(path, _raw(n=2, c=2, s=10), [0, 1], 0.0, ["a", "b"])
+    with pytest.raises(ValueError, match="field 'labels' must hold integers"):
+        write_dataset(path, _raw(n=2, c=2, s=10), ["a", "b"], 350.0, ["a", "b"])
+    with pytest.raises(ValueError, match="sequence of names"):
+        write_dataset(path, _raw(n=2, c=2, s=10), [0, 0], 350.0, "ab")
+    with pytest.raises(ValueError, match="sample_rate_hz"):
+        write_dataset(path, _raw(n=2, c=2, s=10), [0, 1], None, ["a", "b"])
+    with pytest.raises(ValueError, match="'channel_names' has 3 names, expected 2"):
+        write_dataset(path, _raw(n=2, c=2, s=10), [0, 1], 350.0, ["a", "b"], channel_names=["x", "y", "z"])
     with pytest.raises(ValueError, match="kind"):
         write_dataset(path, _raw(n=2, c=2, s=10), [0, 1], 350.0, ["a", "b"], attrs={"kind": "dreamt"})
     assert path.read_bytes() == before
