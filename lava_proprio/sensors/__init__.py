@@ -6,6 +6,10 @@
 - :class:`SerialStream`: the non-blocking reader both the SensorSource and
   ``lava-proprio record`` use.
 - :mod:`~lava_proprio.sensors.emulator`: an ESP32 emulator for tests and demos.
+- :func:`stop_graph`: stops a graph also after a source failed (lava-nc 0.10's
+  ``stop()`` hangs then).
+
+docs/sources.md describes them; docs/serial-protocol.md the wire protocol.
 
 The Lava Processes are imported on first use so that the protocol and the
 reader load without Lava.
