@@ -59,6 +59,9 @@ class SpindleEncoder(AbstractProcess):
     def __init__(self, *, calibration, gamma_dynamic=70.0, gamma_static=70.0, seed: int = 0,
                  trial: int = 0, params: Optional[SpindleParams] = None,
                  name: Optional[str] = None) -> None:
+        # Set before validating, so that a rejected process can still be
+        # garbage-collected (AbstractProcess.__del__ looks at the runtime).
+        self._runtime = None
         cal = np.asarray(calibration, dtype=np.float64)
         n_ch = cal.shape[0] if cal.ndim == 2 else -1
         cal = check_calibration(cal, n_ch)
