@@ -1,4 +1,4 @@
-"""A scene: the hand over one object resting on a thin stand, compiled to MuJoCo."""
+"""A scene: the hand over one object resting in an egg cup on a thin stand, compiled to MuJoCo."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from lava_proprio.sim.hand import HandParams, hand_xml
+from lava_proprio.sim.hand import FINGERS, SENSOR_FINGERS, HandParams, hand_xml
 from lava_proprio.sim.objects import ObjectSpec
 
 #: Height of the object's origin above the floor (the stand lifts it off the table so
@@ -177,7 +177,6 @@ def build_scene(obj: ObjectSpec | None, hand: HandParams = HandParams()) -> Scen
         geoms = np.flatnonzero(model.geom_bodyid == body)
     else:
         body, qadr, geoms = -1, -1, np.zeros(0, int)
-    from lava_proprio.sim.hand import FINGERS, SENSOR_FINGERS
     names = []
     for f in FINGERS:
         names += [f"{f}_{j}" for j in (("cmc", "mcp", "ip") if f == "thumb" else ("mcp", "pip", "dip"))]
