@@ -15,7 +15,7 @@ SILENT_MS = 100  # the first 100 ms carry no spikes: accuracy there must be chan
 @pytest.fixture(scope="module")
 def timing_task():
     x, y = timing_spikes(20, 3, 8, 300, silent_ms=SILENT_MS, seed=0)
-    xt, yt = timing_spikes(10, 3, 8, 300, silent_ms=SILENT_MS, seed=1)
+    xt, yt = timing_spikes(20, 3, 8, 300, silent_ms=SILENT_MS, seed=1)
     return x, y, xt, yt
 
 
@@ -75,7 +75,8 @@ def test_snn_learns_a_timing_only_task_and_knn_on_counts_does_not(trained, timin
     knn = KNNSpike(8, 3, window_ms=x.shape[-1]).fit(x, y)  # whole-trial counts
     assert knn.score(xt, yt) < 0.5
     acc = trained.score(xt, yt)
-    assert acc >= 0.6, f"{type(trained).__name__} test accuracy {acc:.2f} (chance 0.33)"
+    # 60 test trials, chance 1/3: P(>= 55 % by luck) < 0.1 %; seeds 0-2 give 0.65-0.88
+    assert acc >= 0.55, f"{type(trained).__name__} test accuracy {acc:.2f} (chance 0.33)"
 
 
 def test_accuracy_over_time_is_chance_until_information_arrives(trained, timing_task):
@@ -84,8 +85,9 @@ def test_accuracy_over_time_is_chance_until_information_arrives(trained, timing_
     assert list(t_ms) == [50, 100, 150, 200, 250, 300]
     # no input spikes yet -> no output spikes -> every trial gets the same answer
     assert acc[0] == pytest.approx(1 / 3) and acc[1] == pytest.approx(1 / 3)
+    assert acc[-1] > acc[1] + 0.2
     assert acc[-1] == pytest.approx(trained.score(xt, yt))
-    assert acc[-1] >= 0.6
+    assert acc[-1] >= 0.55
     # the decision at the end is slayer.classifier.Rate's on the whole output
     with torch.no_grad():
         trained.eval()
