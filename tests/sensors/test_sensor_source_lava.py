@@ -17,8 +17,9 @@ CFG = Loihi2SimCfg(select_tag="fixed_pt")
 def test_pty_stream_hold_on_stall_then_disconnect_raises():
     with PtyEmulator(bad_checksum_every=20, garbage_every=25, partial_every=30) as link:
         src = SensorSource(link.url, n_channels=4, stall_timeout_s=0.15, on_stall="hold")
-        probe = Probe(4, 80)
+        probe, flag = Probe(4, 80), Probe(1, 80)
         src.s_out.connect(probe.a_in)
+        src.stalled_out.connect(flag.a_in)
         link.start()
         try:
             src.run(condition=RunSteps(num_steps=40), run_cfg=CFG)
@@ -35,6 +36,7 @@ def test_pty_stream_hold_on_stall_then_disconnect_raises():
             assert src.timestamp_us.get()[0] > held_ts + 300_000      # fresh samples again
             counts = src.count_dict()
             data = probe.data.get()
+            stalled = flag.data.get()[0]
             link.close()                             # unplug
             time.sleep(0.1)
             t0 = time.monotonic()
@@ -50,6 +52,8 @@ def test_pty_stream_hold_on_stall_then_disconnect_raises():
     # While stalled the last sample is held.
     stall = data[:, 41:60]
     assert np.all(stall == stall[:, :1])
+    # ... and flagged on stalled_out, step by step.
+    assert not stalled[:40].any() and stalled[40:60].all() and not stalled[60:].any()
     assert counts["samples"] > 0
     assert counts["bad_checksum"] + counts["partial"] + counts["garbage_bytes"] > 0
 

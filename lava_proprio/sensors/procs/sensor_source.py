@@ -58,6 +58,9 @@ class SensorSource(AbstractProcess):
     -----
     s_out : OutPort (C,)
         The latest reading of each channel (float).
+    stalled_out : OutPort (1,)
+        1 while the stream is stalled, else 0 (int32), for processes downstream
+        that should not trust a held value; may be left unconnected.
 
     Vars
     ----
@@ -94,6 +97,7 @@ class SensorSource(AbstractProcess):
         self.proc_params["error_path"] = self._error_path
         self.url = str(url)
         self.s_out = OutPort(shape=(int(n_channels),))
+        self.stalled_out = OutPort(shape=(1,))
         self.stalled = Var(shape=(1,), init=np.zeros(1, dtype=np.int64))
         self.stalls = Var(shape=(1,), init=np.zeros(1, dtype=np.int64))
         self.timestamp_us = Var(shape=(1,), init=np.full(1, -1, dtype=np.int64))
@@ -127,6 +131,7 @@ class PySensorSourceModel(PyLoihiProcessModel):
     """Takes the latest sample of a :class:`SerialStream` at every step."""
 
     s_out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, float)
+    stalled_out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, np.int32, precision=32)
     stalled: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
     stalls: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
     timestamp_us: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
@@ -138,6 +143,7 @@ class PySensorSourceModel(PyLoihiProcessModel):
         self._pending_error: SensorError | None = None
         self._failed = False
         self._last = np.zeros(int(proc_params["n_channels"]))
+        self._stalled_msg = np.zeros(1, dtype=np.int32)
 
     def _fail(self, exc: SensorError):
         # Raising inside run_spk would leave the processes downstream waiting for
@@ -194,3 +200,5 @@ class PySensorSourceModel(PyLoihiProcessModel):
                 self.counts[:] = (c.samples, c.bad_checksum, c.malformed, c.wrong_channels, c.partial,
                                   c.garbage_bytes)
         self.s_out.send(self._last)
+        self._stalled_msg[0] = self.stalled[0]
+        self.stalled_out.send(self._stalled_msg)
