@@ -1,24 +1,179 @@
-"""The main job behind ``make demo``.
+"""The main job behind ``make demo``: the whole system of the paper on the simulated default.
 
-For now: the encoder demo (a generated stretch profile encoded into spindle
-spikes, plotted to ``runs/demo/``). The end-to-end pipeline replaces it.
+Each stage is one ``lava-proprio`` command, printed before it runs, so what the
+demo does is exactly what a user types (the README's command-line quick start is
+this list). Stages whose output already exists are reused unless ``--fresh``.
+
+Stages: simulate -> encode -> train (all five models) -> export (netx) ->
+verify (torch vs Lava) -> run (live decisions on test trials through the Lava
+graph). Results land in ``runs/demo/``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import shlex
+import shutil
 import sys
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
+
+#: Settings chosen so the whole demo ends in about 15 minutes on a 2-core CPU
+#: machine and still learns (the paper: 100 trials per object, 1000 epochs,
+#: 5 repeats, on a GPU). See docs/benchmarks.md for the measured stage times.
+DEMO_DEFAULTS = dict(
+    trials_per_object=20,
+    epochs=12,
+    repeats=1,
+    verify_trials=8,
+    run_trials=3,
+)
+
+
+class StageError(RuntimeError):
+    """A demo stage failed; the message names the stage and why."""
+
+
+@dataclass
+class Stage:
+    """One demo stage: a ``lava-proprio`` command line and a test of whether its output exists.
+
+    ``argv`` may be a callable, for stages whose arguments come from an earlier
+    stage's output (the test trials of the split).
+    """
+
+    name: str
+    argv_spec: list[str] | Callable[[], list[str]]
+    done: Callable[[], bool] = field(default=lambda: False)
+
+    @property
+    def argv(self) -> list[str]:
+        return self.argv_spec() if callable(self.argv_spec) else list(self.argv_spec)
+
+    @property
+    def command(self) -> str:
+        try:
+            argv = self.argv
+        except (OSError, ValueError, KeyError):  # depends on a stage that has not run yet
+            return f"lava-proprio {self.name} ... (arguments from earlier stages)"
+        return "lava-proprio " + " ".join(shlex.quote(a) for a in argv)
+
+
+def _test_trials(run_dir: Path, n: int) -> str:
+    """The first ``n`` test trials of the run's split, as a trial list for ``--source``."""
+    split = json.loads((run_dir / "split.json").read_text())
+    return ",".join(str(i) for i in split["test"][:n])
+
+
+def _dataset_state(path: Path) -> str:
+    """'missing' (or unreadable: redo it), 'raw' or 'encoded'."""
+    from lava_proprio.data import DatasetFile
+
+    try:
+        return "encoded" if DatasetFile(path).has_spikes else "raw"
+    except Exception:  # a missing or broken file is simply not done
+        return "missing"
+
+
+def _complete_run(run_dir: Path, models: list[str]) -> bool:
+    try:
+        results = json.loads((run_dir / "results.json").read_text())
+        return all(k in results.get("models", results) for k in models)
+    except Exception:
+        return False
+
+
+def demo_stages(data: Path, out: Path, trials_per_object: int, epochs: int, repeats: int,
+                verify_trials: int, run_trials: int, seed: int = 0) -> list[Stage]:
+    """The demo as a list of ``lava-proprio`` commands (what the README shows)."""
+    model = out / "hybrid.net"
+    models = ["hybrid", "cuba", "lstm", "knn-raw", "knn-spike"]
+    return [
+        Stage("simulate", ["simulate", "--out", str(data), "--trials-per-object", str(trials_per_object),
+                           "--seed", str(seed), "--workers", "2"],
+              done=lambda: _dataset_state(data) != "missing"),
+        Stage("encode", ["encode", str(data)], done=lambda: _dataset_state(data) == "encoded"),
+        Stage("train", ["train", str(data), "--model", "all", "--epochs", str(epochs),
+                        "--repeats", str(repeats), "--seed", str(seed), "--out", str(out)],
+              done=lambda: _complete_run(out, models)),
+        Stage("export", ["export", str(out), "--out", str(model)], done=lambda: model.exists()),
+        Stage("verify", ["verify", str(model), str(out), str(data), "--trials", str(verify_trials)]),
+        Stage("run", lambda: ["run", str(model), "--source", f"file:{data}:{_test_trials(out, run_trials)}"]),
+    ]
+
+
+def run_stage(stage: Stage, fresh: bool, log=print) -> float:
+    """Run one stage through the CLI in this process; raise StageError on failure."""
+    from lava_proprio.cli import main as cli_main
+
+    if not fresh and stage.done():
+        log(f"\n[{stage.name}] reusing what is there (pass --fresh to redo): {stage.command}")
+        return 0.0
+    log(f"\n[{stage.name}] $ {stage.command}", flush=True)
+    start = time.perf_counter()
+    try:
+        code = cli_main(stage.argv)
+    except SystemExit as exc:  # argparse errors
+        code = exc.code if isinstance(exc.code, int) else 2
+    except Exception as exc:  # noqa: BLE001 - report which stage broke, then re-raise as ours
+        raise StageError(f"stage '{stage.name}' failed: {type(exc).__name__}: {exc}") from exc
+    if code:
+        raise StageError(f"stage '{stage.name}' failed with exit code {code} (command: {stage.command})")
+    seconds = time.perf_counter() - start
+    log(f"[{stage.name}] done in {seconds:.1f} s", flush=True)
+    return seconds
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m lava_proprio.demo")
-    parser.add_argument("--out", type=Path, default=Path("runs/demo"))
+    parser = argparse.ArgumentParser(
+        prog="python -m lava_proprio.demo",
+        description="The whole pipeline of the paper on the simulated default dataset.")
+    parser.add_argument("--out", type=Path, default=Path("runs/demo"), help="run directory (default runs/demo)")
+    parser.add_argument("--data", type=Path, default=Path("datasets/ycb10-demo.h5"),
+                        help="dataset file, simulated if missing (default datasets/ycb10-demo.h5)")
+    for key, value in DEMO_DEFAULTS.items():
+        parser.add_argument("--" + key.replace("_", "-"), type=int, default=value,
+                            help=f"default {value}")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--fresh", action="store_true",
+                        help="redo every stage (removes the run directory and the dataset first)")
+    parser.add_argument("--dry-run", action="store_true", help="print the commands only")
     args = parser.parse_args(argv)
-    from lava_proprio.encoding.demo import run_encoder_demo
 
-    png = run_encoder_demo(args.out)
-    print(f"encoder demo written to {png}")
+    stages = demo_stages(args.data, args.out, args.trials_per_object, args.epochs, args.repeats,
+                         args.verify_trials, args.run_trials, args.seed)
+    if args.dry_run:
+        for stage in stages:
+            print(stage.command)
+        return 0
+    if args.fresh:
+        shutil.rmtree(args.out, ignore_errors=True)
+        args.data.unlink(missing_ok=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    args.data.parent.mkdir(parents=True, exist_ok=True)
+
+    times = {}
+    total = time.perf_counter()
+    try:
+        for stage in stages:
+            times[stage.name] = run_stage(stage, args.fresh)
+    except StageError as exc:
+        print(f"\ndemo failed: {exc}", file=sys.stderr)
+        return 1
+    times["total"] = time.perf_counter() - total
+    (args.out / "demo_times.json").write_text(json.dumps({k: round(v, 1) for k, v in times.items()}, indent=2))
+
+    print("\nDemo finished in {:.1f} min. Results in {}:".format(times["total"] / 60, args.out))
+    for name in ("results.md", "results.json", "accuracy_over_time.png", "hybrid.net"):
+        path = args.out / name
+        if path.exists():
+            print(f"  {path}")
+    results_md = args.out / "results.md"
+    if results_md.exists():
+        print("\n" + results_md.read_text())
     return 0
 
 

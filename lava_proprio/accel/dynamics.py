@@ -13,6 +13,7 @@ the final decay-gradient reductions are the reference's own torch
 expressions, so their rounding and summation order are unchanged.
 """
 
+import numpy as np
 import torch
 
 from . import kernels
@@ -37,13 +38,15 @@ def _threshold_mode(threshold, w_scale, resets):
     if type(threshold) not in (int, float):
         return None
     scaled = threshold * w_scale  # the reference's ``threshold *= w_scale``
+    zero = np.float32(0.0)
     if not resets(scaled):
-        return kernels.THRESHOLD_NONE, 0.0, 0.0, 0
+        return kernels.THRESHOLD_NONE, zero, zero, 0
     if type(scaled) is float:
-        # int64 tensor vs Python float and int64 tensor * Python float are
-        # computed in float32 by torch.
-        return kernels.THRESHOLD_FLOAT, scaled, scaled - 1, 0
-    return kernels.THRESHOLD_INT, 0.0, 0.0, scaled
+        # int64 tensor >= Python float and int64 tensor * Python float are
+        # computed in float32 by torch: pass float32 (not float64) values.
+        return (kernels.THRESHOLD_FLOAT, np.float32(scaled),
+                np.float32(scaled - 1), 0)
+    return kernels.THRESHOLD_INT, zero, zero, scaled
 
 
 def _rows(shape, *tensors):

@@ -18,6 +18,9 @@ def register(subparsers) -> None:
                    help="Lava network implementation to check (default fused)")
     p.add_argument("--repeat", type=int, default=None,
                    help="torch model repeat (default: the exported one)")
+    p.add_argument("--pause-ms", type=int, default=None,
+                   help="pause between trials (default 50 fused, 600 netx: netx's neurons cannot be "
+                        "reset, their states decay to 0 in the pause)")
     p.add_argument("--plot", default=None,
                    help="write a PNG: torch vs Lava output spike counts per trial and class")
     p.add_argument("--separate-decision", action="store_true",
@@ -56,7 +59,7 @@ def run(args) -> int:
 
     info = read_model_info(args.model)
     rep = verify(args.model, args.run_dir, args.data, trials=args.trials, network=args.network,
-                 repeat=args.repeat, progress=True,
+                 repeat=args.repeat, progress=True, pause_ms=args.pause_ms,
                  merge_decision=None if args.network == "netx" else not args.separate_decision)
     names = info.class_names
 

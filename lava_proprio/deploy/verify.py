@@ -112,7 +112,7 @@ def torch_outputs(model, spikes_list, progress=False, accel=True) -> list[np.nda
 
 
 def verify(model_path, run_dir, data_path, trials: int | None = None, network: str = "fused",
-           repeat: int | None = None, progress: bool = False, pause_ms: int = 50,
+           repeat: int | None = None, progress: bool = False, pause_ms: int | None = None,
            merge_decision: bool | None = None) -> VerifyReport:
     """Compare torch and Lava on the first ``trials`` test trials of a run.
 
@@ -130,6 +130,11 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
         Which Lava network implementation to check.
     repeat : int, optional
         Repeat of the torch model (default: the one recorded at export).
+    pause_ms : int, optional
+        Pause between trials. Default 50 ms for the fused network (it resets
+        at each trial) and 600 ms for netx's processes, which cannot be reset
+        from the graph: 600 ms lets every integer state of the paper's neurons
+        decay to exactly 0 before the next trial.
     """
     # Lava sets multiprocessing's start method on import, which fails once tqdm
     # or torch have used the default context: import it first.
@@ -169,6 +174,8 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
     t_counts = np.stack([o.sum(axis=1) for o in outs]).astype(np.int64)
     t_class = t_counts.argmax(axis=1)
 
+    if pause_ms is None:
+        pause_ms = 600 if network == "netx" else 50
     graph = build_graph(model_path, SourceSpec("file", str(data_path), list(idx)),
                         network=network, pause_ms=pause_ms, merge_decision=merge_decision)
     try:

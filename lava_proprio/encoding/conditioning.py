@@ -147,7 +147,8 @@ def calibrate(readings: np.ndarray, cal_min: np.ndarray, cal_max: np.ndarray,
     lengths *= (hi - lo)
     lengths += lo
     clipped = (lengths < lo) | (lengths > hi)
-    np.clip(lengths, lo, hi, out=lengths)
+    np.maximum(lengths, lo, out=lengths)  # = np.clip, without its per-call overhead
+    np.minimum(lengths, hi, out=lengths)
     return lengths, clipped
 
 

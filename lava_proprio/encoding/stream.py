@@ -120,7 +120,8 @@ class SpindleStream:
     def _lengths(self, readings: np.ndarray, out=None) -> np.ndarray:
         cal = self.calibration
         lengths, clipped = calibrate(readings, cal[:, 0:1], cal[:, 1:2], self.params.length_range, out=out)
-        self.clipped += clipped.sum(axis=1)
+        if clipped.any():
+            self.clipped += clipped.sum(axis=1)
         return lengths
 
     def reset(self, reading, trial: int = 0) -> None:
@@ -153,7 +154,9 @@ class SpindleStream:
         """Advance one 1 ms step; returns the (2C,) bool spikes of the step."""
         if self.rng is None:
             raise RuntimeError("SpindleStream.reset(first_reading, trial) must be called first")
-        reading = self._check_reading(reading)
+        reading = np.asarray(reading, dtype=np.float64)
+        if reading.shape != (self.n_channels,) or not np.isfinite(reading).all():
+            self._check_reading(reading)  # raises, naming the channel
         lengths = self._lengths(reading[:, None], out=self._length1)
         self._integrate(lengths, self._ia1, self._ii1)
         return poisson_spikes(interleave_probabilities(self._ia1, self._ii1), self.rng)[0]
