@@ -225,3 +225,25 @@ def test_resonator_autograd_with_decay_gradients():
     got = run()
     for g, e in zip(got, expected):
         assert torch.equal(g, e)
+
+
+def test_threshold_compares_in_float32_like_torch():
+    """A state equal to float32(threshold) where the threshold was rounded
+    down: torch's float32 comparison spikes, a float64 one would not."""
+    threshold = float(2 ** 24 + 1)  # float32 rounds it down to 2**24
+    x = torch.zeros(1, 2, 4)
+    x[0, :, 0] = float(2 ** 24)
+    decay = torch.tensor([0.0])
+    zeros = torch.zeros(1, 2)
+    expected = ref('_li_dynamics_fwd')(x, decay, zeros, threshold, 1,
+                                       dtype=torch.int64)
+    assert expected[0, 0, 1] == 0  # reset after the spike at step 0
+    assert torch.equal(dynamics.li_dynamics_fwd(
+        x, decay, zeros, threshold, 1, dtype=torch.int64), expected)
+    sin_decay, cos_decay = torch.tensor([0.0]), torch.tensor([4096.0])
+    args = (zeros[..., None] + torch.zeros(1, 2, 4), x, sin_decay, cos_decay,
+            zeros, zeros, threshold, 1)
+    exp_re, exp_im = ref('_res_dynamics_fwd')(*args)
+    got_re, got_im = dynamics.res_dynamics_fwd(*args)
+    assert exp_im[0, 0, 1] == 2 ** 24  # reset to float32(thr - 1)
+    assert torch.equal(got_re, exp_re) and torch.equal(got_im, exp_im)
