@@ -1,0 +1,144 @@
+"""Spindle encoder benchmark (issue 2).
+
+1. The paper-sized workload: 1000 trials x 4 sensors x 6 s at 350 Hz ->
+   1000 x 8 x 6000 spikes with ``encode`` (target: under 20 s).
+2. The same equations as a plain per-spindle Python loop (the kernel's own
+   source, uncompiled, on Python floats) on a slice of that workload; the
+   ratio of spindle-steps per second is printed last as ``speedup: X``
+   (target: >= 50).
+3. The Lava ``SpindleEncoder`` for 4 sensors in a source -> encoder -> sink
+   graph under ``Loihi2SimCfg(select_tag='fixed_pt')``: steps per second
+   (target: >= 2000), next to a source -> sink graph without the encoder.
+
+Run: ``.venv/bin/python benchmarks/encoder.py`` (``--help`` for sizes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import numpy as np
+
+# Lava fixes the multiprocessing start method on first import: import it first.
+import lava.magma.runtime.message_infrastructure.multiprocessing  # noqa: F401,E402
+
+from lava_proprio.encoding import SpindleParams, encode, kernel  # noqa: E402
+from lava_proprio.encoding.conditioning import calibrate, calibration_from_data, resample  # noqa: E402
+from lava_proprio.encoding.demo import grasp_profile  # noqa: E402
+
+
+def workload(n_trials: int, seconds: float, fs: float) -> np.ndarray:
+    return np.stack([grasp_profile(duration_s=seconds, fs=fs, n_sensors=4, seed=s)
+                     for s in range(n_trials)])
+
+
+def bench_encode(raw: np.ndarray, fs: float) -> tuple:
+    encode(raw[:1, :, :200], fs)  # compile (or load the numba cache) outside the timing
+    t0 = time.perf_counter()
+    spikes = encode(raw, fs, seed=0)
+    elapsed = time.perf_counter() - t0
+    spindle_steps = raw.shape[0] * raw.shape[1] * spikes.shape[2]
+    return spikes, elapsed, spindle_steps / elapsed
+
+
+def bench_python_loop(raw: np.ndarray, fs: float, n_spindles: int, n_steps: int) -> float:
+    """Spindle-steps/s of the kernel's source run by the interpreter on Python floats."""
+    params = SpindleParams()
+    cal = calibration_from_data(raw)
+    grid, _ = resample(raw[:1], fs)
+    length, _ = calibrate(grid[0, :n_spindles, :n_steps], cal[:n_spindles, 0:1],
+                          cal[:n_spindles, 1:2], params.length_range)
+    gd = np.full(n_spindles, 70.0)
+    gs = np.full(n_spindles, 70.0)
+    state = kernel.steady_state(length[:, 0], gd, gs, params)
+    fib, tau1, tau2, occlusion, substeps = kernel.kernel_args(params)
+    alpha = kernel.filter_alpha(params, 1e-3)
+
+    def as_objects(a):  # element access then yields Python floats, not numpy scalars
+        return np.array(a.tolist(), dtype=object)
+
+    args_py = [as_objects(length), as_objects(gd), as_objects(gs), as_objects(state), as_objects(fib)]
+    ia_py = np.empty(length.shape, dtype=object)
+    ii_py = np.empty(length.shape, dtype=object)
+    t0 = time.perf_counter()
+    kernel.integrate_python(*args_py, tau1, tau2, occlusion, substeps, 1e-3, alpha, ia_py, ii_py)
+    elapsed = time.perf_counter() - t0
+    # the loop computes what the compiled kernel computes
+    ia = np.empty_like(length)
+    ii = np.empty_like(length)
+    kernel.integrate(length, gd, gs, state.copy(), fib, tau1, tau2, occlusion, substeps, 1e-3, alpha,
+                     ia, ii)
+    assert np.allclose(ia_py.astype(float), ia, rtol=1e-9, atol=1e-9)
+    return n_spindles * n_steps / elapsed
+
+
+def bench_lava(n_steps: int, tag: str) -> tuple:
+    from lava.magma.core.run_conditions import RunSteps
+    from lava.magma.core.run_configs import Loihi2SimCfg
+    from lava.proc.io.sink import RingBuffer as Sink
+    from lava.proc.io.source import RingBuffer as Source
+
+    from lava_proprio.encoding import SpindleEncoder
+
+    fs = 1000.0
+    raw = np.round(workload(1, n_steps / 1000.0 + 0.1, fs)[0])
+    cal = np.stack([raw.min(axis=1), raw.max(axis=1)], axis=1)
+    rates = []
+    for with_encoder in (False, True):
+        source = Source(data=raw.astype(np.int32))
+        if with_encoder:
+            encoder = SpindleEncoder(calibration=cal)
+            sink = Sink(shape=(8,), buffer=n_steps)
+            source.s_out.connect(encoder.a_in)
+            encoder.s_out.connect(sink.a_in)
+        else:
+            sink = Sink(shape=(4,), buffer=n_steps)
+            source.s_out.connect(sink.a_in)
+        cfg = Loihi2SimCfg(select_tag=tag)
+        try:
+            sink.run(condition=RunSteps(num_steps=20), run_cfg=cfg)  # start-up outside the timing
+            t0 = time.perf_counter()
+            sink.run(condition=RunSteps(num_steps=n_steps), run_cfg=cfg)
+            rates.append(n_steps / (time.perf_counter() - t0))
+            if with_encoder:
+                fired = sink.data.get().sum()
+        finally:
+            sink.stop()
+    return rates[1], rates[0], fired
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=1000)
+    parser.add_argument("--seconds", type=float, default=6.0)
+    parser.add_argument("--fs", type=float, default=350.0)
+    parser.add_argument("--slice-spindles", type=int, default=4)
+    parser.add_argument("--slice-steps", type=int, default=500)
+    parser.add_argument("--lava-steps", type=int, default=5000)
+    parser.add_argument("--lava-tag", default="fixed_pt")
+    args = parser.parse_args()
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    print(f"machine: {platform.processor() or platform.machine()}, {cpus} CPUs, "
+          f"python {platform.python_version()}, numpy {np.__version__}")
+
+    raw = workload(args.trials, args.seconds, args.fs)
+    spikes, elapsed, rate = bench_encode(raw, args.fs)
+    print(f"encode: {args.trials} trials x 4 sensors x {args.seconds:g} s at {args.fs:g} Hz -> "
+          f"spikes {spikes.shape} in {elapsed:.2f} s ({rate / 1e6:.2f} M spindle-steps/s, "
+          f"mean rate {spikes.mean() * 1000:.1f} Hz; target < 20 s)")
+
+    py_rate = bench_python_loop(raw, args.fs, args.slice_spindles, args.slice_steps)
+    print(f"python loop (same equations, {args.slice_spindles} spindles x {args.slice_steps} steps): "
+          f"{py_rate:.0f} spindle-steps/s")
+
+    lava_rate, bare_rate, fired = bench_lava(args.lava_steps, args.lava_tag)
+    print(f"lava ({args.lava_tag}): source -> SpindleEncoder(4) -> sink: {lava_rate:.0f} steps/s "
+          f"(target >= 2000; source -> sink alone: {bare_rate:.0f} steps/s; {fired} spikes)")
+    print(f"speedup: {rate / py_rate:.1f}")
+
+
+if __name__ == "__main__":
+    main()
