@@ -145,6 +145,7 @@ def run(args) -> int:
 
     stream = None
     k = 0
+    in_progress = False  # a trial is being recorded and not yet saved
     try:
         stream = SerialStream(args.port, n_channels, baudrate=args.baudrate)
         first = stream.wait_first(max(args.stall_timeout, 2.0))
@@ -162,6 +163,7 @@ def run(args) -> int:
                 except EOFError:
                     raise ValueError("standard input closed before the trial started; use --auto to record "
                                      "without a keyboard") from None
+            in_progress = True
             stream.start_capture()
             samples = [stream.next_sample(args.stall_timeout)]
             period_us = 1e6 / rate
@@ -179,10 +181,11 @@ def run(args) -> int:
             raw, filled, measured = _on_board_grid(samples, rate, n_samples)
             session["trials"].append({"index": saved, "measured_rate_hz": round(float(measured), 3),
                                       "filled_samples": filled, "counts": stream.counts})
-            with _sigint_deferred():
+            with _sigint_deferred():  # a Ctrl-C now is delivered once the trial is saved
                 index = append_trial(out, raw, args.label, sample_rate_hz=rate, channel_names=names,
                                      attrs={"settings": settings})
-            saved = index + 1
+                saved = index + 1
+                in_progress = False
             note = ""
             if filled:
                 note += f", {filled} missing samples filled with the previous reading"
@@ -190,10 +193,12 @@ def run(args) -> int:
                 note += f", board clock says {measured:.1f} Hz (expected {rate:g})"
             say(f"saved {title} as trial {index} of {out} ({n_samples} samples{note}); file has {saved} trials")
     except KeyboardInterrupt:
-        say(f"interrupted: trial {k + 1} discarded; {out} keeps {saved} trials")
+        what = f"trial {k + 1} discarded" if in_progress else "stopped"
+        say(f"interrupted: {what}; {out} keeps {saved} trials")
         return 130
     except SensorError as exc:
-        say(f"lava-proprio record: error: {exc}; the trial in progress was discarded, {out} keeps {saved} trials")
+        what = "the trial in progress was discarded, " if in_progress else ""
+        say(f"lava-proprio record: error: {exc}; {what}{out} keeps {saved} trials")
         return 1
     finally:
         if stream is not None:

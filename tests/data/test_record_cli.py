@@ -136,3 +136,28 @@ def test_mismatched_file_is_refused_before_recording(tmp_path, capsys):
         assert "has 4 channels" in capsys.readouterr().err
         assert _record(link.url, out, "a", 1, "--auto", "--rate", "100") == 1
     assert read_dataset(out).n_trials == 1
+
+
+def test_ctrl_c_while_saving_keeps_the_trial(tmp_path, monkeypatch, capsys):
+    """Ctrl-C during the save is held until the trial is on disk, then stops the session."""
+    import lava_proprio.data as data_api
+
+    real_append = data_api.append_trial
+
+    def append_then_ctrl_c(*a, **k):
+        os.kill(os.getpid(), signal.SIGINT)    # arrives while the trial is being written
+        time.sleep(0.05)
+        return real_append(*a, **k)
+
+    monkeypatch.setattr(data_api, "append_trial", append_then_ctrl_c)
+    out = tmp_path / "save.h5"
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with PtyEmulator() as link:
+            link.start()
+            rc = _record(link.url, out, "pear", 3, "--auto", "--pause", "0", duration="0.1")
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert rc == 130
+    assert "interrupted: stopped; " in capsys.readouterr().err
+    assert read_dataset(out).n_trials == 1
