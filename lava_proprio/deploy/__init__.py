@@ -6,6 +6,7 @@
   dynamics, fast on CPU); :func:`load_network` - netx's own processes (the
   path to Loihi), with the RF-IZ decay fix;
 * :class:`Decision` - per-trial counts, current class and early flag;
+  :class:`DecidingNetwork` - the fused network with the Decision in one process;
 * :func:`build_graph` - source -> SpindleEncoder -> network -> Decision;
 * :func:`verify` - torch model vs Lava graph on the same test trials.
 """
@@ -18,7 +19,7 @@ from lava_proprio.deploy.fixed_point import FixedPointNetwork, LayerSpec
 
 def __getattr__(name):
     # Lava-dependent parts load on first use (importing lava takes a while).
-    if name in ("FusedNetwork", "Decision"):
+    if name in ("FusedNetwork", "Decision", "DecidingNetwork"):
         from lava_proprio.deploy import procs
 
         return getattr(procs, name)
@@ -39,4 +40,4 @@ def __getattr__(name):
 
 __all__ = ["export_netx", "export_blocks", "read_model_info", "load_layers", "ModelInfo",
            "FixedPointNetwork", "LayerSpec", "DecisionState", "decide_batch", "FusedNetwork",
-           "Decision", "load_network", "build_graph", "parse_source", "DeployGraph", "verify"]
+           "Decision", "DecidingNetwork", "load_network", "build_graph", "parse_source", "DeployGraph", "verify"]
