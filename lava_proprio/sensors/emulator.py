@@ -242,6 +242,11 @@ class PtyEmulator:
         self.emulator.start()
         return self
 
+    def wait(self, timeout=None):
+        """Block until the emulator stops writing (its ``duration_s``, or a disconnect)."""
+        if self.emulator._thread is not None:
+            self.emulator._thread.join(timeout)
+
     def close(self):
         """Close both ends: readers see the device disappear (EIO)."""
         if not self._closed:
@@ -300,6 +305,11 @@ class TcpEmulator:
         self._thread.start()
         return self
 
+    def wait(self, timeout=None):
+        """Block until a client has been served for ``duration_s`` (or disconnected)."""
+        if self._thread is not None:
+            self._thread.join(timeout)
+
     def close(self):
         for s in (self._conn, self._server):
             if s is not None:
@@ -338,13 +348,18 @@ def main(argv=None) -> int:
     try:
         with link:
             link.start()
-            while True:
-                time.sleep(0.2)
-                if a.duration is not None and link.emulator.lines_written >= a.duration * a.rate:
+            while True:  # until Ctrl-C, or the end of --duration
+                link.wait(0.2)
+                if a.duration is not None and not _running(link):
                     break
     except KeyboardInterrupt:
         pass
     return 0
+
+
+def _running(link) -> bool:
+    thread = link._thread if isinstance(link, TcpEmulator) else link.emulator._thread
+    return thread is not None and thread.is_alive()
 
 
 if __name__ == "__main__":  # pragma: no cover

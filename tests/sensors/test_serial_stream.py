@@ -106,3 +106,29 @@ def test_loop_url_in_process():
 def test_unopenable_port_is_a_clear_error(tmp_path):
     with pytest.raises(SensorDisconnected, match="cannot open serial port"):
         SerialStream(str(tmp_path / "ttyNOPE"), 4)
+
+
+def test_emulator_command_line_serves_a_loopback_demo():
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "lava_proprio.sensors.emulator", "--tcp", "0",
+                             "--duration", "1.0", "--bad-checksum-every", "10"],
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        first = proc.stdout.readline()
+        assert "emulating 4 channels at 350 Hz on socket://127.0.0.1:" in first
+        url = first.split(" on ")[1].strip()
+        stream = SerialStream(url, 4, capture=True)
+        got = []
+        with pytest.raises(SensorDisconnected):   # the emulator ends after its --duration
+            while True:
+                got.append(stream.next_sample(timeout_s=3.0))
+        stream.close()
+        assert proc.wait(timeout=10) == 0
+    finally:
+        proc.kill()
+        proc.stdout.close()
+    assert 250 < len(got) < 330                    # ~0.9 s of lines, 1 in 10 corrupted
+    assert stream.counts["bad_checksum"] >= 25
+    assert np.median(np.diff([s.timestamp_us for s in got])) == pytest.approx(1e6 / 350, abs=1)
