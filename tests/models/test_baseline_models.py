@@ -13,7 +13,7 @@ FS = 350.0
 @pytest.fixture(scope="module")
 def shape_task():
     x, y = shape_raw(20, 3, 4, 70, FS, seed=0)
-    xt, yt = shape_raw(10, 3, 4, 70, FS, seed=1)
+    xt, yt = shape_raw(20, 3, 4, 70, FS, seed=1)
     return x, y, xt, yt
 
 
@@ -22,7 +22,7 @@ def lstm(shape_task):
     x, y, xt, yt = shape_task
     torch.manual_seed(0)
     model = LSTMClassifier(4, 3, hidden=(16, 16), sample_rate_hz=FS)
-    model.fit(x, y, epochs=12, lr=0.01, batch_size=8, progress=False)
+    model.fit(x, y, epochs=20, lr=0.01, batch_size=8, progress=False)
     return model
 
 
@@ -30,10 +30,11 @@ def test_lstm_learns_curve_shapes_and_classifies_at_every_step(lstm, shape_task)
     x, y, xt, yt = shape_task
     # same mean and amplitude in every class: only the shape over time differs
     assert np.ptp([x[y == c].mean() for c in range(3)]) < 0.05
-    assert lstm.score(xt, yt) >= 0.7
+    # 60 test trials, chance 1/3 (seeds 0-3 give 0.67-0.98)
+    assert lstm.score(xt, yt) >= 0.6
     with torch.no_grad():
         out = lstm.eval()(torch.as_tensor(xt))
-    assert out.shape == (30, 3, 70)  # a decision at every sample
+    assert out.shape == (60, 3, 70)  # a decision at every sample
     t_ms, acc = lstm.accuracy_over_time(xt, yt, step_ms=50)
     assert list(t_ms) == [50, 100, 150, 200]
     # the decision at t is the output at the last sample recorded by t (17 samples at 50 ms)
