@@ -74,11 +74,12 @@ def graph_rate(model: Path, data: Path, network: str, steps: int, merge: bool = 
 
     g = build_graph(model, f"file:{data}", network=network, pause_ms=0, merge_decision=merge)
     cfg = Loihi2SimCfg(select_tag="fixed_pt")
+    g._started = True  # stop() even if the first run fails
     try:
         return timed(lambda: g.decision.run(condition=RunSteps(num_steps=WARMUP), run_cfg=cfg),
                      lambda: g.decision.run(condition=RunSteps(num_steps=steps), run_cfg=cfg), steps)
     finally:
-        g.decision.stop()
+        g.stop()
 
 
 def network_rate(model: Path, network: str, steps: int) -> float:
@@ -90,6 +91,7 @@ def network_rate(model: Path, network: str, steps: int) -> float:
     from lava_proprio.deploy import load_layers
     from lava_proprio.deploy.netx import load_network
     from lava_proprio.deploy.procs import FusedNetwork
+    from lava_proprio.sensors.graph import stop_graph
 
     layers = load_layers(model)
     net = FusedNetwork(layers) if network == "fused" else load_network(model)
@@ -103,7 +105,7 @@ def network_rate(model: Path, network: str, steps: int) -> float:
         return timed(lambda: src.run(condition=RunSteps(num_steps=WARMUP), run_cfg=cfg),
                      lambda: src.run(condition=RunSteps(num_steps=steps), run_cfg=cfg), steps)
     finally:
-        src.stop()
+        stop_graph(src)
 
 
 def numpy_rate(model: Path, steps: int) -> float:

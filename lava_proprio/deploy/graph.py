@@ -124,8 +124,8 @@ class DeployGraph:
         done = 0
         while done < n:
             k = n - done if chunk is None else min(chunk, n - done)
+            self._started = True  # before run: a failed run must still be stopped
             self.decision.run(condition=RunSteps(num_steps=int(k)), run_cfg=cfg)
-            self._started = True
             done += k
         return time.perf_counter() - t0
 

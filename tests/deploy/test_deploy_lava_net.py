@@ -8,6 +8,8 @@ all-CUBA net through netx.
 import numpy as np
 import pytest
 
+from lava_proprio.sensors.graph import stop_graph  # stops a graph even after a model failed
+
 from conftest import random_spikes, slayer_forward
 
 STEPS = 600
@@ -41,7 +43,7 @@ def lava_outputs(hybrid_net, cuba_net):
         src.run(condition=RunSteps(num_steps=STEPS), run_cfg=Loihi2SimCfg(select_tag="fixed_pt"))
         out = {k: s.data.get().astype(bool) for k, s in sinks.items()}
     finally:
-        src.stop()
+        stop_graph(src)
     return x, out
 
 
@@ -99,7 +101,7 @@ def test_decision_process_counts_flags_and_resets():
         hist = dec.history.get().astype(int)[:n_done]
         counts = dec.history_counts.get().astype(int)[:n_done]
     finally:
-        dec.stop()
+        stop_graph(dec)
     # status after 7 steps of trial 4: class 1, counts [1, 5, 0], flag up since step 5
     assert mid[:6].tolist() == [4, 7, 1, 1, 1, 5]
     assert mid[8:].tolist() == [1, 5, 0]
@@ -132,7 +134,7 @@ def test_decision_paces_the_graph_to_the_wall_clock():
         status = dec.status.get().astype(int)
         n_done = int(dec.n_done.get()[0])
     finally:
-        dec.stop()
-    assert wall >= (n - 1) / 1000.0  # 1 kHz: never ahead of the clock
+        stop_graph(dec)
+    assert wall >= (n - 1) / 1000.0  # 1 kHz: never ahead of the clock, also after a pause
     assert 0 <= status[6] <= n + 20  # overruns counted, at most one per step
     assert n_done == 4 and status[1] == 20  # 420 steps = 4 windows of 100 + 20

@@ -43,6 +43,10 @@ class _DecisionRunner:
         self._t0 = None
         self._n = 0
 
+    def restart_clock(self):
+        """The next step starts a new 1 kHz schedule (a run ended; the host had the graph)."""
+        self._t0, self._n = None, 0
+
     def _pace(self):
         now = time.perf_counter()
         if self._t0 is None:
@@ -138,6 +142,12 @@ class PyDecidingNetworkModel(_AbstractFusedNetworkModel):
         self.out.send(s)
         self.decision.step(self, s, trial)
 
+    def _host(self):
+        # the end of a run (lava-nc 0.10 has no public hook for it): time spent
+        # paused by the host is not an overrun
+        super()._host()
+        self.decision.restart_clock()
+
 
 @implements(proc=Decision, protocol=LoihiProtocol)
 @requires(CPU)
@@ -165,3 +175,9 @@ class PyDecisionModel(PyLoihiProcessModel):
         s = self.s_in.recv()
         trial = int(self.trial_in.recv()[0]) if self.has_trial else None
         self.runner.step(self, s, trial)
+
+    def _host(self):
+        # the end of a run (lava-nc 0.10 has no public hook for it): time spent
+        # paused by the host is not an overrun
+        super()._host()
+        self.runner.restart_clock()
