@@ -82,6 +82,27 @@ def _integrate(lengths, gamma_dyn, gamma_stat, state, fib, tau1, tau2, occlusion
     h = dt / substeps
     decay1 = 1.0 - math.exp(-h / tau1)
     decay2 = 1.0 - math.exp(-h / tau2)
+    # Per-fibre constants of the sub-step (divisions hoisted out of the loops).
+    inv_ksr = np.empty(3)
+    h_over_m = np.empty(3)
+    inv_q = np.empty(3)
+    damp_l = np.empty(3)
+    damp_s = np.empty(3)
+    lever0 = np.empty(3)
+    rest0 = np.empty(3)
+    inv_a = np.empty(3)
+    for k in range(3):
+        k_sr = fib[k, C_KSR]
+        m = fib[k, C_M]
+        q = 1.0 + h * h * (k_sr + fib[k, C_KPR]) / m
+        inv_ksr[k] = 1.0 / k_sr
+        h_over_m[k] = h / m
+        inv_q[k] = 1.0 / q
+        damp_l[k] = h * fib[k, C_CL] / (m * q)
+        damp_s[k] = h * fib[k, C_CS] / (m * q)
+        lever0[k] = fib[k, C_L0SR] + fib[k, C_R]
+        rest0[k] = fib[k, C_L0SR] + fib[k, C_L0PR]
+        inv_a[k] = 1.0 / fib[k, C_A]
     for i in range(n):
         # Fusimotor activation targets (Eq. 1); chain follows gamma_static at once.
         gd = gamma_dyn[i]
@@ -118,27 +139,22 @@ def _integrate(lengths, gamma_dyn, gamma_stat, state, fib, tau1, tau2, occlusion
                         f = f_stat
                     else:
                         f = f_chain
-                    k_sr = fib[k, C_KSR]
-                    k_pr = fib[k, C_KPR]
-                    m = fib[k, C_M]
                     beta = fib[k, C_B0] + fib[k, C_BG] * f
-                    force = fib[k, C_FG] * f
                     tension = state[i, 5 + k]
                     dtension = state[i, 8 + k]
                     # Eq. 6 with the spring terms implicit in T and the
                     # damping term implicit in u (see module docstring).
-                    stretch = tension / k_sr
-                    lever = l_sub - fib[k, C_L0SR] - stretch - fib[k, C_R]
+                    stretch = tension * inv_ksr[k]
+                    lever = l_sub - stretch - lever0[k]
                     if lever < 0.0:
                         lever = 0.0
-                    f0 = (k_pr * (l_sub - fib[k, C_L0SR] - stretch - fib[k, C_L0PR])
-                          + m * acc + force - tension)
-                    q = 1.0 + h * h * (k_sr + k_pr) / m
-                    y = vel - (dtension / k_sr + (h / m) * f0) / q
+                    f0 = (fib[k, C_KPR] * (l_sub - stretch - rest0[k])
+                          + fib[k, C_M] * acc + fib[k, C_FG] * f - tension)
+                    y = vel - (dtension * inv_ksr[k] + h_over_m[k] * f0) * inv_q[k]
                     if y > 0.0:
-                        c = h * fib[k, C_CL] * beta * lever / (m * q)
+                        c = damp_l[k] * beta * lever
                     else:
-                        c = h * fib[k, C_CS] * beta * lever / (m * q)
+                        c = damp_s[k] * beta * lever
                     # Solve u + c*sign(u)*|u|^a = y by Newton on w = sign(u)|u|^a:
                     # g(w) = sign(w)|w|^(1/a) + c*w - y is smooth and increasing
                     # (also where u changes sign). The state keeps the last point
@@ -149,19 +165,19 @@ def _integrate(lengths, gamma_dyn, gamma_stat, state, fib, tau1, tau2, occlusion
                     if c <= 0.0:
                         u = y
                     else:
-                        inv_a = 1.0 / fib[k, C_A]
+                        p_k = inv_a[k]
                         w_e = state[i, 11 + k]
                         r_e = state[i, 14 + k]
                         s_e = state[i, 17 + k]
                         for _ in range(60):
-                            step = (r_e + c * w_e - y) / (inv_a * s_e + c)
+                            step = (r_e + c * w_e - y) / (p_k * s_e + c)
                             w = w_e - step
                             if abs(step) <= 1e-5 * abs(w):
                                 break
                             w_e = w
                             aw = abs(w)
                             if aw > 0.0:
-                                s_e = math.exp((inv_a - 1.0) * math.log(aw))
+                                s_e = math.exp((p_k - 1.0) * math.log(aw))
                             else:
                                 s_e = 0.0
                             if w >= 0.0:
@@ -172,7 +188,7 @@ def _integrate(lengths, gamma_dyn, gamma_stat, state, fib, tau1, tau2, occlusion
                         state[i, 14 + k] = r_e
                         state[i, 17 + k] = s_e
                         u = y - c * w
-                    dtension = k_sr * (vel - u)
+                    dtension = fib[k, C_KSR] * (vel - u)
                     state[i, 8 + k] = dtension
                     state[i, 5 + k] = tension + h * dtension
             # Afferents (Eqs. 7-8) from the tension at the end of the step.
