@@ -37,11 +37,11 @@ def workload(n_trials: int, seconds: float, fs: float) -> np.ndarray:
 
 def bench_encode(raw: np.ndarray, fs: float) -> tuple:
     encode(raw[:1, :, :200], fs)  # compile (or load the numba cache) outside the timing
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     spikes = encode(raw, fs, seed=0)
-    elapsed = time.perf_counter() - t0
+    elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     spindle_steps = raw.shape[0] * raw.shape[1] * spikes.shape[2]
-    return spikes, elapsed, spindle_steps / elapsed
+    return spikes, elapsed, cpu, spindle_steps / elapsed
 
 
 def bench_python_loop(raw: np.ndarray, fs: float, n_spindles: int, n_steps: int) -> float:
@@ -125,10 +125,10 @@ def main() -> None:
           f"python {platform.python_version()}, numpy {np.__version__}")
 
     raw = workload(args.trials, args.seconds, args.fs)
-    spikes, elapsed, rate = bench_encode(raw, args.fs)
+    spikes, elapsed, cpu, rate = bench_encode(raw, args.fs)
     print(f"encode: {args.trials} trials x 4 sensors x {args.seconds:g} s at {args.fs:g} Hz -> "
-          f"spikes {spikes.shape} in {elapsed:.2f} s ({rate / 1e6:.2f} M spindle-steps/s, "
-          f"mean rate {spikes.mean() * 1000:.1f} Hz; target < 20 s)")
+          f"spikes {spikes.shape} in {elapsed:.2f} s, {cpu:.2f} CPU-s ({rate / 1e6:.2f} M "
+          f"spindle-steps/s, mean rate {spikes.mean() * 1000:.1f} Hz; target < 20 s)")
 
     py_rate = bench_python_loop(raw, args.fs, args.slice_spindles, args.slice_steps)
     print(f"python loop (same equations, {args.slice_spindles} spindles x {args.slice_steps} steps): "
