@@ -137,7 +137,14 @@ def _write_atomic(out: Path, write) -> Path:
     return out
 
 
-def export_blocks(blocks, out, info: ModelInfo | None = None, **info_kwargs) -> Path:
+#: Added to RF-IZ ``sinDecay``/``cosDecay`` so netx's float round trip cannot
+#: truncate them to the integer below (docs/deploy.md); far below 0.5, so any
+#: reader that rounds or truncates still gets the trained integer.
+RF_DECAY_NUDGE = 1e-6
+
+
+def export_blocks(blocks, out, info: ModelInfo | None = None, netx_exact_rf: bool = True,
+                  **info_kwargs) -> Path:
     """Write slayer blocks (+ deployment metadata) as a netx HDF5 file.
 
     Parameters
@@ -148,6 +155,11 @@ def export_blocks(blocks, out, info: ModelInfo | None = None, **info_kwargs) -> 
         Output file, written atomically.
     info : ModelInfo, optional
         Metadata; built from ``info_kwargs`` and the blocks when omitted.
+    netx_exact_rf : bool
+        Store RF-IZ decays as ``integer + 1e-6`` (float64) where netx's
+        period/decay round trip would otherwise truncate them to the integer
+        below, so that plain ``netx.hdf5.Network`` builds the trained decays.
+        False writes lava-dl's integers unchanged.
     """
     import torch
 
@@ -179,13 +191,29 @@ def export_blocks(blocks, out, info: ModelInfo | None = None, **info_kwargs) -> 
         layer = h.create_group("layer")
         with torch.no_grad():
             for i, b in enumerate(blocks):
-                b.export_hdf5(layer.create_group(f"{i}"))
+                g = layer.create_group(f"{i}")
+                b.export_hdf5(g)
+                if netx_exact_rf and kinds[i] == "rf_iz":
+                    _nudge_rf_decays(g["neuron"])
         meta = h.create_group(META_GROUP)
         meta.attrs["info"] = info.to_json()
         if info.calibration is not None:
             meta.create_dataset("calibration", data=np.asarray(info.calibration, np.float64))
 
     return _write_atomic(Path(out), write)
+
+
+def _nudge_rf_decays(neuron) -> None:
+    from lava_proprio.deploy.netx import rf_decay_roundtrip
+
+    sin, cos = int(neuron["sinDecay"][()]), int(neuron["cosDecay"][()])
+    if rf_decay_roundtrip(sin, cos) == (sin, cos):
+        return  # netx already gets these right: keep lava-dl's integers
+    for key, value in (("sinDecay", sin), ("cosDecay", cos)):
+        del neuron[key]
+        neuron.create_dataset(key, data=np.float64(value + RF_DECAY_NUDGE))
+    if rf_decay_roundtrip(neuron["sinDecay"][()], neuron["cosDecay"][()]) != (sin, cos):
+        raise AssertionError(f"RF decays {sin}, {cos}: the netx round trip is still off")
 
 
 def load_layers(path) -> list[LayerSpec]:
@@ -212,8 +240,8 @@ def load_layers(path) -> list[LayerSpec]:
                     weight=g["weight/real"][()].astype(int),
                     weight_imag=g["weight/imag"][()].astype(int),
                     vth_mant=int(nr["vThMant"][()]),
-                    sin_decay=int(nr["sinDecay"][()]),
-                    cos_decay=int(nr["cosDecay"][()]),
+                    sin_decay=int(round(float(nr["sinDecay"][()]))),
+                    cos_decay=int(round(float(nr["cosDecay"][()]))),
                 ))
             elif ntype == "CUBA":
                 layers.append(LayerSpec(

@@ -10,6 +10,9 @@ decay 0.02), so the Lava neuron decays differently from the trained one.
 :func:`load_network` writes the file's exact integers back into the RF_IZ
 processes' ``sin_decay``/``cos_decay`` Vars before the network is compiled,
 which makes netx's own processes bit-exact with SLAYER (docs/deploy.md).
+Files from :func:`~lava_proprio.deploy.export.export_blocks` also store the
+decays nudged by 1e-6 where the round trip would truncate, so that plain
+``hdf5.Network`` gets them right too; the Var fix covers any file.
 """
 
 from __future__ import annotations
@@ -19,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 
-def rf_decay_roundtrip(sin_decay: int, cos_decay: int) -> tuple[int, int]:
-    """The (sin, cos) decays netx's RF_IZ process ends up with for given integers."""
+def rf_decay_roundtrip(sin_decay: float, cos_decay: float) -> tuple[int, int]:
+    """The (sin, cos) decays netx's RF_IZ process ends up with for the stored values."""
     from lava.lib.dl.slayer.neuron.rf import neuron_params
 
     p = neuron_params({"sinDecay": sin_decay, "cosDecay": cos_decay, "vThMant": 64})

@@ -41,10 +41,19 @@ def test_netx_loads_the_file_as_complex_dense_then_dense(hybrid_net):
     assert net.inp.shape == (8,) and net.out.shape == (4,)
 
 
-def test_netx_rf_decay_round_trip_truncates():
+def test_netx_rf_decay_round_trip_truncates_and_the_nudge_undoes_it(hybrid_net, tmp_path):
     # the cause of the RF-IZ discrepancy: period/decay floats -> np.int32 truncation
     assert rf_decay_roundtrip(2359, 3247) == (2359, 3246)
     assert rf_decay_roundtrip(2167, 2982) == (2167, 2982)
+    assert rf_decay_roundtrip(2359 + 1e-6, 3247 + 1e-6) == (2359, 3247)
+    blocks, nudged = hybrid_net
+    plain = export_blocks(blocks, tmp_path / "plain.net", netx_exact_rf=False)
+    with h5py.File(nudged) as a, h5py.File(plain) as b:
+        n_a, n_b = a["layer/0/neuron"], b["layer/0/neuron"]
+        assert n_b["cosDecay"][()] == 3247 and n_b["cosDecay"].dtype.kind == "i"
+        assert n_a["cosDecay"][()] == pytest.approx(3247 + 1e-6, abs=1e-9)
+        assert "sinDecay" in n_a and "iDecay" in a["layer/1/neuron"]
+    assert [L.cos_decay for L in load_layers(nudged)] == [L.cos_decay for L in load_layers(plain)]
 
 
 def test_unsupported_blocks_are_refused_and_old_file_kept(tmp_path):

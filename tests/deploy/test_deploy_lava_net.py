@@ -16,22 +16,26 @@ STEPS = 600
 
 
 @pytest.fixture(scope="module")
-def lava_outputs(hybrid_net, cuba_net):
+def lava_outputs(hybrid_net, cuba_net, tmp_path_factory):
     from lava.magma.core.run_conditions import RunSteps
     from lava.magma.core.run_configs import Loihi2SimCfg
     from lava.proc.io.sink import RingBuffer as Sink
     from lava.proc.io.source import RingBuffer as Source
 
-    from lava_proprio.deploy import load_layers
+    from lava_proprio.deploy import export_blocks, load_layers
     from lava_proprio.deploy.netx import load_network
     from lava_proprio.deploy.procs import FusedNetwork
 
     x = random_spikes(steps=STEPS, seed=11)
     src = Source(data=x.astype(np.int8))
+    # lava-dl's integers unchanged (no 1e-6 nudge): what plain netx gets wrong
+    raw_file = export_blocks(hybrid_net[0], tmp_path_factory.mktemp("raw") / "raw.net",
+                             netx_exact_rf=False)
     nets = {
         "fused": FusedNetwork(load_layers(hybrid_net[1])),
-        "netx_fixed": load_network(hybrid_net[1]),
-        "netx_plain": load_network(hybrid_net[1], exact_rf_decays=False),
+        "netx_fixed": load_network(raw_file),                          # Var fix
+        "netx_nudged": load_network(hybrid_net[1], exact_rf_decays=False),  # plain netx, our file
+        "netx_plain": load_network(raw_file, exact_rf_decays=False),   # plain netx, plain file
         "netx_cuba": load_network(cuba_net[1]),
     }
     sinks = {}
@@ -48,11 +52,13 @@ def lava_outputs(hybrid_net, cuba_net):
 
 
 def test_fused_network_is_bit_exact_with_slayer_and_netx(hybrid_net, lava_outputs):
+    """Fused == SLAYER == netx with the Var fix == plain netx on our (nudged) file."""
     x, out = lava_outputs
     want = slayer_forward(hybrid_net[0], x)
     assert want.sum() > 100
     np.testing.assert_array_equal(out["fused"], want)
     np.testing.assert_array_equal(out["netx_fixed"], want)
+    np.testing.assert_array_equal(out["netx_nudged"], want)
 
 
 def test_netx_cuba_matches_slayer_step_by_step(cuba_net, lava_outputs):
@@ -62,7 +68,7 @@ def test_netx_cuba_matches_slayer_step_by_step(cuba_net, lava_outputs):
     np.testing.assert_array_equal(out["netx_cuba"], want)
 
 
-def test_unpatched_netx_rf_iz_drifts(hybrid_net, lava_outputs):
+def test_plain_netx_on_plain_integers_drifts(hybrid_net, lava_outputs):
     from lava_proprio.deploy import load_layers
     from lava_proprio.deploy.netx import rf_decay_roundtrip
 
