@@ -161,7 +161,8 @@ def _integrate(lengths, gamma_dyn, gamma_stat, state, fib, tau1, tau2, occlusion
                     # where |w|^(1/a) was evaluated (w_e, r_e = sign(w_e)|w_e|^(1/a),
                     # s_e = |w_e|^(1/a - 1)), so the first Newton step of a sub-step
                     # needs no power; a new evaluation is made only while the step
-                    # is larger than 1e-5 |w| (its quadratic error then is ~1e-10).
+                    # is larger than 1e-2 |w| (the error after such a step is ~1e-4 |w|;
+                    # the rates then agree with a full solve to ~3e-5).
                     if c <= 0.0:
                         u = y
                     else:
@@ -172,7 +173,7 @@ def _integrate(lengths, gamma_dyn, gamma_stat, state, fib, tau1, tau2, occlusion
                         for _ in range(60):
                             step = (r_e + c * w_e - y) / (p_k * s_e + c)
                             w = w_e - step
-                            if abs(step) <= 1e-5 * abs(w):
+                            if abs(step) <= 1e-2 * abs(w):
                                 break
                             w_e = w
                             aw = abs(w)
