@@ -123,6 +123,7 @@ def test_bad_shapes_and_sizes_are_rejected():
         model.fit(np.zeros((3, 8, 50), bool), [0, 1, 3], epochs=1)
 
 
+@pytest.mark.filterwarnings("ignore:torch.nn.utils.weight_norm is deprecated:UserWarning")
 def test_weight_norm_option_round_trips_and_exports_quantised_weights(tmp_path):
     torch.manual_seed(0)
     model = HybridSNN(4, 2, hidden=(6, 5), weight_norm=True)
