@@ -1,4 +1,4 @@
-"""Small SLAYER networks for the deploy tests (8-32-16-4, paper neuron parameters)."""
+"""Fixtures of the deploy tests: exported small networks and a tiny trained run."""
 
 import numpy as np
 import pytest
@@ -9,38 +9,7 @@ import torch
 # import it while collecting, before any test runs.
 import lava.magma.runtime.message_infrastructure.multiprocessing  # noqa: F401,E402
 
-CUBA = {"threshold": 1.25, "current_decay": 0.25, "voltage_decay": 0.03}
-RF_IZ = {"threshold": 1.0, "period": 10.0, "decay": 0.02}
-
-
-def make_blocks(first="rf_iz", sizes=(8, 32, 16, 4), seed=0, weight_scale=2.0):
-    import lava.lib.dl.slayer as slayer
-
-    torch.manual_seed(seed)
-    blocks = []
-    for k, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:])):
-        if k == 0 and first == "rf_iz":
-            blocks.append(slayer.block.rf_iz.Dense(dict(RF_IZ), n_in, n_out, weight_scale=weight_scale))
-        else:
-            blocks.append(slayer.block.cuba.Dense(dict(CUBA), n_in, n_out, weight_scale=weight_scale))
-    return torch.nn.ModuleList(blocks)
-
-
-def slayer_forward(blocks, spikes):
-    """Output spikes (bool) of the blocks for (C, T) or (N, C, T) input spikes."""
-    x = torch.as_tensor(np.asarray(spikes, np.float32))
-    squeeze = x.ndim == 2
-    if squeeze:
-        x = x[None]
-    with torch.no_grad():
-        for b in blocks:
-            x = b(x)
-    y = x.numpy() > 0
-    return y[0] if squeeze else y
-
-
-def random_spikes(n=8, steps=600, rate=0.2, seed=1):
-    return np.random.default_rng(seed).random((n, steps)) < rate
+from deploy_nets import make_blocks  # noqa: E402
 
 
 @pytest.fixture(scope="session")

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import make_blocks
+from deploy_nets import make_blocks
 from lava_proprio.deploy import export_blocks, load_layers, read_model_info
 from lava_proprio.deploy.netx import rf_decay_roundtrip
 

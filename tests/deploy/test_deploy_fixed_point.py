@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from conftest import make_blocks, random_spikes, slayer_forward
+from deploy_nets import make_blocks, random_spikes, slayer_forward
 from lava_proprio.deploy import FixedPointNetwork, LayerSpec, load_layers
 
 

@@ -10,7 +10,7 @@ import pytest
 
 from lava_proprio.sensors.graph import stop_graph  # stops a graph even after a model failed
 
-from conftest import random_spikes, slayer_forward
+from deploy_nets import random_spikes, slayer_forward
 
 STEPS = 600
 

@@ -1,0 +1,41 @@
+"""Small SLAYER networks and inputs shared by the deploy tests (8-32-16-4, paper neuron parameters).
+
+A module with a unique name (not conftest) so test files can import it whatever
+other conftest modules the suite loads.
+"""
+
+import numpy as np
+import torch
+
+CUBA = {"threshold": 1.25, "current_decay": 0.25, "voltage_decay": 0.03}
+RF_IZ = {"threshold": 1.0, "period": 10.0, "decay": 0.02}
+
+
+def make_blocks(first="rf_iz", sizes=(8, 32, 16, 4), seed=0, weight_scale=2.0):
+    import lava.lib.dl.slayer as slayer
+
+    torch.manual_seed(seed)
+    blocks = []
+    for k, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:])):
+        if k == 0 and first == "rf_iz":
+            blocks.append(slayer.block.rf_iz.Dense(dict(RF_IZ), n_in, n_out, weight_scale=weight_scale))
+        else:
+            blocks.append(slayer.block.cuba.Dense(dict(CUBA), n_in, n_out, weight_scale=weight_scale))
+    return torch.nn.ModuleList(blocks)
+
+
+def slayer_forward(blocks, spikes):
+    """Output spikes (bool) of the blocks for (C, T) or (N, C, T) input spikes."""
+    x = torch.as_tensor(np.asarray(spikes, np.float32))
+    squeeze = x.ndim == 2
+    if squeeze:
+        x = x[None]
+    with torch.no_grad():
+        for b in blocks:
+            x = b(x)
+    y = x.numpy() > 0
+    return y[0] if squeeze else y
+
+
+def random_spikes(n=8, steps=600, rate=0.2, seed=1):
+    return np.random.default_rng(seed).random((n, steps)) < rate
