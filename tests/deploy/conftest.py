@@ -1,8 +1,6 @@
 """Fixtures of the deploy tests: exported small networks and a tiny trained run."""
 
-import numpy as np
 import pytest
-import torch
 
 # Lava sets multiprocessing's start method when its runtime is first imported,
 # which fails once anything else has used the default context (training does):
