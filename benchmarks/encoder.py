@@ -75,7 +75,8 @@ def bench_python_loop(raw: np.ndarray, fs: float, n_spindles: int, n_steps: int)
     return n_spindles * n_steps / elapsed
 
 
-def bench_lava(n_steps: int, tag: str) -> tuple:
+def bench_lava(n_steps: int, tag: str, repeats: int) -> tuple:
+    """Best steps/s of ``repeats`` interleaved runs, with and without the encoder."""
     from lava.magma.core.run_conditions import RunSteps
     from lava.magma.core.run_configs import Loihi2SimCfg
     from lava.proc.io.sink import RingBuffer as Sink
@@ -86,28 +87,30 @@ def bench_lava(n_steps: int, tag: str) -> tuple:
     fs = 1000.0
     raw = np.round(workload(1, n_steps / 1000.0 + 0.1, fs)[0])
     cal = np.stack([raw.min(axis=1), raw.max(axis=1)], axis=1)
-    rates = []
-    for with_encoder in (False, True):
-        source = Source(data=raw.astype(np.int32))
-        if with_encoder:
-            encoder = SpindleEncoder(calibration=cal)
-            sink = Sink(shape=(8,), buffer=n_steps)
-            source.s_out.connect(encoder.a_in)
-            encoder.s_out.connect(sink.a_in)
-        else:
-            sink = Sink(shape=(4,), buffer=n_steps)
-            source.s_out.connect(sink.a_in)
-        cfg = Loihi2SimCfg(select_tag=tag)
-        try:
-            sink.run(condition=RunSteps(num_steps=20), run_cfg=cfg)  # start-up outside the timing
-            t0 = time.perf_counter()
-            sink.run(condition=RunSteps(num_steps=n_steps), run_cfg=cfg)
-            rates.append(n_steps / (time.perf_counter() - t0))
+    best = {False: 0.0, True: 0.0}
+    fired = None
+    for _ in range(repeats):
+        for with_encoder in (False, True):
+            source = Source(data=raw.astype(np.int32))
             if with_encoder:
-                fired = sink.data.get().sum()
-        finally:
-            sink.stop()
-    return rates[1], rates[0], fired
+                encoder = SpindleEncoder(calibration=cal)
+                sink = Sink(shape=(8,), buffer=n_steps)
+                source.s_out.connect(encoder.a_in)
+                encoder.s_out.connect(sink.a_in)
+            else:
+                sink = Sink(shape=(4,), buffer=n_steps)
+                source.s_out.connect(sink.a_in)
+            cfg = Loihi2SimCfg(select_tag=tag)
+            try:
+                sink.run(condition=RunSteps(num_steps=20), run_cfg=cfg)  # start-up, not timed
+                t0 = time.perf_counter()
+                sink.run(condition=RunSteps(num_steps=n_steps), run_cfg=cfg)
+                best[with_encoder] = max(best[with_encoder], n_steps / (time.perf_counter() - t0))
+                if with_encoder:
+                    fired = int(sink.data.get().sum())
+            finally:
+                sink.stop()
+    return best[True], best[False], fired
 
 
 def main() -> None:
@@ -119,6 +122,7 @@ def main() -> None:
     parser.add_argument("--slice-steps", type=int, default=500)
     parser.add_argument("--lava-steps", type=int, default=5000)
     parser.add_argument("--lava-tag", default="fixed_pt")
+    parser.add_argument("--lava-repeats", type=int, default=3)
     args = parser.parse_args()
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     print(f"machine: {platform.processor() or platform.machine()}, {cpus} CPUs, "
@@ -134,8 +138,9 @@ def main() -> None:
     print(f"python loop (same equations, {args.slice_spindles} spindles x {args.slice_steps} steps): "
           f"{py_rate:.0f} spindle-steps/s")
 
-    lava_rate, bare_rate, fired = bench_lava(args.lava_steps, args.lava_tag)
-    print(f"lava ({args.lava_tag}): source -> SpindleEncoder(4) -> sink: {lava_rate:.0f} steps/s "
+    lava_rate, bare_rate, fired = bench_lava(args.lava_steps, args.lava_tag, args.lava_repeats)
+    print(f"lava ({args.lava_tag}, best of {args.lava_repeats}): source -> SpindleEncoder(4) -> sink: "
+          f"{lava_rate:.0f} steps/s "
           f"(target >= 2000; source -> sink alone: {bare_rate:.0f} steps/s; {fired} spikes)")
     print(f"speedup: {rate / py_rate:.1f}")
 
