@@ -63,10 +63,10 @@ def _jit(fn):
     return numba.njit(parallel=True, cache=False, nogil=True)(fn)
 
 
-# The forward kernels process rows in blocks of _BLOCK: their recurrences are
-# latency bound along time, and interleaving independent rows keeps the core
-# busy and lets LLVM vectorize across rows. The backward kernels are memory
-# bound and run fastest row by row.
+# The recurrences are latency bound along time; interleaving independent rows
+# keeps the core busy. The forward kernels process rows in blocks of _BLOCK
+# (LLVM vectorizes the int64 arithmetic across them); the backward kernels
+# interleave a few rows held in scalars, which measured faster for them.
 _BLOCK = 16
 _INT64_MIN = np.int64(-(2 ** 63))
 
@@ -160,17 +160,45 @@ def li_backward(grad_out, output, decay, grad_in, grad_decay_terms,
         whether the decay gradient is wanted.
     """
     rows, steps = grad_out.shape
-    for r in numba.prange(rows):
-        d = decay[r]
-        g = grad_out[r, steps - 1]
-        grad_in[r, steps - 1] = g
-        if with_terms:
+    quads = rows // 4
+    # Four rows per task, in scalars: four independent multiply-add chains.
+    for task in numba.prange(quads + rows % 4):
+        if task < quads:
+            r = 4 * task
+            d0 = decay[r]
+            d1 = decay[r + 1]
+            d2 = decay[r + 2]
+            d3 = decay[r + 3]
+            g0 = grad_out[r, steps - 1]
+            g1 = grad_out[r + 1, steps - 1]
+            g2 = grad_out[r + 2, steps - 1]
+            g3 = grad_out[r + 3, steps - 1]
+            grad_in[r, steps - 1] = g0
+            grad_in[r + 1, steps - 1] = g1
+            grad_in[r + 2, steps - 1] = g2
+            grad_in[r + 3, steps - 1] = g3
             for n in range(steps - 2, -1, -1):
-                grad_decay_terms[r, n] = g * output[r, n]
-                g = d * g + grad_out[r, n]
-                grad_in[r, n] = g
+                if with_terms:
+                    grad_decay_terms[r, n] = g0 * output[r, n]
+                    grad_decay_terms[r + 1, n] = g1 * output[r + 1, n]
+                    grad_decay_terms[r + 2, n] = g2 * output[r + 2, n]
+                    grad_decay_terms[r + 3, n] = g3 * output[r + 3, n]
+                g0 = d0 * g0 + grad_out[r, n]
+                g1 = d1 * g1 + grad_out[r + 1, n]
+                g2 = d2 * g2 + grad_out[r + 2, n]
+                g3 = d3 * g3 + grad_out[r + 3, n]
+                grad_in[r, n] = g0
+                grad_in[r + 1, n] = g1
+                grad_in[r + 2, n] = g2
+                grad_in[r + 3, n] = g3
         else:
+            r = 4 * quads + task - quads
+            d = decay[r]
+            g = grad_out[r, steps - 1]
+            grad_in[r, steps - 1] = g
             for n in range(steps - 2, -1, -1):
+                if with_terms:
+                    grad_decay_terms[r, n] = g * output[r, n]
                 g = d * g + grad_out[r, n]
                 grad_in[r, n] = g
 
@@ -277,29 +305,53 @@ def res_backward(grad_real, grad_imag, real, imag, sin_decay, cos_decay,
     """
     rows, steps = grad_real.shape
     bad = 0
-    for r in numba.prange(rows):
-        s = sin_decay[r]
-        c = cos_decay[r]
-        ms = -s
-        gr = grad_real[r, steps - 1]
-        gi = grad_imag[r, steps - 1]
-        grad_real_in[r, steps - 1] = gr
-        grad_imag_in[r, steps - 1] = gi
-        row_bad = 0 if np.isfinite(gr + gi) else 1
+    pairs = rows // 2
+    # Two rows per task, in scalars (independent chains for the core).
+    for task in numba.prange(pairs + rows % 2):
+        r = 2 * task if task < pairs else rows - 1
+        two = task < pairs
+        q = r + 1 if two else r  # the second row (a repeat of r if none)
+        s0 = sin_decay[r]
+        c0 = cos_decay[r]
+        s1 = sin_decay[q]
+        c1 = cos_decay[q]
+        gr0 = grad_real[r, steps - 1]
+        gi0 = grad_imag[r, steps - 1]
+        gr1 = grad_real[q, steps - 1]
+        gi1 = grad_imag[q, steps - 1]
+        grad_real_in[r, steps - 1] = gr0
+        grad_imag_in[r, steps - 1] = gi0
+        grad_real_in[q, steps - 1] = gr1
+        grad_imag_in[q, steps - 1] = gi1
+        task_bad = 0 if np.isfinite(gr0 + gi0 + gr1 + gi1) else 1
         for n in range(steps - 2, -1, -1):
-            re = real[r, n]
-            im = imag[r, n]
-            ts = (-gr) * im + gi * re
-            tc = gr * re + gi * im
+            re0 = real[r, n]
+            im0 = imag[r, n]
+            re1 = real[q, n]
+            im1 = imag[q, n]
+            ts0 = (-gr0) * im0 + gi0 * re0
+            tc0 = gr0 * re0 + gi0 * im0
+            ts1 = (-gr1) * im1 + gi1 * re1
+            tc1 = gr1 * re1 + gi1 * im1
             if with_terms:
-                grad_sin_terms[r, n] = ts
-                grad_cos_terms[r, n] = tc
-            gr_new = c * gr + s * gi + grad_real[r, n]
-            gi = ms * gr + c * gi + grad_imag[r, n]
-            gr = gr_new
-            grad_real_in[r, n] = gr
-            grad_imag_in[r, n] = gi
-            if np.isnan(ts + tc) or not np.isfinite(gr + gi):
-                row_bad = 1
-        bad += row_bad
+                grad_sin_terms[r, n] = ts0
+                grad_cos_terms[r, n] = tc0
+                grad_sin_terms[q, n] = ts1
+                grad_cos_terms[q, n] = tc1
+            new_gr0 = c0 * gr0 + s0 * gi0 + grad_real[r, n]
+            gi0 = (-s0) * gr0 + c0 * gi0 + grad_imag[r, n]
+            gr0 = new_gr0
+            new_gr1 = c1 * gr1 + s1 * gi1 + grad_real[q, n]
+            gi1 = (-s1) * gr1 + c1 * gi1 + grad_imag[q, n]
+            gr1 = new_gr1
+            grad_real_in[r, n] = gr0
+            grad_imag_in[r, n] = gi0
+            grad_real_in[q, n] = gr1
+            grad_imag_in[q, n] = gi1
+            # NaN or inf anywhere makes these sums NaN or inf (an overflow
+            # of the sum alone only costs a rerun of the reference).
+            if (np.isnan(ts0 + tc0 + ts1 + tc1)
+                    or not np.isfinite(gr0 + gi0 + gr1 + gi1)):
+                task_bad = 1
+        bad += task_bad
     return bad == 0

@@ -1,5 +1,7 @@
 """The compiled dynamics equal lava-dl's reference loops bit for bit."""
 
+import zlib
+
 import numpy as np
 import pytest
 import torch
@@ -27,6 +29,11 @@ SHAPES = [(1, 1, 1), (1, 1, 9), (3, 1, 1), (1, 5, 1), (2, 7, 33),
           (5, 13, 64), (2, 3, 2, 2, 11)]
 
 
+def _seed(*params):
+    """A seed that is the same in every run (``hash`` of str is not)."""
+    return zlib.crc32(repr(params).encode())
+
+
 def _decay(kind, shape, gen):
     """A quantized decay: shared, or one per channel."""
     if kind == 'shared' or len(shape) > 3:  # per-channel needs NCT
@@ -40,9 +47,9 @@ def _decay(kind, shape, gen):
 @pytest.mark.parametrize('w_scale', [4096, 64, 3])
 def test_leaky_integrator_forward_backward_equal_reference(
         shape, decay_kind, threshold, w_scale):
-    gen = torch.Generator().manual_seed(hash((shape, decay_kind, w_scale))
-                                        % 2 ** 31)
-    x = torch.randn(shape, generator=gen) * 0.6
+    gen = torch.Generator().manual_seed(_seed(shape, decay_kind, threshold,
+                                              w_scale))
+    x = torch.randn(shape, generator=gen) * 0.6 * max(1.0, threshold or 1.0)
     decay = _decay(decay_kind, shape, gen)
     state = torch.randn(shape[:-1], generator=gen) * 0.5
     thr = -1 if threshold is None else threshold
@@ -84,8 +91,8 @@ def test_leaky_integrator_large_states_round_like_torch():
 @pytest.mark.parametrize('w_scale', [4096, 5])
 def test_resonator_forward_backward_equal_reference(
         shape, decay_kind, threshold, w_scale):
-    gen = torch.Generator().manual_seed(hash((shape, decay_kind, w_scale, 7))
-                                        % 2 ** 31)
+    gen = torch.Generator().manual_seed(_seed(shape, decay_kind, threshold,
+                                              w_scale, 'resonator'))
     amplitude = 0.5 * max(1.0, threshold or 1.0)
     real_in = torch.randn(shape, generator=gen) * amplitude
     imag_in = torch.randn(shape, generator=gen) * amplitude
