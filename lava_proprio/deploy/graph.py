@@ -107,11 +107,23 @@ class DeployGraph:
     network_kind: str = "fused"
     _started: bool = field(default=False, repr=False)
 
-    def run(self, num_steps: int | None = None, chunk: int | None = None) -> float:
+    def run(self, num_steps: int | None = None, chunk: int | None = None,
+            progress: bool = False) -> float:
         """Run (``num_steps`` or, for files, the whole schedule) under fixed_pt.
 
-        Returns the wall-clock seconds spent stepping (compilation excluded
-        when ``chunk`` splits the run, since the first chunk includes it).
+        Parameters
+        ----------
+        num_steps : int, optional
+            Steps to run; default the file schedule.
+        chunk : int, optional
+            Run in pieces of this many steps (the graph pauses in between).
+        progress : bool
+            Show a tqdm bar (runs in chunks of 1000 steps unless ``chunk`` is given).
+
+        Returns
+        -------
+        float
+            Wall-clock seconds, including Lava's compilation and start-up.
         """
         from lava.magma.core.run_conditions import RunSteps
         from lava.magma.core.run_configs import Loihi2SimCfg
@@ -119,14 +131,27 @@ class DeployGraph:
         n = num_steps if num_steps is not None else self.n_steps
         if n is None:
             raise ValueError("a serial source needs num_steps (it has no end)")
+        if progress and chunk is None:
+            chunk = 1000
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=int(n), desc="lava", unit="step")
         cfg = Loihi2SimCfg(select_tag="fixed_pt")
         t0 = time.perf_counter()
         done = 0
-        while done < n:
-            k = n - done if chunk is None else min(chunk, n - done)
-            self._started = True  # before run: a failed run must still be stopped
-            self.decision.run(condition=RunSteps(num_steps=int(k)), run_cfg=cfg)
-            done += k
+        try:
+            while done < n:
+                k = n - done if chunk is None else min(chunk, n - done)
+                self._started = True  # before run: a failed run must still be stopped
+                self.decision.run(condition=RunSteps(num_steps=int(k)), run_cfg=cfg)
+                done += k
+                if bar is not None:
+                    bar.update(int(k))
+        finally:
+            if bar is not None:
+                bar.close()
         return time.perf_counter() - t0
 
     def results(self) -> dict:

@@ -179,7 +179,7 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
     graph = build_graph(model_path, SourceSpec("file", str(data_path), list(idx)),
                         network=network, pause_ms=pause_ms, merge_decision=merge_decision)
     try:
-        graph.run()
+        graph.run(progress=progress)
         res = graph.results()
     finally:
         graph.stop()
