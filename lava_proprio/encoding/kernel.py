@@ -27,7 +27,7 @@ the damping term solved exactly. With u = L' - T'/K_SR (velocity of the polar
 region) the damping force is C*beta*D*sign(u)*|u|^a with D = L - L0_SR - T/K_SR
 - R. Its slope in u is unbounded at u = 0, which makes explicit schemes
 chatter; here u_new solves u + c*sign(u)*|u|^a = y (monotone, unique), by
-Newton's method on w = |u|^a starting above the root (convex: no overshoot).
+Newton's method on w = sign(u)|u|^a, warm-started from the last evaluation.
 """
 
 from __future__ import annotations
