@@ -11,7 +11,7 @@ from lava.magma.core.run_configs import Loihi2SimCfg
 from lava.proc.io.sink import RingBuffer as Sink
 from lava.proc.io.source import RingBuffer as Source
 
-from lava_proprio.encoding import SpindleEncoder, encode
+from lava_proprio.encoding import SpindleEncoder, SpindleStream, encode
 from lava_proprio.encoding.conditioning import resample
 from lava_proprio.encoding.demo import grasp_profile
 
@@ -75,15 +75,38 @@ def test_lava_graph_without_trial_input_equals_encode_fixed_pt():
     expected = encode(raw[k:k + 1], FS, calibration=cal, seed=3, gamma_static=40.0, trial_offset=k)[0]
     grid, _ = resample(raw[k:k + 1], FS)
     steps = grid.shape[2]
+    first = steps // 2
+    # the reference for a gamma_static change after `first` steps: the stream, changed alike
+    stream = SpindleStream(cal, gamma_static=40.0, seed=3)
+    stream.reset(grid[0, :, 0], k)
+    changed = []
+    for t in range(steps):
+        if t == first:
+            stream.gamma_static[:] = [40.0, 90.0, 40.0, 140.0]
+        changed.append(stream.step(grid[0, :, t]))
+    changed = np.stack(changed, axis=1)
+
     source = Source(data=grid[0].astype(np.int32))
     encoder = SpindleEncoder(calibration=cal, seed=3, gamma_static=40.0, trial=k)
     sink = Sink(shape=(8,), buffer=steps)
     source.s_out.connect(encoder.a_in)
     encoder.s_out.connect(sink.a_in)
-    data, (trial, gamma) = _run([encoder.trial, encoder.gamma_static], sink, steps, "fixed_pt")
-    np.testing.assert_array_equal(data.astype(bool), expected)
+    cfg = Loihi2SimCfg(select_tag="fixed_pt")
+    try:
+        sink.run(condition=RunSteps(num_steps=first), run_cfg=cfg)
+        before = sink.data.get()[:, :first].astype(bool)
+        encoder.gamma_static.set(np.array([40.0, 90.0, 40.0, 140.0]))
+        sink.run(condition=RunSteps(num_steps=steps - first), run_cfg=cfg)
+        data = sink.data.get().astype(bool)
+        trial = encoder.trial.get()
+    finally:
+        sink.stop()
+    # without trial_in: one trial, index `trial`, from the first step = encode(trial_offset=k)
+    np.testing.assert_array_equal(before, expected[:, :first])
+    # and a gamma Var set between runs takes effect at the next step
+    np.testing.assert_array_equal(data, changed)
+    assert not np.array_equal(data[:, first:], expected[:, first:])
     assert trial[0] == k
-    np.testing.assert_array_equal(gamma, np.full(4, 40.0))
 
 
 def test_process_validates_its_arguments():

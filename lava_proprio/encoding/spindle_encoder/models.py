@@ -15,6 +15,7 @@ from lava.magma.core.model.py.type import LavaPyType
 from lava.magma.core.resources import CPU
 from lava.magma.core.sync.protocols.loihi_protocol import LoihiProtocol
 
+from lava_proprio.encoding.conditioning import check_calibration
 from lava_proprio.encoding.params import SpindleParams
 from lava_proprio.encoding.spindle_encoder.process import SpindleEncoder
 from lava_proprio.encoding.stream import SpindleStream
@@ -53,6 +54,10 @@ class PySpindleEncoderModel(PyLoihiProcessModel):
         stream.gamma_static = self.gamma_static
         stream.clipped = self.clipped
         return stream
+
+    def on_var_update(self) -> None:
+        # A calibration set from outside must still be (min < max) per channel.
+        check_calibration(self.calibration, self._n_channels)
 
     def run_spk(self) -> None:
         reading = self.a_in.recv()
