@@ -33,6 +33,7 @@ Newton's method on w = sign(u)|u|^a, warm-started from the last evaluation.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numba
 import numpy as np
@@ -225,8 +226,17 @@ def _integrate(lengths, gamma_dyn, gamma_stat, state, fib, tau1, tau2, occlusion
         state[i, 4] = f_stat
 
 
+def _compile(fn):
+    options = dict(nogil=True, error_model="numpy", fastmath=False)
+    try:
+        return numba.njit(cache=True, **options)(fn)
+    except RuntimeError as err:  # no writable cache directory (read-only install)
+        warnings.warn(f"lava_proprio.encoding: numba cache unavailable ({err}); compiling without it")
+        return numba.njit(cache=False, **options)(fn)
+
+
 #: The compiled kernel (releases the GIL, so blocks of spindles can run in threads).
-integrate = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=False)(_integrate)
+integrate = _compile(_integrate)
 #: The uncompiled source: the plain-Python baseline of benchmarks/encoder.py.
 integrate_python = _integrate
 
