@@ -14,7 +14,7 @@ import numpy as np
 from lava_proprio.encoding import kernel
 from lava_proprio.encoding.conditioning import (DT, calibrate, calibration_from_data,
                                                 check_calibration, check_finite, check_fs,
-                                                check_lengths, check_raw, resample)
+                                                check_lengths, check_raw, n_steps, resample)
 from lava_proprio.encoding.params import SpindleParams
 from lava_proprio.encoding.stream import (check_gamma, check_index, interleave_probabilities,
                                           poisson_spikes, trial_rng)
@@ -176,8 +176,8 @@ def encode(raw, fs, calibration=None, seed=0, gamma_dynamic=70.0, gamma_static=7
                       f"clipped to {params.length_range} L0 ({listed}{more})", ClippingWarning,
                       stacklevel=2)
 
-    grid, steps = resample(raw, fs, lengths)
-    total = grid.shape[2]
+    total = int(n_steps(n_samples, fs))
+    steps = n_steps(lengths, fs)
     spikes = np.zeros((n_trials, 2 * n_ch, total), dtype=bool)
     stats = EncodeStats(calibration=cal, clipped=clipped, samples=lengths, steps=steps)
     if total == 0:
@@ -192,8 +192,8 @@ def encode(raw, fs, calibration=None, seed=0, gamma_dynamic=70.0, gamma_static=7
         b = stop - start
         cal_min = np.tile(cal[:, 0:1], (b, 1))
         cal_max = np.tile(cal[:, 1:2], (b, 1))
-        length, _ = calibrate(grid[start:stop].reshape(b * n_ch, total), cal_min, cal_max,
-                              params.length_range)
+        grid, _ = resample(raw[start:stop], fs, lengths[start:stop])  # per block: less memory
+        length, _ = calibrate(grid.reshape(b * n_ch, total), cal_min, cal_max, params.length_range)
         g_dyn = np.tile(gd, b)
         g_stat = np.tile(gs, b)
         state = kernel.steady_state(length[:, 0], g_dyn, g_stat, params)
