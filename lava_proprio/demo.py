@@ -81,7 +81,7 @@ def _dataset_state(path: Path) -> str:
 def _complete_run(run_dir: Path, models: list[str]) -> bool:
     try:
         results = json.loads((run_dir / "results.json").read_text())
-        return all(k in results.get("models", results) for k in models)
+        return all(k in results for k in models)
     except Exception:
         return False
 

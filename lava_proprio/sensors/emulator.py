@@ -346,12 +346,16 @@ def main(argv=None) -> int:
     link = PtyEmulator(**kw) if a.pty else TcpEmulator(port=a.tcp, **kw)
     print(f"emulating {a.channels} channels at {a.rate:g} Hz on {link.url}", flush=True)
     try:
-        with link:
-            link.start()
-            while True:  # until Ctrl-C, or the end of --duration
-                link.wait(0.2)
-                if a.duration is not None and not _running(link):
-                    break
+        while True:
+            with link:
+                link.start()
+                while _running(link) or (a.pty and a.duration is None):  # until Ctrl-C or --duration
+                    link.wait(0.2)
+            if a.pty:
+                break
+            # A TCP client hung up (or its --duration ended): serve the next one on the same
+            # port, so `record` and then `run` can use one emulator, like one board.
+            link = TcpEmulator(port=a.tcp, **kw)
     except KeyboardInterrupt:
         pass
     return 0
