@@ -127,6 +127,45 @@ def run_stage(stage: Stage, fresh: bool, log=print) -> float:
     return seconds
 
 
+README_MARKERS = ("<!-- demo-results:start -->", "<!-- demo-results:end -->")
+
+
+def update_readme(run_dir: Path, readme: Path = Path("README.md"),
+                  figures: Path = Path("docs/figures")) -> Path:
+    """Copy the demo's Table III and accuracy-over-time figure into the README.
+
+    The section between the ``demo-results`` markers is replaced by the run's
+    ``results.md`` (its table and accuracy-over-time rows) and its stage times,
+    and ``accuracy_over_time.png`` is copied to ``docs/figures/``; nothing in
+    the README is then written by hand.
+    """
+    results_md = run_dir / "results.md"
+    if not results_md.exists():
+        raise FileNotFoundError(f"{results_md}: run the demo first")
+    text = readme.read_text()
+    start, end = README_MARKERS
+    if start not in text or end not in text:
+        raise ValueError(f"{readme}: the markers {start} ... {end} are missing")
+    figures.mkdir(parents=True, exist_ok=True)
+    png = figures / "demo_accuracy_over_time.png"
+    shutil.copyfile(run_dir / "accuracy_over_time.png", png)
+    body = results_md.read_text().strip()
+    body = body.replace("\n# ", "\n#### ").replace("\n## ", "\n#### ")
+    if body.startswith("# "):
+        body = "#### " + body[2:]
+    times_path = run_dir / "demo_times.json"
+    if times_path.exists():
+        times = json.loads(times_path.read_text())
+        body += "\n\nStage times (s): " + ", ".join(f"{k} {v}" for k, v in times.items()) + "."
+    body += f"\n\n![Accuracy over time]({png.as_posix()})"
+    head, rest = text.split(start, 1)
+    _, tail = rest.split(end, 1)
+    tmp = readme.with_suffix(".md.tmp")
+    tmp.write_text(f"{head}{start}\n{body}\n{end}{tail}")
+    tmp.replace(readme)  # atomic: the README is never half-written
+    return readme
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m lava_proprio.demo",
@@ -141,7 +180,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fresh", action="store_true",
                         help="redo every stage (removes the run directory and the dataset first)")
     parser.add_argument("--dry-run", action="store_true", help="print the commands only")
+    parser.add_argument("--update-readme", action="store_true",
+                        help="copy the finished run's table and figure into README.md (maintainers)")
     args = parser.parse_args(argv)
+    if args.update_readme:
+        try:
+            print(f"updated {update_readme(args.out)}")
+        except (OSError, ValueError) as exc:
+            print(f"demo --update-readme: error: {exc}", file=sys.stderr)
+            return 1
+        return 0
 
     stages = demo_stages(args.data, args.out, args.trials_per_object, args.epochs, args.repeats,
                          args.verify_trials, args.run_trials, args.seed)

@@ -334,7 +334,9 @@ def main(argv=None) -> int:
                                 description="Emulate the ESP32 sensor board (lava-proprio wire protocol).")
     where = p.add_mutually_exclusive_group(required=True)
     where.add_argument("--pty", action="store_true", help="create a pseudo-terminal and print its path")
-    where.add_argument("--tcp", type=int, metavar="PORT", help="serve socket://127.0.0.1:PORT")
+    where.add_argument("--tcp", type=int, metavar="PORT",
+                       help="serve socket://127.0.0.1:PORT (one client after another until Ctrl-C; "
+                            "with --duration, one client)")
     p.add_argument("--channels", type=int, default=4)
     p.add_argument("--rate", type=float, default=350.0, help="lines per second (default 350)")
     p.add_argument("--bad-checksum-every", type=int, default=None, metavar="K")
@@ -351,11 +353,11 @@ def main(argv=None) -> int:
                 link.start()
                 while _running(link) or (a.pty and a.duration is None):  # until Ctrl-C or --duration
                     link.wait(0.2)
-            if a.pty:
+            if a.pty or a.duration is not None:
                 break
-            # A TCP client hung up (or its --duration ended): serve the next one on the same
-            # port, so `record` and then `run` can use one emulator, like one board.
-            link = TcpEmulator(port=a.tcp, **kw)
+            # A TCP client hung up: serve the next one on the same port, so `record` and
+            # then `run` can use one emulator, like one board that stays plugged in.
+            link = TcpEmulator(port=link.port, **kw)
     except KeyboardInterrupt:
         pass
     return 0
