@@ -36,6 +36,7 @@ class LSTMClassifier(TorchClassifierMixin, torch.nn.Module):
     """
 
     input_kind = "raw"
+    grad_clip = 1.0  # the training loop clips the gradient norm to this (long sequences)
 
     def __init__(
         self,

@@ -29,6 +29,15 @@ CUBA_PARAMS = {"threshold": 1.25, "current_decay": 0.25, "voltage_decay": 0.03}
 # notes that its heuristic multipliers make tau_grad=scale_grad=1 a good start.
 CUBA_GRAD = {"tau_grad": 0.03, "scale_grad": 3.0}
 RF_IZ_GRAD = {"tau_grad": 1.0, "scale_grad": 1.0}
+# Data-dependent start (docs/training.md, "Why the SNNs sat at chance"): the
+# afferents fire at 50-150 Hz and the classes change those rates by only
+# 10-20 %, so with lava-dl's default init every neuron's drive is dominated by
+# the shared resting rates; the rate loss then fits the mean target rate and
+# the class-dependent part of the gradient is ~1/10 of it. Balancing each
+# neuron's weights against the training data's mean rates (zero mean drive)
+# and raising their scale leaves the class-dependent part of the input.
+BALANCE_GAIN = 3.0
+BALANCE_TRIALS = 64  # trials whose mean rates are used (enough for a stable mean)
 
 
 class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
@@ -47,6 +56,10 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
     weight_norm : bool
         lava-dl's weight normalisation (as in its NMNIST tutorial); export
         writes the effective (quantised) weights either way.
+    balance : dict or None
+        Data-dependent start applied by :meth:`fit` (see
+        :meth:`balance_weights`): ``{layer index: gain}``; None or ``{}``
+        keeps lava-dl's plain random init. Default: :func:`default_balance`.
     """
 
     input_kind = "spikes"
@@ -59,6 +72,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         hidden: Sequence[int] = (400, 400),
         weight_scale: float = 1.0,
         weight_norm: bool = False,
+        balance: dict | None = "default",
     ):
         super().__init__()
         import lava.lib.dl.slayer as slayer
@@ -75,6 +89,11 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         self.hidden = hidden
         self.weight_scale = float(weight_scale)
         self.weight_norm = bool(weight_norm)
+        if isinstance(balance, str) and balance == "default":
+            balance = self.default_balance()
+        self.balance = {int(k): float(v) for k, v in (balance or {}).items()}
+        if any(k < 0 or k > 2 or not v > 0 for k, v in self.balance.items()):
+            raise ValueError(f"balance must map layer indices 0..2 to positive gains, got {balance}")
         common = {"weight_scale": self.weight_scale, "weight_norm": self.weight_norm}
         cuba = {**CUBA_PARAMS, **CUBA_GRAD}
         if self.first_layer == "rf_iz":
@@ -109,7 +128,74 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             "hidden": list(self.hidden),
             "weight_scale": self.weight_scale,
             "weight_norm": self.weight_norm,
+            "balance": {str(k): v for k, v in self.balance.items()},
         }
+
+    # -- data-dependent start --------------------------------------------------
+    @classmethod
+    def default_balance(cls) -> dict:
+        """``{layer: gain}`` balanced by default: the first CUBA layer that
+        sees the afferents' rate code (layer 0 of CubaSNN; layer 1 of the
+        hybrid, whose resonators answer input fluctuations, not mean rates)."""
+        return {0: BALANCE_GAIN} if cls.first_layer == "cuba" else {1: BALANCE_GAIN}
+
+    def balance_weights(self, x, layers: dict | None = None) -> dict:
+        """Make the chosen layers' mean drive zero on the data ``x``, then scale.
+
+        For layer ``l`` with input mean rates ``r`` (per input neuron, over
+        the first ``BALANCE_TRIALS`` trials of ``x`` and all steps), every
+        neuron's weight row ``w`` becomes ``gain * (w - (w.r / r.r) r)``: an
+        excitation/inhibition balance against the resting rates, so the
+        neuron's drive follows how the input departs from them. Only the
+        float weights change; forward and export still go through the 8-bit
+        quantisation. Returns ``{layer: (mean rate before, after)}`` of the
+        balanced layers' output on those trials.
+        """
+        layers = self.balance if layers is None else {int(k): float(v) for k, v in layers.items()}
+        if not layers:
+            return {}
+        xb = self._to_tensor(np.asarray(x[: min(len(x), BALANCE_TRIALS)]), self.device)
+        report = {}
+        was_training = self.training
+        self.eval()
+        try:
+            with torch.no_grad():
+                h = xb
+                for i, block in enumerate(self.blocks):
+                    if i in layers:
+                        rate = h.mean(dim=(0, 2))
+                        before = float(block(h).mean())
+                        norm = float(rate @ rate)
+                        if norm > 0:
+                            for name, p in block.synapse.named_parameters():
+                                if not name.endswith(("weight", "weight_v")):
+                                    continue  # weight_g (weight norm) is a per-row scale
+                                w = p.view(p.shape[0], -1)
+                                w -= (w @ rate)[:, None] * rate[None, :] / norm
+                                w *= layers[i]
+                        h = block(h)
+                        report[i] = (before, float(h.mean()))
+                    else:
+                        h = block(h)
+                    if i == max(layers):
+                        break
+        finally:
+            self.train(was_training)
+        return report
+
+    def fit(self, x, y, **kwargs):
+        """Balance the layers in ``self.balance`` on ``x``, then train (see base).
+
+        A resumed run (``checkpoint_dir`` with a ``last.pt``) overwrites the
+        weights with the checkpoint's, so the start makes no difference there.
+        """
+        from lava_proprio.training.loop import enable_accel
+
+        self._check_input(x)
+        if kwargs.get("accel", True):
+            enable_accel()  # the balancing forward pass is a full-length one too
+        self.balance_weights(x)
+        return super().fit(x, y, **kwargs)
 
     # -- hooks for the shared torch training loop ----------------------------
     def _check_input(self, x: np.ndarray) -> None:

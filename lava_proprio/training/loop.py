@@ -82,6 +82,7 @@ def train_torch(
     loss_kwargs: dict | None = None,
     accel: bool = True,
     eval_every: int = 1,
+    grad_clip: float | None = None,
 ):
     """Train ``model`` in place with Adam.
 
@@ -99,6 +100,8 @@ def train_torch(
     progress : tqdm bars with loss and accuracy
     eval_every : evaluate ``eval_data`` every this many epochs (and after the
         last); ``best.pt`` is chosen among evaluated epochs
+    grad_clip : clip the gradient norm to this before each step; default the
+        model's ``grad_clip`` attribute (None: no clipping)
 
     Returns
     -------
@@ -123,6 +126,9 @@ def train_torch(
     device = pick_device(device)
     model.to(device)
     loss_fn = model.make_loss(**(loss_kwargs or {}))
+    # gradient-norm clipping where the model asks for it (the LSTM: long
+    # sequences, exploding gradients at a useful learning rate)
+    clip = grad_clip if grad_clip is not None else getattr(model, "grad_clip", None)
     optimizer = torch.optim.Adam(model.parameters(), lr=lr)
 
     history: list[dict] = []
@@ -169,6 +175,8 @@ def train_torch(
             loss = loss_fn(out, yb)
             optimizer.zero_grad()
             loss.backward()
+            if clip is not None:
+                torch.nn.utils.clip_grad_norm_(model.parameters(), clip)
             optimizer.step()
             total_loss += float(loss.detach())
             correct += int((model.decide(out.detach()) == yb).sum())

@@ -128,3 +128,25 @@ def write_synthetic_dataset(path, n_per_class: int = 15, n_classes: int = 3, n_s
     )
     write_data(path, data)
     return str(path)
+
+
+def grasp_spikes(n_per_class: int, n_classes: int = 3, n_sensors: int = 4, duration_ms: int = 600,
+                 sample_rate_hz: float = 350.0, seed: int = 0):
+    """Spindle spikes of :func:`grasp_raw` grasps, encoded by the real encoder.
+
+    The readings span [0, 1] (calibration [0, 1] per sensor) and go through
+    :func:`lava_proprio.encoding.encode`, so the classes differ the way the
+    simulator's do: by 10-30 % changes of 50-200 Hz afferent rates on top of
+    Poisson noise, not by any spike pattern of their own.
+
+    Returns
+    -------
+    spikes : bool (N, 2 * n_sensors, duration_ms), labels : int64 (N,)
+    """
+    from lava_proprio.encoding import encode
+
+    samples = int(round(duration_ms * sample_rate_hz / 1000.0))
+    raw, labels = grasp_raw(n_per_class, n_classes, n_sensors, samples, sample_rate_hz, seed=seed)
+    calibration = np.tile([0.0, 1.0], (n_sensors, 1))
+    spikes = encode(np.clip(raw, 0.0, 1.0), sample_rate_hz, calibration=calibration, seed=seed)
+    return spikes, labels
