@@ -21,18 +21,21 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
     table = load_object_table()
-    # single process: wall and CPU time per trial (compiling excluded), physics steps per second
+    # single process: wall and CPU time per trial (compiling excluded), physics steps per second;
+    # full=True as simulate_dataset runs them (the whole exploration, put-down and release included)
     runners = {name: TrialRunner(build_scene(obj)) for name, obj in table.items()}
-    steps = 0
+    steps = simulated = 0
     t0, c0 = time.perf_counter(), time.process_time()
     for name, runner in runners.items():
-        res = runner.run(trial_rng(0, name, 0))
+        res = runner.run(trial_rng(0, name, 0), full=True)
         steps += len(res.t)
+        simulated += res.t[-1]
     single, cpu = time.perf_counter() - t0, time.process_time() - c0
     dt = build_scene(None).model.opt.timestep
     print(f"one trial per object, 1 process: {single / len(table):.3f} s/trial wall, "
           f"{cpu / len(table):.3f} s/trial CPU, {steps / cpu:,.0f} steps per CPU second "
-          f"(timestep {dt * 1e3:.1f} ms, {Protocol().record_s:.0f} s recorded per trial)")
+          f"(timestep {dt * 1e3:.1f} ms, {simulated / len(table):.1f} s simulated and "
+          f"{Protocol().record_s:.0f} s recorded per trial)")
     print(f"CPU-time estimate of 10 x 100 on {args.workers} idle cores: "
           f"{1000 * cpu / len(table) / args.workers:.0f} s (wall time depends on the machine's load)")
     with tempfile.TemporaryDirectory() as tmp:

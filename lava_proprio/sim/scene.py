@@ -36,6 +36,7 @@ class Scene:
     sensors: np.ndarray        # sensordata addresses of the four stretch sensors
     finger_joints: np.ndarray  # qpos addresses of the 15 flexion joints (thumb first)
     joint_ranges: np.ndarray   # their upper limits
+    support_geoms: np.ndarray  # what the object rests on when put down: floor, stand and cup
 
 
 def _geom_xml(g: dict, obj: ObjectSpec, k: int) -> str:
@@ -137,7 +138,11 @@ def scene_xml(obj: ObjectSpec | None, hand: HandParams = HandParams()) -> tuple[
 </asset>
 <worldbody>
   <light pos="0.3 -0.5 1.2" dir="-0.3 0.5 -1" diffuse="0.8 0.8 0.8"/>
-  <geom name="floor" type="plane" size="1 1 0.01" material="floor" contype="0" conaffinity="2"/>
+  <!-- a drop mat under the rig: rolling friction (2 cm) stops a dropped object within a couple of
+       metres; on a frictionless-rolling plane a flung chips can (seed 0, trial 89) rolled 11 m at
+       85 rad/s until its contact tripled its energy -->
+  <geom name="floor" type="plane" size="1 1 0.01" material="floor" contype="0" conaffinity="2"
+        priority="2" condim="6" friction="1 0.005 0.02" solref="0.02 1"/>
   <geom name="stand" type="cylinder" fromto="0 0 0 0 0 {stand_top - 0.012:.6g}" size="0.008"
         rgba="0.55 0.45 0.35 1" contype="0" conaffinity="2"/>
   {_cup_xml(stand_top, ring)}
@@ -192,4 +197,7 @@ def build_scene(obj: ObjectSpec | None, hand: HandParams = HandParams()) -> Scen
                  object_body=body, object_qpos=qadr, object_geoms=geoms,
                  mocap=int(model.body_mocapid[hand_body]), sensors=np.array(sensors),
                  finger_joints=np.array([model.jnt_qposadr[j] for j in jids]),
-                 joint_ranges=np.array([model.jnt_range[j, 1] for j in jids]))
+                 joint_ranges=np.array([model.jnt_range[j, 1] for j in jids]),
+                 support_geoms=np.array([i for i in range(model.ngeom)
+                                         if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i) or "")
+                                         .startswith(("floor", "stand", "cup_"))]))

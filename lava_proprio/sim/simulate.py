@@ -16,13 +16,25 @@ from lava_proprio.sim.objects import default_table_path, load_object_table, sele
 from lava_proprio.sim.protocol import Protocol
 from lava_proprio.sim.scene import build_scene
 from lava_proprio.sim.sensor import StretchSensorModel
-from lava_proprio.sim.trial import TrialRunner, Variation, trial_rng
+from lava_proprio.sim.trial import AFTER_OPEN_S, MAX_OBJECT_SPEED, TrialRunner, Variation, trial_rng
 
 CHANNEL_NAMES = [f"stretch_{f}" for f in SENSOR_FINGERS]
 
 # Per-process cache of compiled scenes (one per object): compiling costs more than a trial.
 _RUNNERS: dict = {}
 _TABLE: dict = {}
+
+
+class SimulationUnstable(RuntimeError):
+    """Trials of a simulated dataset became unstable; ``trials`` lists (object, trial, reasons)."""
+
+    def __init__(self, trials, seed):
+        self.trials, self.seed = list(trials), int(seed)
+        lines = [f"  {name} trial {trial}: {'; '.join(why)}" for name, trial, why in self.trials]
+        super().__init__(
+            f"{len(self.trials)} simulated trial(s) (seed {seed}) became unstable; nothing was written. "
+            "Rerun one with TrialRunner(build_scene(load_object_table()[name]))"
+            ".run(trial_rng(seed, name, trial), full=True):\n" + "\n".join(lines))
 
 
 def _runner(name: str) -> TrialRunner:
@@ -39,8 +51,9 @@ def _init_worker(table_path):
 
 def _run_task(task):
     name, trial, seed = task
-    res = _runner(name).run(trial_rng(seed, name, trial))
-    return name, trial, res.readings, res.warnings, res.finite
+    # the whole exploration, so that every trial's put-down and release are checked too
+    res = _runner(name).run(trial_rng(seed, name, trial), full=True)
+    return name, trial, res.readings, res.instabilities
 
 
 def simulate_dataset(out, trials_per_object: int = 100, seed: int = 0, workers: int = 2, objects=None,
@@ -61,6 +74,15 @@ def simulate_dataset(out, trials_per_object: int = 100, seed: int = 0, workers: 
     Returns
     -------
     str : the path written.
+
+    Raises
+    ------
+    SimulationUnstable
+        if any trial raised a MuJoCo warning, became non-finite or flung its object
+        faster than ``MAX_OBJECT_SPEED`` anywhere in its whole exploration (restore, put
+        down and opening included). Every trial is still simulated, so the error names
+        all unstable trials (object, trial index, reason); no file is written. Each
+        trial is reproducible alone from (seed, object, trial).
     """
     from lava_proprio.data import write_dataset
 
@@ -78,7 +100,7 @@ def simulate_dataset(out, trials_per_object: int = 100, seed: int = 0, workers: 
     protocol = Protocol()
     raw = np.empty((len(tasks), len(CHANNEL_NAMES), protocol.n_samples), np.float32)
     index = {(n, k): i for i, (n, k, _) in enumerate(tasks)}
-    warnings = 0
+    unstable = []
     bar = pool = None
     if progress:
         from tqdm import tqdm
@@ -91,11 +113,12 @@ def simulate_dataset(out, trials_per_object: int = 100, seed: int = 0, workers: 
             pool = get_context("fork").Pool(int(workers), initializer=_init_worker, initargs=(table_path,))
             # object-major tasks, small chunks: each worker compiles few scenes
             results = pool.imap_unordered(_run_task, tasks, chunksize=4)
-        for name, trial, readings, warn, finite in results:
-            if not finite:
-                raise RuntimeError(f"simulation of {name} trial {trial} (seed {seed}) became unstable")
+        for name, trial, readings, why in results:
+            if why:
+                unstable.append((name, trial, why))
+                if bar is not None:
+                    bar.write(f"unstable: {name} trial {trial}: {'; '.join(why)}")
             raw[index[(name, trial)]] = readings
-            warnings += warn
             if bar is not None:
                 bar.update(1)
         if pool is not None:
@@ -108,6 +131,8 @@ def simulate_dataset(out, trials_per_object: int = 100, seed: int = 0, workers: 
             pool.join()
         if bar is not None:
             bar.close()
+    if unstable:
+        raise SimulationUnstable(sorted(unstable, key=lambda u: index[u[:2]]), seed)
     labels = np.repeat(np.arange(len(names)), int(trials_per_object))
     settings = {
         "generator": "lava_proprio.sim",
@@ -119,7 +144,9 @@ def simulate_dataset(out, trials_per_object: int = 100, seed: int = 0, workers: 
                     for o in chosen},
         "object_table": os.path.basename(table_path),
         "mujoco_version": mujoco.__version__,
-        "mujoco_warnings": int(warnings),
+        "mujoco_warnings": 0,  # a trial with any warning fails the run
+        "simulated": f"the whole exploration of every trial and {AFTER_OPEN_S} s after the hand opened; "
+                     f"every trial free of MuJoCo warnings and of object speeds above {MAX_OBJECT_SPEED} m/s",
         "calibration": "per-channel min and max of all readings in this file",
         "units": "mm of sensor stretch",
     }

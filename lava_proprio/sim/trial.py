@@ -48,6 +48,46 @@ class TrialResult:
     warnings: int
     finite: bool
     settings: dict = field(default_factory=dict)
+    #: MuJoCo's warning counters of this trial by kind (``mjtWarning`` name -> count)
+    warning_kinds: dict = field(default_factory=dict)
+    #: fastest speed of the object (m/s, from its positions) and the time it occurred
+    max_object_speed: float = 0.0
+    max_object_speed_t: float = float("nan")
+    #: time the put-down's guarded move stopped at the object's contact with its support
+    #: (nan: it did not, the wrist went down to the pick-up height)
+    put_down_contact_t: float = float("nan")
+
+    @property
+    def instabilities(self) -> list[str]:
+        """Why this trial is not physically trustworthy (empty when it is).
+
+        MuJoCo counts a diverged step as a warning (``BADQACC``) and then silently
+        resets the state and carries on, so a trial can end with finite numbers
+        after an instability; an object faster than any the protocol can produce
+        (``MAX_OBJECT_SPEED``) is caught as well, since energy injected by a
+        contact can fling an object without tripping MuJoCo's threshold.
+        """
+        out = []
+        if self.warnings:
+            kinds = ", ".join(f"{k} x{n}" for k, n in self.warning_kinds.items()) or str(self.warnings)
+            out.append(f"{self.warnings} MuJoCo warning(s) ({kinds})")
+        if not self.finite:
+            out.append("non-finite state or sensor values")
+        if not self.max_object_speed <= MAX_OBJECT_SPEED:
+            out.append(f"object speed {self.max_object_speed:.3g} m/s at t = {self.max_object_speed_t:.3f} s "
+                       f"(> {MAX_OBJECT_SPEED} m/s)")
+        return out
+
+
+#: No motion of the protocol moves the object faster than about 1 m/s, and an object
+#: dropped from the lifted hand reaches about 3 m/s on the floor; faster is an
+#: instability (energy created by a contact), not physics.
+MAX_OBJECT_SPEED = 5.0
+
+#: Seconds simulated after the hand has opened in a ``full`` trial: the fingers
+#: are still swinging open and the released object settles or falls (an object
+#: squeezed by the old put-down was flung away 0.6 s after the opening).
+AFTER_OPEN_S = 1.0
 
 
 def trial_rng(seed: int, object_name: str, trial: int) -> np.random.Generator:
@@ -125,8 +165,21 @@ class TrialRunner:
         return {"dx": float(dx), "dy": float(dy), "yaw": float(yaw), "mass_scale": mass, "friction_scale": fric}
 
     def run(self, rng: np.random.Generator, full: bool = False, settle_s: float = 0.1,
-            callback=None) -> TrialResult:
-        """Simulate one trial; ``full`` also runs restore, put down and open.
+            callback=None, after_open_s: float = AFTER_OPEN_S, guarded_put_down: bool = True) -> TrialResult:
+        """Simulate one trial.
+
+        Without ``full`` the physics stops at the end of the recording window
+        (``record_s``); with ``full`` it runs the whole exploration, restore, put
+        down and open included, and ``after_open_s`` more. Both give the same
+        readings: nothing after the recording window draws randomness.
+
+        The put-down is a guarded move, as a robot arm puts an object down: the wrist
+        descends until the object touches its support (cup, stand or floor) and holds
+        that height while the hand opens. Driving the kinematic wrist down to the
+        pick-up height instead squeezed an object that had shifted in the grasp
+        between the hand and the stand, and the opening fingers then flung it away
+        (tomato soup can, seed 0, trial 21: 6 m/s, then a diverged step);
+        ``guarded_put_down=False`` restores that old motion (kept for the regression test).
 
         ``callback(t, data)``, if given, is called after every physics step (for rendering).
         """
@@ -143,8 +196,7 @@ class TrialRunner:
             mujoco.mju_mulQuat(quat, yaw, s.object_quat)
             d.qpos[q + 3:q + 7] = quat
         dt = m.opt.timestep
-        end = proto.total_s if full else proto.boundaries()["tail"][0] + p.record_s
-        end = max(end, p.record_s)
+        end = max(proto.total_s + float(after_open_s), p.record_s) if full else p.record_s
         n_settle = int(round(settle_s / dt))
         n = int(np.ceil(end / dt))
         t = np.arange(-n_settle, n) * dt
@@ -163,7 +215,20 @@ class TrialRunner:
         d.mocap_pos[mocap] = pos[0]
         d.mocap_quat[mocap] = quat[0]
         mujoco.mj_forward(m, d)
+        # guarded put-down: from the start of the put-down until the object meets its support
+        k_guard = steps
+        if qo >= 0 and guarded_put_down:
+            k_guard = int(np.searchsorted(t, proto.boundaries()["put_down"][0]))
+        support = s.support_geoms
+        contact_t = float("nan")
         for k in range(steps):
+            if k >= k_guard and d.ncon:
+                c = d.contact
+                hit = ((np.isin(c.geom1, support) & np.isin(c.geom2, s.object_geoms))
+                       | (np.isin(c.geom2, support) & np.isin(c.geom1, s.object_geoms)))
+                if hit.any():
+                    pos[k:, 2] = np.maximum(pos[k:, 2], d.mocap_pos[mocap][2])
+                    contact_t, k_guard = float(t[k]), steps
             d.ctrl[0] = ctrl[k]
             d.ctrl[1:] = grip[k]
             d.mocap_pos[mocap] = pos[k]
@@ -176,8 +241,16 @@ class TrialRunner:
                 obj[k] = d.qpos[qo:qo + 3]
             if callback is not None:
                 callback(t[k] + dt, d)
-        warnings = int(sum(w.number for w in d.warning))
+        kinds = {mujoco.mjtWarning(i).name.replace("mjWARN_", ""): int(w.number)
+                 for i, w in enumerate(d.warning) if w.number}
+        warnings = int(sum(kinds.values()))
         finite = bool(np.isfinite(d.qpos).all() and np.isfinite(stretch).all())
+        if qo >= 0 and steps > 1:
+            speed = np.linalg.norm(np.diff(obj, axis=0), axis=1) / dt
+            i_fast = int(np.nanargmax(speed)) if np.isfinite(speed).any() else 0
+            v_max, v_t = float(speed[i_fast]), float(t[i_fast + 1] + dt)
+        else:
+            v_max, v_t = 0.0, float("nan")
         # the state after step k belongs to time t[k] + dt; the readout samples at 350 Hz
         t_state = t + dt
         fs = p.sample_rate_hz
@@ -188,4 +261,5 @@ class TrialRunner:
         return TrialResult(readings=readings, t=t_state[keep], stretch=stretch[keep].T,
                            joints=joints[keep].T, object_pos=obj[keep], wrist_pos=pos[keep],
                            motor_force=force[keep], boundaries=proto.boundaries(),
-                           warnings=warnings, finite=finite, settings=var)
+                           warnings=warnings, finite=finite, settings=var, warning_kinds=kinds,
+                           max_object_speed=v_max, max_object_speed_t=v_t, put_down_contact_t=contact_t)
