@@ -39,11 +39,11 @@ def register(subparsers) -> None:
                    help="use only the first K trials of each class")
     p.add_argument("--batch-size", type=int, default=32, help="batch size (default: 32)")
     p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default: 0.001)")
-    p.add_argument("--lstm-lr", type=float, default=None, help="learning rate of the LSTM (default: --lr)")
+    p.add_argument("--lstm-lr", type=float, default=None, help="learning rate of the LSTM (default: 0.01)")
     p.add_argument("--hidden", type=_sizes, default=[400, 400], help="SNN hidden sizes (default: 400,400)")
     p.add_argument("--weight-norm", action="store_true",
                    help="lava-dl weight normalisation in the SNN blocks (export writes the effective weights)")
-    p.add_argument("--lstm-hidden", type=_sizes, default=None, help="LSTM sizes (default: --hidden)")
+    p.add_argument("--lstm-hidden", type=_sizes, default=None, help="LSTM sizes (default: 64,64)")
     p.add_argument("--window-ms", type=int, default=100, help="knn-spike count window (default: 100)")
     p.add_argument("--stride-ms", type=int, default=None, help="knn-spike window stride (default: window)")
     p.add_argument("--step-ms", type=int, default=100, help="accuracy-over-time spacing (default: 100)")

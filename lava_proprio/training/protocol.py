@@ -30,6 +30,11 @@ import numpy as np
 
 SNN_KEYS = ("hybrid", "cuba")
 TORCH_KEYS = ("hybrid", "cuba", "lstm")
+# LSTM defaults (docs/training.md): 64-64 runs 2100 samples x 160 trials an
+# epoch in ~3 s on 2 cores and learns at lr 0.01 (with gradient clipping);
+# the paper's 400-400 at the SNN's lr took ~50 s for 24 trials and stayed at chance.
+LSTM_HIDDEN = (64, 64)
+LSTM_LR = 0.01
 SPIKE_KEYS = ("hybrid", "cuba", "knn-spike")
 
 
@@ -94,7 +99,7 @@ def model_kwargs(key: str, data, hidden, lstm_hidden, window_ms, stride_ms, seed
                 "weight_norm": bool(weight_norm)}
     if key == "lstm":
         return {"n_inputs": data.n_channels, "n_classes": n_classes,
-                "hidden": list(lstm_hidden or hidden), "sample_rate_hz": float(data.sample_rate_hz)}
+                "hidden": list(lstm_hidden or LSTM_HIDDEN), "sample_rate_hz": float(data.sample_rate_hz)}
     if key == "knn-raw":
         return {"n_inputs": data.n_channels, "n_classes": n_classes,
                 "sample_rate_hz": float(data.sample_rate_hz), "seed": int(seed)}
@@ -216,8 +221,8 @@ def run_protocol(
     settings = {
         "models": keys, "epochs": epochs, "repeats": repeats, "seed": int(seed),
         "limit_per_class": limit_per_class, "batch_size": batch_size, "lr": float(lr),
-        "lstm_lr": float(lstm_lr or lr), "hidden": hidden,
-        "lstm_hidden": [int(h) for h in (lstm_hidden or hidden)], "window_ms": int(window_ms),
+        "lstm_lr": float(lstm_lr or LSTM_LR), "hidden": hidden,
+        "lstm_hidden": [int(h) for h in (lstm_hidden or LSTM_HIDDEN)], "window_ms": int(window_ms),
         "stride_ms": int(stride_ms or window_ms), "step_ms": int(step_ms),
         "train_fraction": float(train_fraction), "device": str(dev), "accel": bool(accel_on),
         "eval_every": int(eval_every), "weight_norm": bool(weight_norm),
@@ -256,7 +261,7 @@ def run_protocol(
             t0 = time.perf_counter()
             if key in TORCH_KEYS:
                 model.fit(
-                    x[train], y_train, epochs=epochs, lr=float(lstm_lr or lr) if key == "lstm" else float(lr),
+                    x[train], y_train, epochs=epochs, lr=float(lstm_lr or LSTM_LR) if key == "lstm" else float(lr),
                     batch_size=batch_size, eval_data=(x[test], y_test), device=dev, seed=rseed,
                     checkpoint_dir=rdir, resume=resume, progress=progress, desc=f"{key} #{k}",
                     accel=accel, eval_every=eval_every,
