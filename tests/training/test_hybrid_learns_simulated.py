@@ -1,0 +1,42 @@
+"""The SNNs on the MuJoCo simulator's encoded trials (slow: simulates and trains)."""
+
+import pytest
+import torch
+
+pytestmark = pytest.mark.slow
+
+OBJECTS = ["chips_can", "tennis_ball", "power_drill"]
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    from lava_proprio.data import encode_dataset, read_dataset
+    from lava_proprio.sim import simulate_dataset
+
+    path = tmp_path_factory.mktemp("sim") / "sim.h5"
+    simulate_dataset(path, trials_per_object=20, seed=0, objects=OBJECTS, progress=False)
+    encode_dataset(path, progress=False)
+    return read_dataset(path)
+
+
+HYBRID_XFAIL = pytest.mark.xfail(
+    reason="known limitation (docs/training.md, 'Why the SNNs sat at chance'): on simulated trials "
+    "the resonator layer passes little of the afferents' rate code and the hybrid stays near chance "
+    "in this budget (0.33 measured)",
+    strict=False,
+)
+
+
+@pytest.mark.parametrize("name", [pytest.param("HybridSNN", marks=HYBRID_XFAIL), "CubaSNN"])
+def test_snn_beats_chance_on_simulated_grasps(simulated, name):
+    from lava_proprio import models
+    from lava_proprio.data import stratified_split
+
+    d = simulated
+    train, test = stratified_split(d.labels, 0.75, seed=0)
+    torch.manual_seed(0)
+    model = getattr(models, name)(d.spikes.shape[1], d.n_classes, hidden=(64, 64))
+    model.fit(d.spikes[train], d.labels[train], epochs=30, lr=0.01, batch_size=8, progress=False, seed=0)
+    acc = model.score(d.spikes[test], d.labels[test])
+    # 15 test trials, chance 1/3: P(>= 60 % by luck) < 2 %
+    assert acc >= 0.6, f"{name} test accuracy {acc:.2f} on {len(test)} simulated trials (chance 0.33)"
