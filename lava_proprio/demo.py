@@ -24,10 +24,16 @@ from typing import Callable
 #: Settings chosen so the whole demo ends in about 15 minutes on a 2-core CPU
 #: machine and still learns (the paper: 100 trials per object, 1000 epochs,
 #: 5 repeats, on a GPU). See docs/benchmarks.md for the measured stage times.
+#: The SNNs use 128-128 hidden neurons, lr 0.01 and batches of 8 here instead of
+#: the paper's 400-400 (docs/training.md: at 400-400 with lr 0.01 the outputs
+#: fall silent in the first epoch; 128-128 learns in this budget).
 DEMO_DEFAULTS = dict(
     trials_per_object=20,
     epochs=12,
     repeats=1,
+    hidden="128,128",
+    lr=0.01,
+    batch_size=8,
     verify_trials=8,
     run_trials=3,
 )
@@ -87,7 +93,8 @@ def _complete_run(run_dir: Path, models: list[str]) -> bool:
 
 
 def demo_stages(data: Path, out: Path, trials_per_object: int, epochs: int, repeats: int,
-                verify_trials: int, run_trials: int, seed: int = 0) -> list[Stage]:
+                verify_trials: int, run_trials: int, seed: int = 0, hidden: str = "128,128",
+                lr: float = 0.01, batch_size: int = 8) -> list[Stage]:
     """The demo as a list of ``lava-proprio`` commands (what the README shows)."""
     model = out / "hybrid.net"
     models = ["hybrid", "cuba", "lstm", "knn-raw", "knn-spike"]
@@ -97,7 +104,8 @@ def demo_stages(data: Path, out: Path, trials_per_object: int, epochs: int, repe
               done=lambda: _dataset_state(data) != "missing"),
         Stage("encode", ["encode", str(data)], done=lambda: _dataset_state(data) == "encoded"),
         Stage("train", ["train", str(data), "--model", "all", "--epochs", str(epochs),
-                        "--repeats", str(repeats), "--seed", str(seed), "--out", str(out)],
+                        "--repeats", str(repeats), "--hidden", hidden, "--lr", f"{lr:g}",
+                        "--batch-size", str(batch_size), "--seed", str(seed), "--out", str(out)],
               done=lambda: _complete_run(out, models)),
         Stage("export", ["export", str(out), "--out", str(model)], done=lambda: model.exists()),
         Stage("verify", ["verify", str(model), str(out), str(data), "--trials", str(verify_trials)]),
@@ -174,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--data", type=Path, default=Path("datasets/ycb10-demo.h5"),
                         help="dataset file, simulated if missing (default datasets/ycb10-demo.h5)")
     for key, value in DEMO_DEFAULTS.items():
-        parser.add_argument("--" + key.replace("_", "-"), type=int, default=value,
+        parser.add_argument("--" + key.replace("_", "-"), type=type(value), default=value,
                             help=f"default {value}")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--fresh", action="store_true",
@@ -191,8 +199,8 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         return 0
 
-    stages = demo_stages(args.data, args.out, args.trials_per_object, args.epochs, args.repeats,
-                         args.verify_trials, args.run_trials, args.seed)
+    stages = demo_stages(args.data, args.out, seed=args.seed,
+                         **{key: getattr(args, key) for key in DEMO_DEFAULTS})
     if args.dry_run:
         for stage in stages:
             print(stage.command)
