@@ -86,6 +86,13 @@ def plot_encoding(raw: np.ndarray, fs: float, path, seed: int = 0, title: str = 
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    return save_figure(fig, path)
+
+
+def save_figure(fig, path: Path) -> Path:
+    """Write ``fig`` as a PNG through a temporary file, so a good old file is never half-overwritten."""
+    import matplotlib.pyplot as plt
+
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
     try:
         fig.savefig(tmp, dpi=110)

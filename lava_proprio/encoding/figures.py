@@ -9,28 +9,15 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from lava_proprio.encoding.batch import spindle_rates
-from lava_proprio.encoding.demo import grasp_profile, plot_encoding
+from lava_proprio.encoding.demo import grasp_profile, plot_encoding, save_figure as _save
 
 
-def _save(fig, path: Path) -> Path:
-    import matplotlib.pyplot as plt
-
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
-    try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
-    finally:
-        plt.close(fig)
-        if tmp.exists():
-            tmp.unlink()
-    return path
 
 
 def ramp_hold_figure(path) -> Path:
