@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-#: Settings chosen so the whole demo ends in about 15 minutes on a 2-core CPU
+#: Settings chosen so the whole demo ends well within 15 minutes (3.7 min measured) on a 2-core CPU
 #: machine and still learns (the paper: 100 trials per object, 1000 epochs,
 #: 5 repeats, on a GPU). See docs/benchmarks.md for the measured stage times.
 #: The SNNs use 128-128 hidden neurons, lr 0.01 and batches of 8 here instead of
