@@ -22,8 +22,8 @@ from pathlib import Path
 from typing import Callable
 
 #: Settings chosen so the whole demo ends well within 15 minutes (3.7 min measured) on a 2-core CPU
-#: machine and still learns (the paper: 100 trials per object, 1000 epochs,
-#: 5 repeats, on a GPU). See docs/benchmarks.md for the measured stage times.
+#: machine (the paper: 100 trials per object, 1000 epochs, 5 repeats, on a GPU); CUBA, LSTM and the
+#: kNNs learn in it, the hybrid does not yet (docs/training.md). Stage times: docs/benchmarks.md.
 #: The SNNs use 128-128 hidden neurons, lr 0.01 and batches of 8 here instead of
 #: the paper's 400-400 (docs/training.md: at 400-400 with lr 0.01 the outputs
 #: fall silent in the first epoch; 128-128 learns in this budget).
