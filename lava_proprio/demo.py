@@ -70,8 +70,9 @@ class Stage:
 
 def _test_trials(run_dir: Path, n: int) -> str:
     """The first ``n`` test trials of the run's split, as a trial list for ``--source``."""
-    split = json.loads((run_dir / "split.json").read_text())
-    return ",".join(str(i) for i in split["test"][:n])
+    from lava_proprio.deploy.verify import split_test_indices
+
+    return ",".join(str(i) for i in split_test_indices(run_dir)[:n])
 
 
 def _dataset_state(path: Path) -> str:
@@ -84,10 +85,13 @@ def _dataset_state(path: Path) -> str:
         return "missing"
 
 
-def _complete_run(run_dir: Path, models: list[str]) -> bool:
+def _complete_run(run_dir: Path) -> bool:
+    """Whether the run's results.json holds every model of the protocol."""
+    from lava_proprio.models import MODEL_KEYS
+
     try:
         results = json.loads((run_dir / "results.json").read_text())
-        return all(k in results for k in models)
+        return all(k in results for k in MODEL_KEYS)
     except Exception:
         return False
 
@@ -97,7 +101,6 @@ def demo_stages(data: Path, out: Path, trials_per_object: int, epochs: int, repe
                 lr: float = 0.01, batch_size: int = 8) -> list[Stage]:
     """The demo as a list of ``lava-proprio`` commands (what the README shows)."""
     model = out / "hybrid.net"
-    models = ["hybrid", "cuba", "lstm", "knn-raw", "knn-spike"]
     return [
         Stage("simulate", ["simulate", "--out", str(data), "--trials-per-object", str(trials_per_object),
                            "--seed", str(seed), "--workers", "2"],
@@ -106,7 +109,7 @@ def demo_stages(data: Path, out: Path, trials_per_object: int, epochs: int, repe
         Stage("train", ["train", str(data), "--model", "all", "--epochs", str(epochs),
                         "--repeats", str(repeats), "--hidden", hidden, "--lr", f"{lr:g}",
                         "--batch-size", str(batch_size), "--seed", str(seed), "--out", str(out)],
-              done=lambda: _complete_run(out, models)),
+              done=lambda: _complete_run(out)),
         Stage("export", ["export", str(out), "--out", str(model)], done=lambda: model.exists()),
         Stage("verify", ["verify", str(model), str(out), str(data), "--trials", str(verify_trials)]),
         Stage("run", lambda: ["run", str(model), "--source", f"file:{data}:{_test_trials(out, run_trials)}"]),

@@ -6,6 +6,7 @@ from pathlib import Path
 import pytest
 
 from lava_proprio import demo
+from lava_proprio.data import DatasetFile
 
 
 def test_a_failing_stage_is_named_with_its_reason(tmp_path, capsys):
@@ -27,16 +28,10 @@ def test_finished_stages_are_reused_unless_fresh(tmp_path):
 
     write_synthetic_dataset(data, n_per_class=2, n_classes=2)
     assert stages["simulate"].done()
-    assert stages["encode"].done() == _has_spikes(data)
+    assert stages["encode"].done() == DatasetFile(data).has_spikes
     logs = []
     assert demo.run_stage(stages["simulate"], fresh=False, log=lambda *a, **k: logs.append(a[0])) == 0.0
     assert "reusing" in logs[0]
-
-
-def _has_spikes(path):
-    from lava_proprio.data import DatasetFile
-
-    return DatasetFile(path).has_spikes
 
 
 def _fake_run(run_dir: Path, accuracy: str):

@@ -56,9 +56,9 @@ def assert_same_with_and_without(net, x):
     return got
 
 
-def test_enable_disable_restore_originals_exactly():
-    accel.disable()
-    before = {
+def _patch_points() -> dict:
+    """The lava-dl objects accel replaces, as they are now."""
+    return {
         'fwd': leaky_integrator._li_dynamics_fwd,
         'bwd': leaky_integrator._li_dynamics_bwd,
         'rfwd': resonator._res_dynamics_fwd,
@@ -68,6 +68,11 @@ def test_enable_disable_restore_originals_exactly():
         'sbwd': spike_module.Spike.__dict__['backward'],
         'shift': shift_module._shift_group,
     }
+
+
+def test_enable_disable_restore_originals_exactly():
+    accel.disable()
+    before = _patch_points()
     assert not accel.is_enabled()
     assert accel.enable() and accel.enable()  # idempotent
     assert accel.is_enabled()
@@ -80,16 +85,7 @@ def test_enable_disable_restore_originals_exactly():
     assert accel.is_enabled()
     accel.disable()
     accel.disable()
-    after = {
-        'fwd': leaky_integrator._li_dynamics_fwd,
-        'bwd': leaky_integrator._li_dynamics_bwd,
-        'rfwd': resonator._res_dynamics_fwd,
-        'rbwd': resonator._res_dynamics_bwd,
-        'dense': synapse_layer.Dense.__dict__['forward'],
-        'sfwd': spike_module.Spike.__dict__['forward'],
-        'sbwd': spike_module.Spike.__dict__['backward'],
-        'shift': shift_module._shift_group,
-    }
+    after = _patch_points()
     assert all(after[k] is before[k] for k in before)
 
 
