@@ -10,7 +10,12 @@ Usage (defaults reproduce the demo's hybrid setting; ``make demo`` writes the da
 
     python benchmarks/hybrid_training_probe.py [--dataset D] [--run-dir R] [--model hybrid|cuba]
         [--input-scale S] [--lr LR] [--epochs E] [--batch-size B] [--hidden H0,H1]
-        [--cuba-grad TAU,SCALE] [--freeze-first]
+        [--cuba-grad TAU,SCALE] [--freeze-first] [--hold-balance]
+
+``--hold-balance`` keeps the balanced layers' weight rows orthogonal to the input mean-rate
+vector measured at the start, by projecting it out after every Adam step. It is the lead that
+docs/training.md reports: it stops the coherent drift that silences the hidden layer. The option
+patches ``torch.optim.Adam.step`` in this process only: it is a diagnostic, not a library feature.
 """
 
 from __future__ import annotations
@@ -25,6 +30,36 @@ import numpy as np
 import torch
 
 
+def hold_balance(model, x_train) -> None:
+    """After every Adam step, project the start's mean input rates out of the balanced layers."""
+    from lava_proprio.training.loop import enable_accel
+
+    enable_accel()
+    layers = sorted(model.balance)
+    rates = {}
+    with torch.no_grad():
+        h = torch.as_tensor(x_train[:64])
+        for i, block in enumerate(model.blocks):
+            if i in layers:
+                rates[i] = h.mean(dim=(0, 2))
+            if i == layers[-1]:
+                break
+            h = block(h)
+    weights = {i: model.blocks[i].synapse.weight for i in layers}
+    adam_step = torch.optim.Adam.step
+
+    def step(self, *args, **kwargs):
+        out = adam_step(self, *args, **kwargs)
+        with torch.no_grad():
+            for i, w in weights.items():
+                r = rates[i]
+                rows = w.view(w.shape[0], -1)
+                rows -= (rows @ r)[:, None] * r[None, :] / (r @ r)
+        return out
+
+    torch.optim.Adam.step = step
+
+
 def main(argv) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--dataset", default="datasets/ycb10-demo.h5")
@@ -37,6 +72,8 @@ def main(argv) -> int:
     p.add_argument("--hidden", default="128,128")
     p.add_argument("--cuba-grad", default="", help="TAU,SCALE surrogate for the CUBA layers")
     p.add_argument("--freeze-first", action="store_true", help="do not train the first layer")
+    p.add_argument("--hold-balance", action="store_true",
+                   help="keep balanced layers orthogonal to their input mean rates during training")
     a = p.parse_args(argv)
     dataset, run_dir = Path(a.dataset), Path(a.run_dir)
     if not dataset.is_file() or not (run_dir / "split.json").is_file():
@@ -64,6 +101,8 @@ def main(argv) -> int:
     if a.freeze_first:
         for w in model.blocks[0].parameters():
             w.requires_grad_(False)
+    if a.hold_balance:
+        hold_balance(model, x[train])
     t0 = time.perf_counter()
     model.fit(x[train], y[train], epochs=a.epochs, lr=a.lr, batch_size=a.batch_size,
               eval_data=(x[test], y[test]), progress=False)
