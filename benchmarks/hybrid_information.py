@@ -62,12 +62,35 @@ def bag_of_local_features(spikes, labels, train, test, bin_ms=30, epochs=300) ->
         return float((net(xb[test]).mean(-1).argmax(1) == y[test]).float().mean())
 
 
-def first_layer_spikes(cls, x, input_scale=1.0, chunk=40) -> np.ndarray:
-    torch.manual_seed(0)
-    model = cls(x.shape[1], 10, hidden=(128, 128), balance={})
+def load_demo(dataset, run_dir):
+    """``(spikes float32, labels, train indices, test indices)`` of a demo run, or None
+    (after saying so) when ``make demo`` has not written the dataset and split yet."""
+    import json
+
+    from lava_proprio.data import read_dataset
+
+    dataset, run_dir = Path(dataset), Path(run_dir)
+    if not dataset.is_file() or not (run_dir / "split.json").is_file():
+        print(f"skipped: needs {dataset} and {run_dir / 'split.json'} (run `make demo` first)")
+        return None
+    data = read_dataset(dataset)
+    split = json.loads((run_dir / "split.json").read_text())
+    return (np.asarray(data.spikes, dtype=np.float32), np.asarray(data.labels),
+            np.asarray(split["train"]), np.asarray(split["test"]))
+
+
+def scale_first_layer(model, input_scale: float) -> None:
+    """Multiply the first block's input weights (both parts for RF-IZ) by ``input_scale``."""
     with torch.no_grad():
         for p in model.blocks[0].synapse.parameters():
             p *= input_scale
+
+
+def first_layer_spikes(cls, x, input_scale=1.0, chunk=40) -> np.ndarray:
+    torch.manual_seed(0)
+    model = cls(x.shape[1], 10, hidden=(128, 128), balance={})
+    scale_first_layer(model, input_scale)
+    with torch.no_grad():
         return np.concatenate(
             [model.blocks[0](torch.as_tensor(x[i : i + chunk])).numpy() for i in range(0, len(x), chunk)]
         )
@@ -76,21 +99,14 @@ def first_layer_spikes(cls, x, input_scale=1.0, chunk=40) -> np.ndarray:
 def main(argv) -> int:
     dataset = Path(argv[0] if argv else "datasets/ycb10-demo.h5")
     run_dir = Path(argv[1] if len(argv) > 1 else "runs/demo")
-    if not dataset.is_file() or not (run_dir / "split.json").is_file():
-        print(f"skipped: needs {dataset} and {run_dir / 'split.json'} (run `make demo` first)")
+    demo = load_demo(dataset, run_dir)
+    if demo is None:
         return 0
-    import json
-
-    from lava_proprio.data import read_dataset
+    x, y, train, test = demo
     from lava_proprio.models import CubaSNN, HybridSNN
     from lava_proprio.training.loop import enable_accel
 
     enable_accel()
-    data = read_dataset(dataset)
-    x = np.asarray(data.spikes, dtype=np.float32)
-    y = np.asarray(data.labels)
-    split = json.loads((run_dir / "split.json").read_text())
-    train, test = np.asarray(split["train"]), np.asarray(split["test"])
     rows = [("input spikes", x)]
     rows.append(("CUBA layer 0", first_layer_spikes(CubaSNN, x)))
     for scale in (1.0, 3.0, 10.0):

@@ -21,13 +21,14 @@ patches ``torch.optim.Adam.step`` in this process only: it is a diagnostic, not 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import torch
+# the sibling script holds the demo-data loader and the first-layer scaling; a script's own
+# directory is on sys.path, so this works from any working directory
+from hybrid_information import load_demo, scale_first_layer
 
 
 def hold_balance(model, x_train) -> None:
@@ -75,29 +76,21 @@ def main(argv) -> int:
     p.add_argument("--hold-balance", action="store_true",
                    help="keep balanced layers orthogonal to their input mean rates during training")
     a = p.parse_args(argv)
-    dataset, run_dir = Path(a.dataset), Path(a.run_dir)
-    if not dataset.is_file() or not (run_dir / "split.json").is_file():
-        print(f"skipped: needs {dataset} and {run_dir / 'split.json'} (run `make demo` first)")
+    demo = load_demo(a.dataset, a.run_dir)
+    if demo is None:
         return 0
+    x, y, train, test = demo
 
     import lava_proprio.models.snn as snn
-    from lava_proprio.data import read_dataset
     from lava_proprio.models import CubaSNN, HybridSNN
 
     if a.cuba_grad:
         tau, scale = (float(v) for v in a.cuba_grad.split(","))
         snn.CUBA_GRAD.update(tau_grad=tau, scale_grad=scale)  # read by the constructor
-    data = read_dataset(dataset)
-    x = np.asarray(data.spikes, dtype=np.float32)
-    y = np.asarray(data.labels)
-    split = json.loads((run_dir / "split.json").read_text())
-    train, test = np.asarray(split["train"]), np.asarray(split["test"])
     torch.manual_seed(0)
     cls = HybridSNN if a.model == "hybrid" else CubaSNN
     model = cls(x.shape[1], int(y.max()) + 1, hidden=tuple(int(h) for h in a.hidden.split(",")))
-    with torch.no_grad():
-        for w in model.blocks[0].synapse.parameters():
-            w *= a.input_scale
+    scale_first_layer(model, a.input_scale)
     if a.freeze_first:
         for w in model.blocks[0].parameters():
             w.requires_grad_(False)
