@@ -88,7 +88,7 @@ def scale_first_layer(model, input_scale: float) -> None:
 
 def first_layer_spikes(cls, x, input_scale=1.0, chunk=40) -> np.ndarray:
     torch.manual_seed(0)
-    model = cls(x.shape[1], 10, hidden=(128, 128), balance={})
+    model = cls(x.shape[1], 10, hidden=(128, 128), balance={}, input_gain=1.0)  # lava-dl init, then x scale
     scale_first_layer(model, input_scale)
     with torch.no_grad():
         return np.concatenate(

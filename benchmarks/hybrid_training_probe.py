@@ -6,16 +6,15 @@ mean rate, the trial-to-trial std of a neuron's rate, the fraction of silent neu
 output rates of the first trials, so a collapse (a silent hidden layer, outputs that no longer
 depend on the trial) is visible.
 
-Usage (defaults reproduce the demo's hybrid setting; ``make demo`` writes the dataset and split)::
+Usage (defaults reproduce the demo's SNN setting; ``make demo`` writes the dataset and split)::
 
     python benchmarks/hybrid_training_probe.py [--dataset D] [--run-dir R] [--model hybrid|cuba]
-        [--input-scale S] [--lr LR] [--epochs E] [--batch-size B] [--hidden H0,H1]
-        [--cuba-grad TAU,SCALE] [--freeze-first] [--hold-balance]
+        [--balance L:G[,L:G]|none] [--input-gain G] [--no-hold-balance] [--seed S] [--lr LR] [--epochs E] [--batch-size B]
+        [--hidden H0,H1] [--cuba-grad TAU,SCALE] [--freeze-first]
 
-``--hold-balance`` keeps the balanced layers' weight rows orthogonal to the input mean-rate
-vector measured at the start, by projecting it out after every Adam step. It is the lead that
-docs/training.md reports: it stops the coherent drift that silences the hidden layer. The option
-patches ``torch.optim.Adam.step`` in this process only: it is a diagnostic, not a library feature.
+``--input-gain`` and ``--no-hold-balance`` set the model's ``input_gain`` and ``hold_balance``
+(defaults: the library's, x3 and held for the hybrid); ``--input-gain 1 --no-hold-balance`` gives
+the start that stayed at chance (docs/training.md).
 """
 
 from __future__ import annotations
@@ -26,39 +25,9 @@ import time
 
 import numpy as np
 import torch
-# the sibling script holds the demo-data loader and the first-layer scaling; a script's own
+# the sibling script holds the demo-data loader; a script's own
 # directory is on sys.path, so this works from any working directory
-from hybrid_information import load_demo, scale_first_layer
-
-
-def hold_balance(model, x_train) -> None:
-    """After every Adam step, project the start's mean input rates out of the balanced layers."""
-    from lava_proprio.training.loop import enable_accel
-
-    enable_accel()
-    layers = sorted(model.balance)
-    rates = {}
-    with torch.no_grad():
-        h = torch.as_tensor(x_train[:64])
-        for i, block in enumerate(model.blocks):
-            if i in layers:
-                rates[i] = h.mean(dim=(0, 2))
-            if i == layers[-1]:
-                break
-            h = block(h)
-    weights = {i: model.blocks[i].synapse.weight for i in layers}
-    adam_step = torch.optim.Adam.step
-
-    def step(self, *args, **kwargs):
-        out = adam_step(self, *args, **kwargs)
-        with torch.no_grad():
-            for i, w in weights.items():
-                r = rates[i]
-                rows = w.view(w.shape[0], -1)
-                rows -= (rows @ r)[:, None] * r[None, :] / (r @ r)
-        return out
-
-    torch.optim.Adam.step = step
+from hybrid_information import load_demo
 
 
 def main(argv) -> int:
@@ -66,15 +35,17 @@ def main(argv) -> int:
     p.add_argument("--dataset", default="datasets/ycb10-demo.h5")
     p.add_argument("--run-dir", default="runs/demo")
     p.add_argument("--model", choices=("hybrid", "cuba"), default="hybrid")
-    p.add_argument("--input-scale", type=float, default=1.0, help="scale of the first layer's weights")
+    p.add_argument("--input-gain", default="default", help="the model's input_gain (first-layer weight scale)")
+    p.add_argument("--no-hold-balance", action="store_true",
+                   help="hold_balance=False: the balanced start is not kept during training")
+    p.add_argument("--balance", default="default", help="the model's balance, LAYER:GAIN[,LAYER:GAIN]; 'none' for {}")
+    p.add_argument("--seed", type=int, default=0, help="torch seed of the initial weights")
     p.add_argument("--lr", type=float, default=0.01)
     p.add_argument("--epochs", type=int, default=12)
     p.add_argument("--batch-size", type=int, default=8)
     p.add_argument("--hidden", default="128,128")
     p.add_argument("--cuba-grad", default="", help="TAU,SCALE surrogate for the CUBA layers")
     p.add_argument("--freeze-first", action="store_true", help="do not train the first layer")
-    p.add_argument("--hold-balance", action="store_true",
-                   help="keep balanced layers orthogonal to their input mean rates during training")
     a = p.parse_args(argv)
     demo = load_demo(a.dataset, a.run_dir)
     if demo is None:
@@ -87,15 +58,16 @@ def main(argv) -> int:
     if a.cuba_grad:
         tau, scale = (float(v) for v in a.cuba_grad.split(","))
         snn.CUBA_GRAD.update(tau_grad=tau, scale_grad=scale)  # read by the constructor
-    torch.manual_seed(0)
+    torch.manual_seed(a.seed)
     cls = HybridSNN if a.model == "hybrid" else CubaSNN
-    model = cls(x.shape[1], int(y.max()) + 1, hidden=tuple(int(h) for h in a.hidden.split(",")))
-    scale_first_layer(model, a.input_scale)
+    gain = a.input_gain if a.input_gain == "default" else float(a.input_gain)
+    balance = a.balance if a.balance == "default" else (
+        {} if a.balance == "none" else {int(k): float(v) for k, v in (kv.split(":") for kv in a.balance.split(","))})
+    model = cls(x.shape[1], int(y.max()) + 1, hidden=tuple(int(h) for h in a.hidden.split(",")),
+                balance=balance, input_gain=gain, hold_balance=not a.no_hold_balance)
     if a.freeze_first:
         for w in model.blocks[0].parameters():
             w.requires_grad_(False)
-    if a.hold_balance:
-        hold_balance(model, x[train])
     t0 = time.perf_counter()
     model.fit(x[train], y[train], epochs=a.epochs, lr=a.lr, batch_size=a.batch_size,
               eval_data=(x[test], y[test]), progress=False)

@@ -21,15 +21,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-#: Settings chosen so the whole demo ends well within 15 minutes (3.7 min measured) on a 2-core CPU
-#: machine (the paper: 100 trials per object, 1000 epochs, 5 repeats, on a GPU); CUBA, LSTM and the
-#: kNNs learn in it, the hybrid does not yet (docs/training.md). Stage times: docs/benchmarks.md.
+#: Settings chosen so the whole demo ends within 15 minutes on a 2-core CPU machine (the paper:
+#: 100 trials per object, 1000 epochs, 5 repeats, on a GPU); 30 epochs because the hybrid, with its
+#: held balance, learns more slowly than CUBA (docs/training.md). Stage times: docs/benchmarks.md.
 #: The SNNs use 128-128 hidden neurons, lr 0.01 and batches of 8 here instead of
 #: the paper's 400-400 (docs/training.md: at 400-400 with lr 0.01 the outputs
 #: fall silent in the first epoch; 128-128 learns in this budget).
 DEMO_DEFAULTS = dict(
     trials_per_object=20,
-    epochs=12,
+    epochs=30,
     repeats=1,
     hidden="128,128",
     lr=0.01,

@@ -38,6 +38,12 @@ RF_IZ_GRAD = {"tau_grad": 1.0, "scale_grad": 1.0}
 # and raising their scale leaves the class-dependent part of the input.
 BALANCE_GAIN = 3.0
 BALANCE_TRIALS = 64  # trials whose mean rates are used (enough for a stable mean)
+# The resonators' input weights at lava-dl's init: a 100 Hz band-pass has a DC
+# gain of ~1.6 against ~50 at resonance, so Poisson afferents at rest drive it
+# only by their fluctuation and the layer keeps 15 % of what the input tells
+# (benchmarks/hybrid_information.py); x3 keeps ~30 % (the input's own: 31 %)
+# and the quantised weights stay inside the 8-bit range (docs/training.md).
+RF_IZ_INPUT_GAIN = 3.0
 
 
 class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
@@ -60,6 +66,17 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         Data-dependent start applied by :meth:`fit` (see
         :meth:`balance_weights`): ``{layer index: gain}``; None or ``{}``
         keeps lava-dl's plain random init. Default: :func:`default_balance`.
+    hold_balance : bool or "default"
+        Keep the balanced layers balanced during training: after every
+        optimiser step their weight rows are made orthogonal to the input
+        mean rates measured at the start again (:meth:`after_optimizer_step`).
+        Default: on for the hybrid, whose balanced hidden layer is otherwise
+        silenced by the first epochs' coherent weight drift; off for CUBA,
+        which learns better when its balanced input layer is free
+        (docs/training.md, "Holding the balance").
+    input_gain : float or "default"
+        Factor applied to the first layer's initial weights; default
+        ``RF_IZ_INPUT_GAIN`` for the hybrid, 1 (lava-dl's init) for CUBA.
     """
 
     input_kind = "spikes"
@@ -73,6 +90,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         weight_scale: float = 1.0,
         weight_norm: bool = False,
         balance: dict | None = "default",
+        hold_balance: bool | str = "default",
+        input_gain: float | str = "default",
     ):
         super().__init__()
         import lava.lib.dl.slayer as slayer
@@ -94,6 +113,14 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         self.balance = {int(k): float(v) for k, v in (balance or {}).items()}
         if any(k < 0 or k > 2 or not v > 0 for k, v in self.balance.items()):
             raise ValueError(f"balance must map layer indices 0..2 to positive gains, got {balance}")
+        if isinstance(hold_balance, str) and hold_balance == "default":
+            hold_balance = self.first_layer == "rf_iz"
+        self.hold_balance = bool(hold_balance)
+        if isinstance(input_gain, str) and input_gain == "default":
+            input_gain = RF_IZ_INPUT_GAIN if self.first_layer == "rf_iz" else 1.0
+        self.input_gain = float(input_gain)
+        if not self.input_gain > 0:
+            raise ValueError(f"input_gain must be positive, got {input_gain}")
         common = {"weight_scale": self.weight_scale, "weight_norm": self.weight_norm}
         cuba = {**CUBA_PARAMS, **CUBA_GRAD}
         if self.first_layer == "rf_iz":
@@ -107,6 +134,16 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
                 slayer.block.cuba.Dense(cuba, hidden[1], self.n_classes, **common),
             ]
         )
+        if self.input_gain != 1.0:
+            with torch.no_grad():
+                for p in self.blocks[0].synapse.parameters():  # RF-IZ: real and imaginary parts
+                    p *= self.input_gain
+        # The input mean rates each balanced layer was balanced against (zero
+        # until balance_weights runs): buffers, so checkpoints and saved
+        # models carry them and a resumed run holds the same balance.
+        sizes = (self.n_inputs, hidden[0], hidden[1])
+        for i in sorted(self.balance):
+            self.register_buffer(f"balance_rate_{i}", torch.zeros(sizes[i]))
         # lava-dl blocks learn their neuron shape on the first forward pass and
         # export_hdf5 needs it: one silent step makes a fresh or loaded model
         # exportable straight away.
@@ -129,6 +166,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             "weight_scale": self.weight_scale,
             "weight_norm": self.weight_norm,
             "balance": {str(k): v for k, v in self.balance.items()},
+            "hold_balance": self.hold_balance,
+            "input_gain": self.input_gain,
         }
 
     # -- data-dependent start --------------------------------------------------
@@ -148,8 +187,10 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         excitation/inhibition balance against the resting rates, so the
         neuron's drive follows how the input departs from them. Only the
         float weights change; forward and export still go through the 8-bit
-        quantisation. Returns ``{layer: (mean rate before, after)}`` of the
-        balanced layers' output on those trials.
+        quantisation. The rates of the layers in ``self.balance`` are kept
+        (buffers ``balance_rate_<layer>``) for :meth:`after_optimizer_step`.
+        Returns ``{layer: (mean rate before, after)}`` of the balanced
+        layers' output on those trials.
         """
         layers = self.balance if layers is None else {int(k): float(v) for k, v in layers.items()}
         if not layers:
@@ -165,14 +206,11 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
                     if i in layers:
                         rate = h.mean(dim=(0, 2))
                         before = float(block(h).mean())
-                        norm = float(rate @ rate)
-                        if norm > 0:
-                            for name, p in block.synapse.named_parameters():
-                                if not name.endswith(("weight", "weight_v")):
-                                    continue  # weight_g (weight norm) is a per-row scale
-                                w = p.view(p.shape[0], -1)
-                                w -= (w @ rate)[:, None] * rate[None, :] / norm
-                                w *= layers[i]
+                        self._project_out(block, rate)
+                        for p in self._balanced_weights(block):
+                            p *= layers[i]
+                        if i in self.balance:
+                            getattr(self, f"balance_rate_{i}").copy_(rate)
                         h = block(h)
                         report[i] = (before, float(h.mean()))
                     else:
@@ -182,6 +220,42 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         finally:
             self.train(was_training)
         return report
+
+    @staticmethod
+    def _balanced_weights(block):
+        # weight_g (weight norm) is a per-row scale: only the directions change
+        return [p for name, p in block.synapse.named_parameters() if name.endswith(("weight", "weight_v"))]
+
+    @classmethod
+    def _project_out(cls, block, rate: torch.Tensor) -> None:
+        """Make every weight row of ``block`` orthogonal to ``rate`` (in place)."""
+        norm = rate @ rate
+        if not norm > 0:
+            return
+        for p in cls._balanced_weights(block):
+            w = p.data.view(p.shape[0], -1)
+            w -= (w @ rate)[:, None] * rate[None, :] / norm
+
+    def after_optimizer_step(self) -> None:
+        """Called by the training loop after every optimiser step.
+
+        With ``hold_balance``, projects the stored start rates out of the
+        balanced layers' weights again (a projected-gradient step: the
+        optimiser moves only within the balanced subspace).
+        """
+        if not self.hold_balance:
+            return
+        with torch.no_grad():
+            for i in self.balance:
+                self._project_out(self.blocks[i], getattr(self, f"balance_rate_{i}"))
+
+    def _restore(self, payload: dict) -> None:
+        # models saved before the balance rates were buffers: keep zeros (no hold)
+        state = dict(payload["state_dict"])
+        for name, buf in self.named_buffers():
+            if name.startswith("balance_rate_"):
+                state.setdefault(name, buf)
+        self.load_state_dict(state)
 
     def fit(self, x, y, **kwargs):
         """Balance the layers in ``self.balance`` on ``x``, then train (see base).

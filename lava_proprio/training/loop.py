@@ -103,6 +103,9 @@ def train_torch(
     grad_clip : clip the gradient norm to this before each step; default the
         model's ``grad_clip`` attribute (None: no clipping)
 
+    After every optimiser step the model's ``after_optimizer_step()`` is
+    called when it has one (the SNNs hold their balanced start with it).
+
     Returns
     -------
     list of dict
@@ -130,6 +133,8 @@ def train_torch(
     # sequences, exploding gradients at a useful learning rate)
     clip = grad_clip if grad_clip is not None else getattr(model, "grad_clip", None)
     optimizer = torch.optim.Adam(model.parameters(), lr=lr)
+    # a model may constrain its weights after each step (the SNNs' held balance)
+    after_step = getattr(model, "after_optimizer_step", None)
 
     history: list[dict] = []
     best_acc = -math.inf
@@ -178,6 +183,8 @@ def train_torch(
             if clip is not None:
                 torch.nn.utils.clip_grad_norm_(model.parameters(), clip)
             optimizer.step()
+            if after_step is not None:
+                after_step()
             total_loss += float(loss.detach())
             correct += int((model.decide(out.detach()) == yb).sum())
             bar.set_postfix(loss=f"{float(loss):.3g}")

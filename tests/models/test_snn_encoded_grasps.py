@@ -76,3 +76,88 @@ def test_snns_learn_encoded_grasps(cls, grasps):
     # 60 test trials, chance 1/3: P(>= 48 % by luck) < 1 %; seeds 0-1 and lr 0.01-0.03
     # gave 0.60-0.68 (hybrid) and 0.55-0.57 (CUBA) on the 2-core CPU
     assert acc >= 0.48, f"{cls.__name__} test accuracy {acc:.2f} (chance 0.33)"
+
+
+def _drift(model, layer):
+    """Largest |w . r| / |w| over the layer's rows, r its stored start rates."""
+    rate = getattr(model, f"balance_rate_{layer}")
+    with torch.no_grad():
+        w = model.blocks[layer].synapse.weight.view(model.blocks[layer].synapse.weight.shape[0], -1)
+        return float(((w @ rate).abs() / (w.norm(dim=1) * rate.norm())).max())
+
+
+@pytest.mark.parametrize("cls", [CubaSNN, HybridSNN])
+def test_held_balance_survives_training_and_unheld_drifts(cls, grasps):
+    x, y, _, _ = grasps
+    drift = {}
+    for hold in (True, False):
+        torch.manual_seed(0)
+        model = cls(8, 3, hidden=(16, 16), hold_balance=hold)
+        (layer,) = model.balance
+        model.fit(x, y, epochs=3, lr=0.01, batch_size=8, progress=False, seed=0)
+        drift[hold] = _drift(model, layer)
+        # the stored rates are the start's input mean rates of that layer
+        rate = getattr(model, f"balance_rate_{layer}")
+        assert float(rate.min()) >= 0 and float(rate.sum()) > 0
+    # held: every row stays orthogonal to the start rates (float rounding only);
+    # not held: Adam's steps move the rows off that subspace
+    assert drift[True] < 1e-5
+    assert drift[False] > 100 * max(drift[True], 1e-7)
+
+
+def test_training_loop_calls_the_step_hook_once_per_batch(grasps):
+    x, y, _, _ = grasps
+    model = CubaSNN(8, 3, hidden=(8, 8), hold_balance=True)
+    calls = []
+    hook = model.after_optimizer_step
+    model.after_optimizer_step = lambda: (calls.append(1), hook())
+    model.fit(x[:20], y[:20], epochs=2, lr=0.01, batch_size=8, progress=False)
+    assert len(calls) == 2 * 3  # 20 trials in batches of 8: 3 steps per epoch
+
+
+def test_input_gain_scales_the_first_layer_and_round_trips(tmp_path, grasps):
+    torch.manual_seed(0)
+    plain = HybridSNN(8, 3, hidden=(8, 8), input_gain=1.0)
+    torch.manual_seed(0)
+    model = HybridSNN(8, 3, hidden=(8, 8))
+    assert model.input_gain == 3.0 and CubaSNN(8, 3, hidden=(8, 8)).input_gain == 1.0
+    for p1, p3 in zip(plain.blocks[0].synapse.parameters(), model.blocks[0].synapse.parameters()):
+        assert torch.allclose(p3, 3.0 * p1)
+    for b1, b3 in zip(plain.blocks[1:], model.blocks[1:]):  # the other layers keep lava-dl's init
+        assert torch.equal(b1.synapse.weight, b3.synapse.weight)
+    model.balance_weights(grasps[0])
+    model.save(tmp_path / "m.pt")
+    back = load_model(tmp_path / "m.pt")
+    assert (back.input_gain, back.hold_balance) == (3.0, True)
+    assert CubaSNN(8, 3, hidden=(8, 8)).hold_balance is False  # CUBA learns better unheld
+    assert torch.equal(back.balance_rate_1, model.balance_rate_1) and float(back.balance_rate_1.sum()) > 0
+    assert HybridSNN(8, 3, hidden=(8, 8), hold_balance=False).config()["hold_balance"] is False
+    assert CubaSNN(8, 3, hidden=(8, 8), hold_balance=True).config()["hold_balance"] is True
+    with pytest.raises(ValueError, match="input_gain"):
+        HybridSNN(8, 3, hidden=(8, 8), input_gain=0.0)
+
+
+def test_a_model_saved_without_balance_rates_still_loads(tmp_path):
+    model = HybridSNN(8, 3, hidden=(8, 8))
+    model.save(tmp_path / "m.pt")
+    payload = torch.load(tmp_path / "m.pt", weights_only=True)
+    del payload["state_dict"]["balance_rate_1"]  # as saved before the rates were buffers
+    torch.save(payload, tmp_path / "old.pt")
+    old = load_model(tmp_path / "old.pt")
+    assert torch.equal(old.blocks[2].synapse.weight, model.blocks[2].synapse.weight)
+    assert float(old.balance_rate_1.abs().sum()) == 0  # nothing to hold: the hook leaves weights alone
+    w = old.blocks[1].synapse.weight.detach().clone()
+    old.after_optimizer_step()
+    assert torch.equal(old.blocks[1].synapse.weight, w)
+
+
+def test_a_resumed_run_holds_the_checkpoints_balance(tmp_path, grasps):
+    x, y, _, _ = grasps
+    torch.manual_seed(0)
+    first = HybridSNN(8, 3, hidden=(16, 16))
+    first.fit(x, y, epochs=1, lr=0.01, batch_size=8, progress=False, checkpoint_dir=tmp_path)
+    torch.manual_seed(1)  # other random weights: its own start would differ
+    resumed = HybridSNN(8, 3, hidden=(16, 16))
+    resumed.fit(x, y, epochs=2, lr=0.01, batch_size=8, progress=False, checkpoint_dir=tmp_path)
+    assert torch.equal(resumed.balance_rate_1, first.balance_rate_1)
+    assert _drift(resumed, 1) < 1e-5
