@@ -9,12 +9,12 @@ depend on the trial) is visible.
 Usage (defaults reproduce the demo's SNN setting; ``make demo`` writes the dataset and split)::
 
     python benchmarks/hybrid_training_probe.py [--dataset D] [--run-dir R] [--model hybrid|cuba]
-        [--balance L:G[,L:G]|none] [--input-gain G] [--no-hold-balance] [--seed S] [--lr LR] [--epochs E] [--batch-size B]
+        [--balance L:G[,L:G]|none] [--input-gain G] [--hold-balance default|on|off] [--seed S] [--lr LR] [--lr-schedule constant|cosine] [--epochs E] [--batch-size B]
         [--hidden H0,H1] [--cuba-grad TAU,SCALE] [--freeze-first]
 
-``--input-gain`` and ``--no-hold-balance`` set the model's ``input_gain`` and ``hold_balance``
-(defaults: the library's, x3 and held for the hybrid); ``--input-gain 1 --no-hold-balance`` gives
-the start that stayed at chance (docs/training.md).
+``--balance``, ``--input-gain`` and ``--hold-balance`` set the model's ``balance``, ``input_gain``
+and ``hold_balance`` (defaults: the library's); ``--input-gain 1 --hold-balance off`` gives the
+hybrid start that stayed at chance (docs/training.md).
 """
 
 from __future__ import annotations
@@ -36,12 +36,13 @@ def main(argv) -> int:
     p.add_argument("--run-dir", default="runs/demo")
     p.add_argument("--model", choices=("hybrid", "cuba"), default="hybrid")
     p.add_argument("--input-gain", default="default", help="the model's input_gain (first-layer weight scale)")
-    p.add_argument("--no-hold-balance", action="store_true",
-                   help="hold_balance=False: the balanced start is not kept during training")
+    p.add_argument("--hold-balance", choices=("default", "on", "off"), default="default",
+                   help="the model's hold_balance (default: the library's, on for the hybrid, off for CUBA)")
     p.add_argument("--balance", default="default", help="the model's balance, LAYER:GAIN[,LAYER:GAIN]; 'none' for {}")
     p.add_argument("--seed", type=int, default=0, help="torch seed of the initial weights")
     p.add_argument("--lr", type=float, default=0.01)
     p.add_argument("--epochs", type=int, default=12)
+    p.add_argument("--lr-schedule", choices=("constant", "cosine"), default="constant")
     p.add_argument("--batch-size", type=int, default=8)
     p.add_argument("--hidden", default="128,128")
     p.add_argument("--cuba-grad", default="", help="TAU,SCALE surrogate for the CUBA layers")
@@ -64,13 +65,14 @@ def main(argv) -> int:
     balance = a.balance if a.balance == "default" else (
         {} if a.balance == "none" else {int(k): float(v) for k, v in (kv.split(":") for kv in a.balance.split(","))})
     model = cls(x.shape[1], int(y.max()) + 1, hidden=tuple(int(h) for h in a.hidden.split(",")),
-                balance=balance, input_gain=gain, hold_balance=not a.no_hold_balance)
+                balance=balance, input_gain=gain, hold_balance=a.hold_balance if a.hold_balance == "default" else a.hold_balance == "on")
     if a.freeze_first:
         for w in model.blocks[0].parameters():
             w.requires_grad_(False)
     t0 = time.perf_counter()
     model.fit(x[train], y[train], epochs=a.epochs, lr=a.lr, batch_size=a.batch_size,
-              eval_data=(x[test], y[test]), progress=False)
+              eval_data=(x[test], y[test]), progress=False,
+              lr_schedule=a.lr_schedule)
     print(f"settings: {vars(a)}; trained in {time.perf_counter() - t0:.1f} s")
     print("| epoch | train loss/trial | train accuracy | test accuracy |")
     print("|---|---|---|---|")

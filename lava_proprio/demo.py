@@ -22,8 +22,9 @@ from pathlib import Path
 from typing import Callable
 
 #: Settings chosen so the whole demo ends within 15 minutes on a 2-core CPU machine (the paper:
-#: 100 trials per object, 1000 epochs, 5 repeats, on a GPU); 30 epochs because the hybrid, with its
-#: held balance, learns more slowly than CUBA (docs/training.md). Stage times: docs/benchmarks.md.
+#: 100 trials per object, 1000 epochs, 5 repeats, on a GPU): 30 epochs, as the hybrid with its held
+#: balance needs them, and a cosine learning-rate decay, so that the evaluated last epoch is not
+#: wherever the last noisy batch-8 step left it (docs/training.md). Stage times: docs/benchmarks.md.
 #: The SNNs use 128-128 hidden neurons, lr 0.01 and batches of 8 here instead of
 #: the paper's 400-400 (docs/training.md: at 400-400 with lr 0.01 the outputs
 #: fall silent in the first epoch; 128-128 learns in this budget).
@@ -33,6 +34,7 @@ DEMO_DEFAULTS = dict(
     repeats=1,
     hidden="128,128",
     lr=0.01,
+    lr_schedule="cosine",
     batch_size=8,
     verify_trials=8,
     run_trials=3,
@@ -98,7 +100,7 @@ def _complete_run(run_dir: Path) -> bool:
 
 def demo_stages(data: Path, out: Path, trials_per_object: int, epochs: int, repeats: int,
                 verify_trials: int, run_trials: int, seed: int = 0, hidden: str = "128,128",
-                lr: float = 0.01, batch_size: int = 8) -> list[Stage]:
+                lr: float = 0.01, batch_size: int = 8, lr_schedule: str = "cosine") -> list[Stage]:
     """The demo as a list of ``lava-proprio`` commands (what the README shows)."""
     model = out / "hybrid.net"
     return [
@@ -108,7 +110,7 @@ def demo_stages(data: Path, out: Path, trials_per_object: int, epochs: int, repe
         Stage("encode", ["encode", str(data)], done=lambda: _dataset_state(data) == "encoded"),
         Stage("train", ["train", str(data), "--model", "all", "--epochs", str(epochs),
                         "--repeats", str(repeats), "--hidden", hidden, "--lr", f"{lr:g}",
-                        "--batch-size", str(batch_size), "--seed", str(seed), "--out", str(out)],
+                        "--lr-schedule", lr_schedule, "--batch-size", str(batch_size), "--seed", str(seed), "--out", str(out)],
               done=lambda: _complete_run(out)),
         Stage("export", ["export", str(out), "--out", str(model)], done=lambda: model.exists()),
         Stage("verify", ["verify", str(model), str(out), str(data), "--trials", str(verify_trials)]),

@@ -39,6 +39,9 @@ def register(subparsers) -> None:
                    help="use only the first K trials of each class")
     p.add_argument("--batch-size", type=int, default=32, help="batch size (default: 32)")
     p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default: 0.001)")
+    p.add_argument("--lr-schedule", choices=("constant", "cosine"), default="constant",
+                   help="learning rate per epoch: constant, or cosine decay to ~0 at the last epoch "
+                        "(default: constant)")
     p.add_argument("--lstm-lr", type=float, default=None, help="learning rate of the LSTM (default: 0.01)")
     p.add_argument("--hidden", type=_sizes, default=[400, 400], help="SNN hidden sizes (default: 400,400)")
     p.add_argument("--weight-norm", action="store_true",
@@ -68,7 +71,7 @@ def run(args) -> int:
         lstm_lr=args.lstm_lr, hidden=args.hidden, lstm_hidden=args.lstm_hidden,
         window_ms=args.window_ms, stride_ms=args.stride_ms, step_ms=args.step_ms, device=args.device,
         resume=not args.no_resume, progress=not args.quiet, accel=not args.no_accel,
-        eval_every=args.eval_every, weight_norm=args.weight_norm,
+        eval_every=args.eval_every, weight_norm=args.weight_norm, lr_schedule=args.lr_schedule,
     )
     for key in keys:
         r = results[key]

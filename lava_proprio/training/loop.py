@@ -64,6 +64,18 @@ def _epoch_order(n: int, seed: int, epoch: int) -> np.ndarray:
     return np.random.default_rng([int(seed), int(epoch)]).permutation(n)
 
 
+LR_SCHEDULES = ("constant", "cosine")
+
+
+def epoch_learning_rate(lr: float, epoch: int, epochs: int, schedule: str = "constant") -> float:
+    """The learning rate of ``epoch`` (0-based) of ``epochs`` under ``schedule``."""
+    if schedule == "constant":
+        return float(lr)
+    if schedule == "cosine":
+        return float(lr) * 0.5 * (1.0 + math.cos(math.pi * epoch / epochs))
+    raise ValueError(f"lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {schedule!r}")
+
+
 def train_torch(
     model,
     x,
@@ -83,6 +95,7 @@ def train_torch(
     accel: bool = True,
     eval_every: int = 1,
     grad_clip: float | None = None,
+    lr_schedule: str = "constant",
 ):
     """Train ``model`` in place with Adam.
 
@@ -103,6 +116,12 @@ def train_torch(
     grad_clip : clip the gradient norm to this before each step; default the
         model's ``grad_clip`` attribute (None: no clipping)
 
+    lr_schedule : "constant" (lava-dl's tutorials) or "cosine": epoch ``e``
+        of ``E`` uses ``lr * (1 + cos(pi e / E)) / 2``, so short runs end on
+        small steps instead of wherever the last noisy step left them; the
+        rate is a function of the epoch only, so a resumed run gets the same
+        rates as an uninterrupted one
+
     After every optimiser step the model's ``after_optimizer_step()`` is
     called when it has one (the SNNs hold their balanced start with it).
 
@@ -121,6 +140,8 @@ def train_torch(
         raise ValueError(f"batch_size must be at least 1, got {batch_size}")
     if not lr > 0:
         raise ValueError(f"lr must be positive, got {lr}")
+    if lr_schedule not in LR_SCHEDULES:
+        raise ValueError(f"lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {lr_schedule!r}")
     y = check_labels(y, model.n_classes)
     if len(x) != len(y) or len(y) == 0:
         raise ValueError(f"need as many trials as labels (and at least one): {len(x)} vs {len(y)}")
@@ -169,6 +190,9 @@ def train_torch(
         initial=start_epoch, total=epochs, unit="epoch", leave=False,
     )
     for epoch in bar:
+        epoch_lr = epoch_learning_rate(lr, epoch, epochs, lr_schedule)
+        for group in optimizer.param_groups:
+            group["lr"] = epoch_lr
         model.train()
         order = _epoch_order(len(y), seed, epoch)
         total_loss, correct = 0.0, 0
@@ -192,6 +216,7 @@ def train_torch(
             "epoch": epoch,
             "train_loss": total_loss / len(y),
             "train_accuracy": correct / len(y),
+            "lr": epoch_lr,
         }
         evaluated = eval_data is not None and ((epoch + 1) % int(eval_every) == 0 or epoch == epochs - 1)
         if evaluated:

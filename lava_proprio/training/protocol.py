@@ -159,6 +159,7 @@ def run_protocol(
     report: bool = True,
     eval_every: int = 1,
     weight_norm: bool = False,
+    lr_schedule: str = "constant",
     log=print,
 ) -> dict:
     """Run the protocol on a dataset file and write RUN_DIR; returns results.json's dict.
@@ -180,12 +181,14 @@ def run_protocol(
     weight_norm : lava-dl weight normalisation in the SNN blocks (default off)
     eval_every : evaluate the test split during training every this many epochs
         (for the curves and best.pt; the final evaluation always runs)
+    lr_schedule : ``"constant"`` or ``"cosine"`` (see
+        :func:`lava_proprio.training.train_torch`), for every torch model
     """
     import torch
 
     from lava_proprio.data import read_dataset
     from lava_proprio.models import MODEL_CLASSES
-    from lava_proprio.training.loop import enable_accel, pick_device
+    from lava_proprio.training.loop import LR_SCHEDULES, enable_accel, pick_device
 
     keys = resolve_models(models)
     epochs, repeats, batch_size = int(epochs), int(repeats), int(batch_size)
@@ -197,6 +200,8 @@ def run_protocol(
         raise ValueError(f"batch size must be at least 1, got {batch_size}")
     if not lr > 0:
         raise ValueError(f"learning rate must be positive, got {lr}")
+    if lr_schedule not in LR_SCHEDULES:
+        raise ValueError(f"lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {lr_schedule!r}")
     hidden = [int(h) for h in hidden]
     data_path = str(data_path)
     data = read_dataset(data_path, spikes=any(k in SPIKE_KEYS for k in keys))
@@ -225,7 +230,7 @@ def run_protocol(
         "lstm_hidden": [int(h) for h in (lstm_hidden or LSTM_HIDDEN)], "window_ms": int(window_ms),
         "stride_ms": int(stride_ms or window_ms), "step_ms": int(step_ms),
         "train_fraction": float(train_fraction), "device": str(dev), "accel": bool(accel_on),
-        "eval_every": int(eval_every), "weight_norm": bool(weight_norm),
+        "eval_every": int(eval_every), "weight_norm": bool(weight_norm), "lr_schedule": lr_schedule,
         "loss": {"snn": "slayer.loss.SpikeRate(true_rate=0.5, false_rate=0.1, reduction='sum')",
                  "lstm": "cross-entropy at every time step"},
     }
@@ -250,9 +255,14 @@ def run_protocol(
             rdir = out / key / f"repeat_{k}"
             rseed = int(seed) + k
             done = rdir / "eval.json"
-            if resume and done.is_file() and read_json(done).get("epochs") == (epochs if key in TORCH_KEYS else None):
+            schedule = lr_schedule if key in TORCH_KEYS else None
+            # a finished repeat is kept only if it was trained the same way (files from
+            # before lr_schedule was recorded were constant-rate runs)
+            kept = read_json(done) if resume and done.is_file() else None
+            other_schedule = kept is not None and kept.get("lr_schedule", "constant" if schedule else None) != schedule
+            if kept is not None and not other_schedule and kept.get("epochs") == (epochs if key in TORCH_KEYS else None):
                 log(f"{key} repeat {k}: already done, kept")
-                repeat_evals.append(read_json(done))
+                repeat_evals.append(kept)
                 continue
             kwargs = model_kwargs(key, data, hidden, lstm_hidden, window_ms, stride_ms, rseed, weight_norm)
             torch.manual_seed(rseed)
@@ -263,8 +273,8 @@ def run_protocol(
                 model.fit(
                     x[train], y_train, epochs=epochs, lr=float(lstm_lr or LSTM_LR) if key == "lstm" else float(lr),
                     batch_size=batch_size, eval_data=(x[test], y_test), device=dev, seed=rseed,
-                    checkpoint_dir=rdir, resume=resume, progress=progress, desc=f"{key} #{k}",
-                    accel=accel, eval_every=eval_every,
+                    checkpoint_dir=rdir, resume=resume and not other_schedule, progress=progress, desc=f"{key} #{k}",
+                    accel=accel, eval_every=eval_every, lr_schedule=lr_schedule,
                 )
                 history = model.history
             else:
@@ -283,7 +293,7 @@ def run_protocol(
             write_json(rdir / "history.json", history)
             ev = evaluate_model(model, x[test], y_test, step_ms=step_ms, lengths=lengths_test,
                                 n_classes=data.n_classes)
-            ev.update({"epochs": epochs if key in TORCH_KEYS else None, "fit_seconds": fit_s,
+            ev.update({"epochs": epochs if key in TORCH_KEYS else None, "lr_schedule": schedule, "fit_seconds": fit_s,
                        "seed": rseed, "test_indices": [int(i) for i in test]})
             if key not in TORCH_KEYS:
                 ev["k"] = int(model.k_)

@@ -141,6 +141,48 @@ def test_train_torch_resume_matches_an_uninterrupted_run(tmp_path):
     assert best["epoch"] == int(np.argmax(accs))
 
 
+def test_cosine_schedule_decays_per_epoch_and_resumes_on_the_same_rates(tmp_path):
+    from lava_proprio.training.loop import epoch_learning_rate
+
+    x, y = timing_spikes(4, 2, 4, 60, spikes_per_channel=4, seed=0)
+
+    def fresh():
+        torch.manual_seed(3)
+        return CubaSNN(4, 2, hidden=(6, 6))
+
+    kw = dict(epochs=4, lr=0.02, batch_size=4, seed=1, progress=False, lr_schedule="cosine")
+    straight = train_torch(fresh(), x, y, **kw)
+    lrs = [h["lr"] for h in straight]
+    assert lrs[0] == 0.02 and all(a > b for a, b in zip(lrs, lrs[1:]))
+    assert lrs == pytest.approx([0.02 * (1 + np.cos(np.pi * e / 4)) / 2 for e in range(4)])
+    assert lrs[-1] < 0.15 * 0.02  # the last epoch takes small steps
+    train_torch(fresh(), x, y, **{**kw, "epochs": 2}, checkpoint_dir=tmp_path)
+    resumed = train_torch(fresh(), x, y, **kw, checkpoint_dir=tmp_path)
+    # epochs 0-1 under a 2-epoch schedule differ from the 4-epoch one, so compare the
+    # rates a resumed run uses with what the schedule gives for its own epochs
+    assert [h["lr"] for h in resumed[2:]] == [epoch_learning_rate(0.02, e, 4, "cosine") for e in (2, 3)]
+    constant = train_torch(fresh(), x, y, **{**kw, "lr_schedule": "constant"})
+    assert [h["lr"] for h in constant] == [0.02] * 4
+    with pytest.raises(ValueError, match="lr_schedule must be one of constant, cosine"):
+        train_torch(fresh(), x, y, **{**kw, "lr_schedule": "step"})
+
+
+def test_cli_lr_schedule_reaches_the_run(dataset, tmp_path):
+    out = tmp_path / "cos"
+    assert main(["train", dataset, "--model", "cuba", "--epochs", "3", "--repeats", "1", "--out", str(out),
+                 "--hidden", "4,4", "--lr", "0.01", "--lr-schedule", "cosine", "--limit-per-class", "4",
+                 "--quiet"]) == 0
+    assert json.loads((out / "results.json").read_text())["settings"]["lr_schedule"] == "cosine"
+    history = json.loads((out / "cuba" / "repeat_0" / "history.json").read_text())
+    assert [round(h["lr"], 6) for h in history] == [0.01, 0.0075, 0.0025]
+    # the same run dir with the other schedule retrains instead of keeping the cosine repeat
+    assert main(["train", dataset, "--model", "cuba", "--epochs", "3", "--repeats", "1", "--out", str(out),
+                 "--hidden", "4,4", "--lr", "0.01", "--limit-per-class", "4", "--quiet"]) == 0
+    history = json.loads((out / "cuba" / "repeat_0" / "history.json").read_text())
+    assert [h["lr"] for h in history] == [0.01] * 3
+    assert json.loads((out / "cuba" / "repeat_0" / "eval.json").read_text())["lr_schedule"] == "constant"
+
+
 def test_bad_configurations_fail_with_clear_messages(dataset, tmp_path, capsys):
     no_spikes = write_synthetic_dataset(tmp_path / "raw_only.h5", n_per_class=4, n_sensors=2, steps=100,
                                         with_spikes=False)
