@@ -118,13 +118,16 @@ def demo_stages(data: Path, out: Path, trials_per_object: int, epochs: int, repe
     ]
 
 
-def run_stage(stage: Stage, fresh: bool, log=print) -> float:
-    """Run one stage through the CLI in this process; raise StageError on failure."""
+def run_stage(stage: Stage, fresh: bool, log=print) -> float | None:
+    """Run one stage through the CLI in this process; raise StageError on failure.
+
+    Returns the stage's seconds, or None when its output was reused.
+    """
     from lava_proprio.cli import main as cli_main
 
     if not fresh and stage.done():
         log(f"\n[{stage.name}] reusing what is there (pass --fresh to redo): {stage.command}")
-        return 0.0
+        return None
     log(f"\n[{stage.name}] $ {stage.command}", flush=True)
     start = time.perf_counter()
     try:
@@ -169,7 +172,8 @@ def update_readme(run_dir: Path, readme: Path = Path("README.md"),
     times_path = run_dir / "demo_times.json"
     if times_path.exists():
         times = json.loads(times_path.read_text())
-        body += "\n\nStage times (s): " + ", ".join(f"{k} {v}" for k, v in times.items()) + "."
+        body += "\n\nStage times (s): " + ", ".join(
+            f"{k} {v}" if v is not None else f"{k} reused from an earlier run" for k, v in times.items()) + "."
     body += f"\n\n![Accuracy over time]({png.as_posix()})"
     head, rest = text.split(start, 1)
     _, tail = rest.split(end, 1)
@@ -225,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\ndemo failed: {exc}", file=sys.stderr)
         return 1
     times["total"] = time.perf_counter() - total
-    (args.out / "demo_times.json").write_text(json.dumps({k: round(v, 1) for k, v in times.items()}, indent=2))
+    (args.out / "demo_times.json").write_text(json.dumps({k: None if v is None else round(v, 1) for k, v in times.items()}, indent=2))
 
     print("\nDemo finished in {:.1f} min. Results in {}:".format(times["total"] / 60, args.out))
     for name in ("results.md", "results.json", "accuracy_over_time.png", "hybrid.net"):

@@ -30,7 +30,7 @@ def test_finished_stages_are_reused_unless_fresh(tmp_path):
     assert stages["simulate"].done()
     assert stages["encode"].done() == DatasetFile(data).has_spikes
     logs = []
-    assert demo.run_stage(stages["simulate"], fresh=False, log=lambda *a, **k: logs.append(a[0])) == 0.0
+    assert demo.run_stage(stages["simulate"], fresh=False, log=lambda *a, **k: logs.append(a[0])) is None
     assert "reusing" in logs[0]
 
 
@@ -42,7 +42,7 @@ def _fake_run(run_dir: Path, accuracy: str):
 
     run_dir.mkdir()
     (run_dir / "results.md").write_text(f"# Object classification accuracy\n\n| Model | acc |\n|---|---|\n| hybrid | {accuracy} |\n")
-    (run_dir / "demo_times.json").write_text(json.dumps({"train": 12.5, "total": 60.0}))
+    (run_dir / "demo_times.json").write_text(json.dumps({"simulate": None, "train": 12.5, "total": 60.0}))
     fig = plt.figure()
     fig.savefig(run_dir / "accuracy_over_time.png")
     plt.close(fig)
@@ -56,7 +56,7 @@ def test_update_readme_replaces_only_the_results_section(tmp_path):
     text = readme.read_text()
     assert text.startswith("intro\n") and text.endswith("outro\n")
     assert "old" not in text and "| hybrid | 42.0% |" in text
-    assert "train 12.5" in text
+    assert "train 12.5" in text and "simulate reused from an earlier run" in text  # not "0.0 s"
     assert (tmp_path / "figs" / "demo_accuracy_over_time.png").exists()
     first = text
     demo.update_readme(tmp_path / "run", readme, tmp_path / "figs")

@@ -60,6 +60,11 @@ def _pct(v: float) -> str:
     return f"{100 * v:.1f}%"
 
 
+def _schedule_note(settings: dict) -> str:
+    schedule = settings.get("lr_schedule", "constant")
+    return "" if schedule == "constant" else f" ({schedule} decay)"
+
+
 def results_markdown(results: dict) -> str:
     s = results.get("settings", {})
     lines = [
@@ -69,7 +74,7 @@ def results_markdown(results: dict) -> str:
         f"{results.get('n_test')} test trials (one stratified split, seed {results.get('split_seed')}), "
         f"{len(results.get('label_names', []))} classes, {len(results.get('channel_names', []))} sensors. "
         f"{s.get('epochs')} epochs, {s.get('repeats')} repeats, batch {s.get('batch_size')}, "
-        f"lr {s.get('lr')}, hidden {s.get('hidden')}, device {s.get('device')}.",
+        f"lr {s.get('lr')}{_schedule_note(s)}, hidden {s.get('hidden')}, device {s.get('device')}.",
         "",
         "| Model | This run: accuracy (std) | Repeats | Paper, on its own recorded data: accuracy (std) |",
         "|---|---|---|---|",
