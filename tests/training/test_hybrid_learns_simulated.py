@@ -19,15 +19,7 @@ def simulated(tmp_path_factory):
     return read_dataset(path)
 
 
-HYBRID_XFAIL = pytest.mark.xfail(
-    reason="known limitation (docs/training.md, 'Why the SNNs sat at chance'): on simulated trials "
-    "the resonator layer passes little of the afferents' rate code and the hybrid stays near chance "
-    "in this budget (0.33 measured)",
-    strict=False,
-)
-
-
-@pytest.mark.parametrize("name", [pytest.param("HybridSNN", marks=HYBRID_XFAIL), "CubaSNN"])
+@pytest.mark.parametrize("name", ["HybridSNN", "CubaSNN"])
 def test_snn_beats_chance_on_simulated_grasps(simulated, name):
     from lava_proprio import models
     from lava_proprio.data import stratified_split
@@ -36,7 +28,9 @@ def test_snn_beats_chance_on_simulated_grasps(simulated, name):
     train, test = stratified_split(d.labels, 0.75, seed=0)
     torch.manual_seed(0)
     model = getattr(models, name)(d.spikes.shape[1], d.n_classes, hidden=(64, 64))
-    model.fit(d.spikes[train], d.labels[train], epochs=30, lr=0.01, batch_size=8, progress=False, seed=0)
+    model.fit(d.spikes[train], d.labels[train], epochs=30, lr=0.01, batch_size=8, progress=False, seed=0,
+              lr_schedule="cosine")
     acc = model.score(d.spikes[test], d.labels[test])
-    # 15 test trials, chance 1/3: P(>= 60 % by luck) < 2 %
+    # 15 test trials, chance 1/3: P(>= 60 % by luck) < 2 %. Measured on the 2-core CPU: hybrid
+    # 0.60 (0.47 with a constant rate; at chance before its held balance), CUBA 0.60 (docs/training.md)
     assert acc >= 0.6, f"{name} test accuracy {acc:.2f} on {len(test)} simulated trials (chance 0.33)"
