@@ -38,11 +38,11 @@ RF_IZ_GRAD = {"tau_grad": 1.0, "scale_grad": 1.0}
 # and raising their scale leaves the class-dependent part of the input.
 BALANCE_GAIN = 3.0
 BALANCE_TRIALS = 64  # trials whose mean rates are used (enough for a stable mean)
-# The resonators' input weights at lava-dl's init: a 100 Hz band-pass has a DC
-# gain of ~1.6 against ~50 at resonance, so Poisson afferents at rest drive it
-# only by their fluctuation and the layer keeps 15 % of what the input tells
-# (benchmarks/hybrid_information.py); x3 keeps ~30 % (the input's own: 31 %)
-# and the quantised weights stay inside the 8-bit range (docs/training.md).
+# The resonators' input weights x3: at lava-dl's init a 100 Hz band-pass (DC
+# gain ~1.6 against ~50 at resonance) is driven by the afferents' fluctuation
+# only, and a linear read-out of its spike counts scores 15 % on the demo data
+# against the input's own 31 %; x3 gives 28 %, and the quantised weights stay
+# inside the 8-bit range (benchmarks/hybrid_information.py, docs/training.md).
 RF_IZ_INPUT_GAIN = 3.0
 
 
