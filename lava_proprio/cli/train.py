@@ -17,6 +17,18 @@ def _sizes(text: str) -> list[int]:
     return sizes
 
 
+def _gain(text: str):
+    if text == "default":
+        return text
+    try:
+        gain = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number or 'default', got {text!r}")
+    if not gain > 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number or 'default', got {text!r}")
+    return gain
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "train",
@@ -46,6 +58,11 @@ def register(subparsers) -> None:
     p.add_argument("--hidden", type=_sizes, default=[400, 400], help="SNN hidden sizes (default: 400,400)")
     p.add_argument("--weight-norm", action="store_true",
                    help="lava-dl weight normalisation in the SNN blocks (export writes the effective weights)")
+    p.add_argument("--hold-balance", choices=("default", "on", "off"), default="default",
+                   help="keep the SNNs' balanced layer balanced during training (default: on for the hybrid, "
+                        "off for cuba; docs/training.md)")
+    p.add_argument("--input-gain", type=_gain, default="default", metavar="G",
+                   help="scale of the SNNs' first-layer initial weights (default: 3 for the hybrid, 1 for cuba)")
     p.add_argument("--lstm-hidden", type=_sizes, default=None, help="LSTM sizes (default: 64,64)")
     p.add_argument("--window-ms", type=int, default=100, help="knn-spike count window (default: 100)")
     p.add_argument("--stride-ms", type=int, default=None, help="knn-spike window stride (default: window)")
@@ -72,6 +89,8 @@ def run(args) -> int:
         window_ms=args.window_ms, stride_ms=args.stride_ms, step_ms=args.step_ms, device=args.device,
         resume=not args.no_resume, progress=not args.quiet, accel=not args.no_accel,
         eval_every=args.eval_every, weight_norm=args.weight_norm, lr_schedule=args.lr_schedule,
+        hold_balance=args.hold_balance if args.hold_balance == "default" else args.hold_balance == "on",
+        input_gain=args.input_gain,
     )
     for key in keys:
         r = results[key]

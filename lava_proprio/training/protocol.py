@@ -92,11 +92,12 @@ def limit_indices(labels: np.ndarray, limit_per_class: int | None) -> np.ndarray
     return np.sort(np.concatenate(keep))
 
 
-def model_kwargs(key: str, data, hidden, lstm_hidden, window_ms, stride_ms, seed, weight_norm=False) -> dict:
+def model_kwargs(key: str, data, hidden, lstm_hidden, window_ms, stride_ms, seed, weight_norm=False,
+                 hold_balance="default", input_gain="default") -> dict:
     n_classes = data.n_classes
     if key in SNN_KEYS:
         return {"n_inputs": int(data.spikes.shape[1]), "n_classes": n_classes, "hidden": list(hidden),
-                "weight_norm": bool(weight_norm)}
+                "weight_norm": bool(weight_norm), "hold_balance": hold_balance, "input_gain": input_gain}
     if key == "lstm":
         return {"n_inputs": data.n_channels, "n_classes": n_classes,
                 "hidden": list(lstm_hidden or LSTM_HIDDEN), "sample_rate_hz": float(data.sample_rate_hz)}
@@ -160,6 +161,8 @@ def run_protocol(
     eval_every: int = 1,
     weight_norm: bool = False,
     lr_schedule: str = "constant",
+    hold_balance: bool | str = "default",
+    input_gain: float | str = "default",
     log=print,
 ) -> dict:
     """Run the protocol on a dataset file and write RUN_DIR; returns results.json's dict.
@@ -183,6 +186,9 @@ def run_protocol(
         (for the curves and best.pt; the final evaluation always runs)
     lr_schedule : ``"constant"`` or ``"cosine"`` (see
         :func:`lava_proprio.training.train_torch`), for every torch model
+    hold_balance, input_gain : the SNNs' options of the same names
+        (:class:`lava_proprio.models.HybridSNN`); ``"default"`` keeps each
+        model's own default (held and x3 for the hybrid, neither for CUBA)
     """
     import torch
 
@@ -231,6 +237,7 @@ def run_protocol(
         "stride_ms": int(stride_ms or window_ms), "step_ms": int(step_ms),
         "train_fraction": float(train_fraction), "device": str(dev), "accel": bool(accel_on),
         "eval_every": int(eval_every), "weight_norm": bool(weight_norm), "lr_schedule": lr_schedule,
+        "hold_balance": hold_balance, "input_gain": input_gain,
         "loss": {"snn": "slayer.loss.SpikeRate(true_rate=0.5, false_rate=0.1, reduction='sum')",
                  "lstm": "cross-entropy at every time step"},
     }
@@ -264,7 +271,8 @@ def run_protocol(
                 log(f"{key} repeat {k}: already done, kept")
                 repeat_evals.append(kept)
                 continue
-            kwargs = model_kwargs(key, data, hidden, lstm_hidden, window_ms, stride_ms, rseed, weight_norm)
+            kwargs = model_kwargs(key, data, hidden, lstm_hidden, window_ms, stride_ms, rseed, weight_norm,
+                                  hold_balance, input_gain)
             torch.manual_seed(rseed)
             np.random.seed(rseed % (2**32))
             model = cls(**kwargs)

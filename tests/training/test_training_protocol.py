@@ -185,6 +185,25 @@ def test_cli_lr_schedule_reaches_the_run(dataset, tmp_path):
     assert "lr 0.01," in (out / "results.md").read_text()  # a constant rate needs no note
 
 
+def test_cli_snn_options_reach_the_saved_models(run, dataset, tmp_path, capsys):
+    # the shared run used the defaults: each SNN its own
+    defaults = {k: json.loads((run / k / "repeat_0" / "config.json").read_text())["kwargs"] for k in ("hybrid", "cuba")}
+    assert (defaults["hybrid"]["hold_balance"], defaults["hybrid"]["input_gain"]) == (True, 3.0)
+    assert (defaults["cuba"]["hold_balance"], defaults["cuba"]["input_gain"]) == (False, 1.0)
+    out = tmp_path / "opts"
+    assert main(["train", dataset, "--model", "hybrid,cuba", "--epochs", "1", "--repeats", "1", "--out", str(out),
+                 "--hidden", "4,4", "--hold-balance", "off", "--input-gain", "2", "--limit-per-class", "4",
+                 "--quiet"]) == 0
+    for key in ("hybrid", "cuba"):
+        model = load_model(out / key / "repeat_0" / "model.pt")
+        assert (model.hold_balance, model.input_gain) == (False, 2.0)
+    settings = json.loads((out / "results.json").read_text())["settings"]
+    assert (settings["hold_balance"], settings["input_gain"]) == (False, 2.0)
+    with pytest.raises(SystemExit):
+        main(["train", dataset, "--out", str(tmp_path / "bad"), "--input-gain", "0"])
+    assert "expected a positive number or 'default', got '0'" in capsys.readouterr().err
+
+
 def test_bad_configurations_fail_with_clear_messages(dataset, tmp_path, capsys):
     no_spikes = write_synthetic_dataset(tmp_path / "raw_only.h5", n_per_class=4, n_sensors=2, steps=100,
                                         with_spikes=False)
