@@ -79,17 +79,10 @@ def load_demo(dataset, run_dir):
             np.asarray(split["train"]), np.asarray(split["test"]))
 
 
-def scale_first_layer(model, input_scale: float) -> None:
-    """Multiply the first block's input weights (both parts for RF-IZ) by ``input_scale``."""
-    with torch.no_grad():
-        for p in model.blocks[0].synapse.parameters():
-            p *= input_scale
-
-
 def first_layer_spikes(cls, x, input_scale=1.0, chunk=40) -> np.ndarray:
     torch.manual_seed(0)
-    model = cls(x.shape[1], 10, hidden=(128, 128), balance={}, input_gain=1.0)  # lava-dl init, then x scale
-    scale_first_layer(model, input_scale)
+    # lava-dl's init with the first layer's weights x input_scale (the model's input_gain)
+    model = cls(x.shape[1], 10, hidden=(128, 128), balance={}, input_gain=input_scale)
     with torch.no_grad():
         return np.concatenate(
             [model.blocks[0](torch.as_tensor(x[i : i + chunk])).numpy() for i in range(0, len(x), chunk)]

@@ -9,8 +9,9 @@ depend on the trial) is visible.
 Usage (defaults reproduce the demo's SNN setting; ``make demo`` writes the dataset and split)::
 
     python benchmarks/hybrid_training_probe.py [--dataset D] [--run-dir R] [--model hybrid|cuba]
-        [--balance L:G[,L:G]|none] [--input-gain G] [--hold-balance default|on|off] [--seed S] [--lr LR] [--lr-schedule constant|cosine] [--epochs E] [--batch-size B]
-        [--hidden H0,H1] [--cuba-grad TAU,SCALE] [--freeze-first]
+        [--balance L:G[,L:G]|none] [--input-gain G] [--hold-balance default|on|off] [--seed S]
+        [--lr LR] [--lr-schedule constant|cosine] [--epochs E] [--batch-size B] [--hidden H0,H1]
+        [--cuba-grad TAU,SCALE] [--freeze-first]
 
 ``--balance``, ``--input-gain`` and ``--hold-balance`` set the model's ``balance``, ``input_gain``
 and ``hold_balance`` (defaults: the library's); ``--input-gain 1 --hold-balance off`` gives the
@@ -64,15 +65,15 @@ def main(argv) -> int:
     gain = a.input_gain if a.input_gain == "default" else float(a.input_gain)
     balance = a.balance if a.balance == "default" else (
         {} if a.balance == "none" else {int(k): float(v) for k, v in (kv.split(":") for kv in a.balance.split(","))})
+    hold = a.hold_balance if a.hold_balance == "default" else a.hold_balance == "on"
     model = cls(x.shape[1], int(y.max()) + 1, hidden=tuple(int(h) for h in a.hidden.split(",")),
-                balance=balance, input_gain=gain, hold_balance=a.hold_balance if a.hold_balance == "default" else a.hold_balance == "on")
+                balance=balance, input_gain=gain, hold_balance=hold)
     if a.freeze_first:
         for w in model.blocks[0].parameters():
             w.requires_grad_(False)
     t0 = time.perf_counter()
     model.fit(x[train], y[train], epochs=a.epochs, lr=a.lr, batch_size=a.batch_size,
-              eval_data=(x[test], y[test]), progress=False,
-              lr_schedule=a.lr_schedule)
+              eval_data=(x[test], y[test]), progress=False, lr_schedule=a.lr_schedule)
     print(f"settings: {vars(a)}; trained in {time.perf_counter() - t0:.1f} s")
     print("| epoch | train loss/trial | train accuracy | test accuracy |")
     print("|---|---|---|---|")

@@ -6,7 +6,8 @@ The pipeline, one subpackage per stage::
     (sim produces datasets in the same format as recorded ones)
 
 Subpackages are imported lazily so that ``import lava_proprio`` stays cheap
-(it only prepares Lava's multiprocessing, see below); import the stage you need, e.g. ``from lava_proprio.encoding import encode``.
+(it only prepares Lava's multiprocessing, see below); import the stage you
+need, e.g. ``from lava_proprio.encoding import encode``.
 """
 
 __version__ = "0.1.0"

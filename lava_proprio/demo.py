@@ -99,8 +99,9 @@ def _complete_run(run_dir: Path) -> bool:
 
 
 def demo_stages(data: Path, out: Path, trials_per_object: int, epochs: int, repeats: int,
-                verify_trials: int, run_trials: int, seed: int = 0, hidden: str = "128,128",
-                lr: float = 0.01, batch_size: int = 8, lr_schedule: str = "cosine") -> list[Stage]:
+                verify_trials: int, run_trials: int, seed: int = 0, hidden: str = DEMO_DEFAULTS["hidden"],
+                lr: float = DEMO_DEFAULTS["lr"], batch_size: int = DEMO_DEFAULTS["batch_size"],
+                lr_schedule: str = DEMO_DEFAULTS["lr_schedule"]) -> list[Stage]:
     """The demo as a list of ``lava-proprio`` commands (what the README shows)."""
     model = out / "hybrid.net"
     return [
@@ -110,7 +111,8 @@ def demo_stages(data: Path, out: Path, trials_per_object: int, epochs: int, repe
         Stage("encode", ["encode", str(data)], done=lambda: _dataset_state(data) == "encoded"),
         Stage("train", ["train", str(data), "--model", "all", "--epochs", str(epochs),
                         "--repeats", str(repeats), "--hidden", hidden, "--lr", f"{lr:g}",
-                        "--lr-schedule", lr_schedule, "--batch-size", str(batch_size), "--seed", str(seed), "--out", str(out)],
+                        "--lr-schedule", lr_schedule, "--batch-size", str(batch_size), "--seed", str(seed),
+                        "--out", str(out)],
               done=lambda: _complete_run(out)),
         Stage("export", ["export", str(out), "--out", str(model)], done=lambda: model.exists()),
         Stage("verify", ["verify", str(model), str(out), str(data), "--trials", str(verify_trials)]),
@@ -229,7 +231,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\ndemo failed: {exc}", file=sys.stderr)
         return 1
     times["total"] = time.perf_counter() - total
-    (args.out / "demo_times.json").write_text(json.dumps({k: None if v is None else round(v, 1) for k, v in times.items()}, indent=2))
+    rounded = {k: None if v is None else round(v, 1) for k, v in times.items()}  # None: reused
+    (args.out / "demo_times.json").write_text(json.dumps(rounded, indent=2))
 
     print("\nDemo finished in {:.1f} min. Results in {}:".format(times["total"] / 60, args.out))
     for name in ("results.md", "results.json", "accuracy_over_time.png", "hybrid.net"):

@@ -23,8 +23,8 @@ def _gain(text: str):
     try:
         gain = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number or 'default', got {text!r}")
-    if not gain > 0:
+        gain = None
+    if gain is None or not gain > 0:
         raise argparse.ArgumentTypeError(f"expected a positive number or 'default', got {text!r}")
     return gain
 

@@ -15,9 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from lava_proprio.encoding.batch import spindle_rates
-from lava_proprio.encoding.demo import grasp_profile, plot_encoding, save_figure as _save
-
-
+from lava_proprio.encoding.demo import grasp_profile, plot_encoding, save_figure
 
 
 def ramp_hold_figure(path) -> Path:
@@ -51,7 +49,7 @@ def ramp_hold_figure(path) -> Path:
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def main(argv=None) -> int:

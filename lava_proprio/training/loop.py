@@ -67,13 +67,18 @@ def _epoch_order(n: int, seed: int, epoch: int) -> np.ndarray:
 LR_SCHEDULES = ("constant", "cosine")
 
 
+def check_lr_schedule(schedule: str) -> str:
+    """``schedule`` if it is one of ``LR_SCHEDULES``; a ValueError naming them otherwise."""
+    if schedule not in LR_SCHEDULES:
+        raise ValueError(f"lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {schedule!r}")
+    return schedule
+
+
 def epoch_learning_rate(lr: float, epoch: int, epochs: int, schedule: str = "constant") -> float:
     """The learning rate of ``epoch`` (0-based) of ``epochs`` under ``schedule``."""
-    if schedule == "constant":
-        return float(lr)
-    if schedule == "cosine":
+    if check_lr_schedule(schedule) == "cosine":
         return float(lr) * 0.5 * (1.0 + math.cos(math.pi * epoch / epochs))
-    raise ValueError(f"lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {schedule!r}")
+    return float(lr)
 
 
 def train_torch(
@@ -115,7 +120,6 @@ def train_torch(
         last); ``best.pt`` is chosen among evaluated epochs
     grad_clip : clip the gradient norm to this before each step; default the
         model's ``grad_clip`` attribute (None: no clipping)
-
     lr_schedule : "constant" (lava-dl's tutorials) or "cosine": epoch ``e``
         of ``E`` uses ``lr * (1 + cos(pi e / E)) / 2``, so short runs end on
         small steps instead of wherever the last noisy step left them; the
@@ -140,8 +144,7 @@ def train_torch(
         raise ValueError(f"batch_size must be at least 1, got {batch_size}")
     if not lr > 0:
         raise ValueError(f"lr must be positive, got {lr}")
-    if lr_schedule not in LR_SCHEDULES:
-        raise ValueError(f"lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {lr_schedule!r}")
+    check_lr_schedule(lr_schedule)
     y = check_labels(y, model.n_classes)
     if len(x) != len(y) or len(y) == 0:
         raise ValueError(f"need as many trials as labels (and at least one): {len(x)} vs {len(y)}")

@@ -194,7 +194,7 @@ def run_protocol(
 
     from lava_proprio.data import read_dataset
     from lava_proprio.models import MODEL_CLASSES
-    from lava_proprio.training.loop import LR_SCHEDULES, enable_accel, pick_device
+    from lava_proprio.training.loop import check_lr_schedule, enable_accel, pick_device
 
     keys = resolve_models(models)
     epochs, repeats, batch_size = int(epochs), int(repeats), int(batch_size)
@@ -206,8 +206,7 @@ def run_protocol(
         raise ValueError(f"batch size must be at least 1, got {batch_size}")
     if not lr > 0:
         raise ValueError(f"learning rate must be positive, got {lr}")
-    if lr_schedule not in LR_SCHEDULES:
-        raise ValueError(f"lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {lr_schedule!r}")
+    check_lr_schedule(lr_schedule)
     hidden = [int(h) for h in hidden]
     data_path = str(data_path)
     data = read_dataset(data_path, spikes=any(k in SPIKE_KEYS for k in keys))
@@ -262,12 +261,13 @@ def run_protocol(
             rdir = out / key / f"repeat_{k}"
             rseed = int(seed) + k
             done = rdir / "eval.json"
-            schedule = lr_schedule if key in TORCH_KEYS else None
+            # what eval.json records (None for the kNNs, which have no epochs or schedule)
+            trained_epochs, schedule = (epochs, lr_schedule) if key in TORCH_KEYS else (None, None)
             # a finished repeat is kept only if it was trained the same way (files from
             # before lr_schedule was recorded were constant-rate runs)
             kept = read_json(done) if resume and done.is_file() else None
             other_schedule = kept is not None and kept.get("lr_schedule", "constant" if schedule else None) != schedule
-            if kept is not None and not other_schedule and kept.get("epochs") == (epochs if key in TORCH_KEYS else None):
+            if kept is not None and not other_schedule and kept.get("epochs") == trained_epochs:
                 log(f"{key} repeat {k}: already done, kept")
                 repeat_evals.append(kept)
                 continue
@@ -281,8 +281,8 @@ def run_protocol(
                 model.fit(
                     x[train], y_train, epochs=epochs, lr=float(lstm_lr or LSTM_LR) if key == "lstm" else float(lr),
                     batch_size=batch_size, eval_data=(x[test], y_test), device=dev, seed=rseed,
-                    checkpoint_dir=rdir, resume=resume and not other_schedule, progress=progress, desc=f"{key} #{k}",
-                    accel=accel, eval_every=eval_every, lr_schedule=lr_schedule,
+                    checkpoint_dir=rdir, resume=resume and not other_schedule, progress=progress,
+                    desc=f"{key} #{k}", accel=accel, eval_every=eval_every, lr_schedule=lr_schedule,
                 )
                 history = model.history
             else:
@@ -301,7 +301,7 @@ def run_protocol(
             write_json(rdir / "history.json", history)
             ev = evaluate_model(model, x[test], y_test, step_ms=step_ms, lengths=lengths_test,
                                 n_classes=data.n_classes)
-            ev.update({"epochs": epochs if key in TORCH_KEYS else None, "lr_schedule": schedule, "fit_seconds": fit_s,
+            ev.update({"epochs": trained_epochs, "lr_schedule": schedule, "fit_seconds": fit_s,
                        "seed": rseed, "test_indices": [int(i) for i in test]})
             if key not in TORCH_KEYS:
                 ev["k"] = int(model.k_)
