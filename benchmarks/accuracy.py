@@ -1,0 +1,132 @@
+"""Accuracy of every model against the information in the data, with the ``cpu`` preset.
+
+Prints, for a dataset (default: the demo's, simulated first when it is missing):
+
+* information ceilings: a 5-fold logistic regression on the input spike counts in 100 ms
+  windows and over the whole trial, and on the raw readings (what any model could read);
+* each model's train and test accuracy on the protocol's split (``seed`` 0), mean and std
+  over ``--seeds`` training seeds, with the ``cpu`` preset (what ``make demo`` trains);
+* the SNNs' training time per seed;
+* last, ``hybrid_gap: X``: the best non-spiking model's mean test accuracy minus the
+  hybrid's (negative: the hybrid is the most accurate).
+
+Usage::
+
+    python benchmarks/accuracy.py [DATA.h5] [--seeds 3] [--out RUN_DIR]
+
+RUN_DIR (default: a temporary directory) holds the protocol run; an existing one resumes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+DEMO = Path("datasets/ycb10-demo.h5")
+SPIKING = ("hybrid", "cuba")
+
+
+def simulate_demo(path: Path) -> None:
+    """The demo's dataset (10 objects x 20 trials, seed 0), as ``make demo`` writes it."""
+    for argv in (["simulate", "--out", str(path), "--trials-per-object", "20", "--seed", "0",
+                  "--workers", "2"], ["encode", str(path)]):
+        print("lava-proprio " + " ".join(argv), flush=True)
+        subprocess.run([sys.executable, "-m", "lava_proprio", *argv], check=True)
+
+
+def _probe(features: np.ndarray, labels: np.ndarray) -> float:
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.model_selection import StratifiedKFold, cross_val_score
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    folds = min(5, int(np.bincount(labels).min()))
+    clf = make_pipeline(StandardScaler(), LogisticRegression(C=0.1, max_iter=3000))
+    cv = StratifiedKFold(folds, shuffle=True, random_state=0)
+    return float(cross_val_score(clf, features.reshape(len(features), -1), labels, cv=cv).mean())
+
+
+def ceilings(data) -> dict:
+    """5-fold logistic-regression accuracies on what the models read."""
+    spikes = np.asarray(data.spikes, dtype=np.float32)
+    n, c, t = spikes.shape
+    w = 100  # steps of 1 ms
+    windows = spikes[:, :, : t // w * w].reshape(n, c, t // w, w).sum(-1)
+    return {
+        "spike counts, 100 ms windows": _probe(windows, data.labels),
+        "spike counts, whole trial": _probe(spikes.sum(-1), data.labels),
+        "raw readings": _probe(np.asarray(data.raw, dtype=np.float32), data.labels),
+    }
+
+
+def train_accuracy(run_dir: Path, key: str, data, train) -> list[float]:
+    """Each repeat's accuracy on the training trials it was fitted on."""
+    from lava_proprio.models import load_model
+
+    out = []
+    for model_path in sorted((run_dir / key).glob("repeat_*/model.pt")):
+        model = load_model(model_path)
+        x = data.spikes if model.input_kind == "spikes" else data.raw
+        lengths = None if model.input_kind == "spikes" else data.lengths[train]
+        out.append(model.score(x[train], data.labels[train], lengths=lengths))
+    return out
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("dataset", nargs="?", default=None, help=f"dataset file (default: {DEMO}, simulated if missing)")
+    p.add_argument("--seeds", type=int, default=3, help="training seeds per model (the protocol's repeats)")
+    p.add_argument("--out", default=None, help="run directory (default: temporary)")
+    a = p.parse_args(argv)
+
+    from lava_proprio.data import read_dataset
+    from lava_proprio.training import run_protocol
+
+    path = Path(a.dataset) if a.dataset else DEMO
+    if a.dataset is None and not path.is_file():
+        simulate_demo(path)
+    data = read_dataset(path)
+    if data.spikes is None:
+        raise SystemExit(f"{path} has no encoded spikes; run `lava-proprio encode {path}` first")
+    t0 = time.perf_counter()
+    print(f"dataset: {path} ({len(data.labels)} trials, {data.n_classes} classes)")
+    print("information ceilings (5-fold logistic regression on all trials):")
+    for name, acc in ceilings(data).items():
+        print(f"  {name}: {acc:.3f}")
+
+    with tempfile.TemporaryDirectory(prefix="accuracy-") as tmp:
+        run_dir = Path(a.out) if a.out else Path(tmp)
+        results = run_protocol(path, run_dir, models="all", preset="cpu", repeats=a.seeds,
+                               progress=False, report=False, log=lambda *_: None)
+        import json
+
+        split = json.loads((run_dir / "split.json").read_text())
+        train = np.asarray(split["train"])
+        print(f"models (cpu preset, {a.seeds} seeds, {results['n_train']} train / {results['n_test']} test "
+              f"trials): train accuracy, test accuracy (mean +- std)")
+        means = {}
+        for key in results["model_keys"]:
+            tr = train_accuracy(run_dir, key, data, train)
+            te = results[key]["accuracies"]
+            means[key] = float(np.mean(te))
+            line = (f"  {key:10s} train {np.mean(tr):.3f} +- {np.std(tr):.3f}   "
+                    f"test {np.mean(te):.3f} +- {np.std(te):.3f}")
+            if key in SPIKING:
+                secs = [json.loads(f.read_text())["fit_seconds"]
+                        for f in sorted((run_dir / key).glob("repeat_*/eval.json"))]
+                line += f"   training {np.mean(secs):.0f} s per seed (max {np.max(secs):.0f} s)"
+            print(line, flush=True)
+    print(f"total time: {time.perf_counter() - t0:.0f} s")
+    best = max(v for k, v in means.items() if k not in SPIKING)
+    print(f"hybrid_gap: {best - means['hybrid']:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,184 @@
+"""Measure one SNN configuration on validation splits carved from a dataset's training trials.
+
+Not a speed benchmark: the measurements that chose the library's default SNN
+(docs/training.md, "Why the default network is built as it is"). The dataset's
+protocol split (``stratified_split(labels, 0.8, seed=0)``, what ``lava-proprio
+train`` uses) gives the training trials; each ``--folds`` seed splits those again
+75/25 (stratified) and the network is trained on the 75 % and scored on the 25 %.
+The test split is never read. Prints one line per fold and a summary line::
+
+    val: MEAN +- STD  train: MEAN +- STD  (N folds, S s per fold)
+
+Usage::
+
+    python benchmarks/snn_settings.py DATA.h5 [--model hybrid|cuba] [--folds 2]
+        [--epochs 30] [--lr 0.01] [--hidden 128,128] [--batch-size 8]
+        [--set NAME=VALUE ...]
+
+``--set`` passes model parameters (e.g. ``--set rf_period=100 --set rf_decay=0.005``);
+values are parsed as Python literals.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import sys
+import time
+
+import numpy as np
+import torch
+
+
+def folds(labels: np.ndarray, n: int):
+    """``(train, validation)`` index pairs inside the protocol's training split."""
+    from lava_proprio.data import stratified_split
+
+    train, _ = stratified_split(labels, train_fraction=0.8, seed=0)
+    train = np.asarray(train)
+    for k in range(n):
+        tr, va = stratified_split(labels[train], train_fraction=0.75, seed=100 + k)
+        yield train[np.asarray(tr)], train[np.asarray(va)]
+
+
+def parse_sets(items) -> dict:
+    out = {}
+    for item in items:
+        name, _, value = item.partition("=")
+        try:
+            out[name] = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            out[name] = value
+    return out
+
+
+def experimental(cls):
+    """``cls`` with the neuron parameters as constructor arguments.
+
+    ``rf_period``/``rf_decay`` may be ``(lo, hi)``: a bank, periods log-spaced and
+    decays linearly spaced over the first layer's neurons. ``cuba_voltage_decay`` and
+    ``cuba_current_decay`` may be one value or one per CUBA layer.
+    """
+    import lava_proprio.models.snn as snn
+
+    class Experimental(cls):
+        def __init__(self, n_inputs, n_classes, hidden=(128, 128), rf_threshold=1.0, rf_period=10.0,
+                     rf_decay=0.02, cuba_threshold=1.25, cuba_current_decay=0.25,
+                     cuba_voltage_decay=0.03, true_rate=0.5, false_rate=0.1, **kwargs):
+            saved = dict(snn.RF_IZ_PARAMS), dict(snn.CUBA_PARAMS)
+            snn.RF_IZ_PARAMS.update(threshold=rf_threshold, period=10.0, decay=0.02)
+            snn.CUBA_PARAMS.update(threshold=cuba_threshold)
+            try:
+                super().__init__(n_inputs, n_classes, hidden=hidden, **kwargs)
+            finally:
+                snn.RF_IZ_PARAMS.update(saved[0])
+                snn.CUBA_PARAMS.update(saved[1])
+            self.rates = (true_rate, false_rate)
+            cuba = [b for b in self.blocks if not hasattr(b.neuron, "sin_decay")]
+            cd = np.broadcast_to(np.asarray(cuba_current_decay, float), (len(cuba),))
+            vd = np.broadcast_to(np.asarray(cuba_voltage_decay, float), (len(cuba),))
+            for b, c, v in zip(cuba, cd, vd):
+                b.neuron.current_decay.data[:] = b.neuron.p_scale * c
+                b.neuron.voltage_decay.data[:] = b.neuron.p_scale * v
+            if hasattr(self.blocks[0].neuron, "sin_decay"):
+                n = self.blocks[0].neuron
+                size = self.hidden[0]
+                if np.isscalar(rf_period):
+                    period = np.full(size, float(rf_period))
+                else:
+                    period = np.logspace(np.log10(rf_period[0]), np.log10(rf_period[1]), size)
+                decay = (np.full(size, float(rf_decay)) if np.isscalar(rf_decay)
+                         else np.linspace(rf_decay[0], rf_decay[1], size))
+                if np.isscalar(rf_period) and np.isscalar(rf_decay):
+                    period, decay = period[:1], decay[:1]
+                n.sin_decay.data = torch.as_tensor(n.p_scale * np.sin(2 * np.pi / period) * (1 - decay),
+                                                   dtype=torch.float32)
+                n.cos_decay.data = torch.as_tensor(n.p_scale * np.cos(2 * np.pi / period) * (1 - decay),
+                                                   dtype=torch.float32)
+
+        def make_loss(self, **kw):
+            return super().make_loss(*self.rates)
+
+    return Experimental
+
+
+def probe(cls, x, y, a, params) -> int:
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.model_selection import cross_val_score
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    from lava_proprio.data import stratified_split
+    from lava_proprio.training.loop import enable_accel
+
+    enable_accel()
+    train = np.asarray(stratified_split(y, train_fraction=0.8, seed=0)[0])
+    torch.manual_seed(a.seed)
+    model = cls(x.shape[1], int(y.max()) + 1, hidden=tuple(int(h) for h in a.hidden.split(",")), **params)
+    model.balance_weights(x[train])
+    model.eval()
+    counts, counts1 = [], []
+    with torch.no_grad():
+        for s in range(0, len(train), 40):
+            h0 = model.blocks[0](torch.as_tensor(x[train[s:s + 40]]))
+            h1 = model.blocks[1](h0)
+            counts.append(h0.sum(-1).numpy())
+            counts1.append(h1.sum(-1).numpy())
+    clf = make_pipeline(StandardScaler(), LogisticRegression(C=0.1, max_iter=3000))
+    res = []
+    for c in (np.concatenate(counts), np.concatenate(counts1)):
+        res.append((float(cross_val_score(clf, c, y[train], cv=5).mean()), c.mean() / x.shape[-1],
+                    float((c.sum(0) == 0).mean())))
+    print(f"probe {a.model} {' '.join(a.set)}: layer0 LR {res[0][0]:.3f} rate {res[0][1]:.3f} silent "
+          f"{res[0][2]:.2f} | layer1 LR {res[1][0]:.3f} rate {res[1][1]:.3f} silent {res[1][2]:.2f}", flush=True)
+    return 0
+
+
+def main(argv) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("dataset")
+    p.add_argument("--model", choices=("hybrid", "cuba"), default="hybrid")
+    p.add_argument("--folds", type=int, default=2)
+    p.add_argument("--epochs", type=int, default=30)
+    p.add_argument("--lr", type=float, default=0.01)
+    p.add_argument("--lr-schedule", default="cosine")
+    p.add_argument("--batch-size", type=int, default=8)
+    p.add_argument("--hidden", default="128,128")
+    p.add_argument("--set", action="append", default=[], help="model parameter NAME=VALUE")
+    p.add_argument("--seed", type=int, default=0, help="torch seed of the weights (fold k: seed + k)")
+    p.add_argument("--probe", action="store_true",
+                   help="no training: 5-fold logistic regression on the first layer's whole-trial spike "
+                        "counts at the start (training split only), a cheap screen for first layers")
+    a = p.parse_args(argv)
+
+    from lava_proprio.data import read_dataset
+    from lava_proprio.models import CubaSNN, HybridSNN
+
+    data = read_dataset(a.dataset)
+    x = np.asarray(data.spikes, dtype=np.float32)
+    y = np.asarray(data.labels)
+    cls = experimental(HybridSNN if a.model == "hybrid" else CubaSNN)
+    params = parse_sets(a.set)
+    if a.probe:
+        return probe(cls, x, y, a, params)
+    vals, trains, secs = [], [], []
+    for k, (tr, va) in enumerate(folds(y, a.folds)):
+        torch.manual_seed(a.seed + k)
+        model = cls(x.shape[1], int(y.max()) + 1, hidden=tuple(int(h) for h in a.hidden.split(",")), **params)
+        t0 = time.perf_counter()
+        model.fit(x[tr], y[tr], epochs=a.epochs, lr=a.lr, batch_size=a.batch_size, progress=False,
+                  lr_schedule=a.lr_schedule, seed=a.seed + k)
+        secs.append(time.perf_counter() - t0)
+        trains.append(model.score(x[tr], y[tr]))
+        vals.append(model.score(x[va], y[va]))
+        print(f"fold {k}: val {vals[-1]:.3f} train {trains[-1]:.3f} last-epoch train "
+              f"{model.history[-1]['train_accuracy']:.3f} loss {model.history[-1]['train_loss']:.3f} "
+              f"({secs[-1]:.0f} s)", flush=True)
+    print(f"{a.model} {' '.join(a.set)} epochs={a.epochs} lr={a.lr} hidden={a.hidden} | "
+          f"val: {np.mean(vals):.3f} +- {np.std(vals):.3f}  train: {np.mean(trains):.3f} +- "
+          f"{np.std(trains):.3f}  ({len(vals)} folds, {np.mean(secs):.0f} s per fold)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
