@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 
 from lava_proprio.data.hdf5 import read_dataset, write_data
-from lava_proprio.sensors.replay import grid_steps
+from lava_proprio.timebase import grid_steps
 
 __all__ = ["encode_dataset"]
 

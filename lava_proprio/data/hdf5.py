@@ -104,7 +104,7 @@ class ProprioData:
 
     def durations_ms(self) -> np.ndarray:
         """Duration of each trial in ms (whole 1 ms steps, floored, as the encoder counts them)."""
-        from lava_proprio.sensors.replay import grid_steps
+        from lava_proprio.timebase import grid_steps
 
         return grid_steps(self.lengths, self.sample_rate_hz)
 

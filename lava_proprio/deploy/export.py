@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from lava_proprio.deploy.fixed_point import LayerSpec
+from lava_proprio.timebase import duration_ms
 
 META_GROUP = "lava_proprio"
 META_FORMAT = "lava-proprio-netx"
@@ -354,7 +355,7 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
             if encoder.get("calibration") is not None:
                 # the calibration the training spikes were encoded with
                 calibration = np.asarray(encoder["calibration"], np.float64)
-            trial_ms = int(np.max(data.lengths) * 1000 // data.sample_rate_hz)
+            trial_ms = duration_ms(np.max(data.lengths), data.sample_rate_hz)
     if channel_names is None:
         n_in = int(model.blocks[0].synapse.in_channels)
         channel_names = [f"sensor_{c}" for c in range(n_in // 2)]

@@ -14,8 +14,9 @@ import numpy as np
 from lava_proprio.encoding import kernel
 from lava_proprio.encoding.conditioning import (DT, calibrate, calibration_from_data,
                                                 check_calibration, check_finite, check_fs,
-                                                check_lengths, check_raw, n_steps, resample)
+                                                check_lengths, check_raw, resample)
 from lava_proprio.encoding.params import SpindleParams
+from lava_proprio.timebase import grid_steps
 from lava_proprio.encoding.stream import (check_gamma, check_index, interleave_probabilities,
                                           poisson_spikes, trial_rng)
 
@@ -176,8 +177,8 @@ def encode(raw, fs, calibration=None, seed=0, gamma_dynamic=70.0, gamma_static=7
                       f"clipped to {params.length_range} L0 ({listed}{more})", ClippingWarning,
                       stacklevel=2)
 
-    total = int(n_steps(n_samples, fs))
-    steps = n_steps(lengths, fs)
+    total = int(grid_steps(n_samples, fs))
+    steps = grid_steps(lengths, fs)
     spikes = np.zeros((n_trials, 2 * n_ch, total), dtype=bool)
     stats = EncodeStats(calibration=cal, clipped=clipped, samples=lengths, steps=steps)
     if total == 0:

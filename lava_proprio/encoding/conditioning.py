@@ -5,8 +5,8 @@ reading becomes the same length (to the last bit) on either path:
 
 * :func:`calibrate` maps a channel's (min, max) reading linearly onto
   ``params.length_range`` ([0.95, 1.08] L0 by default) and clips outside it;
-* :func:`resample_indices` brings samples at any rate ``fs`` onto the 1 ms
-  grid by a causal zero-order hold: step ``n`` (the millisecond starting at
+* :func:`resample_indices` (:func:`lava_proprio.timebase.hold_indices`) brings
+  samples at any rate ``fs`` onto the 1 ms grid by a causal zero-order hold: step ``n`` (the millisecond starting at
   ``n`` ms) holds sample ``floor(n * fs / 1000)``, the latest sample whose
   time stamp ``k / fs`` is not after the step;
 * velocity and acceleration are not taken here but inside the kernel, from
@@ -19,6 +19,8 @@ import math
 from typing import Optional
 
 import numpy as np
+
+from lava_proprio.timebase import grid_steps, hold_indices
 
 #: Step of the output grid (s).
 DT = 1e-3
@@ -152,23 +154,8 @@ def calibrate(readings: np.ndarray, cal_min: np.ndarray, cal_max: np.ndarray,
     return lengths, clipped
 
 
-def n_steps(n_samples, fs: float):
-    """Steps on the 1 ms grid covered by ``n_samples`` at ``fs`` Hz (floored).
-
-    A tiny guard (1e-9 steps) keeps an exact integer from flooring one low
-    through rounding, e.g. 2100 samples at 350 Hz -> 6000 steps.
-    """
-    return np.floor(np.asarray(n_samples, dtype=np.float64) * (1000.0 / fs) + 1e-9).astype(np.int64)
-
-
-def resample_indices(steps: int, fs: float) -> np.ndarray:
-    """Sample index held at each 1 ms step (causal zero-order hold).
-
-    Step ``n`` holds sample ``floor(n * fs / 1000)``: the latest one whose time
-    stamp ``k / fs`` is not after ``n`` ms, so a step never sees a sample from
-    its future.
-    """
-    return np.floor(np.arange(steps, dtype=np.float64) * fs / 1000.0).astype(np.int64)
+#: Sample index held at each 1 ms step: the time base's causal zero-order hold.
+resample_indices = hold_indices
 
 
 def resample(raw: np.ndarray, fs: float, lengths: Optional[np.ndarray] = None) -> tuple:
@@ -179,8 +166,8 @@ def resample(raw: np.ndarray, fs: float, lengths: Optional[np.ndarray] = None) -
     """
     n_trials, _, n_samples = raw.shape
     lengths = check_lengths(lengths, n_trials, n_samples)
-    total = int(n_steps(n_samples, fs))
-    idx = resample_indices(total, fs)
+    total = int(grid_steps(n_samples, fs))
+    idx = hold_indices(total, fs)
     idx = np.minimum(idx[None, :], lengths[:, None] - 1)  # hold the last valid sample
     grid = np.take_along_axis(raw, idx[:, None, :], axis=2)
-    return grid, n_steps(lengths, fs)
+    return grid, grid_steps(lengths, fs)

@@ -24,7 +24,8 @@ import numpy as np
 import torch
 
 from lava_proprio.models.base import ClassifierInterface, check_labels
-from lava_proprio.models.timeline import samples_by, time_points
+from lava_proprio.models.timeline import time_points
+from lava_proprio.timebase import duration_ms, samples_by
 
 K_GRID = (1, 3, 5, 7, 9, 11, 15, 21)
 
@@ -188,7 +189,7 @@ class KNNRaw(_KNNBase):
         return (x - self.mean_[:, None]) / self.std_[:, None]
 
     def _duration_ms(self, x) -> int:
-        return int(np.floor(x.shape[-1] * 1000.0 / self.sample_rate_hz + 1e-9))
+        return duration_ms(x.shape[-1], self.sample_rate_hz)
 
     def _length_by(self, t_ms) -> int:
         return int(samples_by(t_ms, self.sample_rate_hz))

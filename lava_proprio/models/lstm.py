@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from lava_proprio.models.base import TorchClassifierMixin
-from lava_proprio.models.timeline import samples_by
+from lava_proprio.timebase import duration_ms, samples_by
 
 
 class LSTMClassifier(TorchClassifierMixin, torch.nn.Module):
@@ -119,7 +119,7 @@ class LSTMClassifier(TorchClassifierMixin, torch.nn.Module):
         return output[..., -1].argmax(dim=1)
 
     def _duration_ms(self, x) -> int:
-        return int(np.floor(x.shape[-1] * 1000.0 / self.sample_rate_hz + 1e-9))
+        return duration_ms(x.shape[-1], self.sample_rate_hz)
 
     def _scores_over_time(self, output, t_ms, lengths=None) -> np.ndarray:
         s = output.shape[-1]

@@ -21,9 +21,3 @@ def time_points(duration_ms: int, step_ms: int = 100) -> np.ndarray:
     if t.size == 0 or t[-1] != duration_ms:
         t = np.append(t, duration_ms)
     return t
-
-
-def samples_by(t_ms, sample_rate_hz: float) -> np.ndarray:
-    """Number of raw samples recorded by time ``t_ms`` (at least 1)."""
-    n = np.floor(np.asarray(t_ms, dtype=np.float64) * float(sample_rate_hz) / 1000.0 + 1e-9)
-    return np.maximum(n.astype(np.int64), 1)

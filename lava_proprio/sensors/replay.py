@@ -2,7 +2,9 @@
 
 The numpy side of :class:`~lava_proprio.sensors.FileSource`, usable without Lava
 (and tested against it): which trial plays at which step, and which reading is
-visible at each step.
+visible at each step. The step counts and the hold come from
+:mod:`lava_proprio.timebase` (re-exported here), the encoder's own rule, so a
+replayed trial lasts exactly as many steps as ``encode`` gives it.
 """
 
 from __future__ import annotations
@@ -11,35 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lava_proprio.timebase import grid_steps, hold_indices
+
 __all__ = ["grid_steps", "hold_indices", "hold_on_grid", "Schedule"]
-
-
-def grid_steps(n_samples, fs: float):
-    """Duration of ``n_samples`` readings at ``fs`` Hz in whole 1 ms steps (floored).
-
-    The encoder's own rule (:func:`lava_proprio.encoding.conditioning.n_steps`), so a
-    replayed trial lasts exactly as many steps as ``encode`` gives it.
-    """
-    return _conditioning().n_steps(n_samples, float(fs))
-
-
-def hold_indices(n_steps: int, fs: float) -> np.ndarray:
-    """Index of the reading visible at each 1 ms step: the latest one already taken.
-
-    Reading ``k`` is taken at ``k / fs`` seconds, so step ``n`` (at ``n`` ms) sees
-    ``k = floor(n * fs / 1000)``: reading ``k`` becomes visible at step
-    ``ceil(k * 1000 / fs)`` and is held until the next one arrives. This is the
-    encoder's causal zero-order hold
-    (:func:`lava_proprio.encoding.conditioning.resample_indices`), used here
-    rather than re-derived so FileSource -> SpindleEncoder sees what ``encode`` sees.
-    """
-    return _conditioning().resample_indices(int(n_steps), float(fs))
-
-
-def _conditioning():
-    from lava_proprio.encoding import conditioning
-
-    return conditioning
 
 
 def hold_on_grid(readings: np.ndarray, fs: float, n_steps: int | None = None) -> np.ndarray:
