@@ -21,6 +21,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from lava_proprio.atomic import write_json, write_text
+
 #: Settings chosen so the whole demo ends within 15 minutes on a 2-core CPU machine (the paper:
 #: 100 trials per object, 1000 epochs, 5 repeats, on a GPU): 30 epochs, as the hybrid with its held
 #: balance needs them, and a cosine learning-rate decay, so that the evaluated last epoch is not
@@ -179,9 +181,7 @@ def update_readme(run_dir: Path, readme: Path = Path("README.md"),
     body += f"\n\n![Accuracy over time]({png.as_posix()})"
     head, rest = text.split(start, 1)
     _, tail = rest.split(end, 1)
-    tmp = readme.with_suffix(".md.tmp")
-    tmp.write_text(f"{head}{start}\n{body}\n{end}{tail}")
-    tmp.replace(readme)  # atomic: the README is never half-written
+    write_text(readme, f"{head}{start}\n{body}\n{end}{tail}")  # the README is never half-written
     return readme
 
 
@@ -232,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     times["total"] = time.perf_counter() - total
     rounded = {k: None if v is None else round(v, 1) for k, v in times.items()}  # None: reused
-    (args.out / "demo_times.json").write_text(json.dumps(rounded, indent=2))
+    write_json(args.out / "demo_times.json", rounded, indent=2)
 
     print("\nDemo finished in {:.1f} min. Results in {}:".format(times["total"] / 60, args.out))
     for name in ("results.md", "results.json", "accuracy_over_time.png", "hybrid.net"):

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from lava_proprio.atomic import save_figure
+
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -46,8 +49,7 @@ def plot_counts(rep, path) -> None:
     ax.set_title(f"{len(rep.trials)} test trials: agreement {rep.agreement:.3f}, "
                  f"r = {rep.count_correlation:.4f}", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)
 
 
 def run(args) -> int:

@@ -13,14 +13,13 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import os
-import shutil
-import tempfile
 import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
+from lava_proprio.atomic import replace_file
 from lava_proprio.data import format as F
 
 __all__ = [
@@ -394,7 +393,7 @@ def write_data(path, data: ProprioData) -> str:
                 g.attrs[F.ATTR_ENCODER] = json.dumps(enc, sort_keys=True, default=_json_default)
             h.flush()
 
-    _replace_atomically(path, fill)
+    replace_file(path, fill, make_parents=False)
     return str(path)
 
 
@@ -407,53 +406,6 @@ def _write_user_attrs(h, attrs: dict) -> None:
             json_attrs.discard(k)
         h.attrs[k] = _attr_value(v)
     h.attrs["json_attrs"] = json.dumps(sorted(json_attrs))
-
-
-def _replace_atomically(path: Path, fill, copy_of: Path | None = None) -> None:
-    """Make ``path``'s new content in a temporary file beside it, then rename it over ``path``.
-
-    ``fill(tmp)`` writes the content (starting from a byte copy of ``copy_of`` if
-    given). The temporary file is fsync'ed before the rename and the directory
-    after it; on any exception (KeyboardInterrupt included) it is removed and
-    ``path`` is untouched.
-    """
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise FileNotFoundError(f"{path}: directory {directory} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    os.close(fd)
-    try:
-        if copy_of is not None:
-            shutil.copyfile(copy_of, tmp)
-        fill(tmp)
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.chmod(tmp, _target_mode(path))  # mkstemp makes 0600; a dataset gets the usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    try:  # make the rename itself durable
-        dfd = os.open(directory, os.O_RDONLY)
-        try:
-            os.fsync(dfd)
-        finally:
-            os.close(dfd)
-    except OSError:
-        pass
-
-
-def _target_mode(path: Path) -> int:
-    """The replaced file's mode, or what a new file would get under the umask."""
-    try:
-        return os.stat(path).st_mode & 0o7777
-    except FileNotFoundError:
-        mask = os.umask(0)
-        os.umask(mask)
-        return 0o666 & ~mask
 
 
 def _json_default(o):
@@ -815,7 +767,7 @@ def _append_in_place(path, trial, label_name, n, c, s, names, cal, cal_source, l
             _write_user_attrs(h, user)
             h.flush()
 
-    _replace_atomically(Path(path), fill, copy_of=Path(path))
+    replace_file(Path(path), fill, copy_of=Path(path), make_parents=False)
 
 
 def _append_rebuild(path, trial, label_name, attrs) -> int:

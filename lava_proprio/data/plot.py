@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from lava_proprio.atomic import save_figure
+
 __all__ = ["plot_dataset"]
 
 
@@ -72,6 +74,5 @@ def plot_dataset(path, out, max_trials_per_class: int = 20) -> str:
             ax.set_ylabel(f"trial 0 spikes\n({f.label_names[f.labels[0]]})", fontsize=8)
         axes[-1].set_xlabel("time (s)")
         fig.tight_layout()
-        fig.savefig(out, dpi=110)
-        plt.close(fig)
+        save_figure(fig, out, dpi=110)
     return str(out)

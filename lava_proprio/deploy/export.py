@@ -16,13 +16,12 @@ lives in a ``lava_proprio`` group that netx never reads:
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from lava_proprio.atomic import replace_file
 from lava_proprio.deploy.fixed_point import LayerSpec
 from lava_proprio.timebase import duration_ms
 
@@ -123,19 +122,11 @@ def check_exportable(blocks) -> list[str]:
 def _write_atomic(out: Path, write) -> Path:
     import h5py
 
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    os.close(fd)
-    try:
+    def fill(tmp):
         with h5py.File(tmp, "w") as h:
             write(h)
-        os.replace(tmp, out)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return out
+
+    return replace_file(out, fill)
 
 
 #: Added to RF-IZ ``sinDecay``/``cosDecay`` so netx's float round trip cannot

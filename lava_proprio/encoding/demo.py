@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lava_proprio.atomic import save_figure as atomic_save_figure
 from lava_proprio.encoding.batch import encode
 from lava_proprio.encoding.conditioning import calibrate, resample
 from lava_proprio.encoding.stream import SpindleStream
@@ -90,18 +91,8 @@ def plot_encoding(raw: np.ndarray, fs: float, path, seed: int = 0, title: str = 
 
 
 def save_figure(fig, path: Path) -> Path:
-    """Write ``fig`` as a PNG through a temporary file, so a good old file is never half-overwritten."""
-    import matplotlib.pyplot as plt
-
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
-    try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
-    finally:
-        plt.close(fig)
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    """Write ``fig`` as a PNG atomically (:func:`lava_proprio.atomic.save_figure`)."""
+    return atomic_save_figure(fig, path, dpi=110)
 
 
 def run_encoder_demo(out_dir) -> Path:

@@ -9,13 +9,12 @@ no pickled code is ever executed on load.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from lava_proprio.atomic import replace_file
 from lava_proprio.models.timeline import time_points
 
 FORMAT = "lava-proprio-model"
@@ -23,18 +22,8 @@ FORMAT_VERSION = 1
 
 
 def atomic_torch_save(obj, path: Path) -> None:
-    """``torch.save`` through a temp file in the same directory, then rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        torch.save(obj, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    """``torch.save`` through :func:`lava_proprio.atomic.replace_file`."""
+    replace_file(path, lambda tmp: torch.save(obj, tmp))
 
 
 def check_labels(y, n_classes: int | None = None, what: str = "labels") -> np.ndarray:

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lava_proprio.atomic import replace_file, save_figure
+
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 
@@ -60,7 +62,8 @@ def _save_small(fig, out: Path, dpi: int, colors: int = 96):
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     buf.seek(0)
-    Image.open(buf).convert("RGB").quantize(colors=colors).save(out, optimize=True)
+    img = Image.open(buf).convert("RGB").quantize(colors=colors)
+    replace_file(out, lambda tmp: img.save(tmp, format="PNG", optimize=True))
 
 
 def figure_objects(out: Path, phases=("strong_hold", "weigh")):
@@ -116,8 +119,7 @@ def figure_timeline(out: Path):
     axes[0].set_ylim(0, 1.75)
     axes[2].text(p.record_s + 0.05, -150, "recording\nends", color="r", fontsize=7)
     fig.tight_layout()
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
+    save_figure(fig, out, dpi=90)
 
 
 def figure_traces(out: Path, trials=3):
@@ -147,8 +149,7 @@ def figure_traces(out: Path, trials=3):
         ax.set_ylabel("stretch (mm)")
     axes[0, 0].legend(fontsize=6, loc="upper left")
     fig.tight_layout()
-    fig.savefig(out, dpi=80)
-    plt.close(fig)
+    save_figure(fig, out, dpi=80)
 
 
 def main(argv=None) -> int:

@@ -20,13 +20,13 @@ RUN_DIR layout::
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import time
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+
+from lava_proprio.atomic import write_json
 
 SNN_KEYS = ("hybrid", "cuba")
 TORCH_KEYS = ("hybrid", "cuba", "lstm")
@@ -38,20 +38,7 @@ LSTM_LR = 0.01
 SPIKE_KEYS = ("hybrid", "cuba", "knn-spike")
 
 
-def write_json(path, obj) -> None:
-    """JSON through a temp file in the same directory, then ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(obj, fh, indent=1)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+
 
 
 def read_json(path):

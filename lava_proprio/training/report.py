@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from lava_proprio.training.protocol import read_json, summarize, write_json
+from lava_proprio.atomic import save_figure, write_json, write_text
+from lava_proprio.training.protocol import read_json, summarize
 
 #: Table III of the paper (its own recorded dataset): mean accuracy and std.
 PAPER_TABLE_III = {
@@ -139,9 +140,7 @@ def plot_accuracy_over_time(results: dict, path) -> Path:
     ax.set_title("Accuracy over time")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, dpi=120)
 
 
 def plot_confusion(results: dict, key: str, path) -> Path:
@@ -158,9 +157,7 @@ def plot_confusion(results: dict, key: str, path) -> Path:
     ax.set_title(f"{PAPER_TABLE_III[key][0]} (sum over repeats)", fontsize=9)
     fig.colorbar(im, ax=ax, fraction=0.046)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, dpi=120)
 
 
 def plot_training_curves(run_dir: Path, results: dict, path) -> Path | None:
@@ -193,9 +190,7 @@ def plot_training_curves(run_dir: Path, results: dict, path) -> Path | None:
     ax_a.set_ylabel("accuracy (dashed: train, solid: test)")
     ax_a.set_ylim(0, 1)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, dpi=120)
 
 
 def write_report(run_dir) -> list[Path]:
@@ -204,9 +199,7 @@ def write_report(run_dir) -> list[Path]:
     results = collect(run_dir)
     write_json(run_dir / "results.json", results)
     md = run_dir / "results.md"
-    tmp = md.with_name(".results.md.tmp")
-    tmp.write_text(results_markdown(results))
-    tmp.replace(md)
+    write_text(md, results_markdown(results))
     written = [run_dir / "results.json", md]
     if results["model_keys"]:
         written.append(plot_accuracy_over_time(results, run_dir / "accuracy_over_time.png"))
