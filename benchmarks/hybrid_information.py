@@ -97,7 +97,7 @@ def main(argv) -> int:
         return 0
     x, y, train, test = demo
     from lava_proprio.models import CubaSNN, HybridSNN
-    from lava_proprio.training.loop import enable_accel
+    from lava_proprio.models.fitting import enable_accel
 
     enable_accel()
     rows = [("input spikes", x)]

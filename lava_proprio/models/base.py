@@ -120,6 +120,12 @@ class TorchClassifierMixin(ClassifierInterface):
     ``_duration_ms``.
     """
 
+    #: Clip the gradient norm to this before each optimiser step (None: no clipping).
+    grad_clip = None
+
+    def after_optimizer_step(self) -> None:
+        """Called by :func:`~lava_proprio.models.fitting.train_torch` after every optimiser step."""
+
     @property
     def device(self) -> torch.device:
         return next(self.parameters()).device
@@ -153,11 +159,11 @@ class TorchClassifierMixin(ClassifierInterface):
         return t_ms, preds
 
     def fit(self, x, y, **kwargs):
-        """Train in place; see :func:`lava_proprio.training.train_torch` for kwargs.
+        """Train in place; see :func:`lava_proprio.models.fitting.train_torch` for kwargs.
 
-        Returns the per-epoch history (list of dicts).
+        The per-epoch history (list of dicts) is kept in ``self.history``.
         """
-        from lava_proprio.training.loop import train_torch
+        from lava_proprio.models.fitting import train_torch
 
         self._check_input(x)
         check_labels(y, self.n_classes)

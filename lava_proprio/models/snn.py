@@ -263,7 +263,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         A resumed run (``checkpoint_dir`` with a ``last.pt``) overwrites the
         weights with the checkpoint's, so the start makes no difference there.
         """
-        from lava_proprio.training.loop import enable_accel
+        from lava_proprio.models.fitting import enable_accel
 
         self._check_input(x)
         if kwargs.get("accel", True):

@@ -1,14 +1,15 @@
 """SLAYER training and the paper's protocol.
 
-- :func:`train_torch`: Adam on a model's own loss (SLAYER's spike-rate loss for
-  the SNNs), checkpoints, resume, progress bars.
+- :func:`train_torch` (the torch models' own fit, :mod:`lava_proprio.models.fitting`):
+  Adam on a model's own loss (SLAYER's spike-rate loss for the SNNs), checkpoints,
+  resume, progress bars.
 - :func:`run_protocol`: split, repeats, evaluation, results.json/md and plots
   (what ``lava-proprio train`` runs).
 - :func:`write_report`: rebuild results.md and figures of a run
   (``lava-proprio report``).
 """
 
-from lava_proprio.training.loop import enable_accel, pick_device, train_torch
+from lava_proprio.models.fitting import enable_accel, pick_device, train_torch
 from lava_proprio.training.protocol import evaluate_model, resolve_models, run_protocol
 from lava_proprio.training.report import PAPER_TABLE_III, write_report
 

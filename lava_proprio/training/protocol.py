@@ -181,7 +181,7 @@ def run_protocol(
 
     from lava_proprio.data import read_dataset
     from lava_proprio.models import MODEL_CLASSES
-    from lava_proprio.training.loop import check_lr_schedule, enable_accel, pick_device
+    from lava_proprio.models.fitting import check_lr_schedule, enable_accel, pick_device
 
     keys = resolve_models(models)
     epochs, repeats, batch_size = int(epochs), int(repeats), int(batch_size)

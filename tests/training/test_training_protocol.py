@@ -142,7 +142,7 @@ def test_train_torch_resume_matches_an_uninterrupted_run(tmp_path):
 
 
 def test_cosine_schedule_decays_per_epoch_and_resumes_on_the_same_rates(tmp_path):
-    from lava_proprio.training.loop import epoch_learning_rate
+    from lava_proprio.models.fitting import epoch_learning_rate
 
     x, y = timing_spikes(4, 2, 4, 60, spikes_per_channel=4, seed=0)
 

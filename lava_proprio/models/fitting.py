@@ -1,8 +1,10 @@
-"""The torch training loop shared by the SNNs and the LSTM.
+"""The torch estimators' own fit: the training loop shared by the SNNs and the LSTM.
 
-Adam on the model's own loss (``model.make_loss``: SLAYER's spike-rate loss
-for the SNNs, per-step cross-entropy for the LSTM), decisions by
-``model.decide``. Checkpoints ``last.pt`` (model, optimiser, history: the run
+A :class:`Trainer` is handed the network, its loss, the optimiser and the
+classifier, as lava-dl's ``slayer.utils.Assistant`` is, and does one step per
+batch; :func:`train_torch` runs the epochs around it: Adam on the model's own
+loss (``model.make_loss``: SLAYER's spike-rate loss for the SNNs, per-step
+cross-entropy for the LSTM), decisions by ``model.decide``. Checkpoints ``last.pt`` (model, optimiser, history: the run
 resumes from it) and ``best.pt`` (the epoch with the best evaluation
 accuracy) are written atomically to ``checkpoint_dir`` after every epoch.
 """
@@ -34,28 +36,10 @@ def enable_accel() -> bool:
 
     if os.environ.get("LAVA_PROPRIO_ACCEL", "1") == "0":
         return False
-    try:
-        from lava_proprio import accel
-    except ImportError:
-        return False
-    if not hasattr(accel, "enable"):  # module present but not (yet) complete
-        return False
+    from lava_proprio import accel
+
     accel.enable()
     return bool(accel.is_enabled())
-
-
-def lava_before_tqdm() -> None:
-    """Import Lava's message infrastructure before the first progress bar.
-
-    Importing it calls ``multiprocessing.set_start_method('fork')``, which
-    raises once anything has fixed the start method - and tqdm's first bar
-    does (it creates a ``multiprocessing.RLock``). Importing Lava first keeps
-    Lava usable in a process that trains and then deploys.
-    """
-    try:
-        import lava.magma.runtime.message_infrastructure.multiprocessing  # noqa: F401
-    except (ImportError, RuntimeError):  # no Lava, or a start method fixed by someone else
-        pass
 
 
 def _epoch_order(n: int, seed: int, epoch: int) -> np.ndarray:
@@ -79,6 +63,51 @@ def epoch_learning_rate(lr: float, epoch: int, epochs: int, schedule: str = "con
     if check_lr_schedule(schedule) == "cosine":
         return float(lr) * 0.5 * (1.0 + math.cos(math.pi * epoch / epochs))
     return float(lr)
+
+
+class Trainer:
+    """One optimiser step per batch for a network, handed its parts as lava-dl's ``Assistant`` is.
+
+    Parameters
+    ----------
+    net : torch.nn.Module
+        The network; ``net(x)`` gives its output.
+    error : callable
+        ``error(output, labels)`` -> scalar loss.
+    optimizer : torch optimiser
+    classifier : callable
+        ``classifier(output)`` -> predicted labels.
+    grad_clip : float, optional
+        Clip the gradient norm to this before each step.
+    after_step : callable, optional
+        Called after each optimiser step (the SNNs hold their balanced start with it).
+    """
+
+    def __init__(self, net, error, optimizer, classifier, grad_clip=None, after_step=None):
+        self.net = net
+        self.error = error
+        self.optimizer = optimizer
+        self.classifier = classifier
+        self.grad_clip = grad_clip
+        self.after_step = after_step
+
+    def train(self, input, target):
+        """One step on a batch; returns ``(loss, correct)`` as floats/ints, detached."""
+        self.net.train()
+        output = self.net(input)
+        loss = self.error(output, target)
+        self.optimizer.zero_grad()
+        loss.backward()
+        if self.grad_clip is not None:
+            torch.nn.utils.clip_grad_norm_(self.net.parameters(), self.grad_clip)
+        self.optimizer.step()
+        if self.after_step is not None:
+            self.after_step()
+        return float(loss.detach()), int((self.classifier(output.detach()) == target).sum())
+
+    def test(self, output, target):
+        """``(loss, correct)`` of an output computed without gradients."""
+        return float(self.error(output, target)), int((self.classifier(output) == target).sum())
 
 
 def train_torch(
@@ -127,7 +156,7 @@ def train_torch(
         rates as an uninterrupted one
 
     After every optimiser step the model's ``after_optimizer_step()`` is
-    called when it has one (the SNNs hold their balanced start with it).
+    called (the SNNs hold their balanced start with it; the LSTM's does nothing).
 
     Returns
     -------
@@ -155,10 +184,11 @@ def train_torch(
     loss_fn = model.make_loss(**(loss_kwargs or {}))
     # gradient-norm clipping where the model asks for it (the LSTM: long
     # sequences, exploding gradients at a useful learning rate)
-    clip = grad_clip if grad_clip is not None else getattr(model, "grad_clip", None)
+    clip = grad_clip if grad_clip is not None else model.grad_clip
     optimizer = torch.optim.Adam(model.parameters(), lr=lr)
     # a model may constrain its weights after each step (the SNNs' held balance)
-    after_step = getattr(model, "after_optimizer_step", None)
+    trainer = Trainer(model, loss_fn, optimizer, model.decide, grad_clip=clip,
+                      after_step=model.after_optimizer_step)
 
     history: list[dict] = []
     best_acc = -math.inf
@@ -180,12 +210,11 @@ def train_torch(
     def evaluate(xe, ye):
         total_loss, correct = 0.0, 0
         for sl, out in model.outputs(xe, batch_size=batch_size):
-            lab = torch.as_tensor(ye[sl], device=device)
-            total_loss += float(loss_fn(out, lab))
-            correct += int((model.decide(out) == lab).sum())
+            loss, right = trainer.test(out, torch.as_tensor(ye[sl], device=device))
+            total_loss += loss
+            correct += right
         return total_loss / len(ye), correct / len(ye)
 
-    lava_before_tqdm()  # even a disabled bar takes tqdm's multiprocessing lock
     from tqdm.auto import tqdm
 
     bar = tqdm(
@@ -203,18 +232,10 @@ def train_torch(
             idx = np.sort(order[start : start + batch_size])  # sorted: h5py-friendly
             xb = model._to_tensor(x[idx], device)
             yb = torch.as_tensor(y[idx], device=device)
-            out = model(xb)
-            loss = loss_fn(out, yb)
-            optimizer.zero_grad()
-            loss.backward()
-            if clip is not None:
-                torch.nn.utils.clip_grad_norm_(model.parameters(), clip)
-            optimizer.step()
-            if after_step is not None:
-                after_step()
-            total_loss += float(loss.detach())
-            correct += int((model.decide(out.detach()) == yb).sum())
-            bar.set_postfix(loss=f"{float(loss):.3g}")
+            loss, right = trainer.train(xb, yb)
+            total_loss += loss
+            correct += right
+            bar.set_postfix(loss=f"{loss:.3g}")
         record = {
             "epoch": epoch,
             "train_loss": total_loss / len(y),
