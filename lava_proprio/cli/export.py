@@ -18,11 +18,12 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from lava_proprio.deploy.export import export_netx, load_layers, read_model_info
+    from lava_proprio.deploy.export import export_netx
+    from lava_proprio.deploy.netx_file import read_netx
 
     out = export_netx(args.run_dir, args.out, repeat=args.repeat, model_key=args.model)
-    info = read_model_info(out)
-    layers = load_layers(out)
+    netx = read_netx(out)
+    info, layers = netx.info, netx.layers
     shape = " -> ".join([str(info.n_inputs)] + [f"{L.n_out} {L.kind}" for L in layers])
     print(f"wrote {out}: {info.model_class} {shape}; classes: {', '.join(info.class_names)}")
     return 0

@@ -38,7 +38,7 @@ def run(args) -> int:
     import lava.magma.core.process.process  # noqa: F401  (before tqdm/torch: start method)
     import numpy as np
 
-    from lava_proprio.deploy.export import read_model_info
+    from lava_proprio.deploy.netx_file import read_netx
     from lava_proprio.deploy.graph import build_graph, parse_source
     from lava_proprio.deploy.report import ConsoleReporter
 
@@ -47,10 +47,11 @@ def run(args) -> int:
         raise ValueError("a serial source runs until stopped: give --seconds")
     if args.seconds is not None and args.seconds <= 0:
         raise ValueError(f"--seconds must be positive, got {args.seconds}")
-    info = read_model_info(args.model)
+    netx = read_netx(args.model)
+    info = netx.info
     realtime = args.realtime or spec.kind == "serial"  # a live stream is read at 1 ms steps
     reporter = ConsoleReporter(info.class_names, every=args.every)
-    graph = build_graph(args.model, spec, network=args.network, margin=args.margin,
+    graph = build_graph(netx, spec, network=args.network, margin=args.margin,
                         pause_ms=args.pause_ms, realtime=realtime, reporter=reporter,
                         window_ms=args.window_ms,
                         merge_decision=None if args.network == "netx" else not args.separate_decision)

@@ -56,14 +56,12 @@ def run(args) -> int:
     import lava.magma.core.process.process  # noqa: F401  (before tqdm/torch: start method)
     import numpy as np
 
-    from lava_proprio.deploy.export import read_model_info
     from lava_proprio.deploy.verify import verify
 
-    info = read_model_info(args.model)
     rep = verify(args.model, args.run_dir, args.data, trials=args.trials, network=args.network,
                  repeat=args.repeat, progress=True, pause_ms=args.pause_ms,
                  merge_decision=None if args.network == "netx" else not args.separate_decision)
-    names = info.class_names
+    names = rep.info.class_names
 
     def nm(k):
         return names[k] if 0 <= k < len(names) else str(k)

@@ -1,7 +1,8 @@
 """Deployment: netx export, the Lava process graph and its checks.
 
 * :func:`export_netx` / :func:`export_blocks` - trained SNN -> netx HDF5 file
-  with the metadata a graph needs (:func:`read_model_info`);
+  with the metadata a graph needs; the file format is :mod:`~lava_proprio.deploy.netx_file`'s
+  (:func:`read_netx`, :func:`read_model_info`, :func:`load_layers`);
 * :class:`FusedNetwork` - one Process for all layers (bit-exact integer
   dynamics, fast on CPU); :func:`load_network` - netx's own processes (the
   path to Loihi), with the RF-IZ decay fix;
@@ -12,8 +13,9 @@
 """
 
 from lava_proprio.deploy.decision import DecisionState, decide_batch
-from lava_proprio.deploy.export import (ModelInfo, export_blocks, export_netx, load_layers,
-                                        read_model_info)
+from lava_proprio.deploy.export import export_blocks, export_netx
+from lava_proprio.deploy.netx_file import (ModelInfo, NetxFile, load_layers, read_model_info,
+                                           read_netx)
 from lava_proprio.deploy.fixed_point import FixedPointNetwork, LayerSpec
 
 
@@ -38,6 +40,7 @@ def __getattr__(name):
     raise AttributeError(name)
 
 
-__all__ = ["export_netx", "export_blocks", "read_model_info", "load_layers", "ModelInfo",
+__all__ = ["export_netx", "export_blocks", "read_model_info", "load_layers", "read_netx", "NetxFile",
+           "ModelInfo",
            "FixedPointNetwork", "LayerSpec", "DecisionState", "decide_batch", "FusedNetwork",
            "Decision", "DecidingNetwork", "load_network", "build_graph", "parse_source", "DeployGraph", "verify"]

@@ -1,75 +1,18 @@
-"""netx export of trained SNNs and what the exported file records.
+"""netx export of trained SNNs: the blocks' checks, the metadata a graph needs, a run's model.
 
-The file is lava-dl's netx HDF5 layout (group ``layer/<i>`` per block, written
-by each block's own ``export_hdf5``), so ``lava.lib.dl.netx.hdf5.Network``
-loads it unchanged: the RF-IZ layer becomes a ``ComplexDense`` block, the CUBA
-layers ``Dense`` blocks. Everything a graph builder needs beyond the network
-lives in a ``lava_proprio`` group that netx never reads:
-
-* attribute ``info`` (JSON): format/version, model class, channel layout,
-  channel and class names, sample rate, encoder settings (seed, gammas,
-  spindle parameters), trial duration, provenance (run dir, repeat, dataset);
-* dataset ``calibration`` (C, 2): the min/max reading per sensor channel the
-  encoder normalises with.
+The file format (layers, metadata, the RF-decay round trip) is
+:mod:`lava_proprio.deploy.netx_file`'s; this module decides what goes in it.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from lava_proprio.atomic import replace_file
-from lava_proprio.deploy.fixed_point import LayerSpec
+from lava_proprio.deploy.netx_file import ModelInfo, write_netx
 from lava_proprio.timebase import duration_ms
-
-META_GROUP = "lava_proprio"
-META_FORMAT = "lava-proprio-netx"
-META_VERSION = 1
-CHANNEL_LAYOUT = "channel 2c = Ia afferent of sensor c, channel 2c+1 = II afferent of sensor c"
-
-
-@dataclass
-class ModelInfo:
-    """What an exported model file records besides the network."""
-
-    n_inputs: int
-    n_classes: int
-    class_names: list[str]
-    channel_names: list[str]
-    layer_kinds: list[str]
-    sample_rate_hz: float | None = None
-    calibration: np.ndarray | None = None
-    encoder: dict = field(default_factory=dict)
-    trial_ms: int | None = None
-    model_class: str = ""
-    provenance: dict = field(default_factory=dict)
-
-    @property
-    def n_sensors(self) -> int:
-        return self.n_inputs // 2
-
-    def to_json(self) -> str:
-        return json.dumps(
-            {
-                "format": META_FORMAT,
-                "version": META_VERSION,
-                "n_inputs": self.n_inputs,
-                "n_classes": self.n_classes,
-                "class_names": list(self.class_names),
-                "channel_names": list(self.channel_names),
-                "channel_layout": CHANNEL_LAYOUT,
-                "layer_kinds": list(self.layer_kinds),
-                "sample_rate_hz": self.sample_rate_hz,
-                "encoder": self.encoder,
-                "trial_ms": self.trial_ms,
-                "model_class": self.model_class,
-                "provenance": self.provenance,
-            }
-        )
-
 
 def _block_kind(block) -> str:
     from lava.lib.dl.slayer.block import cuba, rf_iz
@@ -119,22 +62,6 @@ def check_exportable(blocks) -> list[str]:
     return kinds
 
 
-def _write_atomic(out: Path, write) -> Path:
-    import h5py
-
-    def fill(tmp):
-        with h5py.File(tmp, "w") as h:
-            write(h)
-
-    return replace_file(out, fill)
-
-
-#: Added to RF-IZ ``sinDecay``/``cosDecay`` so netx's float round trip cannot
-#: truncate them to the integer below (docs/deploy.md); far below 0.5, so any
-#: reader that rounds or truncates still gets the trained integer.
-RF_DECAY_NUDGE = 1e-6
-
-
 def export_blocks(blocks, out, info: ModelInfo | None = None, netx_exact_rf: bool = True,
                   **info_kwargs) -> Path:
     """Write slayer blocks (+ deployment metadata) as a netx HDF5 file.
@@ -179,104 +106,7 @@ def export_blocks(blocks, out, info: ModelInfo | None = None, netx_exact_rf: boo
             for b in blocks:
                 x = b(x)
 
-    def write(h):
-        layer = h.create_group("layer")
-        with torch.no_grad():
-            for i, b in enumerate(blocks):
-                g = layer.create_group(f"{i}")
-                b.export_hdf5(g)
-                if netx_exact_rf and kinds[i] == "rf_iz":
-                    _nudge_rf_decays(g["neuron"])
-        meta = h.create_group(META_GROUP)
-        meta.attrs["info"] = info.to_json()
-        if info.calibration is not None:
-            meta.create_dataset("calibration", data=np.asarray(info.calibration, np.float64))
-
-    return _write_atomic(Path(out), write)
-
-
-def _nudge_rf_decays(neuron) -> None:
-    from lava_proprio.deploy.netx import rf_decay_roundtrip
-
-    sin, cos = int(neuron["sinDecay"][()]), int(neuron["cosDecay"][()])
-    if rf_decay_roundtrip(sin, cos) == (sin, cos):
-        return  # netx already gets these right: keep lava-dl's integers
-    for key, value in (("sinDecay", sin), ("cosDecay", cos)):
-        del neuron[key]
-        neuron.create_dataset(key, data=np.float64(value + RF_DECAY_NUDGE))
-    if rf_decay_roundtrip(neuron["sinDecay"][()], neuron["cosDecay"][()]) != (sin, cos):
-        raise AssertionError(f"RF decays {sin}, {cos}: the netx round trip is still off")
-
-
-def load_layers(path) -> list[LayerSpec]:
-    """Integer layer parameters of a netx file, read the way netx reads them."""
-    import h5py
-
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no model file at {path}")
-    layers = []
-    with h5py.File(path, "r") as h:
-        if "layer" not in h:
-            raise ValueError(f"{path} is not a netx file (no 'layer' group)")
-        for i in range(len(h["layer"])):
-            g = h["layer"][f"{i}"]
-            typ = g["type"][0].decode("ascii")
-            if typ != "dense":
-                raise ValueError(f"{path}: layer {i} is {typ!r}; only dense layers are supported")
-            nr = g["neuron"]
-            ntype = nr["type"][()].decode("ascii") if nr["type"].shape == () else nr["type"][0].decode()
-            if "weight/imag" in g:
-                layers.append(LayerSpec(
-                    kind="rf_iz",
-                    weight=g["weight/real"][()].astype(int),
-                    weight_imag=g["weight/imag"][()].astype(int),
-                    vth_mant=int(nr["vThMant"][()]),
-                    sin_decay=int(round(float(nr["sinDecay"][()]))),
-                    cos_decay=int(round(float(nr["cosDecay"][()]))),
-                ))
-            elif ntype == "CUBA":
-                layers.append(LayerSpec(
-                    kind="cuba",
-                    weight=g["weight"][()].astype(int),
-                    vth_mant=int(nr["vThMant"][()]),
-                    i_decay=int(nr["iDecay"][()]),
-                    v_decay=int(nr["vDecay"][()]),
-                ))
-            else:
-                raise ValueError(f"{path}: layer {i} has unsupported neuron type {ntype!r}")
-            if "bias" in g or "delay" in g:
-                raise ValueError(f"{path}: layer {i} has bias/delay, which the deploy graph lacks")
-    return layers
-
-
-def read_model_info(path) -> ModelInfo:
-    """The deployment metadata of a file written by :func:`export_blocks`."""
-    import h5py
-
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no model file at {path}")
-    with h5py.File(path, "r") as h:
-        if META_GROUP not in h or "info" not in h[META_GROUP].attrs:
-            raise ValueError(f"{path} has no lava_proprio metadata (export it with lava-proprio export)")
-        d = json.loads(h[META_GROUP].attrs["info"])
-        cal = h[META_GROUP]["calibration"][()] if "calibration" in h[META_GROUP] else None
-    if d.get("format") != META_FORMAT or int(d.get("version", 0)) > META_VERSION:
-        raise ValueError(f"{path}: unsupported metadata format {d.get('format')!r} v{d.get('version')}")
-    return ModelInfo(
-        n_inputs=int(d["n_inputs"]),
-        n_classes=int(d["n_classes"]),
-        class_names=list(d["class_names"]),
-        channel_names=list(d["channel_names"]),
-        layer_kinds=list(d["layer_kinds"]),
-        sample_rate_hz=d.get("sample_rate_hz"),
-        calibration=cal,
-        encoder=d.get("encoder") or {},
-        trial_ms=d.get("trial_ms"),
-        model_class=d.get("model_class", ""),
-        provenance=d.get("provenance") or {},
-    )
+    return write_netx(Path(out), blocks, kinds, info, netx_exact_rf=netx_exact_rf)
 
 
 # -- from a training run -------------------------------------------------------

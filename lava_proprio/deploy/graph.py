@@ -16,11 +16,10 @@ import inspect
 import re
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from lava_proprio.deploy.export import ModelInfo, load_layers, read_model_info
+from lava_proprio.deploy.netx_file import ModelInfo, read_netx
 
 NETWORKS = ("fused", "netx")
 _TRIALS_RE = re.compile(r"^\s*\d+(\s*-\s*\d+)?(\s*,\s*\d+(\s*-\s*\d+)?)*\s*$")
@@ -181,8 +180,9 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
 
     Parameters
     ----------
-    model_path : path
-        netx file written by :func:`~lava_proprio.deploy.export.export_netx`.
+    model_path : path or NetxFile
+        netx file written by :func:`~lava_proprio.deploy.export.export_netx`
+        (or one already read with :func:`~lava_proprio.deploy.netx_file.read_netx`).
     source_spec : str or SourceSpec
         ``file:DATA.h5[:TRIALS]`` (trial list like ``0-9,12``) or ``serial:URL``.
     network : {'fused', 'netx'}
@@ -212,9 +212,8 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
 
     if network not in NETWORKS:
         raise ValueError(f"network must be one of {NETWORKS}, got {network!r}")
-    model_path = Path(model_path)
-    info = read_model_info(model_path)
-    layers = load_layers(model_path)
+    netx = read_netx(model_path)
+    model_path, info, layers = netx.path, netx.info, netx.layers
     spec = parse_source(source_spec) if isinstance(source_spec, str) else source_spec
     n_sensors = info.n_sensors
 
@@ -281,7 +280,7 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
     else:
         from lava_proprio.deploy.netx import load_network
 
-        net = load_network(model_path)
+        net = load_network(netx)
     if network == "fused" and trial_port is not None:
         trial_port.connect(net.trial_in)
     encoder.s_out.connect(net.inp)

@@ -34,6 +34,7 @@ class VerifyReport:
     steps_lava: np.ndarray
     encoder_match: np.ndarray | None = None  # batch encode == dataset spikes, per trial
     notes: list[str] = field(default_factory=list)
+    info: object = None                      # the exported file's ModelInfo
 
     @property
     def agreement(self) -> float:
@@ -118,8 +119,8 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
 
     Parameters
     ----------
-    model_path : path
-        Exported netx file.
+    model_path : path or NetxFile
+        Exported netx file (read once, here).
     run_dir : path
         Training run (split.json, the torch model).
     data_path : path
@@ -141,11 +142,13 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
     import lava.magma.core.process.process  # noqa: F401
 
     from lava_proprio.data import read_dataset
-    from lava_proprio.deploy.export import find_run_model, read_model_info
+    from lava_proprio.deploy.export import find_run_model
+    from lava_proprio.deploy.netx_file import read_netx
     from lava_proprio.deploy.graph import SourceSpec, build_graph
     from lava_proprio.models import load_model
 
-    info = read_model_info(model_path)
+    netx = read_netx(model_path)  # the one read of the file (netx's own Network aside)
+    info = netx.info
     idx = split_test_indices(run_dir)
     if trials is not None:
         if int(trials) < 1:
@@ -176,7 +179,7 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
 
     if pause_ms is None:
         pause_ms = 600 if network == "netx" else 50
-    graph = build_graph(model_path, SourceSpec("file", str(data_path), list(idx)),
+    graph = build_graph(netx, SourceSpec("file", str(data_path), list(idx)),
                         network=network, pause_ms=pause_ms, merge_decision=merge_decision)
     try:
         graph.run(progress=progress)
@@ -196,5 +199,5 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
         trials=list(idx), labels=np.asarray(data.labels)[idx], torch_class=t_class,
         lava_class=l_class, torch_counts=t_counts, lava_counts=l_counts, correlation=corr,
         steps_torch=np.array([s.shape[1] for s in spikes]), steps_lava=hist[:, 5],
-        encoder_match=enc_match, notes=notes,
+        encoder_match=enc_match, notes=notes, info=info,
     )

@@ -4,7 +4,6 @@ of four sensors at 350 Hz, encoded into spindle spikes and plotted.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np

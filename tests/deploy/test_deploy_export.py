@@ -7,7 +7,7 @@ import torch
 
 from deploy_nets import make_blocks
 from lava_proprio.deploy import export_blocks, load_layers, read_model_info
-from lava_proprio.deploy.netx import rf_decay_roundtrip
+from lava_proprio.deploy.netx_file import rf_decay_roundtrip
 
 
 def test_round_trip_layers_and_metadata(hybrid_net):

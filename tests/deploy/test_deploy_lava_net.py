@@ -70,7 +70,7 @@ def test_netx_cuba_matches_slayer_step_by_step(cuba_net, lava_outputs):
 
 def test_plain_netx_on_plain_integers_drifts(hybrid_net, lava_outputs):
     from lava_proprio.deploy import load_layers
-    from lava_proprio.deploy.netx import rf_decay_roundtrip
+    from lava_proprio.deploy.netx_file import rf_decay_roundtrip
 
     L = load_layers(hybrid_net[1])[0]
     assert rf_decay_roundtrip(L.sin_decay, L.cos_decay) != (L.sin_decay, L.cos_decay)

@@ -26,7 +26,7 @@ class FusedNetwork(AbstractProcess):
     Parameters
     ----------
     layers : list of LayerSpec
-        From :func:`lava_proprio.deploy.export.load_layers`.
+        From :func:`lava_proprio.deploy.netx_file.load_layers`.
     limits : {'slayer', 'loihi'}
         State limits (see FixedPointNetwork).
     trial_input : bool

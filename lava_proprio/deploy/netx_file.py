@@ -1,0 +1,229 @@
+"""The netx file format: one module reads and writes it.
+
+The file is lava-dl's netx HDF5 layout (group ``layer/<i>`` per block, written
+by each block's own ``export_hdf5``), so ``lava.lib.dl.netx.hdf5.Network``
+loads it unchanged: the RF-IZ layer becomes a ``ComplexDense`` block, the CUBA
+layers ``Dense`` blocks. Layers are read here through netx's own
+``lava.lib.dl.netx.utils.NetDict``, i.e. exactly as netx reads them.
+Everything a graph builder needs beyond the network lives in a
+``lava_proprio`` group that netx never reads:
+
+* attribute ``info`` (JSON): format/version, model class, channel layout,
+  channel and class names, sample rate, encoder settings (seed, gammas,
+  spindle parameters), trial duration, provenance (run dir, repeat, dataset);
+* dataset ``calibration`` (C, 2): the min/max reading per sensor channel the
+  encoder normalises with.
+
+The RF-decay round trip: netx (lava-dl 0.6.0) does not pass an RF-IZ layer's
+integer ``sinDecay`` / ``cosDecay`` to ``lava.proc.rf_iz.RF_IZ``: it converts
+them to a period and a decay (``slayer.neuron.rf.neuron_params``) and the
+process converts those back with ``np.int32((1 - alpha) * sin(2 pi / period) *
+4096)``, which *truncates*. The float round trip lands just below the integer
+for many values (e.g. cosDecay 3247 -> 3246.9999999999995 -> 3246 for period
+10, decay 0.02). :func:`write_netx` therefore stores the decays nudged by 1e-6
+where the round trip would truncate (:func:`rf_decay_roundtrip` tells), and
+:func:`lava_proprio.deploy.netx.load_network` also writes the exact integers
+back into netx's RF_IZ processes (docs/deploy.md).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from lava_proprio.atomic import replace_file
+from lava_proprio.deploy.fixed_point import LayerSpec
+
+META_GROUP = "lava_proprio"
+META_FORMAT = "lava-proprio-netx"
+META_VERSION = 1
+CHANNEL_LAYOUT = "channel 2c = Ia afferent of sensor c, channel 2c+1 = II afferent of sensor c"
+
+
+@dataclass
+class ModelInfo:
+    """What an exported model file records besides the network."""
+
+    n_inputs: int
+    n_classes: int
+    class_names: list[str]
+    channel_names: list[str]
+    layer_kinds: list[str]
+    sample_rate_hz: float | None = None
+    calibration: np.ndarray | None = None
+    encoder: dict = field(default_factory=dict)
+    trial_ms: int | None = None
+    model_class: str = ""
+    provenance: dict = field(default_factory=dict)
+
+    @property
+    def n_sensors(self) -> int:
+        return self.n_inputs // 2
+
+    def to_json(self) -> str:
+        return json.dumps(
+            {
+                "format": META_FORMAT,
+                "version": META_VERSION,
+                "n_inputs": self.n_inputs,
+                "n_classes": self.n_classes,
+                "class_names": list(self.class_names),
+                "channel_names": list(self.channel_names),
+                "channel_layout": CHANNEL_LAYOUT,
+                "layer_kinds": list(self.layer_kinds),
+                "sample_rate_hz": self.sample_rate_hz,
+                "encoder": self.encoder,
+                "trial_ms": self.trial_ms,
+                "model_class": self.model_class,
+                "provenance": self.provenance,
+            }
+        )
+
+
+@dataclass
+class NetxFile:
+    """A netx file read once: its path, deployment metadata and integer layers."""
+
+    path: Path
+    info: ModelInfo
+    layers: list[LayerSpec]
+
+
+#: Added to RF-IZ ``sinDecay``/``cosDecay`` so netx's float round trip cannot
+#: truncate them to the integer below (docs/deploy.md); far below 0.5, so any
+#: reader that rounds or truncates still gets the trained integer.
+RF_DECAY_NUDGE = 1e-6
+
+
+def rf_decay_roundtrip(sin_decay: float, cos_decay: float) -> tuple[int, int]:
+    """The (sin, cos) decays netx's RF_IZ process ends up with for the stored values."""
+    from lava.lib.dl.slayer.neuron.rf import neuron_params
+
+    p = neuron_params({"sinDecay": sin_decay, "cosDecay": cos_decay, "vThMant": 64})
+    s = (1 - p["decay"]) * np.sin(np.pi * 2 / p["period"])
+    c = (1 - p["decay"]) * np.cos(np.pi * 2 / p["period"])
+    return int(np.int32(s * (1 << 12))), int(np.int32(c * (1 << 12)))
+
+
+def write_netx(out, blocks, kinds, info: ModelInfo, netx_exact_rf: bool = True) -> Path:
+    """Write slayer blocks and ``info`` as a netx file, atomically (see the module docstring)."""
+    import h5py
+    import torch
+
+    def fill(tmp):
+        with h5py.File(tmp, "w") as h, torch.no_grad():
+            layer = h.create_group("layer")
+            for i, b in enumerate(blocks):
+                g = layer.create_group(f"{i}")
+                b.export_hdf5(g)
+                if netx_exact_rf and kinds[i] == "rf_iz":
+                    _nudge_rf_decays(g["neuron"])
+            meta = h.create_group(META_GROUP)
+            meta.attrs["info"] = info.to_json()
+            if info.calibration is not None:
+                meta.create_dataset("calibration", data=np.asarray(info.calibration, np.float64))
+
+    return replace_file(out, fill)
+
+
+def _nudge_rf_decays(neuron) -> None:
+    sin, cos = int(neuron["sinDecay"][()]), int(neuron["cosDecay"][()])
+    if rf_decay_roundtrip(sin, cos) == (sin, cos):
+        return  # netx already gets these right: keep lava-dl's integers
+    for key, value in (("sinDecay", sin), ("cosDecay", cos)):
+        del neuron[key]
+        neuron.create_dataset(key, data=np.float64(value + RF_DECAY_NUDGE))
+    if rf_decay_roundtrip(neuron["sinDecay"][()], neuron["cosDecay"][()]) != (sin, cos):
+        raise AssertionError(f"RF decays {sin}, {cos}: the netx round trip is still off")
+
+
+def _open(path):
+    import h5py
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no model file at {path}")
+    return h5py.File(path, "r")
+
+
+def _layers(h, path: Path) -> list[LayerSpec]:
+    from lava.lib.dl.netx.utils import NetDict
+
+    if "layer" not in h:
+        raise ValueError(f"{path} is not a netx file (no 'layer' group)")
+    net = NetDict(f=h)["layer"]
+    layers = []
+    for i in range(len(net)):
+        g = net[i]
+        typ = g["type"]
+        if typ != "dense":
+            raise ValueError(f"{path}: layer {i} is {typ!r}; only dense layers are supported")
+        nr = g["neuron"]
+        ntype = nr["type"]
+        if "weight/imag" in g.f:
+            layers.append(LayerSpec(
+                kind="rf_iz",
+                weight=g["weight/real"],
+                weight_imag=g["weight/imag"],
+                vth_mant=int(nr["vThMant"]),
+                sin_decay=int(round(float(nr["sinDecay"]))),
+                cos_decay=int(round(float(nr["cosDecay"]))),
+            ))
+        elif ntype == "CUBA":
+            layers.append(LayerSpec(
+                kind="cuba",
+                weight=g["weight"],
+                vth_mant=int(nr["vThMant"]),
+                i_decay=int(nr["iDecay"]),
+                v_decay=int(nr["vDecay"]),
+            ))
+        else:
+            raise ValueError(f"{path}: layer {i} has unsupported neuron type {ntype!r}")
+        if "bias" in g.f or "delay" in g.f:
+            raise ValueError(f"{path}: layer {i} has bias/delay, which the deploy graph lacks")
+    return layers
+
+
+def _info(h, path: Path) -> ModelInfo:
+    if META_GROUP not in h or "info" not in h[META_GROUP].attrs:
+        raise ValueError(f"{path} has no lava_proprio metadata (export it with lava-proprio export)")
+    d = json.loads(h[META_GROUP].attrs["info"])
+    cal = h[META_GROUP]["calibration"][()] if "calibration" in h[META_GROUP] else None
+    if d.get("format") != META_FORMAT or int(d.get("version", 0)) > META_VERSION:
+        raise ValueError(f"{path}: unsupported metadata format {d.get('format')!r} v{d.get('version')}")
+    return ModelInfo(
+        n_inputs=int(d["n_inputs"]),
+        n_classes=int(d["n_classes"]),
+        class_names=list(d["class_names"]),
+        channel_names=list(d["channel_names"]),
+        layer_kinds=list(d["layer_kinds"]),
+        sample_rate_hz=d.get("sample_rate_hz"),
+        calibration=cal,
+        encoder=d.get("encoder") or {},
+        trial_ms=d.get("trial_ms"),
+        model_class=d.get("model_class", ""),
+        provenance=d.get("provenance") or {},
+    )
+
+
+def load_layers(path) -> list[LayerSpec]:
+    """Integer layer parameters of a netx file, read the way netx reads them (``NetDict``)."""
+    with _open(path) as h:
+        return _layers(h, Path(path))
+
+
+def read_model_info(path) -> ModelInfo:
+    """The deployment metadata of a file written by :func:`write_netx`."""
+    with _open(path) as h:
+        return _info(h, Path(path))
+
+
+def read_netx(path) -> NetxFile:
+    """Metadata and layers of an exported file, opening it once; a :class:`NetxFile` is passed through."""
+    if isinstance(path, NetxFile):
+        return path
+    with _open(path) as h:
+        return NetxFile(Path(path), _info(h, Path(path)), _layers(h, Path(path)))
