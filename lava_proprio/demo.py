@@ -74,9 +74,9 @@ class Stage:
 
 def _test_trials(run_dir: Path, n: int) -> str:
     """The first ``n`` test trials of the run's split, as a trial list for ``--source``."""
-    from lava_proprio.deploy.verify import split_test_indices
+    from lava_proprio.training.run_dir import RunDir
 
-    return ",".join(str(i) for i in split_test_indices(run_dir)[:n])
+    return ",".join(str(i) for i in RunDir(run_dir).test_indices()[:n])
 
 
 def _dataset_state(path: Path) -> str:
@@ -92,9 +92,10 @@ def _dataset_state(path: Path) -> str:
 def _complete_run(run_dir: Path) -> bool:
     """Whether the run's results.json holds every model of the protocol."""
     from lava_proprio.models import MODEL_KEYS
+    from lava_proprio.training.run_dir import RunDir
 
     try:
-        results = json.loads((run_dir / "results.json").read_text())
+        results = RunDir(run_dir).read_results()
         return all(k in results for k in MODEL_KEYS)
     except Exception:
         return False

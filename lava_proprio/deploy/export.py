@@ -6,7 +6,6 @@ The file format (layers, metadata, the RF-decay round trip) is
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -118,25 +117,6 @@ def _first(d: dict, *keys, default=None):
     return default
 
 
-def find_run_model(run_dir, repeat: int = 0, model_key: str | None = None) -> tuple[Path, dict]:
-    """``(model.pt path, config dict)`` of a run's SNN (hybrid first, then cuba)."""
-    run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise FileNotFoundError(f"no run directory at {run_dir}")
-    keys = [model_key] if model_key else ["hybrid", "cuba"]
-    for key in keys:
-        d = run_dir / key / f"repeat_{int(repeat)}"
-        if (d / "model.pt").is_file():
-            cfg = {}
-            if (d / "config.json").is_file():
-                cfg = json.loads((d / "config.json").read_text())
-            return d / "model.pt", cfg
-    raise FileNotFoundError(
-        f"{run_dir}: no {' or '.join(keys)} model for repeat {repeat} "
-        f"(expected {run_dir}/<model>/repeat_{repeat}/model.pt)"
-    )
-
-
 def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> Path:
     """Export a training run's SNN (RUN_DIR/<hybrid|cuba>/repeat_<k>) as netx HDF5.
 
@@ -145,8 +125,9 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
     still there).
     """
     from lava_proprio.models import load_model
+    from lava_proprio.training.run_dir import RunDir
 
-    model_path, cfg = find_run_model(run_dir, repeat, model_key)
+    model_path, cfg = RunDir(run_dir).find_model(repeat, [model_key] if model_key else ("hybrid", "cuba"))
     model = load_model(model_path)
     if not hasattr(model, "blocks"):
         raise ValueError(f"{model_path} holds a {type(model).__name__}, which is not an SNN")

@@ -14,9 +14,7 @@ plays the trial, so step t of the torch output is step t of the trial in Lava.
 from __future__ import annotations
 
 import inspect
-import json
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -57,16 +55,6 @@ def _corr(a, b) -> float:
     if a.std() == 0 or b.std() == 0:
         return 1.0 if np.array_equal(a, b) else float("nan")
     return float(np.corrcoef(a, b)[0, 1])
-
-
-def split_test_indices(run_dir) -> list[int]:
-    path = Path(run_dir) / "split.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"no split file at {path}")
-    split = json.loads(path.read_text())
-    if "test" not in split:
-        raise ValueError(f"{path}: no 'test' index list")
-    return [int(i) for i in split["test"]]
 
 
 def encode_trials(data, trials, info) -> list[np.ndarray]:
@@ -142,14 +130,15 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
     import lava.magma.core.process.process  # noqa: F401
 
     from lava_proprio.data import read_dataset
-    from lava_proprio.deploy.export import find_run_model
     from lava_proprio.deploy.netx_file import read_netx
     from lava_proprio.deploy.graph import SourceSpec, build_graph
     from lava_proprio.models import load_model
+    from lava_proprio.training.run_dir import RunDir
 
     netx = read_netx(model_path)  # the one read of the file (netx's own Network aside)
     info = netx.info
-    idx = split_test_indices(run_dir)
+    run = RunDir(run_dir)
+    idx = run.test_indices()
     if trials is not None:
         if int(trials) < 1:
             raise ValueError(f"--trials must be at least 1, got {trials}")
@@ -162,7 +151,7 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
                          f"{info.n_inputs // 2}")
     rep = int(info.provenance.get("repeat", 0)) if repeat is None else int(repeat)
     key = {"HybridSNN": "hybrid", "CubaSNN": "cuba"}.get(info.model_class)
-    pt, _ = find_run_model(run_dir, rep, key)
+    pt, _ = run.find_model(rep, [key] if key else ("hybrid", "cuba"))
     model = load_model(pt)
 
     spikes = encode_trials(data, idx, info)

@@ -5,6 +5,7 @@
   resume, progress bars.
 - :func:`run_protocol`: split, repeats, evaluation, results.json/md and plots
   (what ``lava-proprio train`` runs).
+- :class:`RunDir`: the run directory's layout (read by export, verify and the demo);
 - :func:`write_report`: rebuild results.md and figures of a run
   (``lava-proprio report``).
 """
@@ -12,6 +13,7 @@
 from lava_proprio.models.fitting import enable_accel, pick_device, train_torch
 from lava_proprio.training.protocol import evaluate_model, resolve_models, run_protocol
 from lava_proprio.training.report import PAPER_TABLE_III, write_report
+from lava_proprio.training.run_dir import RunDir
 
 __all__ = ["train_torch", "run_protocol", "write_report", "evaluate_model", "resolve_models",
-           "pick_device", "enable_accel", "PAPER_TABLE_III"]
+           "pick_device", "enable_accel", "PAPER_TABLE_III", "RunDir"]

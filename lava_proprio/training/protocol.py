@@ -5,28 +5,19 @@ One stratified 80/20 split per run, shared by every model (``split.json``);
 accuracy on the test split, its mean and standard deviation over repeats,
 and accuracy over time every 100 ms.
 
-RUN_DIR layout::
-
-    split.json                          {"seed", "train", "test", ...}
-    <model_key>/repeat_<k>/model.pt     last-epoch model (load_model)
-    <model_key>/repeat_<k>/config.json  class, kwargs, names, dataset path
-    <model_key>/repeat_<k>/last.pt      resumable checkpoint (torch models)
-    <model_key>/repeat_<k>/best.pt      best-epoch weights (torch models)
-    <model_key>/repeat_<k>/history.json per-epoch loss and accuracy
-    <model_key>/repeat_<k>/eval.json    test accuracy, over time, confusion
-    results.json, results.md, *.png
+The run directory's layout is :class:`~lava_proprio.training.run_dir.RunDir`'s.
 """
 
 from __future__ import annotations
 
-import json
 import time
-from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
 from lava_proprio.atomic import write_json
+from lava_proprio.training.report import summarize, write_report
+from lava_proprio.training.run_dir import RunDir, read_json
 
 SNN_KEYS = ("hybrid", "cuba")
 TORCH_KEYS = ("hybrid", "cuba", "lstm")
@@ -39,11 +30,6 @@ SPIKE_KEYS = ("hybrid", "cuba", "knn-spike")
 
 
 
-
-
-def read_json(path):
-    with open(path) as fh:
-        return json.load(fh)
 
 
 def resolve_models(models) -> list[str]:
@@ -97,7 +83,7 @@ def model_kwargs(key: str, data, hidden, lstm_hidden, window_ms, stride_ms, seed
     raise ValueError(f"unknown model {key!r}")
 
 
-def _prepare_split(out: Path, data_path: str, labels, subset, seed, train_fraction, resume) -> dict:
+def _prepare_split(run: RunDir, data_path: str, labels, subset, seed, train_fraction, resume) -> dict:
     from lava_proprio.data import stratified_split
 
     tr, te = stratified_split(labels[subset], train_fraction=train_fraction, seed=seed)
@@ -108,7 +94,7 @@ def _prepare_split(out: Path, data_path: str, labels, subset, seed, train_fracti
         "train_fraction": float(train_fraction),
         "dataset": str(data_path),
     }
-    path = out / "split.json"
+    path = run.split_path
     if path.is_file():
         old = read_json(path)
         if old.get("train") != split["train"] or old.get("test") != split["test"]:
@@ -119,7 +105,7 @@ def _prepare_split(out: Path, data_path: str, labels, subset, seed, train_fracti
                 f"trials) than this run asks for; resume with the same data/--seed/--limit-per-class or "
                 f"use a new --out"
             )
-    write_json(path, split)
+    run.write_split(split)
     return split
 
 
@@ -205,10 +191,10 @@ def run_protocol(
         )
     if data.n_classes < 2:
         raise ValueError(f"{data_path} has {data.n_classes} class(es); classification needs at least 2")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    run = RunDir(out)
+    run.path.mkdir(parents=True, exist_ok=True)
     subset = limit_indices(data.labels, limit_per_class)
-    split = _prepare_split(out, data_path, data.labels, subset, seed, train_fraction, resume)
+    split = _prepare_split(run, data_path, data.labels, subset, seed, train_fraction, resume)
     train, test = np.asarray(split["train"]), np.asarray(split["test"])
     if len(test) == 0:
         raise ValueError(f"{data_path}: too few trials per class for a test split")
@@ -233,8 +219,8 @@ def run_protocol(
         "label_names": list(data.label_names), "channel_names": list(data.channel_names),
         "model_keys": [],
     }
-    if (out / "results.json").is_file():
-        old = read_json(out / "results.json")
+    if run.results_path.is_file():
+        old = run.read_results()
         results["model_keys"] = [k for k in old.get("model_keys", []) if k not in keys]
         for k in results["model_keys"]:
             results[k] = old[k]
@@ -245,9 +231,9 @@ def run_protocol(
         lengths_test = None if cls.input_kind == "spikes" else data.lengths[test]
         repeat_evals = []
         for k in range(repeats):
-            rdir = out / key / f"repeat_{k}"
+            rdir = run.repeat_dir(key, k)
             rseed = int(seed) + k
-            done = rdir / "eval.json"
+            done = run.eval_path(key, k)
             # what eval.json records (None for the kNNs, which have no epochs or schedule)
             trained_epochs, schedule = (epochs, lr_schedule) if key in TORCH_KEYS else (None, None)
             # a finished repeat is kept only if it was trained the same way (files from
@@ -283,9 +269,9 @@ def run_protocol(
                 "sample_rate_hz": float(data.sample_rate_hz), "repeat": k, "seed": rseed,
                 "n_steps": int(x.shape[-1]),
             }
-            model.save(rdir / "model.pt", metadata=config)
-            write_json(rdir / "config.json", config)
-            write_json(rdir / "history.json", history)
+            model.save(run.model_path(key, k), metadata=config)
+            write_json(run.config_path(key, k), config)
+            write_json(run.history_path(key, k), history)
             ev = evaluate_model(model, x[test], y_test, step_ms=step_ms, lengths=lengths_test,
                                 n_classes=data.n_classes)
             ev.update({"epochs": trained_epochs, "lr_schedule": schedule, "fit_seconds": fit_s,
@@ -299,11 +285,9 @@ def run_protocol(
         results[key] = summarize(repeat_evals)
         if key not in results["model_keys"]:
             results["model_keys"].append(key)
-        write_json(out / "results.json", results)
+        run.write_results(results)
     if report:
-        from lava_proprio.training.report import write_report
-
-        write_report(out)
+        write_report(run.path)
     return results
 
 
@@ -321,23 +305,4 @@ def evaluate_model(model, x, y, step_ms=100, lengths=None, n_classes=None) -> di
         "predictions": [int(p) for p in final],
         "labels": [int(v) for v in y],
         "confusion": confusion_matrix(y, final, labels=list(range(n_classes))).tolist(),
-    }
-
-
-def summarize(evals: list[dict]) -> dict:
-    """Mean/std over repeats (population std, ddof=0)."""
-    acc = np.array([e["accuracy"] for e in evals], dtype=float)
-    aot = np.array([e["accuracy_over_time"] for e in evals], dtype=float)
-    conf = np.sum([np.asarray(e["confusion"]) for e in evals], axis=0)
-    return {
-        "accuracy_mean": float(acc.mean()),
-        "accuracy_std": float(acc.std()),
-        "accuracies": [float(a) for a in acc],
-        "accuracy_over_time": {
-            "t_ms": list(evals[0]["t_ms"]),
-            "mean": [float(v) for v in aot.mean(axis=0)],
-            "std": [float(v) for v in aot.std(axis=0)],
-        },
-        "confusion": conf.tolist(),
-        "repeats": len(evals),
     }

@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from lava_proprio.atomic import save_figure, write_json, write_text
-from lava_proprio.training.protocol import read_json, summarize
+from lava_proprio.atomic import save_figure, write_text
+from lava_proprio.training.run_dir import RunDir, read_json
 
 #: Table III of the paper (its own recorded dataset): mean accuracy and std.
 PAPER_TABLE_III = {
@@ -33,24 +33,13 @@ COLOURS = {"hybrid": "tab:green", "cuba": "tab:blue", "lstm": "tab:orange",
            "knn-raw": "tab:red", "knn-spike": "tab:purple"}
 
 
-def _repeat_dirs(run_dir: Path, key: str):
-    dirs = [p for p in (run_dir / key).glob("repeat_*") if (p / "eval.json").is_file()]
-    return sorted(dirs, key=lambda p: int(p.name.split("_")[1]))
-
-
 def collect(run_dir) -> dict:
     """results.json's dict, re-summarised from the per-repeat eval.json files."""
-    run_dir = Path(run_dir)
-    path = run_dir / "results.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{run_dir} has no results.json (is it a lava-proprio train RUN_DIR?)")
-    try:
-        results = read_json(path)
-    except ValueError as exc:
-        raise ValueError(f"{path} is not valid JSON: {exc}") from exc
+    run = RunDir(run_dir)
+    results = run.read_results()
     keys = [k for k in results.get("model_keys", []) if k in PAPER_TABLE_III]
     for key in keys:
-        evals = [read_json(d / "eval.json") for d in _repeat_dirs(run_dir, key)]
+        evals = [read_json(run.eval_path(key, k)) for k in run.evaluated_repeats(key)]
         if evals:
             results[key] = summarize(evals)
     results["model_keys"] = [k for k in ORDER if k in keys]
@@ -160,11 +149,12 @@ def plot_confusion(results: dict, key: str, path) -> Path:
     return save_figure(fig, path, dpi=120)
 
 
-def plot_training_curves(run_dir: Path, results: dict, path) -> Path | None:
+def plot_training_curves(run_dir, results: dict, path) -> Path | None:
+    run = RunDir(run_dir)
     curves = {}
     for key in results["model_keys"]:
-        hs = [read_json(d / "history.json") for d in _repeat_dirs(run_dir, key)
-              if (d / "history.json").is_file()]
+        hs = [read_json(run.history_path(key, k)) for k in run.evaluated_repeats(key)
+              if run.history_path(key, k).is_file()]
         hs = [h for h in hs if h]
         if hs:
             curves[key] = hs
@@ -195,17 +185,36 @@ def plot_training_curves(run_dir: Path, results: dict, path) -> Path | None:
 
 def write_report(run_dir) -> list[Path]:
     """Rebuild results.json's summaries, results.md and the PNGs; returns the files written."""
-    run_dir = Path(run_dir)
-    results = collect(run_dir)
-    write_json(run_dir / "results.json", results)
-    md = run_dir / "results.md"
+    run = RunDir(run_dir)
+    results = collect(run)
+    run.write_results(results)
+    md = run.results_md_path
     write_text(md, results_markdown(results))
-    written = [run_dir / "results.json", md]
+    written = [run.results_path, md]
     if results["model_keys"]:
-        written.append(plot_accuracy_over_time(results, run_dir / "accuracy_over_time.png"))
+        written.append(plot_accuracy_over_time(results, run.figure_path("accuracy_over_time")))
         for key in results["model_keys"]:
-            written.append(plot_confusion(results, key, run_dir / f"confusion_{key}.png"))
-        curves = plot_training_curves(run_dir, results, run_dir / "training_curves.png")
+            written.append(plot_confusion(results, key, run.figure_path(f"confusion_{key}")))
+        curves = plot_training_curves(run, results, run.figure_path("training_curves"))
         if curves is not None:
             written.append(curves)
     return written
+
+
+def summarize(evals: list[dict]) -> dict:
+    """Mean/std over repeats (population std, ddof=0)."""
+    acc = np.array([e["accuracy"] for e in evals], dtype=float)
+    aot = np.array([e["accuracy_over_time"] for e in evals], dtype=float)
+    conf = np.sum([np.asarray(e["confusion"]) for e in evals], axis=0)
+    return {
+        "accuracy_mean": float(acc.mean()),
+        "accuracy_std": float(acc.std()),
+        "accuracies": [float(a) for a in acc],
+        "accuracy_over_time": {
+            "t_ms": list(evals[0]["t_ms"]),
+            "mean": [float(v) for v in aot.mean(axis=0)],
+            "std": [float(v) for v in aot.std(axis=0)],
+        },
+        "confusion": conf.tolist(),
+        "repeats": len(evals),
+    }
