@@ -132,7 +132,7 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
     from lava_proprio.data import read_dataset
     from lava_proprio.deploy.netx_file import read_netx
     from lava_proprio.deploy.graph import SourceSpec, build_graph
-    from lava_proprio.models import load_model
+    from lava_proprio.models import load_model, model_class_named
     from lava_proprio.training.run_dir import RunDir
 
     netx = read_netx(model_path)  # the one read of the file (netx's own Network aside)
@@ -150,8 +150,8 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
         raise ValueError(f"{data_path}: {data.n_channels} channels, the model expects "
                          f"{info.n_inputs // 2}")
     rep = int(info.provenance.get("repeat", 0)) if repeat is None else int(repeat)
-    key = {"HybridSNN": "hybrid", "CubaSNN": "cuba"}.get(info.model_class)
-    pt, _ = run.find_model(rep, [key] if key else ("hybrid", "cuba"))
+    cls = model_class_named(info.model_class)
+    pt, _ = run.find_model(rep, [cls.key] if cls is not None else ("hybrid", "cuba"))
     model = load_model(pt)
 
     spikes = encode_trials(data, idx, info)

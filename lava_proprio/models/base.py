@@ -36,9 +36,35 @@ def check_labels(y, n_classes: int | None = None, what: str = "labels") -> np.nd
 
 
 class ClassifierInterface:
-    """Shared helpers; subclasses provide ``predictions_over_time``."""
+    """Shared helpers; subclasses provide ``predictions_over_time``.
 
-    input_kind = "spikes"  # or "raw": which array of a dataset the model reads
+    Each model class describes itself to the protocol, ``verify`` and the
+    report: its ``key`` (``lava-proprio train --model KEY``), the array of a
+    dataset it reads (``input_kind``), whether ``fit`` trains by epochs
+    (``trains_by_epochs``), how it is sized for a dataset (:meth:`from_data`)
+    and what its fit chose (:meth:`fit_record`).
+    """
+
+    #: The model's key in the protocol and the CLI; empty for a class that is not one of them.
+    key = ""
+    #: Which array of a dataset the model reads: ``"spikes"`` (N, 2C, T) or ``"raw"`` (N, C, S).
+    input_kind = "spikes"
+    #: ``fit`` trains by epochs (torch: epochs, lr, checkpoints, resume) rather than in one pass.
+    trains_by_epochs = False
+
+    @classmethod
+    def n_inputs_of(cls, data) -> int:
+        """Input channels the model gets from a dataset (``lava_proprio.data.ProprioData``)."""
+        return int(data.spikes.shape[1]) if cls.input_kind == "spikes" else int(data.n_channels)
+
+    @classmethod
+    def from_data(cls, data, seed: int = 0, **settings):
+        """A model sized for ``data``; ``settings`` are the protocol's (each class takes its own)."""
+        raise NotImplementedError
+
+    def fit_record(self) -> dict:
+        """What the fit chose that an evaluation records (e.g. the kNN's k); JSON-like."""
+        return {}
 
     def predictions_over_time(self, x, step_ms: int = 100, lengths=None, **kwargs):
         raise NotImplementedError
@@ -96,16 +122,24 @@ def read_payload(path, map_location="cpu") -> dict:
     return payload
 
 
+def model_class_named(name: str):
+    """The model class (one with a ``key``) called ``name``, e.g. a saved file's class; or None."""
+    todo = [ClassifierInterface]
+    while todo:
+        cls = todo.pop()
+        if cls.key and cls.__name__ == name:
+            return cls
+        todo.extend(cls.__subclasses__())
+    return None
+
+
 def load_model(path, map_location="cpu"):
     """Load any model saved by ``.save`` (``torch.load(weights_only=True)``)."""
-    from lava_proprio.models import MODEL_CLASSES
-
     payload = read_payload(path, map_location)
     name = payload["class"]
-    by_name = {c.__name__: c for c in MODEL_CLASSES.values()}
-    if name not in by_name:
+    cls = model_class_named(name)
+    if cls is None:
         raise ValueError(f"{path}: unknown model class {name!r}")
-    cls = by_name[name]
     model = cls(**payload["kwargs"])
     model._restore(payload)
     model.metadata = payload.get("metadata", {})
@@ -120,8 +154,11 @@ class TorchClassifierMixin(ClassifierInterface):
     ``_duration_ms``.
     """
 
+    trains_by_epochs = True
     #: Clip the gradient norm to this before each optimiser step (None: no clipping).
     grad_clip = None
+    #: The protocol setting that gives this model's learning rate (``lr`` or ``lstm_lr``).
+    lr_setting = "lr"
 
     def after_optimizer_step(self) -> None:
         """Called by :func:`~lava_proprio.models.fitting.train_torch` after every optimiser step."""

@@ -67,6 +67,9 @@ class _KNNBase(ClassifierInterface):
         self.cv_scores_ = {}
         self.metadata = {}
 
+    def fit_record(self) -> dict:
+        return {"k": int(self.k_), "cv_scores": {str(a): b for a, b in self.cv_scores_.items()}}
+
     def _base_config(self) -> dict:
         return {"n_inputs": self.n_inputs, "n_classes": self.n_classes,
                 "k_grid": list(self.k_grid), "cv_folds": self.cv_folds, "seed": self.seed}
@@ -160,7 +163,13 @@ class _KNNBase(ClassifierInterface):
 class KNNRaw(_KNNBase):
     """k-NN on the raw readings along time (input raw (N, C, S))."""
 
+    key = "knn-raw"
     input_kind = "raw"
+
+    @classmethod
+    def from_data(cls, data, seed: int = 0, **_other_models_settings):
+        return cls(cls.n_inputs_of(data), data.n_classes, sample_rate_hz=float(data.sample_rate_hz),
+                   seed=int(seed))
 
     def __init__(self, n_inputs, n_classes, sample_rate_hz: float = 350.0, **kwargs):
         super().__init__(n_inputs, n_classes, **kwargs)
@@ -205,7 +214,14 @@ class KNNRaw(_KNNBase):
 class KNNSpike(_KNNBase):
     """k-NN on spike counts in sliding windows (input spikes (N, 2C, T), 1 ms steps)."""
 
+    key = "knn-spike"
     input_kind = "spikes"
+
+    @classmethod
+    def from_data(cls, data, seed: int = 0, window_ms: int = 100, stride_ms: int | None = None,
+                  **_other_models_settings):
+        return cls(cls.n_inputs_of(data), data.n_classes, window_ms=int(window_ms),
+                   stride_ms=int(stride_ms or window_ms), seed=int(seed))
 
     def __init__(self, n_inputs, n_classes, window_ms: int = 100, stride_ms: int | None = None, **kwargs):
         super().__init__(n_inputs, n_classes, **kwargs)

@@ -35,8 +35,15 @@ class LSTMClassifier(TorchClassifierMixin, torch.nn.Module):
         Sample rate of the raw input (maps sample indices to ms).
     """
 
+    key = "lstm"
     input_kind = "raw"
     grad_clip = 1.0  # the training loop clips the gradient norm to this (long sequences)
+    lr_setting = "lstm_lr"
+
+    @classmethod
+    def from_data(cls, data, seed: int = 0, lstm_hidden=(400, 400), **_other_models_settings):
+        return cls(cls.n_inputs_of(data), data.n_classes, hidden=list(lstm_hidden),
+                   sample_rate_hz=float(data.sample_rate_hz))
 
     def __init__(
         self,

@@ -82,6 +82,12 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
     input_kind = "spikes"
     first_layer = "cuba"
 
+    @classmethod
+    def from_data(cls, data, seed: int = 0, hidden=(400, 400), weight_norm: bool = False,
+                  hold_balance="default", input_gain="default", **_other_models_settings):
+        return cls(cls.n_inputs_of(data), data.n_classes, hidden=list(hidden), weight_norm=bool(weight_norm),
+                   hold_balance=hold_balance, input_gain=input_gain)
+
     def __init__(
         self,
         n_inputs: int,
@@ -309,10 +315,13 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
 class HybridSNN(SpikingClassifier):
     """The paper's hybrid SNN: RF-Izhikevich -> CUBA -> CUBA (output)."""
 
+    key = "hybrid"
     first_layer = "rf_iz"
 
 
 class CubaSNN(SpikingClassifier):
     """The ablation: CUBA -> CUBA -> CUBA (output)."""
+
+    key = "cuba"
 
     first_layer = "cuba"

@@ -19,17 +19,11 @@ from lava_proprio.atomic import write_json
 from lava_proprio.training.report import summarize, write_report
 from lava_proprio.training.run_dir import RunDir, read_json
 
-SNN_KEYS = ("hybrid", "cuba")
-TORCH_KEYS = ("hybrid", "cuba", "lstm")
 # LSTM defaults (docs/training.md): 64-64 runs 2100 samples x 160 trials an
 # epoch in ~3 s on 2 cores and learns at lr 0.01 (with gradient clipping);
 # the paper's 400-400 at the SNN's lr took ~50 s for 24 trials and stayed at chance.
 LSTM_HIDDEN = (64, 64)
 LSTM_LR = 0.01
-SPIKE_KEYS = ("hybrid", "cuba", "knn-spike")
-
-
-
 
 
 def resolve_models(models) -> list[str]:
@@ -63,24 +57,6 @@ def limit_indices(labels: np.ndarray, limit_per_class: int | None) -> np.ndarray
         raise ValueError(f"--limit-per-class must be at least 2 (one train, one test), got {limit_per_class}")
     keep = [np.flatnonzero(labels == c)[: int(limit_per_class)] for c in np.unique(labels)]
     return np.sort(np.concatenate(keep))
-
-
-def model_kwargs(key: str, data, hidden, lstm_hidden, window_ms, stride_ms, seed, weight_norm=False,
-                 hold_balance="default", input_gain="default") -> dict:
-    n_classes = data.n_classes
-    if key in SNN_KEYS:
-        return {"n_inputs": int(data.spikes.shape[1]), "n_classes": n_classes, "hidden": list(hidden),
-                "weight_norm": bool(weight_norm), "hold_balance": hold_balance, "input_gain": input_gain}
-    if key == "lstm":
-        return {"n_inputs": data.n_channels, "n_classes": n_classes,
-                "hidden": list(lstm_hidden or LSTM_HIDDEN), "sample_rate_hz": float(data.sample_rate_hz)}
-    if key == "knn-raw":
-        return {"n_inputs": data.n_channels, "n_classes": n_classes,
-                "sample_rate_hz": float(data.sample_rate_hz), "seed": int(seed)}
-    if key == "knn-spike":
-        return {"n_inputs": int(data.spikes.shape[1]), "n_classes": n_classes,
-                "window_ms": int(window_ms), "stride_ms": int(stride_ms or window_ms), "seed": int(seed)}
-    raise ValueError(f"unknown model {key!r}")
 
 
 def _prepare_split(run: RunDir, data_path: str, labels, subset, seed, train_fraction, resume) -> dict:
@@ -182,8 +158,8 @@ def run_protocol(
     check_lr_schedule(lr_schedule)
     hidden = [int(h) for h in hidden]
     data_path = str(data_path)
-    data = read_dataset(data_path, spikes=any(k in SPIKE_KEYS for k in keys))
-    needs_spikes = [k for k in keys if k in SPIKE_KEYS]
+    needs_spikes = [k for k in keys if MODEL_CLASSES[k].input_kind == "spikes"]
+    data = read_dataset(data_path, spikes=bool(needs_spikes))
     if needs_spikes and data.spikes is None:
         raise ValueError(
             f"{data_path} has no encoded spikes, which {', '.join(needs_spikes)} need; "
@@ -225,6 +201,11 @@ def run_protocol(
         for k in results["model_keys"]:
             results[k] = old[k]
 
+    # each model takes its own from these (from_data)
+    model_settings = {"hidden": hidden, "lstm_hidden": settings["lstm_hidden"], "weight_norm": bool(weight_norm),
+                      "hold_balance": hold_balance, "input_gain": input_gain, "window_ms": int(window_ms),
+                      "stride_ms": int(stride_ms or window_ms)}
+    learning_rates = {"lr": float(lr), "lstm_lr": settings["lstm_lr"]}
     for key in keys:
         cls = MODEL_CLASSES[key]
         x = data.spikes if cls.input_kind == "spikes" else data.raw
@@ -235,7 +216,7 @@ def run_protocol(
             rseed = int(seed) + k
             done = run.eval_path(key, k)
             # what eval.json records (None for the kNNs, which have no epochs or schedule)
-            trained_epochs, schedule = (epochs, lr_schedule) if key in TORCH_KEYS else (None, None)
+            trained_epochs, schedule = (epochs, lr_schedule) if cls.trains_by_epochs else (None, None)
             # a finished repeat is kept only if it was trained the same way (files from
             # before lr_schedule was recorded were constant-rate runs)
             kept = read_json(done) if resume and done.is_file() else None
@@ -244,15 +225,13 @@ def run_protocol(
                 log(f"{key} repeat {k}: already done, kept")
                 repeat_evals.append(kept)
                 continue
-            kwargs = model_kwargs(key, data, hidden, lstm_hidden, window_ms, stride_ms, rseed, weight_norm,
-                                  hold_balance, input_gain)
             torch.manual_seed(rseed)
             np.random.seed(rseed % (2**32))
-            model = cls(**kwargs)
+            model = cls.from_data(data, seed=rseed, **model_settings)
             t0 = time.perf_counter()
-            if key in TORCH_KEYS:
+            if cls.trains_by_epochs:
                 model.fit(
-                    x[train], y_train, epochs=epochs, lr=float(lstm_lr or LSTM_LR) if key == "lstm" else float(lr),
+                    x[train], y_train, epochs=epochs, lr=learning_rates[cls.lr_setting],
                     batch_size=batch_size, eval_data=(x[test], y_test), device=dev, seed=rseed,
                     checkpoint_dir=rdir, resume=resume and not other_schedule, progress=progress,
                     desc=f"{key} #{k}", accel=accel, eval_every=eval_every, lr_schedule=lr_schedule,
@@ -276,9 +255,7 @@ def run_protocol(
                                 n_classes=data.n_classes)
             ev.update({"epochs": trained_epochs, "lr_schedule": schedule, "fit_seconds": fit_s,
                        "seed": rseed, "test_indices": [int(i) for i in test]})
-            if key not in TORCH_KEYS:
-                ev["k"] = int(model.k_)
-                ev["cv_scores"] = {str(a): b for a, b in model.cv_scores_.items()}
+            ev.update(model.fit_record())
             write_json(done, ev)
             log(f"{key} repeat {k}: test accuracy {ev['accuracy']:.3f} ({fit_s:.1f} s)")
             repeat_evals.append(ev)
