@@ -60,7 +60,7 @@ def main():
     print(f"LineParser: {50_000 / t_parse:.0f} lines/s, {50_000 / t_parse / 350:.0f}x the board's 350 Hz")
 
     from lava.magma.core.run_conditions import RunSteps
-    from lava.magma.core.run_configs import Loihi2SimCfg
+    from lava_proprio.run_config import SimConfig
     from lava.proc.io.sink import RingBuffer as Sink
     from lava.proc.io.source import RingBuffer as Source
 
@@ -70,7 +70,7 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         p = os.path.join(tmp, "play.h5")
         write_dataset(p, raw[:2], [0, 1], 350.0, ["a", "b"])
-        cfg = Loihi2SimCfg(select_tag="floating_pt")
+        cfg = SimConfig(select_tag="floating_pt")
         base_src = Source(data=raw[0, :, :steps].astype(float))
         base_sink = Sink(shape=(c,), buffer=steps)
         base_src.s_out.connect(base_sink.a_in)

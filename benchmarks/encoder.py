@@ -7,7 +7,7 @@
    ratio of spindle-steps per second is printed last as ``speedup: X``
    (target: >= 50).
 3. The Lava ``SpindleEncoder`` for 4 sensors in a source -> encoder -> sink
-   graph under ``Loihi2SimCfg(select_tag='fixed_pt')``: steps per second
+   graph under ``SimConfig(select_tag='fixed_pt')``: steps per second
    (target: >= 2000), next to a source -> sink graph without the encoder.
 
 Run: ``.venv/bin/python benchmarks/encoder.py`` (``--help`` for sizes).
@@ -78,7 +78,7 @@ def bench_python_loop(raw: np.ndarray, fs: float, n_spindles: int, n_steps: int)
 def bench_lava(n_steps: int, tag: str, repeats: int) -> tuple:
     """Best steps/s of ``repeats`` interleaved runs, with and without the encoder."""
     from lava.magma.core.run_conditions import RunSteps
-    from lava.magma.core.run_configs import Loihi2SimCfg
+    from lava_proprio.run_config import SimConfig
     from lava.proc.io.sink import RingBuffer as Sink
     from lava.proc.io.source import RingBuffer as Source
 
@@ -100,7 +100,7 @@ def bench_lava(n_steps: int, tag: str, repeats: int) -> tuple:
             else:
                 sink = Sink(shape=(4,), buffer=n_steps)
                 source.s_out.connect(sink.a_in)
-            cfg = Loihi2SimCfg(select_tag=tag)
+            cfg = SimConfig(select_tag=tag)
             try:
                 sink.run(condition=RunSteps(num_steps=20), run_cfg=cfg)  # start-up, not timed
                 t0 = time.perf_counter()

@@ -1,7 +1,7 @@
 """Steps per second of the deployment graph in Lava on the CPU, and its real-time factor.
 
 Graph: FileSource -> SpindleEncoder -> network -> Decision under
-Loihi2SimCfg(select_tag='fixed_pt'), with the paper's 8-400-400-10 hybrid SNN
+SimConfig(select_tag='fixed_pt'), with the paper's 8-400-400-10 hybrid SNN
 (random weights unless --model names an exported file), for
 
 * the fused network (one process for all layers; the default graph), and
@@ -68,12 +68,12 @@ def timed(run_warm, run_timed, n: int) -> float:
 
 def graph_rate(model: Path, data: Path, network: str, steps: int, merge: bool = False) -> float:
     from lava.magma.core.run_conditions import RunSteps
-    from lava.magma.core.run_configs import Loihi2SimCfg
+    from lava_proprio.run_config import SimConfig
 
     from lava_proprio.deploy.graph import build_graph
 
     g = build_graph(model, f"file:{data}", network=network, pause_ms=0, merge_decision=merge)
-    cfg = Loihi2SimCfg(select_tag="fixed_pt")
+    cfg = SimConfig(select_tag="fixed_pt")
     g._started = True  # stop() even if the first run fails
     try:
         return timed(lambda: g.decision.run(condition=RunSteps(num_steps=WARMUP), run_cfg=cfg),
@@ -84,13 +84,13 @@ def graph_rate(model: Path, data: Path, network: str, steps: int, merge: bool = 
 
 def network_rate(model: Path, network: str, steps: int) -> float:
     from lava.magma.core.run_conditions import RunSteps
-    from lava.magma.core.run_configs import Loihi2SimCfg
+    from lava_proprio.run_config import SimConfig
     from lava.proc.io.sink import RingBuffer as Sink
     from lava.proc.io.source import RingBuffer as Source
 
     from lava_proprio.deploy import load_layers
     from lava_proprio.deploy.netx import load_network
-    from lava_proprio.deploy.procs import FusedNetwork
+    from lava_proprio.deploy.fused_network import FusedNetwork
     from lava_proprio.sensors.graph import stop_graph
 
     layers = load_layers(model)
@@ -100,7 +100,7 @@ def network_rate(model: Path, network: str, steps: int) -> float:
     sink = Sink(shape=net.out.shape, buffer=WARMUP + steps)
     src.s_out.connect(net.inp)
     net.out.connect(sink.a_in)
-    cfg = Loihi2SimCfg(select_tag="fixed_pt")
+    cfg = SimConfig(select_tag="fixed_pt")
     try:
         return timed(lambda: src.run(condition=RunSteps(num_steps=WARMUP), run_cfg=cfg),
                      lambda: src.run(condition=RunSteps(num_steps=steps), run_cfg=cfg), steps)

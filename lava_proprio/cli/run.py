@@ -7,7 +7,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "run", help="run an exported model in the Lava graph, printing live decisions",
         description="Build source -> SpindleEncoder -> network -> Decision from a model file and "
-                    "run it under Loihi2SimCfg(select_tag='fixed_pt'), printing the current class, "
+                    "run it under SimConfig(select_tag='fixed_pt'), printing the current class, "
                     "its confidence and the time since the trial started; for files also the "
                     "running accuracy.")
     p.add_argument("model", help="model file from `lava-proprio export`")

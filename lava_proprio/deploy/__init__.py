@@ -21,10 +21,14 @@ from lava_proprio.deploy.fixed_point import FixedPointNetwork, LayerSpec
 
 def __getattr__(name):
     # Lava-dependent parts load on first use (importing lava takes a while).
-    if name in ("FusedNetwork", "Decision", "DecidingNetwork"):
-        from lava_proprio.deploy import procs
+    if name in ("FusedNetwork", "DecidingNetwork"):
+        from lava_proprio.deploy import fused_network
 
-        return getattr(procs, name)
+        return getattr(fused_network, name)
+    if name == "Decision":
+        from lava_proprio.deploy.decision import Decision
+
+        return Decision
     if name == "load_network":
         from lava_proprio.deploy.netx import load_network
 

@@ -5,7 +5,7 @@
     FileSource / SensorSource --s_out--> SpindleEncoder --s_out--> network --out--> Decision
           |  (file only)  trial_out ----> trial_in (encoder, network, Decision)
 
-``network`` is the :class:`~lava_proprio.deploy.procs.FusedNetwork` (default:
+``network`` is the :class:`~lava_proprio.deploy.fused_network.FusedNetwork` (default:
 all layers in one process, fast enough for 1 kHz on a CPU) or netx's own
 per-layer processes (``network='netx'``: the path to Loihi 2).
 """
@@ -125,7 +125,8 @@ class DeployGraph:
             Wall-clock seconds, including Lava's compilation and start-up.
         """
         from lava.magma.core.run_conditions import RunSteps
-        from lava.magma.core.run_configs import Loihi2SimCfg
+
+        from lava_proprio.run_config import SimConfig
 
         n = num_steps if num_steps is not None else self.n_steps
         if n is None:
@@ -137,7 +138,7 @@ class DeployGraph:
             from tqdm import tqdm
 
             bar = tqdm(total=int(n), desc="lava", unit="step")
-        cfg = Loihi2SimCfg(select_tag="fixed_pt")
+        cfg = SimConfig(select_tag="fixed_pt")
         t0 = time.perf_counter()
         done = 0
         try:
@@ -202,12 +203,13 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
         State limits of the fused network.
     merge_decision : bool, optional
         Run the Decision inside the fused network's process
-        (:class:`~lava_proprio.deploy.procs.DecidingNetwork`): one Lava process
+        (:class:`~lava_proprio.deploy.fused_network.DecidingNetwork`): one Lava process
         fewer per step (1.7x the steps/s on 2 cores), same results. Default:
         True for the fused network; the netx network always feeds a separate
-        :class:`~lava_proprio.deploy.procs.Decision` process.
+        :class:`~lava_proprio.deploy.decision.Decision` process.
     """
-    from lava_proprio.deploy.procs import DecidingNetwork, Decision, FusedNetwork
+    from lava_proprio.deploy.decision import Decision
+    from lava_proprio.deploy.fused_network import DecidingNetwork, FusedNetwork
     from lava_proprio.encoding import SpindleEncoder
 
     if network not in NETWORKS:

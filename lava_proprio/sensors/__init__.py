@@ -44,11 +44,11 @@ __all__ = [
 
 def __getattr__(name):
     if name == "FileSource":
-        from lava_proprio.sensors.procs.file_source import FileSource
+        from lava_proprio.sensors.file_source import FileSource
 
         return FileSource
     if name == "SensorSource":
-        from lava_proprio.sensors.procs.sensor_source import SensorSource
+        from lava_proprio.sensors.sensor_source import SensorSource
 
         return SensorSource
     raise AttributeError(f"module 'lava_proprio.sensors' has no attribute {name!r}")

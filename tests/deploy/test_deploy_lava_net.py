@@ -18,13 +18,13 @@ STEPS = 600
 @pytest.fixture(scope="module")
 def lava_outputs(hybrid_net, cuba_net, tmp_path_factory):
     from lava.magma.core.run_conditions import RunSteps
-    from lava.magma.core.run_configs import Loihi2SimCfg
+    from lava_proprio.run_config import SimConfig
     from lava.proc.io.sink import RingBuffer as Sink
     from lava.proc.io.source import RingBuffer as Source
 
     from lava_proprio.deploy import export_blocks, load_layers
     from lava_proprio.deploy.netx import load_network
-    from lava_proprio.deploy.procs import FusedNetwork
+    from lava_proprio.deploy.fused_network import FusedNetwork
 
     x = random_spikes(steps=STEPS, seed=11)
     src = Source(data=x.astype(np.int8))
@@ -44,7 +44,7 @@ def lava_outputs(hybrid_net, cuba_net, tmp_path_factory):
         sinks[key] = Sink(shape=net.out.shape, buffer=STEPS)
         net.out.connect(sinks[key].a_in)
     try:
-        src.run(condition=RunSteps(num_steps=STEPS), run_cfg=Loihi2SimCfg(select_tag="fixed_pt"))
+        src.run(condition=RunSteps(num_steps=STEPS), run_cfg=SimConfig(select_tag="fixed_pt"))
         out = {k: s.data.get().astype(bool) for k, s in sinks.items()}
     finally:
         stop_graph(src)
@@ -81,10 +81,10 @@ def test_plain_netx_on_plain_integers_drifts(hybrid_net, lava_outputs):
 
 def test_decision_process_counts_flags_and_resets():
     from lava.magma.core.run_conditions import RunSteps
-    from lava.magma.core.run_configs import Loihi2SimCfg
+    from lava_proprio.run_config import SimConfig
     from lava.proc.io.source import RingBuffer as Source
 
-    from lava_proprio.deploy.procs import Decision
+    from lava_proprio.deploy.decision import Decision
 
     # trial 4 for 10 steps, a 3-step pause, trial 7 for 8 steps, then idle
     trial = np.array([4] * 10 + [-1] * 3 + [7] * 8 + [-1] * 2)
@@ -98,7 +98,7 @@ def test_decision_process_counts_flags_and_resets():
     dec = Decision(3, margin=3, labels=np.array([0, 0, 0, 0, 1, 0, 0, 0]), trial_input=True)
     s_src.s_out.connect(dec.s_in)
     t_src.s_out.connect(dec.trial_in)
-    cfg = Loihi2SimCfg(select_tag="fixed_pt")
+    cfg = SimConfig(select_tag="fixed_pt")
     try:
         dec.run(condition=RunSteps(num_steps=7), run_cfg=cfg)
         mid = dec.status.get().astype(int)
@@ -122,16 +122,16 @@ def test_decision_paces_the_graph_to_the_wall_clock():
     import time
 
     from lava.magma.core.run_conditions import RunSteps
-    from lava.magma.core.run_configs import Loihi2SimCfg
+    from lava_proprio.run_config import SimConfig
     from lava.proc.io.source import RingBuffer as Source
 
-    from lava_proprio.deploy.procs import Decision
+    from lava_proprio.deploy.decision import Decision
 
     n = 400
     src = Source(data=np.zeros((2, n + 20), np.int32))
     dec = Decision(2, margin=2, trial_input=False, window=100, realtime_hz=1000.0)
     src.s_out.connect(dec.s_in)
-    cfg = Loihi2SimCfg(select_tag="fixed_pt")
+    cfg = SimConfig(select_tag="fixed_pt")
     try:
         dec.run(condition=RunSteps(num_steps=20), run_cfg=cfg)  # start-up, not timed
         t0 = time.perf_counter()

@@ -7,7 +7,7 @@ import pytest
 # do it at collection, before any other test touches multiprocessing.
 import lava.magma.runtime.message_infrastructure.multiprocessing  # noqa: F401,E402
 from lava.magma.core.run_conditions import RunSteps
-from lava.magma.core.run_configs import Loihi2SimCfg
+from lava_proprio.run_config import SimConfig
 from lava.proc.io.sink import RingBuffer as Sink
 from lava.proc.io.source import RingBuffer as Source
 
@@ -27,7 +27,7 @@ def _trials(n=3, seconds=0.6, integer=False):
 
 def _run(procs, sink, steps, tag):
     try:
-        sink.run(condition=RunSteps(num_steps=steps), run_cfg=Loihi2SimCfg(select_tag=tag))
+        sink.run(condition=RunSteps(num_steps=steps), run_cfg=SimConfig(select_tag=tag))
         data = sink.data.get()
         extra = [p.get() for p in procs]
     finally:
@@ -91,7 +91,7 @@ def test_lava_graph_without_trial_input_equals_encode_fixed_pt():
     sink = Sink(shape=(8,), buffer=steps)
     source.s_out.connect(encoder.a_in)
     encoder.s_out.connect(sink.a_in)
-    cfg = Loihi2SimCfg(select_tag="fixed_pt")
+    cfg = SimConfig(select_tag="fixed_pt")
     try:
         sink.run(condition=RunSteps(num_steps=first), run_cfg=cfg)
         before = sink.data.get()[:, :first].astype(bool)

@@ -2,7 +2,7 @@
 
 import numpy as np
 from lava.magma.core.run_conditions import RunSteps
-from lava.magma.core.run_configs import Loihi2SimCfg
+from lava_proprio.run_config import SimConfig
 from probe_sensors import Probe
 
 from lava_proprio.data import encode_dataset, read_dataset, write_dataset
@@ -29,7 +29,7 @@ def test_replayed_trials_encode_bit_for_bit(tmp_path):
     src.trial_out.connect(enc.trial_in)
     enc.s_out.connect(probe.a_in)
     try:
-        src.run(condition=RunSteps(num_steps=total), run_cfg=Loihi2SimCfg(select_tag="fixed_pt"))
+        src.run(condition=RunSteps(num_steps=total), run_cfg=SimConfig(select_tag="fixed_pt"))
         out = probe.data.get().astype(bool)
     finally:
         src.stop()

@@ -1,16 +1,16 @@
-"""FileSource in a real Lava graph (Loihi2SimCfg, fixed_pt)."""
+"""FileSource in a real Lava graph (SimConfig, fixed_pt)."""
 
 import numpy as np
 import pytest
 from lava.magma.core.run_conditions import RunSteps
-from lava.magma.core.run_configs import Loihi2SimCfg
+from lava_proprio.run_config import SimConfig
 from probe_sensors import Probe
 
 from lava_proprio.data import write_dataset
 from lava_proprio.sensors import FileSource
 from lava_proprio.sensors.replay import Schedule, hold_on_grid
 
-CFG = Loihi2SimCfg(select_tag="fixed_pt")
+CFG = SimConfig(select_tag="fixed_pt")
 
 
 @pytest.fixture()

@@ -5,13 +5,13 @@ import time
 import numpy as np
 import pytest
 from lava.magma.core.run_conditions import RunSteps
-from lava.magma.core.run_configs import Loihi2SimCfg
+from lava_proprio.run_config import SimConfig
 from probe_sensors import Probe
 
 from lava_proprio.sensors import SensorSource, stop_graph
 from lava_proprio.sensors.emulator import PtyEmulator, TcpEmulator
 
-CFG = Loihi2SimCfg(select_tag="fixed_pt")
+CFG = SimConfig(select_tag="fixed_pt")
 
 
 def test_pty_stream_hold_on_stall_then_disconnect_raises():

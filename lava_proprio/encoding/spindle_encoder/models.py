@@ -1,7 +1,8 @@
 """Process model of :class:`~lava_proprio.encoding.process.SpindleEncoder`.
 
-One CPU model, tagged both 'floating_pt' and 'fixed_pt' (netx networks run
-under ``Loihi2SimCfg(select_tag='fixed_pt')``). Each time step it hands the
+One CPU model, tagged 'floating_pt' (it computes in floats); the graph's
+:class:`~lava_proprio.run_config.SimConfig` runs it also under
+``select_tag='fixed_pt'``, which the integer networks need. Each time step it hands the
 reading to :meth:`SpindleStream.step`, the code path of the batch encoder.
 """
 
@@ -23,7 +24,7 @@ from lava_proprio.encoding.stream import SpindleStream
 
 @implements(proc=SpindleEncoder, protocol=LoihiProtocol)
 @requires(CPU)
-@tag("floating_pt", "fixed_pt")
+@tag("floating_pt")
 class PySpindleEncoderModel(PyLoihiProcessModel):
     """CPU model: readings in, Poisson spindle spikes out, same numbers as ``encode``."""
 

@@ -1,0 +1,99 @@
+"""The SensorSource's CPU ProcessModel (``floating_pt``: readings are floats)."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from lava.magma.core.decorator import implements, requires, tag
+from lava.magma.core.model.py.model import PyLoihiProcessModel
+from lava.magma.core.model.py.ports import PyOutPort
+from lava.magma.core.model.py.type import LavaPyType
+from lava.magma.core.resources import CPU
+from lava.magma.core.sync.protocols.loihi_protocol import LoihiProtocol
+
+from lava_proprio.sensors.sensor_source.process import SensorSource
+from lava_proprio.sensors.stream import SensorError, SensorStalled, SerialStream
+
+__all__ = ["PySensorSourceModel"]
+
+
+@implements(proc=SensorSource, protocol=LoihiProtocol)
+@requires(CPU)
+@tag("floating_pt")
+class PySensorSourceModel(PyLoihiProcessModel):
+    """Takes the latest sample of a :class:`SerialStream` at every step."""
+
+    s_out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, float)
+    stalled_out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, np.int32, precision=32)
+    stalled: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+    stalls: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+    timestamp_us: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+    counts: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+
+    def __init__(self, proc_params):
+        super().__init__(proc_params)
+        self._stream: SerialStream | None = None
+        self._pending_error: SensorError | None = None
+        self._failed = False
+        self._last = np.zeros(int(proc_params["n_channels"]))
+        self._stalled_msg = np.zeros(1, dtype=np.int32)
+
+    def _fail(self, exc: SensorError):
+        # Raising inside run_spk would leave the processes downstream waiting for
+        # this step's message forever (Lava hangs). So the step still sends (the
+        # last reading, or zeros), and the error is raised in the post-management
+        # phase of the same step, where no port is waiting; Lava then stops the
+        # graph and raises in the caller of run().
+        msg = f"SensorSource({self.proc_params['url']}): {exc}"
+        try:
+            with open(self.proc_params["error_path"], "w", encoding="utf-8") as fh:
+                fh.write(msg + "\n")
+        except OSError:
+            pass
+        print(msg, file=sys.stderr, flush=True)
+        if self._stream is not None:
+            self._stream.close()
+        self._pending_error = exc
+
+    def post_guard(self):
+        return self._pending_error is not None
+
+    def run_post_mgmt(self):
+        exc, self._pending_error = self._pending_error, None
+        raise exc
+
+    def _step_sample(self):
+        p = self.proc_params
+        if self._stream is None:
+            self._stream = SerialStream(p["url"], p["n_channels"], baudrate=p["baudrate"])
+            self._stream.wait_first(p["startup_timeout_s"])
+        sample = self._stream.latest()
+        age = time.monotonic() - sample.arrival
+        if age > p["stall_timeout_s"]:
+            if not self.stalled[0]:
+                self.stalls[0] += 1
+                self.stalled[0] = 1
+            if p["on_stall"] == "raise":
+                raise SensorStalled(f"no sample for {age:.3f} s (stall_timeout_s={p['stall_timeout_s']:g})")
+        else:
+            self.stalled[0] = 0
+        return sample
+
+    def run_spk(self):
+        if self._pending_error is None and not self._failed:
+            try:
+                sample = self._step_sample()
+            except SensorError as exc:
+                self._failed = True
+                self._fail(exc)
+            else:
+                self._last = sample.values
+                self.timestamp_us[0] = sample.timestamp_us
+                c = self._stream.parser.counts
+                self.counts[:] = (c.samples, c.bad_checksum, c.malformed, c.wrong_channels, c.partial,
+                                  c.garbage_bytes)
+        self.s_out.send(self._last)
+        self._stalled_msg[0] = self.stalled[0]
+        self.stalled_out.send(self._stalled_msg)
