@@ -1,23 +1,19 @@
 """The lava-proprio dataset: HDF5 files, their API and training-side access.
 
-- :func:`write_dataset`, :func:`read_dataset` (-> :class:`ProprioData`),
-  :func:`append_trial`: the file format (docs/dataset-format.md).
+- :class:`ProprioData` and its validation (``dataset.py``); :func:`write_dataset` /
+  :func:`write_data` (``writer.py``); :class:`DatasetFile` and :func:`read_dataset`,
+  the open file (``dataset_file.py``); :func:`append_trial` (``append.py``): the file
+  format (docs/dataset-format.md, field names in ``format.py``).
 - :func:`encode_dataset`: add spikes from :func:`lava_proprio.encoding.encode`.
 - :class:`ProprioDataset`: a torch Dataset over a file.
 - :func:`stratified_split`: the shared, seeded train/test split.
 """
 
 from lava_proprio.data.format import FORMAT_VERSION
-from lava_proprio.data.hdf5 import (
-    DatasetFile,
-    ProprioData,
-    append_trial,
-    pack_spikes,
-    read_dataset,
-    unpack_spikes,
-    write_data,
-    write_dataset,
-)
+from lava_proprio.data.append import append_trial
+from lava_proprio.data.dataset import ProprioData, pack_spikes, unpack_spikes
+from lava_proprio.data.dataset_file import DatasetFile, read_dataset
+from lava_proprio.data.writer import write_data, write_dataset
 from lava_proprio.data.split import stratified_split
 
 __all__ = [

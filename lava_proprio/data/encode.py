@@ -7,7 +7,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from lava_proprio.data.hdf5 import read_dataset, write_data
+from lava_proprio.data.dataset_file import read_dataset
+from lava_proprio.data.writer import write_data
 from lava_proprio.timebase import grid_steps
 
 __all__ = ["encode_dataset"]

@@ -93,7 +93,7 @@ def describe_layout(path) -> str:
 def summarize(path) -> dict:
     """What ``lava-proprio info`` shows, as a dict (validated through DatasetFile)."""
     from lava_proprio.data.format import FORMAT_VERSION
-    from lava_proprio.data.hdf5 import DatasetFile
+    from lava_proprio.data.dataset_file import DatasetFile
 
     with DatasetFile(path) as f:
         counts = np.bincount(f.labels, minlength=len(f.label_names))

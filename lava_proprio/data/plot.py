@@ -31,7 +31,7 @@ def plot_dataset(path, out, max_trials_per_class: int = 20) -> str:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from lava_proprio.data.hdf5 import DatasetFile
+    from lava_proprio.data.dataset_file import DatasetFile
 
     with DatasetFile(path) as f:
         fs = f.sample_rate_hz

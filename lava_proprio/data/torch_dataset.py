@@ -7,7 +7,7 @@ import os
 
 import numpy as np
 
-from lava_proprio.data.hdf5 import DatasetFile
+from lava_proprio.data.dataset_file import DatasetFile
 
 __all__ = ["ProprioDataset"]
 

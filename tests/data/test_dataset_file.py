@@ -173,12 +173,10 @@ def test_written_files_get_the_usual_permissions(tmp_path):
 def test_interrupted_write_leaves_old_file(tmp_path, monkeypatch):
     path = _good(tmp_path)
     before = path.read_bytes()
-    import lava_proprio.data.hdf5 as hdf5
-
     def crash(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(hdf5.os, "replace", crash)
+    monkeypatch.setattr(os, "replace", crash)
     with pytest.raises(KeyboardInterrupt):
         write_dataset(path, _raw(n=4, c=2, s=10), [0, 1, 1, 0], 350.0, ["a", "b"])
     assert path.read_bytes() == before

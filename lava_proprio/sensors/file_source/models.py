@@ -10,7 +10,7 @@ from lava.magma.core.model.py.type import LavaPyType
 from lava.magma.core.resources import CPU
 from lava.magma.core.sync.protocols.loihi_protocol import LoihiProtocol
 
-from lava_proprio.data.hdf5 import DatasetFile
+from lava_proprio.data.dataset_file import DatasetFile
 from lava_proprio.sensors.replay import Schedule, hold_on_grid
 from lava_proprio.sensors.file_source.process import FileSource
 

@@ -7,7 +7,7 @@ from lava.magma.core.process.ports.ports import OutPort
 from lava.magma.core.process.process import AbstractProcess
 from lava.magma.core.process.variable import Var
 
-from lava_proprio.data.hdf5 import DatasetFile
+from lava_proprio.data.dataset_file import DatasetFile
 from lava_proprio.sensors.replay import Schedule, grid_steps
 
 __all__ = ["FileSource"]
