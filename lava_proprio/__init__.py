@@ -5,6 +5,10 @@ The pipeline, one subpackage per stage::
     sensors  -> encoding -> data -> models -> training -> deploy
     (sim produces datasets in the same format as recorded ones)
 
+Imports run one way, lowest layer first (docs/architecture.md, checked by
+tests/test_architecture.py): base (timebase, atomic, run_config) < encoding,
+accel < data < sensors, sim < models < training < deploy < cli < demo.
+
 Subpackages are imported lazily so that ``import lava_proprio`` stays cheap
 (it only prepares Lava's multiprocessing, see below); import the stage you
 need, e.g. ``from lava_proprio.encoding import encode``.

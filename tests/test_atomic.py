@@ -9,7 +9,7 @@ import torch
 
 from lava_proprio.atomic import replace_file, save_figure, write_json, write_text
 from lava_proprio.data import write_dataset
-from lava_proprio.models.base import atomic_torch_save
+from lava_proprio.models.utils import atomic_torch_save
 
 
 @pytest.fixture

@@ -16,9 +16,9 @@ from lava_proprio.encoding.conditioning import (DT, calibrate, calibration_from_
                                                 check_calibration, check_finite, check_fs,
                                                 check_lengths, check_raw, resample)
 from lava_proprio.encoding.params import SpindleParams
-from lava_proprio.timebase import grid_steps
 from lava_proprio.encoding.stream import (check_gamma, check_index, interleave_probabilities,
                                           poisson_spikes, trial_rng)
+from lava_proprio.timebase import grid_steps
 
 #: Spindles integrated per kernel call in :func:`encode` (bounds memory: ~3 x 8 B x steps each).
 BLOCK_SPINDLES = 512

@@ -14,25 +14,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from lava_proprio.atomic import replace_file
 from lava_proprio.models.timeline import time_points
+from lava_proprio.models.utils import atomic_torch_save, check_labels
 
 FORMAT = "lava-proprio-model"
 FORMAT_VERSION = 1
-
-
-def atomic_torch_save(obj, path: Path) -> None:
-    """``torch.save`` through :func:`lava_proprio.atomic.replace_file`."""
-    replace_file(path, lambda tmp: torch.save(obj, tmp))
-
-
-def check_labels(y, n_classes: int | None = None, what: str = "labels") -> np.ndarray:
-    y = np.asarray(y)
-    if y.ndim != 1:
-        raise ValueError(f"{what} must be one-dimensional, got shape {y.shape}")
-    if y.size and (y.min() < 0 or (n_classes is not None and y.max() >= n_classes)):
-        raise ValueError(f"{what} must lie in [0, {n_classes}), got range [{y.min()}, {y.max()}]")
-    return y.astype(np.int64)
 
 
 class ClassifierInterface:

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from lava_proprio.models.base import atomic_torch_save, check_labels
+from lava_proprio.models.utils import atomic_torch_save, check_labels
 
 
 def pick_device(device=None) -> torch.device:

@@ -23,7 +23,8 @@ from typing import Sequence
 import numpy as np
 import torch
 
-from lava_proprio.models.base import ClassifierInterface, check_labels
+from lava_proprio.models.base import ClassifierInterface
+from lava_proprio.models.utils import check_labels
 from lava_proprio.models.timeline import time_points
 from lava_proprio.timebase import duration_ms, samples_by
 
