@@ -12,7 +12,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from lava_proprio.sim import Protocol, TrialRunner, build_scene, load_object_table, simulate_dataset, trial_rng
+from lava_proprio.sim import Protocol, TrialRunner, build_scene, load_object_table, simulate_dataset, simulation_rng
 
 
 def main() -> None:
@@ -27,7 +27,7 @@ def main() -> None:
     steps = simulated = 0
     t0, c0 = time.perf_counter(), time.process_time()
     for name, runner in runners.items():
-        res = runner.run(trial_rng(0, name, 0), full=True)
+        res = runner.run(simulation_rng(0, name, 0), full=True)
         steps += len(res.t)
         simulated += res.t[-1]
     single, cpu = time.perf_counter() - t0, time.process_time() - c0

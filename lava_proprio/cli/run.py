@@ -35,7 +35,6 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    import lava.magma.core.process.process  # noqa: F401  (before tqdm/torch: start method)
     import numpy as np
 
     from lava_proprio.deploy.netx_file import read_netx

@@ -53,7 +53,6 @@ def plot_counts(rep, path) -> None:
 
 
 def run(args) -> int:
-    import lava.magma.core.process.process  # noqa: F401  (before tqdm/torch: start method)
     import numpy as np
 
     from lava_proprio.deploy.verify import verify

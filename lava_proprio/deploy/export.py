@@ -131,7 +131,7 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
     model = load_model(model_path)
     if not hasattr(model, "blocks"):
         raise ValueError(f"{model_path} holds a {type(model).__name__}, which is not an SNN")
-    meta = getattr(model, "metadata", {}) or {}
+    meta = model.metadata or {}  # load_model always sets it
     merged = {**meta, **cfg}
     n_classes = int(model.blocks[-1].synapse.out_channels)
     class_names = list(_first(merged, "class_names", "label_names",

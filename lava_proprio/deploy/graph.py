@@ -12,7 +12,6 @@ per-layer processes (``network='netx'``: the path to Loihi 2).
 
 from __future__ import annotations
 
-import inspect
 import re
 import time
 from dataclasses import dataclass, field
@@ -65,14 +64,6 @@ def parse_source(spec: str) -> SourceSpec:
             raise ValueError(f"source {spec!r}: no URL after 'serial:'")
         return SourceSpec("serial", url)
     raise ValueError(f"source {spec!r}: expected file:DATA.h5[:TRIALS] or serial:URL")
-
-
-def _accepted(cls, kwargs: dict) -> dict:
-    """The subset of ``kwargs`` that ``cls.__init__`` accepts."""
-    sig = inspect.signature(cls.__init__)
-    if any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values()):
-        return dict(kwargs)
-    return {k: v for k, v in kwargs.items() if k in sig.parameters and v is not None}
 
 
 def encoder_settings(info: ModelInfo) -> dict:
@@ -223,8 +214,7 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
     if spec.kind == "file":
         from lava_proprio.sensors import FileSource
 
-        source = FileSource(spec.target, **_accepted(FileSource, {"trials": spec.trials,
-                                                                  "pause_ms": pause_ms}))
+        source = FileSource(spec.target, trials=spec.trials, pause_ms=pause_ms)
         if source.n_channels != n_sensors:
             raise ValueError(
                 f"{spec.target}: {source.n_channels} sensor channels, but the model expects "
@@ -243,8 +233,7 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
     else:
         from lava_proprio.sensors import SensorSource
 
-        source = SensorSource(spec.target, **_accepted(
-            SensorSource, {"n_channels": n_channels or n_sensors, **(serial_kwargs or {})}))
+        source = SensorSource(spec.target, n_channels=n_channels or n_sensors, **(serial_kwargs or {}))
         trial_port = None
 
     calibration = info.calibration
@@ -255,9 +244,11 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
             f"{model_path} records no sensor calibration, which a live stream needs; export it "
             "from a run whose dataset file is still present"
         )
-    enc_kwargs = {"n_channels": n_sensors, "calibration": calibration,
-                  **encoder_settings(info)}
-    encoder = SpindleEncoder(**_accepted(SpindleEncoder, enc_kwargs))
+    calibration = np.asarray(calibration, np.float64)
+    if calibration.shape != (n_sensors, 2):
+        raise ValueError(f"{model_path}: a calibration of shape {calibration.shape} for {n_sensors} sensors; "
+                         f"expected ({n_sensors}, 2)")
+    encoder = SpindleEncoder(calibration=calibration, **encoder_settings(info))
     source.s_out.connect(encoder.a_in)
     if trial_port is not None:
         trial_port.connect(encoder.trial_in)

@@ -13,7 +13,6 @@ plays the trial, so step t of the torch output is step t of the trial in Lava.
 
 from __future__ import annotations
 
-import inspect
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -64,15 +63,12 @@ def encode_trials(data, trials, info) -> list[np.ndarray]:
 
     kw = encoder_settings(info)
     cal = info.calibration if info.calibration is not None else data.calibration
-    params = inspect.signature(encode).parameters
     out = []
     for i in trials:
         n = int(data.lengths[i])
         raw = np.asarray(data.raw[i:i + 1, :, :n])
-        args = dict(calibration=cal, **{k: v for k, v in kw.items() if k in params})
-        if "trial_offset" in params:
-            args["trial_offset"] = int(i)
-        out.append(np.asarray(encode(raw, data.sample_rate_hz, **args))[0].astype(bool))
+        spikes = encode(raw, data.sample_rate_hz, calibration=cal, trial_offset=int(i), **kw)
+        out.append(np.asarray(spikes)[0].astype(bool))
     return out
 
 
@@ -125,13 +121,9 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
         from the graph: 600 ms lets every integer state of the paper's neurons
         decay to exactly 0 before the next trial.
     """
-    # Lava sets multiprocessing's start method on import, which fails once tqdm
-    # or torch have used the default context: import it first.
-    import lava.magma.core.process.process  # noqa: F401
-
     from lava_proprio.data import read_dataset
-    from lava_proprio.deploy.netx_file import read_netx
     from lava_proprio.deploy.graph import SourceSpec, build_graph
+    from lava_proprio.deploy.netx_file import read_netx
     from lava_proprio.models import load_model, model_class_named
     from lava_proprio.training.run_dir import RunDir
 

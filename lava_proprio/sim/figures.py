@@ -26,13 +26,13 @@ def render_phases(obj, name, phases, size=240, seed=0, azimuth=120.0, elevation=
 
     from lava_proprio.sim.protocol import Timeline
     from lava_proprio.sim.scene import build_scene
-    from lava_proprio.sim.trial import TrialRunner, trial_rng
+    from lava_proprio.sim.trial import TrialRunner, simulation_rng
 
     scene = build_scene(obj)
     runner = TrialRunner(scene)
-    rng = trial_rng(seed, name, 0)
+    rng = simulation_rng(seed, name, 0)
     # boundaries of this trial's jittered protocol: a dry run gives them
-    bounds = runner.run(trial_rng(seed, name, 0), full=True).boundaries
+    bounds = runner.run(simulation_rng(seed, name, 0), full=True).boundaries
     times = [bounds[p][1] for p in phases]
     renderer = mujoco.Renderer(scene.model, size, size)
     cam = mujoco.MjvCamera()
@@ -130,14 +130,14 @@ def figure_traces(out: Path, trials=3):
     from lava_proprio.sim.hand import SENSOR_FINGERS
     from lava_proprio.sim.objects import load_object_table
     from lava_proprio.sim.scene import build_scene
-    from lava_proprio.sim.trial import TrialRunner, trial_rng
+    from lava_proprio.sim.trial import TrialRunner, simulation_rng
 
     table = load_object_table()
     fig, axes = plt.subplots(2, 5, figsize=(12, 4.5), sharex=True, sharey=True)
     for ax, (name, obj) in zip(axes.ravel(), table.items()):
         runner = TrialRunner(build_scene(obj))
         for k in range(trials):
-            res = runner.run(trial_rng(0, name, k))
+            res = runner.run(simulation_rng(0, name, k))
             ts = np.arange(res.readings.shape[1]) / 350.0
             for c in range(4):
                 ax.plot(ts, res.readings[c], color=f"C{c}", lw=0.6, alpha=0.8,

@@ -16,7 +16,7 @@ from lava_proprio.sim.objects import default_table_path, load_object_table, sele
 from lava_proprio.sim.protocol import Protocol
 from lava_proprio.sim.scene import build_scene
 from lava_proprio.sim.sensor import StretchSensorModel
-from lava_proprio.sim.trial import AFTER_OPEN_S, MAX_OBJECT_SPEED, TrialRunner, Variation, trial_rng
+from lava_proprio.sim.trial import AFTER_OPEN_S, MAX_OBJECT_SPEED, TrialRunner, Variation, simulation_rng
 
 CHANNEL_NAMES = [f"stretch_{f}" for f in SENSOR_FINGERS]
 
@@ -34,7 +34,7 @@ class SimulationUnstable(RuntimeError):
         super().__init__(
             f"{len(self.trials)} simulated trial(s) (seed {seed}) became unstable; nothing was written. "
             "Rerun one with TrialRunner(build_scene(load_object_table()[name]))"
-            ".run(trial_rng(seed, name, trial), full=True):\n" + "\n".join(lines))
+            ".run(simulation_rng(seed, name, trial), full=True):\n" + "\n".join(lines))
 
 
 def _runner(name: str) -> TrialRunner:
@@ -52,7 +52,7 @@ def _init_worker(table_path):
 def _run_task(task):
     name, trial, seed = task
     # the whole exploration, so that every trial's put-down and release are checked too
-    res = _runner(name).run(trial_rng(seed, name, trial), full=True)
+    res = _runner(name).run(simulation_rng(seed, name, trial), full=True)
     return name, trial, res.readings, res.instabilities
 
 

@@ -90,7 +90,7 @@ MAX_OBJECT_SPEED = 5.0
 AFTER_OPEN_S = 1.0
 
 
-def trial_rng(seed: int, object_name: str, trial: int) -> np.random.Generator:
+def simulation_rng(seed: int, object_name: str, trial: int) -> np.random.Generator:
     """The generator of one trial, a function of (seed, object name, trial) only.
 
     Workers and the order trials run in therefore do not change results, and adding

@@ -10,7 +10,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from lava_proprio.sim import TrialRunner, build_scene, load_object_table, trial_rng
+from lava_proprio.sim import TrialRunner, build_scene, load_object_table, simulation_rng
 
 TABLE = load_object_table()
 
@@ -23,7 +23,7 @@ def _idx(res, phase, frac=1.0):
 def _run(obj, name, seed=0, trial=0):
     scene = build_scene(obj)
     runner = TrialRunner(scene)
-    res = runner.run(trial_rng(seed, name, trial), full=True)
+    res = runner.run(simulation_rng(seed, name, trial), full=True)
     return scene, runner, res
 
 
@@ -101,7 +101,7 @@ def _weighing_sensitivity(obj, seeds=3):
     scene = build_scene(obj)
     runner = TrialRunner(scene)
     for seed in range(seeds):
-        res = runner.run(trial_rng(seed, obj.name, 0))
+        res = runner.run(simulation_rng(seed, obj.name, 0))
         st = _stretch_mm(runner, res)
         w0, w1 = _idx(res, "weigh", 0.1), _idx(res, "weigh")
         dt = res.t[1] - res.t[0]
@@ -140,9 +140,9 @@ def test_soft_object_closes_more_between_light_and_strong_grasp_than_a_rigid_one
 def test_same_seed_same_trial_other_seed_other_trial():
     obj = TABLE["tennis_ball"]
     runner = TrialRunner(build_scene(obj))
-    a = runner.run(trial_rng(3, obj.name, 5))
-    b = runner.run(trial_rng(3, obj.name, 5))
-    c = runner.run(trial_rng(4, obj.name, 5))
+    a = runner.run(simulation_rng(3, obj.name, 5))
+    b = runner.run(simulation_rng(3, obj.name, 5))
+    c = runner.run(simulation_rng(4, obj.name, 5))
     np.testing.assert_array_equal(a.readings, b.readings)
     assert not np.array_equal(a.readings, c.readings)
     assert np.abs(a.readings - c.readings).max() > 0.05  # mm: more than noise-level rounding

@@ -15,7 +15,7 @@ import pytest
 
 import lava_proprio.sim.trial as trial_module
 from lava_proprio.sim import (MAX_OBJECT_SPEED, SimulationUnstable, TrialRunner, build_scene, load_object_table,
-                              simulate_dataset, trial_rng)
+                              simulate_dataset, simulation_rng)
 
 NAME, TRIAL = "tomato_soup_can", 21
 
@@ -26,7 +26,7 @@ def runner():
 
 
 def test_guarded_put_down_keeps_the_shifted_can_stable(runner):
-    res = runner.run(trial_rng(0, NAME, TRIAL), full=True)
+    res = runner.run(simulation_rng(0, NAME, TRIAL), full=True)
     assert res.instabilities == [] and res.warnings == 0 and res.finite
     assert res.max_object_speed < MAX_OBJECT_SPEED
     # the wrist stopped where the can met the stand, above the pick-up height, and held there
@@ -46,13 +46,13 @@ def test_old_put_down_of_that_trial_is_caught_as_unstable(runner):
     # without the guard the same trial jams the can and flings it when the hand opens;
     # the numbers stay finite and MuJoCo stays silent (on the drop mat the can no longer
     # rolls on until a step diverges): only the speed check tells
-    res = runner.run(trial_rng(0, NAME, TRIAL), full=True, guarded_put_down=False)
+    res = runner.run(simulation_rng(0, NAME, TRIAL), full=True, guarded_put_down=False)
     assert res.finite and res.warnings == 0
     assert res.max_object_speed > MAX_OBJECT_SPEED
     assert res.boundaries["open"][0] < res.max_object_speed_t <= res.t[-1]
     assert any("object speed" in why for why in res.instabilities)
     # readings come from the recording window only: the same with either put-down
-    good = runner.run(trial_rng(0, NAME, TRIAL), full=True)
+    good = runner.run(simulation_rng(0, NAME, TRIAL), full=True)
     np.testing.assert_array_equal(res.readings, good.readings)
 
 
