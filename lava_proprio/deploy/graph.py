@@ -5,22 +5,20 @@
     FileSource / SensorSource --s_out--> SpindleEncoder --s_out--> network --out--> Decision
           |  (file only)  trial_out ----> trial_in (encoder, network, Decision)
 
-``network`` is the :class:`~lava_proprio.deploy.procs.FusedNetwork` (default:
+``network`` is the :class:`~lava_proprio.deploy.fused_network.FusedNetwork` (default:
 all layers in one process, fast enough for 1 kHz on a CPU) or netx's own
 per-layer processes (``network='netx'``: the path to Loihi 2).
 """
 
 from __future__ import annotations
 
-import inspect
 import re
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from lava_proprio.deploy.export import ModelInfo, load_layers, read_model_info
+from lava_proprio.deploy.netx_file import ModelInfo, read_netx
 
 NETWORKS = ("fused", "netx")
 _TRIALS_RE = re.compile(r"^\s*\d+(\s*-\s*\d+)?(\s*,\s*\d+(\s*-\s*\d+)?)*\s*$")
@@ -66,14 +64,6 @@ def parse_source(spec: str) -> SourceSpec:
             raise ValueError(f"source {spec!r}: no URL after 'serial:'")
         return SourceSpec("serial", url)
     raise ValueError(f"source {spec!r}: expected file:DATA.h5[:TRIALS] or serial:URL")
-
-
-def _accepted(cls, kwargs: dict) -> dict:
-    """The subset of ``kwargs`` that ``cls.__init__`` accepts."""
-    sig = inspect.signature(cls.__init__)
-    if any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values()):
-        return dict(kwargs)
-    return {k: v for k, v in kwargs.items() if k in sig.parameters and v is not None}
 
 
 def encoder_settings(info: ModelInfo) -> dict:
@@ -126,7 +116,8 @@ class DeployGraph:
             Wall-clock seconds, including Lava's compilation and start-up.
         """
         from lava.magma.core.run_conditions import RunSteps
-        from lava.magma.core.run_configs import Loihi2SimCfg
+
+        from lava_proprio.run_config import SimConfig
 
         n = num_steps if num_steps is not None else self.n_steps
         if n is None:
@@ -138,7 +129,7 @@ class DeployGraph:
             from tqdm import tqdm
 
             bar = tqdm(total=int(n), desc="lava", unit="step")
-        cfg = Loihi2SimCfg(select_tag="fixed_pt")
+        cfg = SimConfig(select_tag="fixed_pt")
         t0 = time.perf_counter()
         done = 0
         try:
@@ -181,8 +172,9 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
 
     Parameters
     ----------
-    model_path : path
-        netx file written by :func:`~lava_proprio.deploy.export.export_netx`.
+    model_path : path or NetxFile
+        netx file written by :func:`~lava_proprio.deploy.export.export_netx`
+        (or one already read with :func:`~lava_proprio.deploy.netx_file.read_netx`).
     source_spec : str or SourceSpec
         ``file:DATA.h5[:TRIALS]`` (trial list like ``0-9,12``) or ``serial:URL``.
     network : {'fused', 'netx'}
@@ -202,19 +194,19 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
         State limits of the fused network.
     merge_decision : bool, optional
         Run the Decision inside the fused network's process
-        (:class:`~lava_proprio.deploy.procs.DecidingNetwork`): one Lava process
+        (:class:`~lava_proprio.deploy.fused_network.DecidingNetwork`): one Lava process
         fewer per step (1.7x the steps/s on 2 cores), same results. Default:
         True for the fused network; the netx network always feeds a separate
-        :class:`~lava_proprio.deploy.procs.Decision` process.
+        :class:`~lava_proprio.deploy.decision.Decision` process.
     """
-    from lava_proprio.deploy.procs import DecidingNetwork, Decision, FusedNetwork
+    from lava_proprio.deploy.decision import Decision
+    from lava_proprio.deploy.fused_network import DecidingNetwork, FusedNetwork
     from lava_proprio.encoding import SpindleEncoder
 
     if network not in NETWORKS:
         raise ValueError(f"network must be one of {NETWORKS}, got {network!r}")
-    model_path = Path(model_path)
-    info = read_model_info(model_path)
-    layers = load_layers(model_path)
+    netx = read_netx(model_path)
+    model_path, info, layers = netx.path, netx.info, netx.layers
     spec = parse_source(source_spec) if isinstance(source_spec, str) else source_spec
     n_sensors = info.n_sensors
 
@@ -222,8 +214,7 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
     if spec.kind == "file":
         from lava_proprio.sensors import FileSource
 
-        source = FileSource(spec.target, **_accepted(FileSource, {"trials": spec.trials,
-                                                                  "pause_ms": pause_ms}))
+        source = FileSource(spec.target, trials=spec.trials, pause_ms=pause_ms)
         if source.n_channels != n_sensors:
             raise ValueError(
                 f"{spec.target}: {source.n_channels} sensor channels, but the model expects "
@@ -242,8 +233,7 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
     else:
         from lava_proprio.sensors import SensorSource
 
-        source = SensorSource(spec.target, **_accepted(
-            SensorSource, {"n_channels": n_channels or n_sensors, **(serial_kwargs or {})}))
+        source = SensorSource(spec.target, n_channels=n_channels or n_sensors, **(serial_kwargs or {}))
         trial_port = None
 
     calibration = info.calibration
@@ -254,9 +244,11 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
             f"{model_path} records no sensor calibration, which a live stream needs; export it "
             "from a run whose dataset file is still present"
         )
-    enc_kwargs = {"n_channels": n_sensors, "calibration": calibration,
-                  **encoder_settings(info)}
-    encoder = SpindleEncoder(**_accepted(SpindleEncoder, enc_kwargs))
+    calibration = np.asarray(calibration, np.float64)
+    if calibration.shape != (n_sensors, 2):
+        raise ValueError(f"{model_path}: a calibration of shape {calibration.shape} for {n_sensors} sensors; "
+                         f"expected ({n_sensors}, 2)")
+    encoder = SpindleEncoder(calibration=calibration, **encoder_settings(info))
     source.s_out.connect(encoder.a_in)
     if trial_port is not None:
         trial_port.connect(encoder.trial_in)
@@ -281,7 +273,7 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
     else:
         from lava_proprio.deploy.netx import load_network
 
-        net = load_network(model_path)
+        net = load_network(netx)
     if network == "fused" and trial_port is not None:
         trial_port.connect(net.trial_in)
     encoder.s_out.connect(net.inp)

@@ -9,47 +9,48 @@ no pickled code is ever executed on load.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from lava_proprio.models.timeline import time_points
+from lava_proprio.models.utils import atomic_torch_save, check_labels
 
 FORMAT = "lava-proprio-model"
 FORMAT_VERSION = 1
 
 
-def atomic_torch_save(obj, path: Path) -> None:
-    """``torch.save`` through a temp file in the same directory, then rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        torch.save(obj, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-
-
-def check_labels(y, n_classes: int | None = None, what: str = "labels") -> np.ndarray:
-    y = np.asarray(y)
-    if y.ndim != 1:
-        raise ValueError(f"{what} must be one-dimensional, got shape {y.shape}")
-    if y.size and (y.min() < 0 or (n_classes is not None and y.max() >= n_classes)):
-        raise ValueError(f"{what} must lie in [0, {n_classes}), got range [{y.min()}, {y.max()}]")
-    return y.astype(np.int64)
-
-
 class ClassifierInterface:
-    """Shared helpers; subclasses provide ``predictions_over_time``."""
+    """Shared helpers; subclasses provide ``predictions_over_time``.
 
-    input_kind = "spikes"  # or "raw": which array of a dataset the model reads
+    Each model class describes itself to the protocol, ``verify`` and the
+    report: its ``key`` (``lava-proprio train --model KEY``), the array of a
+    dataset it reads (``input_kind``), whether ``fit`` trains by epochs
+    (``trains_by_epochs``), how it is sized for a dataset (:meth:`from_data`)
+    and what its fit chose (:meth:`fit_record`).
+    """
+
+    #: The model's key in the protocol and the CLI; empty for a class that is not one of them.
+    key = ""
+    #: Which array of a dataset the model reads: ``"spikes"`` (N, 2C, T) or ``"raw"`` (N, C, S).
+    input_kind = "spikes"
+    #: ``fit`` trains by epochs (torch: epochs, lr, checkpoints, resume) rather than in one pass.
+    trains_by_epochs = False
+
+    @classmethod
+    def n_inputs_of(cls, data) -> int:
+        """Input channels the model gets from a dataset (``lava_proprio.data.ProprioData``)."""
+        return int(data.spikes.shape[1]) if cls.input_kind == "spikes" else int(data.n_channels)
+
+    @classmethod
+    def from_data(cls, data, seed: int = 0, **settings):
+        """A model sized for ``data``; ``settings`` are the protocol's (each class takes its own)."""
+        raise NotImplementedError
+
+    def fit_record(self) -> dict:
+        """What the fit chose that an evaluation records (e.g. the kNN's k); JSON-like."""
+        return {}
 
     def predictions_over_time(self, x, step_ms: int = 100, lengths=None, **kwargs):
         raise NotImplementedError
@@ -107,16 +108,24 @@ def read_payload(path, map_location="cpu") -> dict:
     return payload
 
 
+def model_class_named(name: str):
+    """The model class (one with a ``key``) called ``name``, e.g. a saved file's class; or None."""
+    todo = [ClassifierInterface]
+    while todo:
+        cls = todo.pop()
+        if cls.key and cls.__name__ == name:
+            return cls
+        todo.extend(cls.__subclasses__())
+    return None
+
+
 def load_model(path, map_location="cpu"):
     """Load any model saved by ``.save`` (``torch.load(weights_only=True)``)."""
-    from lava_proprio.models import MODEL_CLASSES
-
     payload = read_payload(path, map_location)
     name = payload["class"]
-    by_name = {c.__name__: c for c in MODEL_CLASSES.values()}
-    if name not in by_name:
+    cls = model_class_named(name)
+    if cls is None:
         raise ValueError(f"{path}: unknown model class {name!r}")
-    cls = by_name[name]
     model = cls(**payload["kwargs"])
     model._restore(payload)
     model.metadata = payload.get("metadata", {})
@@ -130,6 +139,15 @@ class TorchClassifierMixin(ClassifierInterface):
     ``_check_input``, ``_to_tensor``, ``_scores_over_time`` and
     ``_duration_ms``.
     """
+
+    trains_by_epochs = True
+    #: Clip the gradient norm to this before each optimiser step (None: no clipping).
+    grad_clip = None
+    #: The protocol setting that gives this model's learning rate (``lr`` or ``lstm_lr``).
+    lr_setting = "lr"
+
+    def after_optimizer_step(self) -> None:
+        """Called by :func:`~lava_proprio.models.fitting.train_torch` after every optimiser step."""
 
     @property
     def device(self) -> torch.device:
@@ -164,11 +182,11 @@ class TorchClassifierMixin(ClassifierInterface):
         return t_ms, preds
 
     def fit(self, x, y, **kwargs):
-        """Train in place; see :func:`lava_proprio.training.train_torch` for kwargs.
+        """Train in place; see :func:`lava_proprio.models.fitting.train_torch` for kwargs.
 
-        Returns the per-epoch history (list of dicts).
+        The per-epoch history (list of dicts) is kept in ``self.history``.
         """
-        from lava_proprio.training.loop import train_torch
+        from lava_proprio.models.fitting import train_torch
 
         self._check_input(x)
         check_labels(y, self.n_classes)

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lava_proprio.atomic import replace_file, save_figure
+
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 
@@ -24,13 +26,13 @@ def render_phases(obj, name, phases, size=240, seed=0, azimuth=120.0, elevation=
 
     from lava_proprio.sim.protocol import Timeline
     from lava_proprio.sim.scene import build_scene
-    from lava_proprio.sim.trial import TrialRunner, trial_rng
+    from lava_proprio.sim.trial import TrialRunner, simulation_rng
 
     scene = build_scene(obj)
     runner = TrialRunner(scene)
-    rng = trial_rng(seed, name, 0)
+    rng = simulation_rng(seed, name, 0)
     # boundaries of this trial's jittered protocol: a dry run gives them
-    bounds = runner.run(trial_rng(seed, name, 0), full=True).boundaries
+    bounds = runner.run(simulation_rng(seed, name, 0), full=True).boundaries
     times = [bounds[p][1] for p in phases]
     renderer = mujoco.Renderer(scene.model, size, size)
     cam = mujoco.MjvCamera()
@@ -60,7 +62,8 @@ def _save_small(fig, out: Path, dpi: int, colors: int = 96):
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     buf.seek(0)
-    Image.open(buf).convert("RGB").quantize(colors=colors).save(out, optimize=True)
+    img = Image.open(buf).convert("RGB").quantize(colors=colors)
+    replace_file(out, lambda tmp: img.save(tmp, format="PNG", optimize=True))
 
 
 def figure_objects(out: Path, phases=("strong_hold", "weigh")):
@@ -116,8 +119,7 @@ def figure_timeline(out: Path):
     axes[0].set_ylim(0, 1.75)
     axes[2].text(p.record_s + 0.05, -150, "recording\nends", color="r", fontsize=7)
     fig.tight_layout()
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
+    save_figure(fig, out, dpi=90)
 
 
 def figure_traces(out: Path, trials=3):
@@ -128,14 +130,14 @@ def figure_traces(out: Path, trials=3):
     from lava_proprio.sim.hand import SENSOR_FINGERS
     from lava_proprio.sim.objects import load_object_table
     from lava_proprio.sim.scene import build_scene
-    from lava_proprio.sim.trial import TrialRunner, trial_rng
+    from lava_proprio.sim.trial import TrialRunner, simulation_rng
 
     table = load_object_table()
     fig, axes = plt.subplots(2, 5, figsize=(12, 4.5), sharex=True, sharey=True)
     for ax, (name, obj) in zip(axes.ravel(), table.items()):
         runner = TrialRunner(build_scene(obj))
         for k in range(trials):
-            res = runner.run(trial_rng(0, name, k))
+            res = runner.run(simulation_rng(0, name, k))
             ts = np.arange(res.readings.shape[1]) / 350.0
             for c in range(4):
                 ax.plot(ts, res.readings[c], color=f"C{c}", lw=0.6, alpha=0.8,
@@ -147,8 +149,7 @@ def figure_traces(out: Path, trials=3):
         ax.set_ylabel("stretch (mm)")
     axes[0, 0].legend(fontsize=6, loc="upper left")
     fig.tight_layout()
-    fig.savefig(out, dpi=80)
-    plt.close(fig)
+    save_figure(fig, out, dpi=80)
 
 
 def main(argv=None) -> int:

@@ -5,58 +5,25 @@ One stratified 80/20 split per run, shared by every model (``split.json``);
 accuracy on the test split, its mean and standard deviation over repeats,
 and accuracy over time every 100 ms.
 
-RUN_DIR layout::
-
-    split.json                          {"seed", "train", "test", ...}
-    <model_key>/repeat_<k>/model.pt     last-epoch model (load_model)
-    <model_key>/repeat_<k>/config.json  class, kwargs, names, dataset path
-    <model_key>/repeat_<k>/last.pt      resumable checkpoint (torch models)
-    <model_key>/repeat_<k>/best.pt      best-epoch weights (torch models)
-    <model_key>/repeat_<k>/history.json per-epoch loss and accuracy
-    <model_key>/repeat_<k>/eval.json    test accuracy, over time, confusion
-    results.json, results.md, *.png
+The run directory's layout is :class:`~lava_proprio.training.run_dir.RunDir`'s.
 """
 
 from __future__ import annotations
 
-import json
-import os
-import tempfile
 import time
-from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
-SNN_KEYS = ("hybrid", "cuba")
-TORCH_KEYS = ("hybrid", "cuba", "lstm")
+from lava_proprio.atomic import write_json
+from lava_proprio.training.report import summarize, write_report
+from lava_proprio.training.run_dir import RunDir, read_json
+
 # LSTM defaults (docs/training.md): 64-64 runs 2100 samples x 160 trials an
 # epoch in ~3 s on 2 cores and learns at lr 0.01 (with gradient clipping);
 # the paper's 400-400 at the SNN's lr took ~50 s for 24 trials and stayed at chance.
 LSTM_HIDDEN = (64, 64)
 LSTM_LR = 0.01
-SPIKE_KEYS = ("hybrid", "cuba", "knn-spike")
-
-
-def write_json(path, obj) -> None:
-    """JSON through a temp file in the same directory, then ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(obj, fh, indent=1)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-
-
-def read_json(path):
-    with open(path) as fh:
-        return json.load(fh)
 
 
 def resolve_models(models) -> list[str]:
@@ -92,25 +59,7 @@ def limit_indices(labels: np.ndarray, limit_per_class: int | None) -> np.ndarray
     return np.sort(np.concatenate(keep))
 
 
-def model_kwargs(key: str, data, hidden, lstm_hidden, window_ms, stride_ms, seed, weight_norm=False,
-                 hold_balance="default", input_gain="default") -> dict:
-    n_classes = data.n_classes
-    if key in SNN_KEYS:
-        return {"n_inputs": int(data.spikes.shape[1]), "n_classes": n_classes, "hidden": list(hidden),
-                "weight_norm": bool(weight_norm), "hold_balance": hold_balance, "input_gain": input_gain}
-    if key == "lstm":
-        return {"n_inputs": data.n_channels, "n_classes": n_classes,
-                "hidden": list(lstm_hidden or LSTM_HIDDEN), "sample_rate_hz": float(data.sample_rate_hz)}
-    if key == "knn-raw":
-        return {"n_inputs": data.n_channels, "n_classes": n_classes,
-                "sample_rate_hz": float(data.sample_rate_hz), "seed": int(seed)}
-    if key == "knn-spike":
-        return {"n_inputs": int(data.spikes.shape[1]), "n_classes": n_classes,
-                "window_ms": int(window_ms), "stride_ms": int(stride_ms or window_ms), "seed": int(seed)}
-    raise ValueError(f"unknown model {key!r}")
-
-
-def _prepare_split(out: Path, data_path: str, labels, subset, seed, train_fraction, resume) -> dict:
+def _prepare_split(run: RunDir, data_path: str, labels, subset, seed, train_fraction, resume) -> dict:
     from lava_proprio.data import stratified_split
 
     tr, te = stratified_split(labels[subset], train_fraction=train_fraction, seed=seed)
@@ -121,7 +70,7 @@ def _prepare_split(out: Path, data_path: str, labels, subset, seed, train_fracti
         "train_fraction": float(train_fraction),
         "dataset": str(data_path),
     }
-    path = out / "split.json"
+    path = run.split_path
     if path.is_file():
         old = read_json(path)
         if old.get("train") != split["train"] or old.get("test") != split["test"]:
@@ -132,7 +81,7 @@ def _prepare_split(out: Path, data_path: str, labels, subset, seed, train_fracti
                 f"trials) than this run asks for; resume with the same data/--seed/--limit-per-class or "
                 f"use a new --out"
             )
-    write_json(path, split)
+    run.write_split(split)
     return split
 
 
@@ -194,7 +143,7 @@ def run_protocol(
 
     from lava_proprio.data import read_dataset
     from lava_proprio.models import MODEL_CLASSES
-    from lava_proprio.training.loop import check_lr_schedule, enable_accel, pick_device
+    from lava_proprio.models.fitting import check_lr_schedule, enable_accel, pick_device
 
     keys = resolve_models(models)
     epochs, repeats, batch_size = int(epochs), int(repeats), int(batch_size)
@@ -209,8 +158,8 @@ def run_protocol(
     check_lr_schedule(lr_schedule)
     hidden = [int(h) for h in hidden]
     data_path = str(data_path)
-    data = read_dataset(data_path, spikes=any(k in SPIKE_KEYS for k in keys))
-    needs_spikes = [k for k in keys if k in SPIKE_KEYS]
+    needs_spikes = [k for k in keys if MODEL_CLASSES[k].input_kind == "spikes"]
+    data = read_dataset(data_path, spikes=bool(needs_spikes))
     if needs_spikes and data.spikes is None:
         raise ValueError(
             f"{data_path} has no encoded spikes, which {', '.join(needs_spikes)} need; "
@@ -218,10 +167,10 @@ def run_protocol(
         )
     if data.n_classes < 2:
         raise ValueError(f"{data_path} has {data.n_classes} class(es); classification needs at least 2")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    run = RunDir(out)
+    run.path.mkdir(parents=True, exist_ok=True)
     subset = limit_indices(data.labels, limit_per_class)
-    split = _prepare_split(out, data_path, data.labels, subset, seed, train_fraction, resume)
+    split = _prepare_split(run, data_path, data.labels, subset, seed, train_fraction, resume)
     train, test = np.asarray(split["train"]), np.asarray(split["test"])
     if len(test) == 0:
         raise ValueError(f"{data_path}: too few trials per class for a test split")
@@ -246,23 +195,28 @@ def run_protocol(
         "label_names": list(data.label_names), "channel_names": list(data.channel_names),
         "model_keys": [],
     }
-    if (out / "results.json").is_file():
-        old = read_json(out / "results.json")
+    if run.results_path.is_file():
+        old = run.read_results()
         results["model_keys"] = [k for k in old.get("model_keys", []) if k not in keys]
         for k in results["model_keys"]:
             results[k] = old[k]
 
+    # each model takes its own from these (from_data)
+    model_settings = {"hidden": hidden, "lstm_hidden": settings["lstm_hidden"], "weight_norm": bool(weight_norm),
+                      "hold_balance": hold_balance, "input_gain": input_gain, "window_ms": int(window_ms),
+                      "stride_ms": int(stride_ms or window_ms)}
+    learning_rates = {"lr": float(lr), "lstm_lr": settings["lstm_lr"]}
     for key in keys:
         cls = MODEL_CLASSES[key]
         x = data.spikes if cls.input_kind == "spikes" else data.raw
         lengths_test = None if cls.input_kind == "spikes" else data.lengths[test]
         repeat_evals = []
         for k in range(repeats):
-            rdir = out / key / f"repeat_{k}"
+            rdir = run.repeat_dir(key, k)
             rseed = int(seed) + k
-            done = rdir / "eval.json"
+            done = run.eval_path(key, k)
             # what eval.json records (None for the kNNs, which have no epochs or schedule)
-            trained_epochs, schedule = (epochs, lr_schedule) if key in TORCH_KEYS else (None, None)
+            trained_epochs, schedule = (epochs, lr_schedule) if cls.trains_by_epochs else (None, None)
             # a finished repeat is kept only if it was trained the same way (files from
             # before lr_schedule was recorded were constant-rate runs)
             kept = read_json(done) if resume and done.is_file() else None
@@ -271,15 +225,13 @@ def run_protocol(
                 log(f"{key} repeat {k}: already done, kept")
                 repeat_evals.append(kept)
                 continue
-            kwargs = model_kwargs(key, data, hidden, lstm_hidden, window_ms, stride_ms, rseed, weight_norm,
-                                  hold_balance, input_gain)
             torch.manual_seed(rseed)
             np.random.seed(rseed % (2**32))
-            model = cls(**kwargs)
+            model = cls.from_data(data, seed=rseed, **model_settings)
             t0 = time.perf_counter()
-            if key in TORCH_KEYS:
+            if cls.trains_by_epochs:
                 model.fit(
-                    x[train], y_train, epochs=epochs, lr=float(lstm_lr or LSTM_LR) if key == "lstm" else float(lr),
+                    x[train], y_train, epochs=epochs, lr=learning_rates[cls.lr_setting],
                     batch_size=batch_size, eval_data=(x[test], y_test), device=dev, seed=rseed,
                     checkpoint_dir=rdir, resume=resume and not other_schedule, progress=progress,
                     desc=f"{key} #{k}", accel=accel, eval_every=eval_every, lr_schedule=lr_schedule,
@@ -296,27 +248,23 @@ def run_protocol(
                 "sample_rate_hz": float(data.sample_rate_hz), "repeat": k, "seed": rseed,
                 "n_steps": int(x.shape[-1]),
             }
-            model.save(rdir / "model.pt", metadata=config)
-            write_json(rdir / "config.json", config)
-            write_json(rdir / "history.json", history)
+            model.save(run.model_path(key, k), metadata=config)
+            write_json(run.config_path(key, k), config)
+            write_json(run.history_path(key, k), history)
             ev = evaluate_model(model, x[test], y_test, step_ms=step_ms, lengths=lengths_test,
                                 n_classes=data.n_classes)
             ev.update({"epochs": trained_epochs, "lr_schedule": schedule, "fit_seconds": fit_s,
                        "seed": rseed, "test_indices": [int(i) for i in test]})
-            if key not in TORCH_KEYS:
-                ev["k"] = int(model.k_)
-                ev["cv_scores"] = {str(a): b for a, b in model.cv_scores_.items()}
+            ev.update(model.fit_record())
             write_json(done, ev)
             log(f"{key} repeat {k}: test accuracy {ev['accuracy']:.3f} ({fit_s:.1f} s)")
             repeat_evals.append(ev)
         results[key] = summarize(repeat_evals)
         if key not in results["model_keys"]:
             results["model_keys"].append(key)
-        write_json(out / "results.json", results)
+        run.write_results(results)
     if report:
-        from lava_proprio.training.report import write_report
-
-        write_report(out)
+        write_report(run.path)
     return results
 
 
@@ -334,23 +282,4 @@ def evaluate_model(model, x, y, step_ms=100, lengths=None, n_classes=None) -> di
         "predictions": [int(p) for p in final],
         "labels": [int(v) for v in y],
         "confusion": confusion_matrix(y, final, labels=list(range(n_classes))).tolist(),
-    }
-
-
-def summarize(evals: list[dict]) -> dict:
-    """Mean/std over repeats (population std, ddof=0)."""
-    acc = np.array([e["accuracy"] for e in evals], dtype=float)
-    aot = np.array([e["accuracy_over_time"] for e in evals], dtype=float)
-    conf = np.sum([np.asarray(e["confusion"]) for e in evals], axis=0)
-    return {
-        "accuracy_mean": float(acc.mean()),
-        "accuracy_std": float(acc.std()),
-        "accuracies": [float(a) for a in acc],
-        "accuracy_over_time": {
-            "t_ms": list(evals[0]["t_ms"]),
-            "mean": [float(v) for v in aot.mean(axis=0)],
-            "std": [float(v) for v in aot.std(axis=0)],
-        },
-        "confusion": conf.tolist(),
-        "repeats": len(evals),
     }
