@@ -77,7 +77,7 @@ def main(argv) -> int:
     print(f"settings: {vars(a)}; trained in {time.perf_counter() - t0:.1f} s")
     print("| epoch | train loss/trial | train accuracy | test accuracy |")
     print("|---|---|---|---|")
-    for r in model.history:
+    for r in model.history_:
         print(f"| {r['epoch']} | {r['train_loss']:.3f} | {r['train_accuracy']:.3f} | {r['eval_accuracy']:.3f} |")
     model.eval()
     with torch.no_grad():

@@ -52,54 +52,30 @@ def parse_sets(items) -> dict:
     return out
 
 
-def experimental(cls):
-    """``cls`` with the neuron parameters as constructor arguments.
+def with_rf_bank(cls):
+    """``cls`` whose ``rf_period``/``rf_decay`` may also be ``(lo, hi)``: a bank over the
+    first layer's neurons (periods log-spaced, decays linearly spaced), set on lava-dl's
+    RF-IZ neuron as per-neuron ``sin_decay``/``cos_decay``. For measurements only:
+    export and the Lava graph take one period and decay per layer."""
 
-    ``rf_period``/``rf_decay`` may be ``(lo, hi)``: a bank, periods log-spaced and
-    decays linearly spaced over the first layer's neurons. ``cuba_voltage_decay`` and
-    ``cuba_current_decay`` may be one value or one per CUBA layer.
-    """
-    import lava_proprio.models.snn as snn
-
-    class Experimental(cls):
-        def __init__(self, n_inputs, n_classes, hidden=(128, 128), rf_threshold=1.0, rf_period=10.0,
-                     rf_decay=0.02, cuba_threshold=1.25, cuba_current_decay=0.25,
-                     cuba_voltage_decay=0.03, true_rate=0.5, false_rate=0.1, **kwargs):
-            saved = dict(snn.RF_IZ_PARAMS), dict(snn.CUBA_PARAMS)
-            snn.RF_IZ_PARAMS.update(threshold=rf_threshold, period=10.0, decay=0.02)
-            snn.CUBA_PARAMS.update(threshold=cuba_threshold)
-            try:
-                super().__init__(n_inputs, n_classes, hidden=hidden, **kwargs)
-            finally:
-                snn.RF_IZ_PARAMS.update(saved[0])
-                snn.CUBA_PARAMS.update(saved[1])
-            self.rates = (true_rate, false_rate)
-            cuba = [b for b in self.blocks if not hasattr(b.neuron, "sin_decay")]
-            cd = np.broadcast_to(np.asarray(cuba_current_decay, float), (len(cuba),))
-            vd = np.broadcast_to(np.asarray(cuba_voltage_decay, float), (len(cuba),))
-            for b, c, v in zip(cuba, cd, vd):
-                b.neuron.current_decay.data[:] = b.neuron.p_scale * c
-                b.neuron.voltage_decay.data[:] = b.neuron.p_scale * v
-            if hasattr(self.blocks[0].neuron, "sin_decay"):
-                n = self.blocks[0].neuron
-                size = self.hidden[0]
-                if np.isscalar(rf_period):
-                    period = np.full(size, float(rf_period))
-                else:
-                    period = np.logspace(np.log10(rf_period[0]), np.log10(rf_period[1]), size)
+    class WithBank(cls):
+        def __init__(self, n_inputs, n_classes, rf_period=None, rf_decay=None, **kwargs):
+            bank = not (np.isscalar(rf_period) and np.isscalar(rf_decay))
+            scalar = {k: (float(np.mean(v)) if not np.isscalar(v) else v)
+                      for k, v in (("rf_period", rf_period), ("rf_decay", rf_decay)) if v is not None}
+            super().__init__(n_inputs, n_classes, **scalar, **kwargs)
+            if bank and self.first_layer == "rf_iz":
+                n, size = self.blocks[0].neuron, self.hidden[0]
+                period = (np.full(size, float(rf_period)) if np.isscalar(rf_period) else
+                          np.logspace(np.log10(rf_period[0]), np.log10(rf_period[1]), size))
                 decay = (np.full(size, float(rf_decay)) if np.isscalar(rf_decay)
                          else np.linspace(rf_decay[0], rf_decay[1], size))
-                if np.isscalar(rf_period) and np.isscalar(rf_decay):
-                    period, decay = period[:1], decay[:1]
-                n.sin_decay.data = torch.as_tensor(n.p_scale * np.sin(2 * np.pi / period) * (1 - decay),
-                                                   dtype=torch.float32)
-                n.cos_decay.data = torch.as_tensor(n.p_scale * np.cos(2 * np.pi / period) * (1 - decay),
-                                                   dtype=torch.float32)
+                for name, f in (("sin_decay", np.sin), ("cos_decay", np.cos)):
+                    getattr(n, name).data = torch.as_tensor(n.p_scale * f(2 * np.pi / period) * (1 - decay),
+                                                            dtype=torch.float32)
 
-        def make_loss(self, **kw):
-            return super().make_loss(*self.rates)
-
-    return Experimental
+    WithBank.__name__ = cls.__name__
+    return WithBank
 
 
 def probe(cls, x, y, a, params) -> int:
@@ -157,7 +133,7 @@ def main(argv) -> int:
     data = read_dataset(a.dataset)
     x = np.asarray(data.spikes, dtype=np.float32)
     y = np.asarray(data.labels)
-    cls = experimental(HybridSNN if a.model == "hybrid" else CubaSNN)
+    cls = with_rf_bank(HybridSNN if a.model == "hybrid" else CubaSNN)
     params = parse_sets(a.set)
     if a.probe:
         return probe(cls, x, y, a, params)
@@ -172,7 +148,7 @@ def main(argv) -> int:
         trains.append(model.score(x[tr], y[tr]))
         vals.append(model.score(x[va], y[va]))
         print(f"fold {k}: val {vals[-1]:.3f} train {trains[-1]:.3f} last-epoch train "
-              f"{model.history[-1]['train_accuracy']:.3f} loss {model.history[-1]['train_loss']:.3f} "
+              f"{model.history_[-1]['train_accuracy']:.3f} loss {model.history_[-1]['train_loss']:.3f} "
               f"({secs[-1]:.0f} s)", flush=True)
     print(f"{a.model} {' '.join(a.set)} epochs={a.epochs} lr={a.lr} hidden={a.hidden} | "
           f"val: {np.mean(vals):.3f} +- {np.std(vals):.3f}  train: {np.mean(trains):.3f} +- "

@@ -23,24 +23,17 @@ from typing import Callable
 
 from lava_proprio.atomic import write_json, write_text
 
-#: Settings chosen so the whole demo ends within 15 minutes on a 2-core CPU machine (the paper:
-#: 100 trials per object, 1000 epochs, 5 repeats, on a GPU): 30 epochs, as the hybrid with its held
-#: balance needs them, and a cosine learning-rate decay, so that the evaluated last epoch is not
-#: wherever the last noisy batch-8 step left it (docs/training.md). Stage times: docs/benchmarks.md.
-#: The SNNs use 128-128 hidden neurons, lr 0.01 and batches of 8 here instead of
-#: the paper's 400-400 (docs/training.md: at 400-400 with lr 0.01 the outputs
-#: fall silent in the first epoch; 128-128 learns in this budget).
+#: The demo's dataset and deployment sizes. It trains with the ``cpu`` preset (the library's
+#: default network, 30 epochs; docs/training.md), so that the whole demo ends within 15 minutes
+#: on a 2-core CPU machine (the paper: 100 trials per object, 1000 epochs, 5 repeats, on a GPU).
+#: Stage times: docs/benchmarks.md.
 DEMO_DEFAULTS = dict(
     trials_per_object=20,
-    epochs=30,
-    repeats=1,
-    hidden="128,128",
-    lr=0.01,
-    lr_schedule="cosine",
-    batch_size=8,
     verify_trials=8,
     run_trials=3,
 )
+#: ``lava-proprio train`` options the demo passes only when given (otherwise the preset's).
+TRAIN_OVERRIDES = {"epochs": int, "repeats": int, "hidden": str}
 
 
 class StageError(RuntimeError):
@@ -101,20 +94,19 @@ def _complete_run(run_dir: Path) -> bool:
         return False
 
 
-def demo_stages(data: Path, out: Path, trials_per_object: int, epochs: int, repeats: int,
-                verify_trials: int, run_trials: int, seed: int = 0, hidden: str = DEMO_DEFAULTS["hidden"],
-                lr: float = DEMO_DEFAULTS["lr"], batch_size: int = DEMO_DEFAULTS["batch_size"],
-                lr_schedule: str = DEMO_DEFAULTS["lr_schedule"]) -> list[Stage]:
+def demo_stages(data: Path, out: Path, trials_per_object: int, verify_trials: int, run_trials: int,
+                seed: int = 0, epochs: int | None = None, repeats: int | None = None,
+                hidden: str | None = None) -> list[Stage]:
     """The demo as a list of ``lava-proprio`` commands (what the README shows)."""
+    overrides = [a for name, value in (("--epochs", epochs), ("--repeats", repeats), ("--hidden", hidden))
+                 if value is not None for a in (name, str(value))]
     model = out / "hybrid.net"
     return [
         Stage("simulate", ["simulate", "--out", str(data), "--trials-per-object", str(trials_per_object),
                            "--seed", str(seed), "--workers", "2"],
               done=lambda: _dataset_state(data) != "missing"),
         Stage("encode", ["encode", str(data)], done=lambda: _dataset_state(data) == "encoded"),
-        Stage("train", ["train", str(data), "--model", "all", "--epochs", str(epochs),
-                        "--repeats", str(repeats), "--hidden", hidden, "--lr", f"{lr:g}",
-                        "--lr-schedule", lr_schedule, "--batch-size", str(batch_size), "--seed", str(seed),
+        Stage("train", ["train", str(data), "--model", "all", "--preset", "cpu", *overrides, "--seed", str(seed),
                         "--out", str(out)],
               done=lambda: _complete_run(out)),
         Stage("export", ["export", str(out), "--out", str(model)], done=lambda: model.exists()),
@@ -196,6 +188,8 @@ def main(argv: list[str] | None = None) -> int:
     for key, value in DEMO_DEFAULTS.items():
         parser.add_argument("--" + key.replace("_", "-"), type=type(value), default=value,
                             help=f"default {value}")
+    for key, kind in TRAIN_OVERRIDES.items():
+        parser.add_argument("--" + key, type=kind, default=None, help="override the cpu preset's")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--fresh", action="store_true",
                         help="redo every stage (removes the run directory and the dataset first)")
@@ -212,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     stages = demo_stages(args.data, args.out, seed=args.seed,
-                         **{key: getattr(args, key) for key in DEMO_DEFAULTS})
+                         **{key: getattr(args, key) for key in (*DEMO_DEFAULTS, *TRAIN_OVERRIDES)})
     if args.dry_run:
         for stage in stages:
             print(stage.command)

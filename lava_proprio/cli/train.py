@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 MODEL_CHOICES = ("hybrid", "cuba", "lstm", "knn-raw", "knn-spike", "all")
+PRESET_CHOICES = ("cpu", "paper")  # lava_proprio.training.protocol.PRESETS (checked by the tests)
 
 
 def _sizes(text: str) -> list[int]:
@@ -29,6 +30,24 @@ def _gain(text: str):
     return gain
 
 
+def _snn_param(text: str) -> tuple:
+    """NAME=VALUE with VALUE a number, a comma list of numbers, true/false or a word."""
+    name, sep, value = text.partition("=")
+    if not sep or not name:
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+
+    def one(v):
+        if v.lower() in ("true", "false"):
+            return v.lower() == "true"
+        try:
+            return float(v) if any(c in v for c in ".eE") else int(v)
+        except ValueError:
+            return v
+
+    parts = [one(v) for v in value.split(",")]
+    return name.replace("-", "_"), parts[0] if len(parts) == 1 else parts
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "train",
@@ -43,25 +62,33 @@ def register(subparsers) -> None:
     p.add_argument("data", metavar="DATA.h5", help="dataset file (the SNNs and knn-spike need its encoded spikes)")
     p.add_argument("--model", default="all",
                    help="hybrid, cuba, lstm, knn-raw, knn-spike, all, or a comma list (default: all)")
-    p.add_argument("--epochs", type=int, default=1000, help="training epochs (default: 1000, the paper's)")
-    p.add_argument("--repeats", type=int, default=5, help="trainings per model with seeds S..S+R-1 (default: 5)")
+    p.add_argument("--preset", choices=PRESET_CHOICES, default="cpu",
+                   help="cpu: the library's default network, trained in minutes on a 2-core CPU (what "
+                        "make demo runs); paper: the seed paper's network, loss and schedule (400-400, 1000 "
+                        "epochs x 5 repeats). The options below override the preset's (default: cpu)")
+    p.add_argument("--epochs", type=int, default=None, help="training epochs (cpu: 30, paper: 1000)")
+    p.add_argument("--repeats", type=int, default=None,
+                   help="trainings per model with seeds S..S+R-1 (cpu: 1, paper: 5)")
     p.add_argument("--out", required=True, metavar="RUN_DIR", help="run directory")
     p.add_argument("--seed", type=int, default=0, help="seed of the split; repeat k uses seed+k (default: 0)")
     p.add_argument("--limit-per-class", type=int, default=None, metavar="K",
                    help="use only the first K trials of each class")
-    p.add_argument("--batch-size", type=int, default=32, help="batch size (default: 32)")
-    p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default: 0.001)")
-    p.add_argument("--lr-schedule", choices=("constant", "cosine"), default="constant",
+    p.add_argument("--batch-size", type=int, default=None, help="batch size (cpu: 8, paper: 32)")
+    p.add_argument("--lr", type=float, default=None, help="Adam learning rate (cpu: 0.01, paper: 0.001)")
+    p.add_argument("--lr-schedule", choices=("constant", "cosine"), default=None,
                    help="learning rate per epoch: constant, or cosine decay to ~0 at the last epoch "
-                        "(default: constant)")
+                        "(cpu: cosine, paper: constant)")
     p.add_argument("--lstm-lr", type=float, default=None, help="learning rate of the LSTM (default: 0.01)")
-    p.add_argument("--hidden", type=_sizes, default=[400, 400], help="SNN hidden sizes (default: 400,400)")
-    p.add_argument("--weight-norm", action="store_true",
+    p.add_argument("--hidden", type=_sizes, default=None, help="SNN hidden sizes (cpu: 128,128, paper: 400,400)")
+    p.add_argument("--weight-norm", action="store_true", default=None,
                    help="lava-dl weight normalisation in the SNN blocks (export writes the effective weights)")
-    p.add_argument("--hold-balance", choices=("default", "on", "off"), default="default",
+    p.add_argument("--snn", action="append", type=_snn_param, default=[], metavar="NAME=VALUE",
+                   help="any other SNN parameter (lava_proprio.models.HybridSNN), e.g. --snn rf_period=50 "
+                        "--snn cuba_voltage_decay=0.01,0.002; repeatable")
+    p.add_argument("--hold-balance", choices=("default", "on", "off"), default=None,
                    help="keep the SNNs' balanced layer balanced during training (default: on for the hybrid, "
                         "off for cuba; docs/training.md)")
-    p.add_argument("--input-gain", type=_gain, default="default", metavar="G",
+    p.add_argument("--input-gain", type=_gain, default=None, metavar="G",
                    help="scale of the SNNs' first-layer initial weights (default: 3 for the hybrid, 1 for cuba)")
     p.add_argument("--lstm-hidden", type=_sizes, default=None, help="LSTM sizes (default: 64,64)")
     p.add_argument("--window-ms", type=int, default=100, help="knn-spike count window (default: 100)")
@@ -83,14 +110,14 @@ def run(args) -> int:
 
     keys = resolve_models(args.model)  # fails early, before the data are read
     results = run_protocol(
-        args.data, args.out, models=keys, epochs=args.epochs, repeats=args.repeats, seed=args.seed,
+        args.data, args.out, models=keys, preset=args.preset, epochs=args.epochs, repeats=args.repeats, seed=args.seed,
         limit_per_class=args.limit_per_class, batch_size=args.batch_size, lr=args.lr,
         lstm_lr=args.lstm_lr, hidden=args.hidden, lstm_hidden=args.lstm_hidden,
         window_ms=args.window_ms, stride_ms=args.stride_ms, step_ms=args.step_ms, device=args.device,
         resume=not args.no_resume, progress=not args.quiet, accel=not args.no_accel,
         eval_every=args.eval_every, weight_norm=args.weight_norm, lr_schedule=args.lr_schedule,
-        hold_balance=args.hold_balance if args.hold_balance == "default" else args.hold_balance == "on",
-        input_gain=args.input_gain,
+        hold_balance=args.hold_balance if args.hold_balance in (None, "default") else args.hold_balance == "on",
+        input_gain=args.input_gain, snn=dict(args.snn),
     )
     for key in keys:
         r = results[key]

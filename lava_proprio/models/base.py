@@ -48,6 +48,12 @@ class ClassifierInterface:
         """A model sized for ``data``; ``settings`` are the protocol's (each class takes its own)."""
         raise NotImplementedError
 
+    @classmethod
+    def saved_kwargs(cls, kwargs: dict) -> dict:
+        """The constructor kwargs for a saved file's ``kwargs`` (a class whose
+        parameters grew fills in what older files were built with)."""
+        return dict(kwargs)
+
     def fit_record(self) -> dict:
         """What the fit chose that an evaluation records (e.g. the kNN's k); JSON-like."""
         return {}
@@ -126,7 +132,7 @@ def load_model(path, map_location="cpu"):
     cls = model_class_named(name)
     if cls is None:
         raise ValueError(f"{path}: unknown model class {name!r}")
-    model = cls(**payload["kwargs"])
+    model = cls(**cls.saved_kwargs(payload["kwargs"]))
     model._restore(payload)
     model.metadata = payload.get("metadata", {})
     return model
@@ -184,13 +190,13 @@ class TorchClassifierMixin(ClassifierInterface):
     def fit(self, x, y, **kwargs):
         """Train in place; see :func:`lava_proprio.models.fitting.train_torch` for kwargs.
 
-        The per-epoch history (list of dicts) is kept in ``self.history``.
+        The per-epoch history (list of dicts) is kept in ``self.history_``.
         """
         from lava_proprio.models.fitting import train_torch
 
         self._check_input(x)
         check_labels(y, self.n_classes)
-        self.history = train_torch(self, x, y, **kwargs)
+        self.history_ = train_torch(self, x, y, **kwargs)
         return self
 
     # -- persistence ---------------------------------------------------------

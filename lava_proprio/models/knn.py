@@ -99,7 +99,7 @@ class _KNNBase(ClassifierInterface):
         self.train_labels_ = y
         feats = self.train_features_.reshape(len(y), -1)
         self.k_, self.cv_scores_ = choose_k(feats, y, self.k_grid, self.cv_folds, self.seed)
-        self.history = []
+        self.history_ = []
         return self
 
     def _set_normalisation(self, x) -> None:

@@ -10,146 +10,207 @@ plain ``slayer.block.<neuron>.Dense`` blocks with their default 8-bit weight
 quantisation ``pre_hook_fx`` (so training sees the weights that
 ``export_hdf5`` writes), no weight normalisation, no axonal delays, and the
 one-step inter-layer delay (``delay_shift=True``) that Loihi/netx applies.
+
+Every neuron and loss parameter is a constructor parameter (saved with the
+model, so a reloaded, exported or verified model is the network that was
+trained). The defaults are the library's measured configuration
+(docs/training.md, "The default network"); :data:`PAPER_NETWORK` holds the
+seed paper's (Table II), which ``preset="paper"`` of the protocol uses.
 """
 
 from __future__ import annotations
 
+import inspect
 from typing import Sequence
 
 import numpy as np
 import torch
 
 from lava_proprio.models.base import TorchClassifierMixin
+from lava_proprio.models.utils import json_like
 
-# Paper Table II (labels un-swapped, see docs/training.md).
-RF_IZ_PARAMS = {"threshold": 1.0, "period": 10.0, "decay": 0.02}
-CUBA_PARAMS = {"threshold": 1.25, "current_decay": 0.25, "voltage_decay": 0.03}
-# Surrogate gradients: lava-dl's tutorials (NMNIST, PilotNet) use
-# tau_grad=0.03, scale_grad=3 for CUBA; the RF-Izhikevich neuron's own module
-# notes that its heuristic multipliers make tau_grad=scale_grad=1 a good start.
-CUBA_GRAD = {"tau_grad": 0.03, "scale_grad": 3.0}
-RF_IZ_GRAD = {"tau_grad": 1.0, "scale_grad": 1.0}
-# Data-dependent start (docs/training.md, "Why the SNNs sat at chance"): the
-# afferents fire at 50-150 Hz and the classes change those rates by only
-# 10-20 %, so with lava-dl's default init every neuron's drive is dominated by
-# the shared resting rates; the rate loss then fits the mean target rate and
-# the class-dependent part of the gradient is ~1/10 of it. Balancing each
-# neuron's weights against the training data's mean rates (zero mean drive)
-# and raising their scale leaves the class-dependent part of the input.
-BALANCE_GAIN = 3.0
-BALANCE_TRIALS = 64  # trials whose mean rates are used (enough for a stable mean)
-# The resonators' input weights x3: at lava-dl's init a 100 Hz band-pass (DC
-# gain ~1.6 against ~50 at resonance) is driven by the afferents' fluctuation
-# only, and a linear read-out of its spike counts scores 15 % on the demo data
-# against the input's own 31 %; x3 gives 28 %, and the quantised weights stay
-# inside the 8-bit range (benchmarks/hybrid_information.py, docs/training.md).
-RF_IZ_INPUT_GAIN = 3.0
+#: The seed paper's network (Table II, labels un-swapped, see docs/training.md) on
+#: lava-dl's plain initialisation: what ``preset="paper"`` builds.
+PAPER_NETWORK = {
+    "hidden": [400, 400],
+    "rf_threshold": 1.0, "rf_period": 10.0, "rf_decay": 0.02,
+    "cuba_threshold": 1.25, "cuba_current_decay": 0.25, "cuba_voltage_decay": 0.03,
+    "true_rate": 0.5, "false_rate": 0.1,
+    "balance": {}, "hold_balance": False, "input_gain": 1.0,
+}
+#: The default network's first layer and memory (docs/training.md, "The default network").
+DEFAULT_RF_PERIOD = 100.0
+DEFAULT_RF_DECAY = 0.005
+DEFAULT_CUBA_VOLTAGE_DECAY = 0.03
+BALANCE_TRIALS = 64  # trials whose mean rates the balanced start uses (enough for a stable mean)
+
+
+def _per_layer(value, n: int, name: str) -> list[float]:
+    """One float per CUBA layer from a float or a sequence of ``n`` floats."""
+    values = [float(value)] * n if np.isscalar(value) else [float(v) for v in value]
+    if len(values) != n:
+        raise ValueError(f"{name} needs one value or {n} (one per CUBA layer), got {value!r}")
+    return values
+
+
+def _check_decay(value: float, name: str) -> None:
+    if not 0.0 <= value <= 1.0:
+        raise ValueError(f"{name} must lie in [0, 1] (a fraction lost per 1 ms step), got {value}")
 
 
 class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
-    """Three-layer fully connected SNN; input spikes (N, n_inputs, T).
+    """Three-layer fully connected SNN; input spikes (N, n_inputs, T) at 1 ms a step.
+
+    The constructor stores its parameters as given (``config()`` returns them,
+    ``load_model`` rebuilds the network from them); ``"default"`` values are
+    resolved when the blocks are built. Decays are lava-dl's: the fraction of
+    the state lost per step (``0.002``: a time constant of 500 ms).
 
     Parameters
     ----------
     n_inputs : int
-        Input channels (2 per sensor: Ia and II afferents).
+        Input channels (2 per sensor and afferent pair: Ia and II).
     n_classes : int
         Output neurons, one per class.
     hidden : sequence of two ints
         Sizes of the two hidden layers (the paper: 400, 400).
+    rf_threshold, rf_period, rf_decay : float
+        The RF-Izhikevich first layer of :class:`HybridSNN`: spike threshold,
+        oscillation period (ms, >= 4) and decay per step (unused by
+        :class:`CubaSNN`). The paper: 1.0, 10, 0.02.
+    rf_tau_grad, rf_scale_grad : float
+        Its surrogate gradient (the RF-Izhikevich module's own advice: 1, 1).
+    cuba_threshold, cuba_current_decay : float
+        The CUBA layers' threshold and current decay (the paper: 1.25, 0.25).
+    cuba_voltage_decay : float or sequence of floats
+        The CUBA layers' voltage decay, one value for all or one per CUBA
+        layer in order (2 for the hybrid, 3 for CUBA). The paper: 0.03.
+    cuba_tau_grad, cuba_scale_grad : float
+        The CUBA surrogate gradient (lava-dl's tutorials: 0.03, 3).
+    true_rate, false_rate : float
+        Targets of SLAYER's spike-rate loss (spikes per step) for the true
+        class's output neuron and the others (the paper: 0.5, 0.1).
     weight_scale : float
         lava-dl's weight initialisation scale for every block.
     weight_norm : bool
         lava-dl's weight normalisation (as in its NMNIST tutorial); export
         writes the effective (quantised) weights either way.
-    balance : dict or None
+    balance : dict or "default"
         Data-dependent start applied by :meth:`fit` (see
-        :meth:`balance_weights`): ``{layer index: gain}``; None or ``{}``
-        keeps lava-dl's plain random init. Default: :func:`default_balance`.
+        :meth:`balance_weights`): ``{layer index: gain}``; ``{}`` keeps
+        lava-dl's plain random init. ``"default"``: the first CUBA layer that
+        sees the afferents' rate code, gain 3 (layer 0 of CubaSNN, layer 1 of
+        the hybrid).
     hold_balance : bool or "default"
         Keep the balanced layers balanced during training: after every
         optimiser step their weight rows are made orthogonal to the input
         mean rates measured at the start again (:meth:`after_optimizer_step`).
-        Default: on for the hybrid, whose balanced hidden layer is otherwise
-        silenced by the first epochs' coherent weight drift; off for CUBA,
-        which learns better when its balanced input layer is free
-        (docs/training.md, "Holding the balance").
+        ``"default"``: on for the hybrid, off for CUBA (docs/training.md).
     input_gain : float or "default"
-        Factor applied to the first layer's initial weights; default
-        ``RF_IZ_INPUT_GAIN`` for the hybrid, 1 (lava-dl's init) for CUBA.
+        Factor applied to the first layer's initial weights; ``"default"``: 3
+        for the hybrid's resonators, 1 (lava-dl's init) for CUBA.
     """
 
     input_kind = "spikes"
     first_layer = "cuba"
 
     @classmethod
-    def from_data(cls, data, seed: int = 0, hidden=(400, 400), weight_norm: bool = False,
-                  hold_balance="default", input_gain="default", **_other_models_settings):
-        return cls(cls.n_inputs_of(data), data.n_classes, hidden=list(hidden), weight_norm=bool(weight_norm),
-                   hold_balance=hold_balance, input_gain=input_gain)
+    def from_data(cls, data, seed: int = 0, snn=None, **_other_models_settings):
+        """A network for ``data``'s channels and classes; ``snn``: constructor parameters."""
+        return cls(cls.n_inputs_of(data), data.n_classes, **dict(snn or {}))
+
+    @classmethod
+    def saved_kwargs(cls, kwargs: dict) -> dict:
+        """Constructor kwargs of a saved model; files from before the neuron and
+        loss parameters were saved were built with the paper's values."""
+        return {**{k: v for k, v in PAPER_NETWORK.items() if k not in ("hidden", "balance", "hold_balance",
+                                                                         "input_gain")}, **kwargs}
 
     def __init__(
         self,
         n_inputs: int,
         n_classes: int,
-        hidden: Sequence[int] = (400, 400),
+        hidden: Sequence[int] = (128, 128),
+        rf_threshold: float = 1.0,
+        rf_period: float = DEFAULT_RF_PERIOD,
+        rf_decay: float = DEFAULT_RF_DECAY,
+        rf_tau_grad: float = 1.0,
+        rf_scale_grad: float = 1.0,
+        cuba_threshold: float = 1.25,
+        cuba_current_decay: float = 0.25,
+        cuba_voltage_decay: float | Sequence[float] = DEFAULT_CUBA_VOLTAGE_DECAY,
+        cuba_tau_grad: float = 0.03,
+        cuba_scale_grad: float = 3.0,
+        true_rate: float = 0.5,
+        false_rate: float = 0.1,
         weight_scale: float = 1.0,
         weight_norm: bool = False,
-        balance: dict | None = "default",
+        balance: dict | str = "default",
         hold_balance: bool | str = "default",
         input_gain: float | str = "default",
     ):
         super().__init__()
         import lava.lib.dl.slayer as slayer
 
-        hidden = tuple(int(h) for h in hidden)
-        if len(hidden) != 2 or min(hidden) < 1:
+        # the parameters as given (config() and saving read these) ...
+        for name, value in locals().items():
+            if name in self._param_names():
+                setattr(self, name, value)
+        # ... and what they resolve to
+        sizes = tuple(int(h) for h in hidden)
+        if len(sizes) != 2 or min(sizes) < 1:
             raise ValueError(f"hidden must be two positive layer sizes, got {hidden}")
         if int(n_inputs) < 1 or int(n_classes) < 2:
-            raise ValueError(
-                f"need n_inputs >= 1 and n_classes >= 2, got {n_inputs} and {n_classes}"
-            )
-        self.n_inputs = int(n_inputs)
-        self.n_classes = int(n_classes)
-        self.hidden = hidden
-        self.weight_scale = float(weight_scale)
-        self.weight_norm = bool(weight_norm)
+            raise ValueError(f"need n_inputs >= 1 and n_classes >= 2, got {n_inputs} and {n_classes}")
+        self.n_inputs, self.n_classes, self.hidden = int(n_inputs), int(n_classes), sizes
         if isinstance(balance, str) and balance == "default":
-            balance = self.default_balance()
-        self.balance = {int(k): float(v) for k, v in (balance or {}).items()}
-        if any(k < 0 or k > 2 or not v > 0 for k, v in self.balance.items()):
+            balance = {0: 3.0} if self.first_layer == "cuba" else {1: 3.0}
+        self._balance = {int(k): float(v) for k, v in (balance or {}).items()}
+        if any(k < 0 or k > 2 or not v > 0 for k, v in self._balance.items()):
             raise ValueError(f"balance must map layer indices 0..2 to positive gains, got {balance}")
-        if isinstance(hold_balance, str) and hold_balance == "default":
-            hold_balance = self.first_layer == "rf_iz"
-        self.hold_balance = bool(hold_balance)
+        self._hold = (self.first_layer == "rf_iz") if hold_balance == "default" else bool(hold_balance)
         if isinstance(input_gain, str) and input_gain == "default":
-            input_gain = RF_IZ_INPUT_GAIN if self.first_layer == "rf_iz" else 1.0
-        self.input_gain = float(input_gain)
-        if not self.input_gain > 0:
+            input_gain = 3.0 if self.first_layer == "rf_iz" else 1.0
+        self._input_gain = float(input_gain)
+        if not self._input_gain > 0:
             raise ValueError(f"input_gain must be positive, got {input_gain}")
-        common = {"weight_scale": self.weight_scale, "weight_norm": self.weight_norm}
-        cuba = {**CUBA_PARAMS, **CUBA_GRAD}
+        if not (0 <= float(false_rate) < float(true_rate) <= 1):
+            raise ValueError(f"need 0 <= false_rate < true_rate <= 1, got {false_rate} and {true_rate}")
+        n_cuba = 2 if self.first_layer == "rf_iz" else 3
+        voltage = _per_layer(cuba_voltage_decay, n_cuba, "cuba_voltage_decay")
+        for value, name in [(v, "cuba_voltage_decay") for v in voltage] + [
+                (float(cuba_current_decay), "cuba_current_decay"), (float(rf_decay), "rf_decay")]:
+            _check_decay(value, name)
+        if float(rf_period) < 4:
+            raise ValueError(f"rf_period must be at least 4 steps, got {rf_period}")
+
+        common = {"weight_scale": float(weight_scale), "weight_norm": bool(weight_norm)}
+
+        def cuba(i):
+            return {"threshold": float(cuba_threshold), "current_decay": float(cuba_current_decay),
+                    "voltage_decay": voltage[i], "tau_grad": float(cuba_tau_grad),
+                    "scale_grad": float(cuba_scale_grad)}
+
+        widths = (self.n_inputs, *sizes, self.n_classes)
         if self.first_layer == "rf_iz":
-            first = slayer.block.rf_iz.Dense({**RF_IZ_PARAMS, **RF_IZ_GRAD}, self.n_inputs, hidden[0], **common)
+            rf = {"threshold": float(rf_threshold), "period": float(rf_period), "decay": float(rf_decay),
+                  "tau_grad": float(rf_tau_grad), "scale_grad": float(rf_scale_grad)}
+            blocks = [slayer.block.rf_iz.Dense(rf, widths[0], widths[1], **common)]
         else:
-            first = slayer.block.cuba.Dense(cuba, self.n_inputs, hidden[0], **common)
-        self.blocks = torch.nn.ModuleList(
-            [
-                first,
-                slayer.block.cuba.Dense(cuba, hidden[0], hidden[1], **common),
-                slayer.block.cuba.Dense(cuba, hidden[1], self.n_classes, **common),
-            ]
-        )
-        if self.input_gain != 1.0:
+            blocks = [slayer.block.cuba.Dense(cuba(0), widths[0], widths[1], **common)]
+        first_cuba = len(blocks)
+        for i in range(first_cuba, 3):
+            blocks.append(slayer.block.cuba.Dense(cuba(i - first_cuba), widths[i], widths[i + 1], **common))
+        self.blocks = torch.nn.ModuleList(blocks)
+        if self._input_gain != 1.0:
             with torch.no_grad():
                 for p in self.blocks[0].synapse.parameters():  # RF-IZ: real and imaginary parts
-                    p *= self.input_gain
+                    p *= self._input_gain
         # The input mean rates each balanced layer was balanced against (zero
         # until balance_weights runs): buffers, so checkpoints and saved
         # models carry them and a resumed run holds the same balance.
-        sizes = (self.n_inputs, hidden[0], hidden[1])
-        for i in sorted(self.balance):
-            self.register_buffer(f"balance_rate_{i}", torch.zeros(sizes[i]))
+        for i in sorted(self._balance):
+            self.register_buffer(f"balance_rate_{i}", torch.zeros(widths[i]))
         # lava-dl blocks learn their neuron shape on the first forward pass and
         # export_hdf5 needs it: one silent step makes a fresh or loaded model
         # exportable straight away.
@@ -164,26 +225,15 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             x = block(x)
         return x
 
+    @classmethod
+    def _param_names(cls) -> list[str]:
+        return [n for n in inspect.signature(cls.__init__).parameters if n != "self"]
+
     def config(self) -> dict:
-        return {
-            "n_inputs": self.n_inputs,
-            "n_classes": self.n_classes,
-            "hidden": list(self.hidden),
-            "weight_scale": self.weight_scale,
-            "weight_norm": self.weight_norm,
-            "balance": {str(k): v for k, v in self.balance.items()},
-            "hold_balance": self.hold_balance,
-            "input_gain": self.input_gain,
-        }
+        """The constructor's parameters as given (scikit-learn's ``get_params``), JSON-like."""
+        return json_like({name: getattr(self, name) for name in self._param_names()})
 
     # -- data-dependent start --------------------------------------------------
-    @classmethod
-    def default_balance(cls) -> dict:
-        """``{layer: gain}`` balanced by default: the first CUBA layer that
-        sees the afferents' rate code (layer 0 of CubaSNN; layer 1 of the
-        hybrid, whose resonators answer input fluctuations, not mean rates)."""
-        return {0: BALANCE_GAIN} if cls.first_layer == "cuba" else {1: BALANCE_GAIN}
-
     def balance_weights(self, x, layers: dict | None = None) -> dict:
         """Make the chosen layers' mean drive zero on the data ``x``, then scale.
 
@@ -198,7 +248,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         Returns ``{layer: (mean rate before, after)}`` of the balanced
         layers' output on those trials.
         """
-        layers = self.balance if layers is None else {int(k): float(v) for k, v in layers.items()}
+        layers = self._balance if layers is None else {int(k): float(v) for k, v in layers.items()}
         if not layers:
             return {}
         xb = self._to_tensor(np.asarray(x[: min(len(x), BALANCE_TRIALS)]), self.device)
@@ -215,7 +265,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
                         self._project_out(block, rate)
                         for p in self._balanced_weights(block):
                             p *= layers[i]
-                        if i in self.balance:
+                        if i in self._balance:
                             getattr(self, f"balance_rate_{i}").copy_(rate)
                         h = block(h)
                         report[i] = (before, float(h.mean()))
@@ -249,10 +299,10 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         balanced layers' weights again (a projected-gradient step: the
         optimiser moves only within the balanced subspace).
         """
-        if not self.hold_balance:
+        if not self._hold:
             return
         with torch.no_grad():
-            for i in self.balance:
+            for i in self._balance:
                 self._project_out(self.blocks[i], getattr(self, f"balance_rate_{i}"))
 
     def _restore(self, payload: dict) -> None:
@@ -288,11 +338,13 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
     def _to_tensor(self, x: np.ndarray, device) -> torch.Tensor:
         return torch.as_tensor(np.asarray(x), dtype=torch.float32, device=device)
 
-    def make_loss(self, true_rate: float = 0.5, false_rate: float = 0.1):
-        """SLAYER's spike-rate loss (the paper's 0.5 / 0.1, summed)."""
+    def make_loss(self, true_rate: float | None = None, false_rate: float | None = None):
+        """SLAYER's spike-rate loss (summed) with the model's ``true_rate``/``false_rate``."""
         import lava.lib.dl.slayer as slayer
 
-        return slayer.loss.SpikeRate(true_rate=true_rate, false_rate=false_rate, reduction="sum")
+        return slayer.loss.SpikeRate(true_rate=float(self.true_rate if true_rate is None else true_rate),
+                                     false_rate=float(self.false_rate if false_rate is None else false_rate),
+                                     reduction="sum")
 
     @staticmethod
     def decide(output: torch.Tensor) -> torch.Tensor:

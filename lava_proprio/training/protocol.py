@@ -16,8 +16,13 @@ from typing import Sequence
 import numpy as np
 
 from lava_proprio.atomic import write_json
+from lava_proprio.models.snn import PAPER_NETWORK
+from lava_proprio.models.utils import json_like
 from lava_proprio.training.report import summarize, write_report
 from lava_proprio.training.run_dir import RunDir, read_json
+
+#: Epochs of the ``cpu`` preset (docs/training.md, "The default network").
+CPU_EPOCHS = 30
 
 # LSTM defaults (docs/training.md): 64-64 runs 2100 samples x 160 trials an
 # epoch in ~3 s on 2 cores and learns at lr 0.01 (with gradient clipping);
@@ -85,17 +90,76 @@ def _prepare_split(run: RunDir, data_path: str, labels, subset, seed, train_frac
     return split
 
 
+#: Named protocol configurations (``run_protocol(preset=...)``, ``lava-proprio train --preset``).
+#: ``snn`` holds SNN constructor parameters; those not named are the models' defaults.
+PRESETS = {
+    # the seed paper: its network (Table II), loss and schedule, on lava-dl's plain init
+    "paper": {"epochs": 1000, "repeats": 5, "batch_size": 32, "lr": 1e-3, "lr_schedule": "constant",
+              "snn": dict(PAPER_NETWORK)},
+    # the library's default network, trained in minutes on a 2-core CPU (docs/training.md)
+    "cpu": {"epochs": CPU_EPOCHS, "repeats": 1, "batch_size": 8, "lr": 0.01, "lr_schedule": "cosine",
+            "snn": {}},
+}
+
+
+def snn_parameters(snn: dict | None = None) -> dict:
+    """Every SNN constructor parameter (but the sizes of input and output): the
+    models' defaults updated with ``snn``; JSON-like."""
+    import inspect
+
+    from lava_proprio.models import HybridSNN
+
+    params = {n: p.default for n, p in inspect.signature(HybridSNN.__init__).parameters.items()
+              if p.default is not inspect.Parameter.empty}
+    params.update(snn or {})
+    return json_like(params)
+
+
+def resolve_preset(preset: str = "cpu", **overrides) -> dict:
+    """The protocol settings of ``preset`` with the given (non-None) ``overrides``.
+
+    ``overrides`` are :func:`run_protocol`'s settings (``epochs``, ``lr``, ...);
+    ``hidden``, ``weight_norm``, ``hold_balance`` and ``input_gain`` go into the
+    SNN parameters, and ``snn`` (a dict) updates them. Returns the settings with
+    ``"snn"``: the SNNs' constructor parameters this run passes (the others are
+    the models' defaults).
+    """
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; choose from {', '.join(PRESETS)}")
+    settings = {k: (dict(v) if isinstance(v, dict) else v) for k, v in PRESETS[preset].items()}
+    snn = settings.pop("snn")
+    for name in ("hidden", "weight_norm", "hold_balance", "input_gain"):
+        value = overrides.pop(name, None)
+        if value is not None:
+            snn[name] = [int(h) for h in value] if name == "hidden" else value
+    snn.update(overrides.pop("snn", None) or {})
+    unknown = set(overrides) - set(settings)
+    if unknown:
+        raise ValueError(f"unknown protocol setting(s): {', '.join(sorted(unknown))}")
+    settings.update({k: v for k, v in overrides.items() if v is not None})
+    from lava_proprio.models import HybridSNN
+
+    allowed = set(HybridSNN._param_names()) - {"n_inputs", "n_classes"}
+    bad = set(snn) - allowed
+    if bad:
+        raise ValueError(f"unknown SNN parameter(s): {', '.join(sorted(bad))}; "
+                         f"the SNNs take {', '.join(sorted(allowed))}")
+    settings["snn"] = snn
+    return {"preset": preset, **settings}
+
+
 def run_protocol(
     data_path,
     out,
     models: str | Sequence[str] = "all",
-    epochs: int = 1000,
-    repeats: int = 5,
+    preset: str = "cpu",
+    epochs: int | None = None,
+    repeats: int | None = None,
     seed: int = 0,
     limit_per_class: int | None = None,
-    batch_size: int = 32,
-    lr: float = 1e-3,
-    hidden: Sequence[int] = (400, 400),
+    batch_size: int | None = None,
+    lr: float | None = None,
+    hidden: Sequence[int] | None = None,
     lstm_hidden: Sequence[int] | None = None,
     lstm_lr: float | None = None,
     window_ms: int = 100,
@@ -108,10 +172,11 @@ def run_protocol(
     accel: bool = True,
     report: bool = True,
     eval_every: int = 1,
-    weight_norm: bool = False,
-    lr_schedule: str = "constant",
-    hold_balance: bool | str = "default",
-    input_gain: float | str = "default",
+    weight_norm: bool | None = None,
+    lr_schedule: str | None = None,
+    hold_balance: bool | str | None = None,
+    input_gain: float | str | None = None,
+    snn: dict | None = None,
     log=print,
 ) -> dict:
     """Run the protocol on a dataset file and write RUN_DIR; returns results.json's dict.
@@ -123,21 +188,28 @@ def run_protocol(
     out : RUN_DIR (created; an interrupted run resumes from it)
     models : ``"all"``, a key, a comma list or a sequence of keys
         (``hybrid``, ``cuba``, ``lstm``, ``knn-raw``, ``knn-spike``)
-    epochs, repeats : the paper's 1000 and 5
+    preset : ``"cpu"`` (the library's default network, trained in minutes on
+        a 2-core CPU; what ``make demo`` runs) or ``"paper"`` (the seed
+        paper's network, loss and schedule: 400-400, 1000 epochs x 5
+        repeats); see :data:`PRESETS`. Every setting below that is not None
+        overrides the preset's.
+    epochs, repeats : training epochs of the torch models and trainings per model
     seed : seed of the split; repeat k trains with seed + k
     limit_per_class : use only the first K trials of every class
-    batch_size, lr : Adam's batches and learning rate (``lstm_lr`` for the LSTM)
-    hidden : SNN hidden sizes (the paper's 400, 400); ``lstm_hidden`` for the LSTM
+    batch_size, lr, lr_schedule : Adam's batches, learning rate and its schedule
+        (``"constant"`` or ``"cosine"``, see :func:`lava_proprio.training.train_torch`);
+        ``lstm_lr`` for the LSTM
+    hidden, weight_norm, hold_balance, input_gain : the SNNs' parameters of
+        those names; ``snn`` : any other SNN constructor parameters
+        (:class:`lava_proprio.models.HybridSNN`), e.g. ``{"rf_period": 50}``
+    lstm_hidden : the LSTM's sizes
     window_ms, stride_ms : knn-spike's count windows
     step_ms : spacing of accuracy over time
-    weight_norm : lava-dl weight normalisation in the SNN blocks (default off)
     eval_every : evaluate the test split during training every this many epochs
         (for the curves and best.pt; the final evaluation always runs)
-    lr_schedule : ``"constant"`` or ``"cosine"`` (see
-        :func:`lava_proprio.training.train_torch`), for every torch model
-    hold_balance, input_gain : the SNNs' options of the same names
-        (:class:`lava_proprio.models.HybridSNN`); ``"default"`` keeps each
-        model's own default (held and x3 for the hybrid, neither for CUBA)
+
+    ``results.json`` records the preset and every resolved setting; each
+    model's ``config.json`` all of its constructor parameters.
     """
     import torch
 
@@ -146,7 +218,11 @@ def run_protocol(
     from lava_proprio.models.fitting import check_lr_schedule, enable_accel, pick_device
 
     keys = resolve_models(models)
-    epochs, repeats, batch_size = int(epochs), int(repeats), int(batch_size)
+    resolved = resolve_preset(preset, epochs=epochs, repeats=repeats, batch_size=batch_size, lr=lr,
+                              lr_schedule=lr_schedule, hidden=hidden, weight_norm=weight_norm,
+                              hold_balance=hold_balance, input_gain=input_gain, snn=snn)
+    epochs, repeats, batch_size = int(resolved["epochs"]), int(resolved["repeats"]), int(resolved["batch_size"])
+    lr, lr_schedule, snn = float(resolved["lr"]), resolved["lr_schedule"], resolved["snn"]
     if epochs < 1:
         raise ValueError(f"epochs must be at least 1, got {epochs}")
     if repeats < 1:
@@ -156,7 +232,6 @@ def run_protocol(
     if not lr > 0:
         raise ValueError(f"learning rate must be positive, got {lr}")
     check_lr_schedule(lr_schedule)
-    hidden = [int(h) for h in hidden]
     data_path = str(data_path)
     needs_spikes = [k for k in keys if MODEL_CLASSES[k].input_kind == "spikes"]
     data = read_dataset(data_path, spikes=bool(needs_spikes))
@@ -177,16 +252,19 @@ def run_protocol(
     y_train, y_test = data.labels[train], data.labels[test]
     dev = pick_device(device)
     accel_on = enable_accel() if accel else False
+    snn_params = snn_parameters(snn)
     settings = {
-        "models": keys, "epochs": epochs, "repeats": repeats, "seed": int(seed),
+        "preset": resolved["preset"], "models": keys, "epochs": epochs, "repeats": repeats, "seed": int(seed),
         "limit_per_class": limit_per_class, "batch_size": batch_size, "lr": float(lr),
-        "lstm_lr": float(lstm_lr or LSTM_LR), "hidden": hidden,
+        "lstm_lr": float(lstm_lr or LSTM_LR), "lr_schedule": lr_schedule,
         "lstm_hidden": [int(h) for h in (lstm_hidden or LSTM_HIDDEN)], "window_ms": int(window_ms),
         "stride_ms": int(stride_ms or window_ms), "step_ms": int(step_ms),
         "train_fraction": float(train_fraction), "device": str(dev), "accel": bool(accel_on),
-        "eval_every": int(eval_every), "weight_norm": bool(weight_norm), "lr_schedule": lr_schedule,
-        "hold_balance": hold_balance, "input_gain": input_gain,
-        "loss": {"snn": "slayer.loss.SpikeRate(true_rate=0.5, false_rate=0.1, reduction='sum')",
+        "eval_every": int(eval_every),
+        # every SNN parameter this run's SNNs were built with (the given ones and the defaults)
+        "snn": snn_params,
+        "loss": {"snn": f"slayer.loss.SpikeRate(true_rate={snn_params['true_rate']}, "
+                        f"false_rate={snn_params['false_rate']}, reduction='sum')",
                  "lstm": "cross-entropy at every time step"},
     }
     results = {
@@ -202,8 +280,7 @@ def run_protocol(
             results[k] = old[k]
 
     # each model takes its own from these (from_data)
-    model_settings = {"hidden": hidden, "lstm_hidden": settings["lstm_hidden"], "weight_norm": bool(weight_norm),
-                      "hold_balance": hold_balance, "input_gain": input_gain, "window_ms": int(window_ms),
+    model_settings = {"snn": snn, "lstm_hidden": settings["lstm_hidden"], "window_ms": int(window_ms),
                       "stride_ms": int(stride_ms or window_ms)}
     learning_rates = {"lr": float(lr), "lstm_lr": settings["lstm_lr"]}
     for key in keys:
@@ -236,7 +313,7 @@ def run_protocol(
                     checkpoint_dir=rdir, resume=resume and not other_schedule, progress=progress,
                     desc=f"{key} #{k}", accel=accel, eval_every=eval_every, lr_schedule=lr_schedule,
                 )
-                history = model.history
+                history = model.history_
             else:
                 model.fit(x[train], y_train)
                 history = []
