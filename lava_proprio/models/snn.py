@@ -41,15 +41,15 @@ PAPER_NETWORK = {
 #: The default network's first layer and memory (docs/training.md, "The default network").
 DEFAULT_RF_PERIOD = 100.0
 DEFAULT_RF_DECAY = 0.005
-DEFAULT_CUBA_VOLTAGE_DECAY = 0.03
+DEFAULT_CUBA_VOLTAGE_DECAY = (0.03, 0.002, 0.002)
 BALANCE_TRIALS = 64  # trials whose mean rates the balanced start uses (enough for a stable mean)
 
 
 def _per_layer(value, n: int, name: str) -> list[float]:
-    """One float per CUBA layer from a float or a sequence of ``n`` floats."""
+    """One float per layer from a float or a sequence of ``n`` floats."""
     values = [float(value)] * n if np.isscalar(value) else [float(v) for v in value]
     if len(values) != n:
-        raise ValueError(f"{name} needs one value or {n} (one per CUBA layer), got {value!r}")
+        raise ValueError(f"{name} needs one value or {n} (one per layer), got {value!r}")
     return values
 
 
@@ -82,9 +82,11 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         Its surrogate gradient (the RF-Izhikevich module's own advice: 1, 1).
     cuba_threshold, cuba_current_decay : float
         The CUBA layers' threshold and current decay (the paper: 1.25, 0.25).
-    cuba_voltage_decay : float or sequence of floats
-        The CUBA layers' voltage decay, one value for all or one per CUBA
-        layer in order (2 for the hybrid, 3 for CUBA). The paper: 0.03.
+    cuba_voltage_decay : float or sequence of three floats
+        The CUBA layers' voltage decay: one value for all, or one per layer
+        (first hidden, second hidden, output; the hybrid's first layer is
+        RF-IZ and ignores the first value, so both networks take the same
+        list). The paper: 0.03.
     cuba_tau_grad, cuba_scale_grad : float
         The CUBA surrogate gradient (lava-dl's tutorials: 0.03, 3).
     true_rate, false_rate : float
@@ -165,19 +167,18 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         self.n_inputs, self.n_classes, self.hidden = int(n_inputs), int(n_classes), sizes
         if isinstance(balance, str) and balance == "default":
             balance = {0: 3.0} if self.first_layer == "cuba" else {1: 3.0}
-        self._balance = {int(k): float(v) for k, v in (balance or {}).items()}
-        if any(k < 0 or k > 2 or not v > 0 for k, v in self._balance.items()):
+        self.balance_gains = {int(k): float(v) for k, v in (balance or {}).items()}
+        if any(k < 0 or k > 2 or not v > 0 for k, v in self.balance_gains.items()):
             raise ValueError(f"balance must map layer indices 0..2 to positive gains, got {balance}")
-        self._hold = (self.first_layer == "rf_iz") if hold_balance == "default" else bool(hold_balance)
+        self.holds_balance = (self.first_layer == "rf_iz") if hold_balance == "default" else bool(hold_balance)
         if isinstance(input_gain, str) and input_gain == "default":
             input_gain = 3.0 if self.first_layer == "rf_iz" else 1.0
-        self._input_gain = float(input_gain)
-        if not self._input_gain > 0:
+        self.first_layer_gain = float(input_gain)
+        if not self.first_layer_gain > 0:
             raise ValueError(f"input_gain must be positive, got {input_gain}")
         if not (0 <= float(false_rate) < float(true_rate) <= 1):
             raise ValueError(f"need 0 <= false_rate < true_rate <= 1, got {false_rate} and {true_rate}")
-        n_cuba = 2 if self.first_layer == "rf_iz" else 3
-        voltage = _per_layer(cuba_voltage_decay, n_cuba, "cuba_voltage_decay")
+        voltage = _per_layer(cuba_voltage_decay, 3, "cuba_voltage_decay")
         for value, name in [(v, "cuba_voltage_decay") for v in voltage] + [
                 (float(cuba_current_decay), "cuba_current_decay"), (float(rf_decay), "rf_decay")]:
             _check_decay(value, name)
@@ -198,18 +199,17 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             blocks = [slayer.block.rf_iz.Dense(rf, widths[0], widths[1], **common)]
         else:
             blocks = [slayer.block.cuba.Dense(cuba(0), widths[0], widths[1], **common)]
-        first_cuba = len(blocks)
-        for i in range(first_cuba, 3):
-            blocks.append(slayer.block.cuba.Dense(cuba(i - first_cuba), widths[i], widths[i + 1], **common))
+        for i in (1, 2):
+            blocks.append(slayer.block.cuba.Dense(cuba(i), widths[i], widths[i + 1], **common))
         self.blocks = torch.nn.ModuleList(blocks)
-        if self._input_gain != 1.0:
+        if self.first_layer_gain != 1.0:
             with torch.no_grad():
                 for p in self.blocks[0].synapse.parameters():  # RF-IZ: real and imaginary parts
-                    p *= self._input_gain
+                    p *= self.first_layer_gain
         # The input mean rates each balanced layer was balanced against (zero
         # until balance_weights runs): buffers, so checkpoints and saved
         # models carry them and a resumed run holds the same balance.
-        for i in sorted(self._balance):
+        for i in sorted(self.balance_gains):
             self.register_buffer(f"balance_rate_{i}", torch.zeros(widths[i]))
         # lava-dl blocks learn their neuron shape on the first forward pass and
         # export_hdf5 needs it: one silent step makes a fresh or loaded model
@@ -248,7 +248,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         Returns ``{layer: (mean rate before, after)}`` of the balanced
         layers' output on those trials.
         """
-        layers = self._balance if layers is None else {int(k): float(v) for k, v in layers.items()}
+        layers = self.balance_gains if layers is None else {int(k): float(v) for k, v in layers.items()}
         if not layers:
             return {}
         xb = self._to_tensor(np.asarray(x[: min(len(x), BALANCE_TRIALS)]), self.device)
@@ -265,7 +265,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
                         self._project_out(block, rate)
                         for p in self._balanced_weights(block):
                             p *= layers[i]
-                        if i in self._balance:
+                        if i in self.balance_gains:
                             getattr(self, f"balance_rate_{i}").copy_(rate)
                         h = block(h)
                         report[i] = (before, float(h.mean()))
@@ -299,10 +299,10 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         balanced layers' weights again (a projected-gradient step: the
         optimiser moves only within the balanced subspace).
         """
-        if not self._hold:
+        if not self.holds_balance:
             return
         with torch.no_grad():
-            for i in self._balance:
+            for i in self.balance_gains:
                 self._project_out(self.blocks[i], getattr(self, f"balance_rate_{i}"))
 
     def _restore(self, payload: dict) -> None:

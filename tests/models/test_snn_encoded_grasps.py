@@ -34,7 +34,7 @@ def test_balanced_start_zeroes_the_mean_drive(cls, grasps):
     x = grasps[0]
     torch.manual_seed(0)
     model = cls(8, 3, hidden=(16, 16))
-    (layer, gain), = model.balance.items()
+    (layer, gain), = model.balance_gains.items()
     assert gain > 1
     with torch.no_grad():
         h = torch.as_tensor(x[:64], dtype=torch.float32)
@@ -52,14 +52,14 @@ def test_balanced_start_zeroes_the_mean_drive(cls, grasps):
         assert torch.allclose(w, gain * free, atol=1e-5)
     # the other layers keep lava-dl's init
     fresh = cls(8, 3, hidden=(16, 16), balance={})
-    assert fresh.balance == {}
+    assert fresh.balance_gains == {}
 
 
 def test_balance_is_part_of_the_saved_config(tmp_path):
     model = HybridSNN(8, 3, hidden=(8, 8), balance={0: 2.0, 1: 3.0})
     assert model.config()["balance"] == {"0": 2.0, "1": 3.0}
     model.save(tmp_path / "m.pt")
-    assert load_model(tmp_path / "m.pt").balance == {0: 2.0, 1: 3.0}
+    assert load_model(tmp_path / "m.pt").balance_gains == {0: 2.0, 1: 3.0}
     with pytest.raises(ValueError, match="balance"):
         CubaSNN(8, 3, hidden=(8, 8), balance={3: 1.0})
     with pytest.raises(ValueError, match="balance"):
@@ -93,7 +93,7 @@ def test_held_balance_survives_training_and_unheld_drifts(cls, grasps):
     for hold in (True, False):
         torch.manual_seed(0)
         model = cls(8, 3, hidden=(16, 16), hold_balance=hold)
-        (layer,) = model.balance
+        (layer,) = model.balance_gains
         model.fit(x, y, epochs=3, lr=0.01, batch_size=8, progress=False, seed=0)
         drift[hold] = _drift(model, layer)
         # the stored rates are the start's input mean rates of that layer
@@ -120,7 +120,7 @@ def test_input_gain_scales_the_first_layer_and_round_trips(tmp_path, grasps):
     plain = HybridSNN(8, 3, hidden=(8, 8), input_gain=1.0)
     torch.manual_seed(0)
     model = HybridSNN(8, 3, hidden=(8, 8))
-    assert model.input_gain == 3.0 and CubaSNN(8, 3, hidden=(8, 8)).input_gain == 1.0
+    assert model.first_layer_gain == 3.0 and CubaSNN(8, 3, hidden=(8, 8)).first_layer_gain == 1.0
     for p1, p3 in zip(plain.blocks[0].synapse.parameters(), model.blocks[0].synapse.parameters()):
         assert torch.allclose(p3, 3.0 * p1)
     for b1, b3 in zip(plain.blocks[1:], model.blocks[1:]):  # the other layers keep lava-dl's init
@@ -128,8 +128,8 @@ def test_input_gain_scales_the_first_layer_and_round_trips(tmp_path, grasps):
     model.balance_weights(grasps[0])
     model.save(tmp_path / "m.pt")
     back = load_model(tmp_path / "m.pt")
-    assert (back.input_gain, back.hold_balance) == (3.0, True)
-    assert CubaSNN(8, 3, hidden=(8, 8)).hold_balance is False  # CUBA learns better unheld
+    assert (back.first_layer_gain, back.holds_balance) == (3.0, True)
+    assert CubaSNN(8, 3, hidden=(8, 8)).holds_balance is False  # CUBA learns better unheld
     assert torch.equal(back.balance_rate_1, model.balance_rate_1) and float(back.balance_rate_1.sum()) > 0
     assert HybridSNN(8, 3, hidden=(8, 8), hold_balance=False).config()["hold_balance"] is False
     assert CubaSNN(8, 3, hidden=(8, 8), hold_balance=True).config()["hold_balance"] is True

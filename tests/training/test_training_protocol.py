@@ -9,7 +9,10 @@ import torch
 from lava_proprio.cli import main
 from lava_proprio.data import read_dataset
 from lava_proprio.models import CubaSNN, load_model
+from lava_proprio.cli.train import PRESET_CHOICES
+from lava_proprio.models.snn import PAPER_NETWORK
 from lava_proprio.training import run_protocol, train_torch
+from lava_proprio.training.protocol import PRESETS, resolve_preset
 from lava_proprio.training.synthetic import timing_spikes, write_synthetic_dataset
 
 KEYS = ["hybrid", "cuba", "lstm", "knn-raw", "knn-spike"]
@@ -187,18 +190,18 @@ def test_cli_lr_schedule_reaches_the_run(dataset, tmp_path):
 
 def test_cli_snn_options_reach_the_saved_models(run, dataset, tmp_path, capsys):
     # the shared run used the defaults: each SNN its own
-    defaults = {k: json.loads((run / k / "repeat_0" / "config.json").read_text())["kwargs"] for k in ("hybrid", "cuba")}
-    assert (defaults["hybrid"]["hold_balance"], defaults["hybrid"]["input_gain"]) == (True, 3.0)
-    assert (defaults["cuba"]["hold_balance"], defaults["cuba"]["input_gain"]) == (False, 1.0)
+    defaults = {k: load_model(run / k / "repeat_0" / "model.pt") for k in ("hybrid", "cuba")}
+    assert (defaults["hybrid"].holds_balance, defaults["hybrid"].first_layer_gain) == (True, 3.0)
+    assert (defaults["cuba"].holds_balance, defaults["cuba"].first_layer_gain) == (False, 1.0)
     out = tmp_path / "opts"
     assert main(["train", dataset, "--model", "hybrid,cuba", "--epochs", "1", "--repeats", "1", "--out", str(out),
                  "--hidden", "4,4", "--hold-balance", "off", "--input-gain", "2", "--limit-per-class", "4",
                  "--quiet"]) == 0
     for key in ("hybrid", "cuba"):
         model = load_model(out / key / "repeat_0" / "model.pt")
-        assert (model.hold_balance, model.input_gain) == (False, 2.0)
+        assert (model.holds_balance, model.first_layer_gain) == (False, 2.0)
     settings = json.loads((out / "results.json").read_text())["settings"]
-    assert (settings["hold_balance"], settings["input_gain"]) == (False, 2.0)
+    assert (settings["snn"]["hold_balance"], settings["snn"]["input_gain"]) == (False, 2.0)
     with pytest.raises(SystemExit):
         main(["train", dataset, "--out", str(tmp_path / "bad"), "--input-gain", "0"])
     assert "expected a positive number or 'default', got '0'" in capsys.readouterr().err
@@ -256,3 +259,32 @@ def test_lava_still_imports_after_training_in_the_same_process():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "lava ok" in out.stdout
+
+
+def test_presets_and_neuron_parameters_reach_the_saved_models(dataset, tmp_path):
+    # the paper preset with its schedule cut short; one neuron parameter overridden
+    out = tmp_path / "paper"
+    assert main(["train", dataset, "--model", "hybrid,cuba", "--preset", "paper", "--epochs", "1",
+                 "--repeats", "1", "--hidden", "4,4", "--limit-per-class", "4", "--snn", "rf_period=20",
+                 "--snn", "cuba_voltage_decay=0.03,0.01,0.002", "--out", str(out), "--quiet"]) == 0
+    settings = json.loads((out / "results.json").read_text())["settings"]
+    assert settings["preset"] == "paper" and settings["lr"] == 0.001 and settings["batch_size"] == 32
+    assert settings["snn"]["rf_period"] == 20 and settings["snn"]["rf_decay"] == PAPER_NETWORK["rf_decay"]
+    assert settings["snn"]["balance"] == {} and settings["snn"]["hidden"] == [4, 4]
+    hybrid = load_model(out / "hybrid" / "repeat_0" / "model.pt")
+    # the trained network's own neurons, not the library's defaults, come back
+    assert abs(float(hybrid.blocks[0].neuron.period[0]) - 20) < 0.5
+    assert [round(float(b.neuron.voltage_decay) / 4096, 3) for b in hybrid.blocks[1:]] == [0.01, 0.002]
+    cuba = load_model(out / "cuba" / "repeat_0" / "model.pt")
+    assert [round(float(b.neuron.voltage_decay) / 4096, 3) for b in cuba.blocks] == [0.03, 0.01, 0.002]
+    assert hybrid.balance_gains == {} and hybrid.first_layer_gain == 1.0
+    with pytest.raises(ValueError, match="cuba_voltage_decay"):  # one value per layer
+        run_protocol(dataset, tmp_path / "bad", models="cuba", epochs=1, repeats=1, hidden=(4, 4),
+                     limit_per_class=4, snn={"cuba_voltage_decay": [0.01, 0.002]}, progress=False)
+    with pytest.raises(ValueError, match="unknown SNN parameter"):
+        resolve_preset("cpu", snn={"rf_periods": 20})
+    with pytest.raises(ValueError, match="unknown preset"):
+        resolve_preset("gpu")
+    assert set(PRESETS) == set(PRESET_CHOICES)
+    # the cpu preset leaves the SNNs at the library's defaults
+    assert resolve_preset("cpu")["snn"] == {} and resolve_preset("cpu", hidden=(8, 8))["snn"] == {"hidden": [8, 8]}
