@@ -11,7 +11,7 @@ The test split is never read. Prints one line per fold and a summary line::
 
 Usage::
 
-    python benchmarks/snn_settings.py DATA.h5 [--model hybrid|cuba] [--folds 2]
+    python benchmarks/snn_settings.py [DATA.h5] [--model hybrid|cuba] [--folds 2]
         [--epochs 30] [--lr 0.01] [--hidden 128,128] [--batch-size 8]
         [--set NAME=VALUE ...]
 
@@ -112,7 +112,8 @@ def probe(cls, x, y, a, params) -> int:
 
 def main(argv) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("dataset")
+    p.add_argument("dataset", nargs="?", default="datasets/ycb10-demo.h5",
+                   help="encoded dataset (default: the demo's, written by make demo)")
     p.add_argument("--model", choices=("hybrid", "cuba"), default="hybrid")
     p.add_argument("--folds", type=int, default=2)
     p.add_argument("--epochs", type=int, default=30)
@@ -130,6 +131,11 @@ def main(argv) -> int:
     from lava_proprio.data import read_dataset
     from lava_proprio.models import CubaSNN, HybridSNN
 
+    from pathlib import Path
+
+    if not Path(a.dataset).is_file():
+        print(f"skipped: no dataset at {a.dataset} (run `make demo` first or give one)")
+        return 0
     data = read_dataset(a.dataset)
     x = np.asarray(data.spikes, dtype=np.float32)
     y = np.asarray(data.labels)

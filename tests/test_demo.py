@@ -75,7 +75,7 @@ def test_update_readme_refuses_a_readme_without_markers(tmp_path):
 @pytest.mark.slow
 def test_whole_demo_at_a_tiny_size(tmp_path):
     out, data = tmp_path / "run", tmp_path / "demo.h5"
-    args = ["--out", str(out), "--data", str(data), "--trials-per-object", "2", "--epochs", "1",
+    args = ["--out", str(out), "--data", str(data), "--trials-per-object", "2", "--epochs", "1", "--hidden", "8,8",
             "--verify-trials", "1", "--run-trials", "1"]
     assert demo.main(args) == 0
     results = json.loads((out / "results.json").read_text())

@@ -129,8 +129,8 @@ def test_readme_cli_commands_run_in_order(tmp_path):
                 emulate(_shrink([a for a in argv[3:] if a != "&"], port, board_port))
                 continue
             argv = _shrink(argv[1:], port, board_port)
-            if argv[0] == "train" and "--epochs" not in argv:
-                argv += ["--epochs", "1"]
+            if argv[0] == "train":  # a preset's schedule, cut to the small size
+                argv += [a for flag in ("--epochs", "--repeats") if flag not in argv for a in (flag, SMALL[flag])]
             with pytest.MonkeyPatch.context() as mp:
                 mp.chdir(tmp_path)
                 code = main(argv)

@@ -55,6 +55,10 @@ def _schedule_note(settings: dict) -> str:
     return "" if schedule == "constant" else f" ({schedule} decay)"
 
 
+def _preset_note(settings: dict) -> str:
+    return f", preset {settings['preset']}" if settings.get("preset") else ""
+
+
 def results_markdown(results: dict) -> str:
     s = results.get("settings", {})
     lines = [
@@ -64,7 +68,8 @@ def results_markdown(results: dict) -> str:
         f"{results.get('n_test')} test trials (one stratified split, seed {results.get('split_seed')}), "
         f"{len(results.get('label_names', []))} classes, {len(results.get('channel_names', []))} sensors. "
         f"{s.get('epochs')} epochs, {s.get('repeats')} repeats, batch {s.get('batch_size')}, "
-        f"lr {s.get('lr')}{_schedule_note(s)}, hidden {s.get('hidden')}, device {s.get('device')}.",
+        f"lr {s.get('lr')}{_schedule_note(s)}, SNN hidden {(s.get('snn') or {}).get('hidden', s.get('hidden'))}"
+        f"{_preset_note(s)}, device {s.get('device')}.",
         "",
         "| Model | This run: accuracy (std) | Repeats | Paper, on its own recorded data: accuracy (std) |",
         "|---|---|---|---|",

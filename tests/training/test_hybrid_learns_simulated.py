@@ -31,6 +31,6 @@ def test_snn_beats_chance_on_simulated_grasps(simulated, name):
     model.fit(d.spikes[train], d.labels[train], epochs=30, lr=0.01, batch_size=8, progress=False, seed=0,
               lr_schedule="cosine")
     acc = model.score(d.spikes[test], d.labels[test])
-    # 15 test trials, chance 1/3: P(>= 60 % by luck) < 2 %. Measured on the 2-core CPU: hybrid
-    # 0.60 (0.47 with a constant rate; at chance before its held balance), CUBA 0.60 (docs/training.md)
+    # 15 test trials, chance 1/3: P(>= 60 % by luck) < 2 %. The library's default networks
+    # (docs/training.md, "The default network and why") at 64-64 with the cpu preset's schedule
     assert acc >= 0.6, f"{name} test accuracy {acc:.2f} on {len(test)} simulated trials (chance 0.33)"
