@@ -1,5 +1,7 @@
 """HybridSNN / CubaSNN: lava-dl blocks, learning a timing-only task, persistence."""
 
+import inspect
+
 import h5py
 import numpy as np
 import pytest
@@ -7,6 +9,7 @@ import torch
 
 import lava.lib.dl.slayer as slayer
 from lava_proprio.models import CubaSNN, HybridSNN, KNNSpike, load_model
+from lava_proprio.models.snn import PAPER_NETWORK
 from lava_proprio.training.synthetic import timing_spikes
 
 SILENT_MS = 100  # the first 100 ms carry no spikes: accuracy there must be chance
@@ -28,24 +31,72 @@ def trained(request, timing_task):
     return model
 
 
-def test_blocks_match_the_paper_layers():
-    hyb, cub = HybridSNN(8, 5, hidden=(12, 7)), CubaSNN(8, 5, hidden=(12, 7))
+def _neurons(hyb, cub):
+    """(RF-IZ threshold, period, decay), [(threshold, current decay, voltage decay) per CUBA layer]."""
+    rf = hyb.blocks[0].neuron
+    rf_params = (rf.threshold, float(np.ravel(rf.period)[0]), float(np.ravel(rf.decay)[0]))
+    cuba = [(b.neuron.threshold, float(b.neuron.current_decay) / b.neuron.p_scale,
+             float(b.neuron.voltage_decay) / b.neuron.p_scale) for b in list(hyb.blocks[1:]) + list(cub.blocks)]
+    return rf_params, cuba
+
+
+@pytest.mark.parametrize("preset", ["paper", "default"])
+def test_blocks_match_the_paper_layers_and_the_default(preset):
+    params = {k: v for k, v in PAPER_NETWORK.items() if k != "hidden"} if preset == "paper" else {}
+    hyb, cub = HybridSNN(8, 5, hidden=(12, 7), **params), CubaSNN(8, 5, hidden=(12, 7), **params)
     assert [type(b) for b in hyb.blocks] == [slayer.block.rf_iz.Dense, slayer.block.cuba.Dense,
                                              slayer.block.cuba.Dense]
     assert all(type(b) is slayer.block.cuba.Dense for b in cub.blocks)
-    rf = hyb.blocks[0].neuron
-    assert rf.threshold == pytest.approx(1.0)
-    assert float(np.ravel(rf.period)[0]) == pytest.approx(10.0, rel=0.01)
-    assert float(np.ravel(rf.decay)[0]) == pytest.approx(0.02, abs=1e-3)
-    for block in list(hyb.blocks[1:]) + list(cub.blocks):
-        n = block.neuron
-        assert n.threshold == pytest.approx(1.25)
-        # lava-dl keeps decays on Loihi's 12-bit fixed-point scale
-        assert float(n.current_decay) / n.p_scale == pytest.approx(0.25, abs=1e-3)
-        assert float(n.voltage_decay) / n.p_scale == pytest.approx(0.03, abs=1e-3)
-        assert block.delay is None  # no axonal delays: nothing netx would not get
+    # the paper's Table II, or the default network (docs/training.md); lava-dl keeps decays
+    # on Loihi's 12-bit fixed-point scale
+    rf, cuba = _neurons(hyb, cub)
+    if preset == "paper":
+        want_rf, voltage = (1.0, 10.0, 0.02), [0.03] * 5
+    else:
+        want_rf, voltage = (1.0, 100.0, 0.005), [0.002, 0.002, 0.03, 0.002, 0.002]
+    assert rf == pytest.approx(want_rf, rel=0.01, abs=1e-3)
+    assert [x for layer in cuba for x in layer] == pytest.approx([x for v in voltage for x in (1.25, 0.25, v)],
+                                                                  abs=1e-3)
+    assert all(b.delay is None for b in list(hyb.blocks) + list(cub.blocks))  # nothing netx would not get
     out = hyb(torch.zeros(2, 8, 50))
     assert out.shape == (2, 5, 50)
+
+
+def test_neuron_and_loss_parameters_are_saved_with_the_model(tmp_path):
+    torch.manual_seed(0)
+    model = HybridSNN(8, 3, hidden=(8, 8), rf_period=40, rf_decay=0.01, rf_threshold=2.0,
+                      cuba_voltage_decay=[0.03, 0.01, 0.004], cuba_threshold=1.5, true_rate=0.4, false_rate=0.05)
+    # the constructor keeps its parameters as given; config() lists every one of them
+    assert model.config()["cuba_voltage_decay"] == [0.03, 0.01, 0.004] and model.config()["balance"] == "default"
+    assert set(model.config()) == set(inspect.signature(HybridSNN.__init__).parameters) - {"self"}
+    again = load_model(model.save(tmp_path / "m.pt"))
+    assert again.config() == model.config()
+    assert _neurons(again, CubaSNN(8, 3))[0] == pytest.approx((2.0, 40.0, 0.01), rel=0.01, abs=1e-3)
+    assert [float(b.neuron.voltage_decay) / 4096 for b in again.blocks[1:]] == pytest.approx([0.01, 0.004], abs=1e-4)
+    assert again.blocks[1].neuron.threshold == pytest.approx(1.5)
+    loss = again.make_loss()
+    assert (loss.true_rate, loss.false_rate) == (0.4, 0.05)
+    x = torch.as_tensor(timing_spikes(2, 2, 8, 60, spikes_per_channel=4)[0], dtype=torch.float32)
+    with torch.no_grad():
+        assert torch.equal(model.eval()(x), again.eval()(x))
+    # a file from before these parameters were saved was built with the paper's neurons
+    paper = {k: v for k, v in PAPER_NETWORK.items() if k != "hidden"}
+    before = HybridSNN(8, 3, hidden=(8, 8), **paper)
+    payload = torch.load(before.save(tmp_path / "p.pt"), weights_only=True)
+    payload["kwargs"] = {k: payload["kwargs"][k] for k in ("n_inputs", "n_classes", "hidden", "weight_scale",
+                                                           "weight_norm", "balance", "hold_balance", "input_gain")}
+    torch.save(payload, tmp_path / "old.pt")
+    old = load_model(tmp_path / "old.pt")
+    assert {k: old.config()[k] for k in paper} == {k: before.config()[k] for k in paper}
+    assert _neurons(old, CubaSNN(8, 3))[0] == pytest.approx((1.0, 10.0, 0.02), rel=0.01, abs=1e-3)
+    with torch.no_grad():
+        assert torch.equal(old.eval()(x), before.eval()(x))
+    with pytest.raises(ValueError, match="cuba_voltage_decay"):
+        HybridSNN(8, 3, cuba_voltage_decay=[0.1, 0.2])
+    with pytest.raises(ValueError, match="rf_period"):
+        HybridSNN(8, 3, rf_period=2)
+    with pytest.raises(ValueError, match="false_rate"):
+        HybridSNN(8, 3, true_rate=0.1, false_rate=0.2)
 
 
 def test_training_sees_the_exported_8bit_weights(tmp_path):
