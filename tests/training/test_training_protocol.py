@@ -181,7 +181,8 @@ def test_cli_lr_schedule_reaches_the_run(dataset, tmp_path):
     assert "lr 0.01 (cosine decay)" in (out / "results.md").read_text()
     # the same run dir with the other schedule retrains instead of keeping the cosine repeat
     assert main(["train", dataset, "--model", "cuba", "--epochs", "3", "--repeats", "1", "--out", str(out),
-                 "--hidden", "4,4", "--lr", "0.01", "--limit-per-class", "4", "--quiet"]) == 0
+                 "--hidden", "4,4", "--lr", "0.01", "--lr-schedule", "constant", "--limit-per-class", "4",
+                 "--quiet"]) == 0
     history = json.loads((out / "cuba" / "repeat_0" / "history.json").read_text())
     assert [h["lr"] for h in history] == [0.01] * 3
     assert json.loads((out / "cuba" / "repeat_0" / "eval.json").read_text())["lr_schedule"] == "constant"
