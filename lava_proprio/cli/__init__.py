@@ -37,10 +37,13 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "func", None) is None:
         parser.print_help()
         return 2
+    from lava_proprio.training.executor import TaskError
+
     try:
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError, OSError) as exc:
-        # Bad input is the user's to fix: one clear line, no traceback.
+    except (ValueError, FileNotFoundError, OSError, TaskError) as exc:
+        # Bad input is the user's to fix (and a task that failed on a cluster
+        # says which and why): one clear line, no traceback.
         print(f"lava-proprio {args.command}: error: {exc}", file=sys.stderr)
         return 1
 

@@ -29,23 +29,9 @@ def _gain(text: str):
     return gain
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser(
-        "train",
-        help="train and compare the classifiers (the paper's Table III protocol)",
-        description=(
-            "Train the hybrid SNN, its CUBA ablation and the LSTM/kNN baselines on one stratified "
-            "80/20 split of DATA, repeated with different seeds; writes checkpoints, results.json, "
-            "results.md and figures to RUN_DIR. An interrupted run resumes when started again "
-            "with the same arguments."
-        ),
-    )
-    p.add_argument("data", metavar="DATA.h5", help="dataset file (the SNNs and knn-spike need its encoded spikes)")
-    p.add_argument("--model", default="all",
-                   help="hybrid, cuba, lstm, knn-raw, knn-spike, all, or a comma list (default: all)")
+def add_training_options(p) -> None:
+    """The protocol's training settings (shared by ``train`` and ``sweep``)."""
     p.add_argument("--epochs", type=int, default=1000, help="training epochs (default: 1000, the paper's)")
-    p.add_argument("--repeats", type=int, default=5, help="trainings per model with seeds S..S+R-1 (default: 5)")
-    p.add_argument("--out", required=True, metavar="RUN_DIR", help="run directory")
     p.add_argument("--seed", type=int, default=0, help="seed of the split; repeat k uses seed+k (default: 0)")
     p.add_argument("--limit-per-class", type=int, default=None, metavar="K",
                    help="use only the first K trials of each class")
@@ -74,6 +60,54 @@ def register(subparsers) -> None:
                    help="retrain every repeat instead of continuing from RUN_DIR's checkpoints")
     p.add_argument("--no-accel", action="store_true", help="do not enable lava_proprio.accel's CPU kernels")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def add_executor_options(p) -> None:
+    """Where the trainings run: this process or Ray (shared by ``train`` and ``sweep``)."""
+    p.add_argument("--executor", choices=("local", "ray"), default="local",
+                   help="local: one training after another in this process; ray: every training a Ray task, "
+                        "on an embedded Ray or the cluster of --ray-address (default: local; docs/scale.md)")
+    p.add_argument("--ray-address", default=None, metavar="ADDR",
+                   help="Ray cluster to join, e.g. 10.0.0.1:6379 (default: $RAY_ADDRESS, else an embedded Ray)")
+    p.add_argument("--cpus-per-task", type=float, default=1, metavar="C",
+                   help="CPUs of each Ray task; its torch threads follow (default: 1)")
+    p.add_argument("--gpus-per-task", type=float, default=0, metavar="G",
+                   help="GPUs of each Ray task, e.g. 1 or 0.5 (default: 0)")
+
+
+def training_kwargs(args) -> dict:
+    """run_protocol's keyword arguments of the options :func:`add_training_options` and
+    :func:`add_executor_options` added."""
+    return dict(
+        epochs=args.epochs, seed=args.seed, limit_per_class=args.limit_per_class, batch_size=args.batch_size,
+        lr=args.lr, lstm_lr=args.lstm_lr, hidden=args.hidden, lstm_hidden=args.lstm_hidden,
+        window_ms=args.window_ms, stride_ms=args.stride_ms, step_ms=args.step_ms, device=args.device,
+        resume=not args.no_resume, progress=not args.quiet, accel=not args.no_accel,
+        eval_every=args.eval_every, weight_norm=args.weight_norm, lr_schedule=args.lr_schedule,
+        hold_balance=args.hold_balance if args.hold_balance == "default" else args.hold_balance == "on",
+        input_gain=args.input_gain, executor=args.executor, ray_address=args.ray_address,
+        cpus_per_task=args.cpus_per_task, gpus_per_task=args.gpus_per_task,
+    )
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "train",
+        help="train and compare the classifiers (the paper's Table III protocol)",
+        description=(
+            "Train the hybrid SNN, its CUBA ablation and the LSTM/kNN baselines on one stratified "
+            "80/20 split of DATA, repeated with different seeds; writes checkpoints, results.json, "
+            "results.md and figures to RUN_DIR. An interrupted run resumes when started again "
+            "with the same arguments."
+        ),
+    )
+    p.add_argument("data", metavar="DATA.h5", help="dataset file (the SNNs and knn-spike need its encoded spikes)")
+    p.add_argument("--model", default="all",
+                   help="hybrid, cuba, lstm, knn-raw, knn-spike, all, or a comma list (default: all)")
+    p.add_argument("--repeats", type=int, default=5, help="trainings per model with seeds S..S+R-1 (default: 5)")
+    p.add_argument("--out", required=True, metavar="RUN_DIR", help="run directory")
+    add_training_options(p)
+    add_executor_options(p)
     p.set_defaults(func=run)
 
 
@@ -82,16 +116,7 @@ def run(args) -> int:
     from lava_proprio.training.protocol import resolve_models
 
     keys = resolve_models(args.model)  # fails early, before the data are read
-    results = run_protocol(
-        args.data, args.out, models=keys, epochs=args.epochs, repeats=args.repeats, seed=args.seed,
-        limit_per_class=args.limit_per_class, batch_size=args.batch_size, lr=args.lr,
-        lstm_lr=args.lstm_lr, hidden=args.hidden, lstm_hidden=args.lstm_hidden,
-        window_ms=args.window_ms, stride_ms=args.stride_ms, step_ms=args.step_ms, device=args.device,
-        resume=not args.no_resume, progress=not args.quiet, accel=not args.no_accel,
-        eval_every=args.eval_every, weight_norm=args.weight_norm, lr_schedule=args.lr_schedule,
-        hold_balance=args.hold_balance if args.hold_balance == "default" else args.hold_balance == "on",
-        input_gain=args.input_gain,
-    )
+    results = run_protocol(args.data, args.out, models=keys, repeats=args.repeats, **training_kwargs(args))
     for key in keys:
         r = results[key]
         print(f"{key:10s} accuracy {100 * r['accuracy_mean']:.1f}% (std {r['accuracy_std']:.3f}, "

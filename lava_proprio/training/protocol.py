@@ -22,7 +22,6 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-import time
 from pathlib import Path
 from typing import Sequence
 
@@ -163,6 +162,11 @@ def run_protocol(
     lr_schedule: str = "constant",
     hold_balance: bool | str = "default",
     input_gain: float | str = "default",
+    executor: str = "local",
+    ray_address: str | None = None,
+    cpus_per_task: float = 1,
+    gpus_per_task: float = 0,
+    ray_cpus: int | None = None,
     log=print,
 ) -> dict:
     """Run the protocol on a dataset file and write RUN_DIR; returns results.json's dict.
@@ -189,11 +193,16 @@ def run_protocol(
     hold_balance, input_gain : the SNNs' options of the same names
         (:class:`lava_proprio.models.HybridSNN`); ``"default"`` keeps each
         model's own default (held and x3 for the hybrid, neither for CUBA)
+    executor : ``"local"`` (one repeat after another in this process) or
+        ``"ray"`` (every (model, repeat) a Ray task; see
+        :mod:`lava_proprio.training.executor`): same results either way
+    ray_address : Ray cluster to join (default ``RAY_ADDRESS``, else an
+        embedded Ray on this machine with ``ray_cpus`` CPUs, default all)
+    cpus_per_task, gpus_per_task : a Ray task's resources; its torch threads
+        follow ``cpus_per_task``
     """
-    import torch
-
     from lava_proprio.data import read_dataset
-    from lava_proprio.models import MODEL_CLASSES
+    from lava_proprio.training.executor import check_executor
     from lava_proprio.training.loop import check_lr_schedule, enable_accel, pick_device
 
     keys = resolve_models(models)
@@ -207,6 +216,7 @@ def run_protocol(
     if not lr > 0:
         raise ValueError(f"learning rate must be positive, got {lr}")
     check_lr_schedule(lr_schedule)
+    check_executor(executor, cpus_per_task, gpus_per_task)
     hidden = [int(h) for h in hidden]
     data_path = str(data_path)
     data = read_dataset(data_path, spikes=any(k in SPIKE_KEYS for k in keys))
@@ -225,7 +235,6 @@ def run_protocol(
     train, test = np.asarray(split["train"]), np.asarray(split["test"])
     if len(test) == 0:
         raise ValueError(f"{data_path}: too few trials per class for a test split")
-    y_train, y_test = data.labels[train], data.labels[test]
     dev = pick_device(device)
     accel_on = enable_accel() if accel else False
     settings = {
@@ -252,67 +261,46 @@ def run_protocol(
         for k in results["model_keys"]:
             results[k] = old[k]
 
+    from lava_proprio.training.executor import Task, run_tasks
+    from lava_proprio.training.repeat import RepeatSpec, finished_eval, train_repeat
+
+    # what a task needs: the requested device and accel (a worker picks its own GPU)
+    task_settings = {**settings, "device": device, "accel": bool(accel)}
+    evals, pending = {}, []
     for key in keys:
-        cls = MODEL_CLASSES[key]
-        x = data.spikes if cls.input_kind == "spikes" else data.raw
-        lengths_test = None if cls.input_kind == "spikes" else data.lengths[test]
-        repeat_evals = []
         for k in range(repeats):
-            rdir = out / key / f"repeat_{k}"
-            rseed = int(seed) + k
-            done = rdir / "eval.json"
-            # what eval.json records (None for the kNNs, which have no epochs or schedule)
-            trained_epochs, schedule = (epochs, lr_schedule) if key in TORCH_KEYS else (None, None)
-            # a finished repeat is kept only if it was trained the same way (files from
-            # before lr_schedule was recorded were constant-rate runs)
-            kept = read_json(done) if resume and done.is_file() else None
-            other_schedule = kept is not None and kept.get("lr_schedule", "constant" if schedule else None) != schedule
-            if kept is not None and not other_schedule and kept.get("epochs") == trained_epochs:
-                log(f"{key} repeat {k}: already done, kept")
-                repeat_evals.append(kept)
-                continue
-            kwargs = model_kwargs(key, data, hidden, lstm_hidden, window_ms, stride_ms, rseed, weight_norm,
-                                  hold_balance, input_gain)
-            torch.manual_seed(rseed)
-            np.random.seed(rseed % (2**32))
-            model = cls(**kwargs)
-            t0 = time.perf_counter()
-            if key in TORCH_KEYS:
-                model.fit(
-                    x[train], y_train, epochs=epochs, lr=float(lstm_lr or LSTM_LR) if key == "lstm" else float(lr),
-                    batch_size=batch_size, eval_data=(x[test], y_test), device=dev, seed=rseed,
-                    checkpoint_dir=rdir, resume=resume and not other_schedule, progress=progress,
-                    desc=f"{key} #{k}", accel=accel, eval_every=eval_every, lr_schedule=lr_schedule,
-                )
-                history = model.history
+            spec = RepeatSpec(key=key, repeat=k, seed=int(seed) + k, train=tuple(int(i) for i in train),
+                              test=tuple(int(i) for i in test), rdir=str(out / key / f"repeat_{k}"),
+                              dataset=data_path, settings=task_settings, resume=resume,
+                              progress=progress and executor == "local")
+            kept = finished_eval(spec)
+            if kept is None:
+                pending.append(spec)
             else:
-                model.fit(x[train], y_train)
-                history = []
-            fit_s = time.perf_counter() - t0
-            config = {
-                "model_key": key, "model_class": cls.__name__, "kwargs": model.config(),
-                "input_kind": cls.input_kind, "channel_names": list(data.channel_names),
-                "label_names": list(data.label_names), "dataset": data_path,
-                "sample_rate_hz": float(data.sample_rate_hz), "repeat": k, "seed": rseed,
-                "n_steps": int(x.shape[-1]),
-            }
-            model.save(rdir / "model.pt", metadata=config)
-            write_json(rdir / "config.json", config)
-            write_json(rdir / "history.json", history)
-            ev = evaluate_model(model, x[test], y_test, step_ms=step_ms, lengths=lengths_test,
-                                n_classes=data.n_classes)
-            ev.update({"epochs": trained_epochs, "lr_schedule": schedule, "fit_seconds": fit_s,
-                       "seed": rseed, "test_indices": [int(i) for i in test]})
-            if key not in TORCH_KEYS:
-                ev["k"] = int(model.k_)
-                ev["cv_scores"] = {str(a): b for a, b in model.cv_scores_.items()}
-            write_json(done, ev)
-            log(f"{key} repeat {k}: test accuracy {ev['accuracy']:.3f} ({fit_s:.1f} s)")
-            repeat_evals.append(ev)
-        results[key] = summarize(repeat_evals)
-        if key not in results["model_keys"]:
-            results["model_keys"].append(key)
+                log(f"{key} repeat {k}: already done, kept")
+                evals[key, k] = kept
+    kept_keys = list(results["model_keys"])
+
+    def summarize_finished():
+        # every model whose repeats are all in, in the order asked for
+        done = [key for key in keys if all((key, k) in evals for k in range(repeats))]
+        for key in done:
+            results[key] = summarize([evals[key, k] for k in range(repeats)])
+        results["model_keys"] = kept_keys + done
         write_json(out / "results.json", results)
+
+    def landed(task, ev):
+        spec = task.args[0]
+        evals[spec.key, spec.repeat] = ev
+        if all((spec.key, k) in evals for k in range(repeats)):
+            summarize_finished()
+        return f"{spec.label}: test accuracy {ev['accuracy']:.3f} ({ev['fit_seconds']:.1f} s)"
+
+    summarize_finished()
+    run_tasks(train_repeat, [Task(spec.label, (spec,)) for spec in pending], shared=data, executor=executor,
+              address=ray_address, cpus_per_task=cpus_per_task, gpus_per_task=gpus_per_task, num_cpus=ray_cpus,
+              progress=progress, desc="repeats", on_result=landed, log=log)
+    summarize_finished()
     if report:
         from lava_proprio.training.report import write_report
 

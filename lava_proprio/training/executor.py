@@ -1,0 +1,251 @@
+"""Where the protocol's independent trainings run: this process, or Ray.
+
+The protocol and the sweep hand :func:`run_tasks` a module-level function and
+a list of :class:`Task` (a label and the function's arguments); it returns the
+results in task order and calls ``on_result`` on the driver as each lands,
+whatever executor ran them. There is no scheduler of our own:
+
+- ``"local"``: one task after another in this process (the default; what
+  ``lava-proprio train`` always did).
+- ``"ray"``: every task is a Ray task. With no address (and no
+  ``RAY_ADDRESS``) an embedded Ray starts on this machine and stops at the
+  end; with one it joins that cluster. Ray retries a task whose worker
+  died (``max_retries``); a task that raised stops the run with a
+  :class:`TaskError` naming the task and the reason, and the other tasks are
+  cancelled.
+
+A task sets its torch (and numba) threads to its CPUs, so tasks sharing a
+node don't oversubscribe it. Ray workers are processes the raylet starts
+with exec: they don't inherit the driver's multiprocessing start method
+(Lava sets ``'fork'`` at import). Workers import lava-dl's SLAYER blocks,
+which set ``'fork'`` in the worker too, but never start a Lava runtime or
+any child process, so nothing is forked under Ray's threads.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+EXECUTORS = ("local", "ray")
+
+
+@dataclass
+class Task:
+    """One independent unit of work: ``fn(*args)`` under a readable label."""
+
+    label: str
+    args: tuple = field(default_factory=tuple)
+
+
+class TaskError(RuntimeError):
+    """A task failed for a reason of its own (its exception is ``cause``)."""
+
+    def __init__(self, label: str, cause: BaseException):
+        self.label = label
+        self.cause = cause
+        super().__init__(f"{label} failed: {type(cause).__name__}: {cause}")
+
+
+def check_executor(executor: str, cpus_per_task: float = 1, gpus_per_task: float = 0) -> str:
+    """``executor`` if known and the per-task resources make sense; a ValueError otherwise."""
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
+    if not float(cpus_per_task) > 0:
+        raise ValueError(f"cpus per task must be positive, got {cpus_per_task}")
+    if float(gpus_per_task) < 0:
+        raise ValueError(f"gpus per task must be at least 0, got {gpus_per_task}")
+    return executor
+
+
+def set_task_threads(cpus: float) -> int:
+    """Limit torch's and numba's threads to a task's CPUs (at least one); returns the count."""
+    import torch
+
+    threads = max(1, int(cpus))
+    torch.set_num_threads(threads)
+    try:
+        import numba
+
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    except ImportError:  # pragma: no cover - numba is a dependency
+        pass
+    return threads
+
+
+def _call_in_worker(fn, cpus, *args):
+    set_task_threads(cpus)
+    return fn(*args)
+
+
+def run_tasks(
+    fn: Callable,
+    tasks: Sequence[Task],
+    *,
+    executor: str = "local",
+    address: str | None = None,
+    cpus_per_task: float = 1,
+    gpus_per_task: float = 0,
+    num_cpus: int | None = None,
+    max_retries: int = 3,
+    shared=None,
+    progress: bool = True,
+    desc: str = "tasks",
+    on_result: Callable[[Task, object], str | None] | None = None,
+    log: Callable[[str], None] = print,
+) -> list:
+    """Run ``fn(shared, *task.args)`` (``fn(*task.args)`` without ``shared``) for every task.
+
+    Returns the results in task order.
+
+    Parameters
+    ----------
+    fn : a module-level function (Ray ships it to workers by reference)
+    tasks : the work; labels name a task in messages
+    executor : ``"local"`` or ``"ray"``
+    address : Ray cluster to join (default ``RAY_ADDRESS``, else an
+        embedded Ray on this machine)
+    cpus_per_task, gpus_per_task : Ray resources of a task (a task's torch
+        threads follow ``cpus_per_task``; the local executor ignores both)
+    num_cpus : CPUs of an embedded Ray (default: all of this machine's)
+    max_retries : Ray's retries of a task whose worker or node died
+    shared : an object every task gets as its first argument (the dataset);
+        Ray stores it once in its object store instead of once per task
+    progress : one bar over the tasks
+    on_result : called on the driver with each finished task and its result;
+        a returned line is printed (above the bar)
+    log : where those lines go
+    """
+    check_executor(executor, cpus_per_task, gpus_per_task)
+    from lava_proprio.training.loop import lava_before_tqdm
+
+    lava_before_tqdm()
+    from tqdm.auto import tqdm
+
+    tasks = list(tasks)
+    lead = () if shared is None else (shared,)
+    bar = tqdm(total=len(tasks), desc=desc, unit="task", disable=not progress or not tasks)
+    emit = bar.write if (not bar.disable and log is print) else log
+
+    def landed(task, result):
+        bar.update(1)
+        line = on_result(task, result) if on_result is not None else None
+        if line:
+            emit(line)
+
+    try:
+        if executor == "local" or not tasks:
+            results = []
+            for task in tasks:
+                results.append(fn(*lead, *task.args))
+                landed(task, results[-1])
+            return results
+        return _run_on_ray(fn, tasks, lead, address, cpus_per_task, gpus_per_task, num_cpus, max_retries,
+                           landed)
+    finally:
+        bar.close()
+
+
+def ray_address(address: str | None = None) -> str:
+    """The cluster to join: ``address``, else ``RAY_ADDRESS``, else ``"local"`` (a new embedded Ray).
+
+    ``ray.init()`` alone would join the last cluster ``ray start`` left on this
+    machine; an embedded run asks for its own instead.
+    """
+    return address or os.environ.get("RAY_ADDRESS") or "local"
+
+
+class ray_session:
+    """Context manager: Ray initialised for the block (and shut down after, if it started it here).
+
+    A Ray already initialised in this process (a notebook, a test fixture) is
+    used as it is and left running.
+    """
+
+    def __init__(self, address: str | None = None, num_cpus: int | None = None):
+        self.address, self.num_cpus, self.started = ray_address(address), num_cpus, False
+
+    def __enter__(self):
+        import ray
+
+        if not ray.is_initialized():
+            kwargs = {"num_cpus": self.num_cpus} if self.address == "local" else {}
+            try:
+                ray.init(address=self.address, include_dashboard=False, configure_logging=False,
+                         log_to_driver=False, **kwargs)
+            except ConnectionError as exc:
+                raise ConnectionError(f"cannot join the Ray cluster at {self.address}: {exc}") from None
+            self.started = True
+        return ray
+
+    def __exit__(self, *exc):
+        if self.started:
+            import ray
+
+            ray.shutdown()
+        return False
+
+
+def _run_on_ray(fn, tasks, lead, address, cpus_per_task, gpus_per_task, num_cpus, max_retries, landed):
+    with ray_session(address, num_cpus) as ray:
+        from ray.exceptions import RayTaskError, TaskCancelledError
+
+        remote = ray.remote(num_cpus=cpus_per_task, num_gpus=gpus_per_task, max_retries=int(max_retries),
+                            retry_exceptions=False)(_call_in_worker)
+        # an object ref passed as a task's own argument reaches the worker as its value
+        lead = tuple(ray.put(obj) for obj in lead)
+        refs = {remote.remote(fn, cpus_per_task, *lead, *task.args): i for i, task in enumerate(tasks)}
+        results: list = [None] * len(tasks)
+        pending = list(refs)
+        try:
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=1)
+                i = refs[ready[0]]
+                try:
+                    results[i] = ray.get(ready[0])
+                except RayTaskError as err:
+                    raise TaskError(tasks[i].label, err.cause) from None
+                except TaskCancelledError:
+                    raise
+                except ray.exceptions.RayError as err:  # the worker or node died more than max_retries times
+                    raise TaskError(tasks[i].label, err) from None
+                landed(tasks[i], results[i])
+        finally:
+            for ref in pending:  # a failure or Ctrl-C: stop what is still running
+                ray.cancel(ref, force=True)
+        return results
+
+
+def ray_overhead(n_tasks: int = 20, num_cpus: int | None = None, address: str | None = None) -> dict:
+    """Ray's own costs, measured: start-up, and per-task round trip of a no-op task.
+
+    Returns seconds: ``init_s`` (starting the embedded Ray, or joining),
+    ``first_task_s`` (the first no-op task: a worker process starts and
+    imports), ``task_s`` (a no-op task's round trip once workers are warm,
+    mean over ``n_tasks`` in flight together), ``shutdown_s``.
+    """
+    import ray
+
+    t0 = time.perf_counter()
+    session = ray_session(address, num_cpus)
+    session.__enter__()
+    init_s = time.perf_counter() - t0
+    try:
+        noop = ray.remote(num_cpus=1)(_noop)
+        t0 = time.perf_counter()
+        ray.get(noop.remote())
+        first_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        ray.get([noop.remote() for _ in range(int(n_tasks))])
+        task_s = (time.perf_counter() - t0) / int(n_tasks)
+    finally:
+        t0 = time.perf_counter()
+        session.__exit__(None, None, None)
+        shutdown_s = time.perf_counter() - t0
+    return {"init_s": init_s, "first_task_s": first_s, "task_s": task_s, "shutdown_s": shutdown_s}
+
+
+def _noop():
+    return None
