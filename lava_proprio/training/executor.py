@@ -14,12 +14,15 @@ whatever executor ran them. There is no scheduler of our own:
   :class:`TaskError` naming the task and the reason, and the other tasks are
   cancelled.
 
-A task sets its torch (and numba) threads to its CPUs, so tasks sharing a
-node don't oversubscribe it. Ray workers are processes the raylet starts
-with exec: they don't inherit the driver's multiprocessing start method
-(Lava sets ``'fork'`` at import). Workers import lava-dl's SLAYER blocks,
-which set ``'fork'`` in the worker too, but never start a Lava runtime or
-any child process, so nothing is forked under Ray's threads.
+A Ray task sets its torch (and numba) threads to its CPUs, so tasks sharing
+a node don't oversubscribe it. Lava sets the ``'fork'`` start method when it
+is imported (lava-dl's SLAYER blocks import it), in the driver and in every
+worker that imports this package. Ray workers are processes the raylet
+starts with exec, so they inherit nothing from the driver; in a worker,
+:func:`prepare_worker` switches the start method to ``'spawn'`` before a task
+runs, because a fork under Ray's gRPC threads can deadlock the child. The
+tasks only train torch models: no Lava runtime (which needs ``'fork'``) ever
+runs in a worker.
 """
 
 from __future__ import annotations
@@ -75,8 +78,16 @@ def set_task_threads(cpus: float) -> int:
     return threads
 
 
-def _call_in_worker(fn, cpus, *args):
+def prepare_worker(cpus: float) -> None:
+    """In a Ray worker, before a task: threads to the task's CPUs, ``'spawn'`` for any child process."""
+    import multiprocessing
+
     set_task_threads(cpus)
+    multiprocessing.set_start_method("spawn", force=True)
+
+
+def _call_in_worker(fn, cpus, *args):
+    prepare_worker(cpus)
     return fn(*args)
 
 

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lava_proprio.training.executor import Task, TaskError, check_executor, run_tasks, set_task_threads
+from lava_proprio.training.executor import Task, TaskError, check_executor, prepare_worker, run_tasks
 from lava_proprio.training.protocol import limit_indices, read_json, write_json
 from lava_proprio.training.repeat import RepeatSpec, finished_eval, train_repeat
 
@@ -185,7 +185,7 @@ def score_point(data, specs: list[RepeatSpec]) -> dict:
 def _tune_trainable(config, data=None, specs=None, cpus=1):
     from ray import tune
 
-    set_task_threads(cpus)
+    prepare_worker(cpus)
     tune.report(score_point(data, specs[config["point"]]))
 
 
