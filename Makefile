@@ -1,6 +1,6 @@
 # lava-proprio: `make demo` runs the main job, `make test` the test suite.
 # Both create .venv from a Python 3.10 found on this machine (lava-nc 0.10.0 and
-# lava-dl 0.6.0 on PyPI need 3.10) and install the package with its dev extras.
+# lava-dl 0.6.0 on PyPI need 3.10) and install the package with its dev and ray extras.
 
 VENV   := .venv
 PY     := $(VENV)/bin/python
@@ -47,7 +47,7 @@ $(STAMP): pyproject.toml
 	  "$(PYTHON310)" -m venv $(VENV); \
 	fi
 	$(PY) -m pip install --upgrade pip
-	$(PY) -m pip install -e '.[dev]'
+	$(PY) -m pip install -e '.[dev,ray]'
 	touch $(STAMP)
 
 clean:
