@@ -68,7 +68,8 @@ def add_executor_options(p) -> None:
                    help="local: one training after another in this process; ray: every training a Ray task, "
                         "on an embedded Ray or the cluster of --ray-address (default: local; docs/scale.md)")
     p.add_argument("--ray-address", default=None, metavar="ADDR",
-                   help="Ray cluster to join, e.g. 10.0.0.1:6379 (default: $RAY_ADDRESS, else an embedded Ray)")
+                   help="Ray cluster to join: HOST:PORT of its head, or auto for the cluster of this node "
+                        "(default: $RAY_ADDRESS, else an embedded Ray)")
     p.add_argument("--cpus-per-task", type=float, default=1, metavar="C",
                    help="CPUs of each Ray task; its torch threads follow (default: 1)")
     p.add_argument("--gpus-per-task", type=float, default=0, metavar="G",
