@@ -84,6 +84,7 @@ SMALL = {
     "--hidden": "8,8",
     "--duration": "0.5",
     "--seconds": "1",
+    "--grid": "lr=0.01,0.003",
 }
 
 
@@ -102,7 +103,7 @@ def _shrink(argv: list[str], port: int, board_port: int) -> list[str]:
         out.append(a)
     if out[:1] == ["simulate"]:
         out += ["--objects", "orange", "tennis_ball", "--no-progress"]
-    if out[:1] == ["train"]:
+    if out[:1] in (["train"], ["sweep"]):
         out += ["--hidden", SMALL["--hidden"], "--lstm-hidden", SMALL["--hidden"], "--quiet"]
     if out[:1] == ["record"] and "--auto" not in out:
         out += ["--auto", "--pause", "0.2"]
@@ -129,7 +130,7 @@ def test_readme_cli_commands_run_in_order(tmp_path):
                 emulate(_shrink([a for a in argv[3:] if a != "&"], port, board_port))
                 continue
             argv = _shrink(argv[1:], port, board_port)
-            if argv[0] == "train" and "--epochs" not in argv:
+            if argv[0] in ("train", "sweep") and "--epochs" not in argv:
                 argv += ["--epochs", "1"]
             with pytest.MonkeyPatch.context() as mp:
                 mp.chdir(tmp_path)
