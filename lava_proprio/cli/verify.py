@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from lava_proprio.atomic import save_figure
+
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -46,22 +49,18 @@ def plot_counts(rep, path) -> None:
     ax.set_title(f"{len(rep.trials)} test trials: agreement {rep.agreement:.3f}, "
                  f"r = {rep.count_correlation:.4f}", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)
 
 
 def run(args) -> int:
-    import lava.magma.core.process.process  # noqa: F401  (before tqdm/torch: start method)
     import numpy as np
 
-    from lava_proprio.deploy.export import read_model_info
     from lava_proprio.deploy.verify import verify
 
-    info = read_model_info(args.model)
     rep = verify(args.model, args.run_dir, args.data, trials=args.trials, network=args.network,
                  repeat=args.repeat, progress=True, pause_ms=args.pause_ms,
                  merge_decision=None if args.network == "netx" else not args.separate_decision)
-    names = info.class_names
+    names = rep.info.class_names
 
     def nm(k):
         return names[k] if 0 <= k < len(names) else str(k)

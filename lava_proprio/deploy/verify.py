@@ -13,10 +13,7 @@ plays the trial, so step t of the torch output is step t of the trial in Lava.
 
 from __future__ import annotations
 
-import inspect
-import json
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -34,6 +31,7 @@ class VerifyReport:
     steps_lava: np.ndarray
     encoder_match: np.ndarray | None = None  # batch encode == dataset spikes, per trial
     notes: list[str] = field(default_factory=list)
+    info: object = None                      # the exported file's ModelInfo
 
     @property
     def agreement(self) -> float:
@@ -58,16 +56,6 @@ def _corr(a, b) -> float:
     return float(np.corrcoef(a, b)[0, 1])
 
 
-def split_test_indices(run_dir) -> list[int]:
-    path = Path(run_dir) / "split.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"no split file at {path}")
-    split = json.loads(path.read_text())
-    if "test" not in split:
-        raise ValueError(f"{path}: no 'test' index list")
-    return [int(i) for i in split["test"]]
-
-
 def encode_trials(data, trials, info) -> list[np.ndarray]:
     """Batch-encode each trial alone, seeded by its own index (as the Lava encoder is)."""
     from lava_proprio.deploy.graph import encoder_settings
@@ -75,15 +63,12 @@ def encode_trials(data, trials, info) -> list[np.ndarray]:
 
     kw = encoder_settings(info)
     cal = info.calibration if info.calibration is not None else data.calibration
-    params = inspect.signature(encode).parameters
     out = []
     for i in trials:
         n = int(data.lengths[i])
         raw = np.asarray(data.raw[i:i + 1, :, :n])
-        args = dict(calibration=cal, **{k: v for k, v in kw.items() if k in params})
-        if "trial_offset" in params:
-            args["trial_offset"] = int(i)
-        out.append(np.asarray(encode(raw, data.sample_rate_hz, **args))[0].astype(bool))
+        spikes = encode(raw, data.sample_rate_hz, calibration=cal, trial_offset=int(i), **kw)
+        out.append(np.asarray(spikes)[0].astype(bool))
     return out
 
 
@@ -118,8 +103,8 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
 
     Parameters
     ----------
-    model_path : path
-        Exported netx file.
+    model_path : path or NetxFile
+        Exported netx file (read once, here).
     run_dir : path
         Training run (split.json, the torch model).
     data_path : path
@@ -136,17 +121,16 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
         from the graph: 600 ms lets every integer state of the paper's neurons
         decay to exactly 0 before the next trial.
     """
-    # Lava sets multiprocessing's start method on import, which fails once tqdm
-    # or torch have used the default context: import it first.
-    import lava.magma.core.process.process  # noqa: F401
-
     from lava_proprio.data import read_dataset
-    from lava_proprio.deploy.export import find_run_model, read_model_info
     from lava_proprio.deploy.graph import SourceSpec, build_graph
-    from lava_proprio.models import load_model
+    from lava_proprio.deploy.netx_file import read_netx
+    from lava_proprio.models import load_model, model_class_named
+    from lava_proprio.training.run_dir import RunDir
 
-    info = read_model_info(model_path)
-    idx = split_test_indices(run_dir)
+    netx = read_netx(model_path)  # the one read of the file (netx's own Network aside)
+    info = netx.info
+    run = RunDir(run_dir)
+    idx = run.test_indices()
     if trials is not None:
         if int(trials) < 1:
             raise ValueError(f"--trials must be at least 1, got {trials}")
@@ -158,8 +142,8 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
         raise ValueError(f"{data_path}: {data.n_channels} channels, the model expects "
                          f"{info.n_inputs // 2}")
     rep = int(info.provenance.get("repeat", 0)) if repeat is None else int(repeat)
-    key = {"HybridSNN": "hybrid", "CubaSNN": "cuba"}.get(info.model_class)
-    pt, _ = find_run_model(run_dir, rep, key)
+    cls = model_class_named(info.model_class)
+    pt, _ = run.find_model(rep, [cls.key] if cls is not None else ("hybrid", "cuba"))
     model = load_model(pt)
 
     spikes = encode_trials(data, idx, info)
@@ -176,7 +160,7 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
 
     if pause_ms is None:
         pause_ms = 600 if network == "netx" else 50
-    graph = build_graph(model_path, SourceSpec("file", str(data_path), list(idx)),
+    graph = build_graph(netx, SourceSpec("file", str(data_path), list(idx)),
                         network=network, pause_ms=pause_ms, merge_decision=merge_decision)
     try:
         graph.run(progress=progress)
@@ -196,5 +180,5 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
         trials=list(idx), labels=np.asarray(data.labels)[idx], torch_class=t_class,
         lava_class=l_class, torch_counts=t_counts, lava_counts=l_counts, correlation=corr,
         steps_torch=np.array([s.shape[1] for s in spikes]), steps_lava=hist[:, 5],
-        encoder_match=enc_match, notes=notes,
+        encoder_match=enc_match, notes=notes, info=info,
     )

@@ -130,9 +130,6 @@ def run_tasks(
     log : where those lines go
     """
     check_executor(executor, cpus_per_task, gpus_per_task)
-    from lava_proprio.training.loop import lava_before_tqdm
-
-    lava_before_tqdm()
     from tqdm.auto import tqdm
 
     tasks = list(tasks)

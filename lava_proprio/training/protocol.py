@@ -5,57 +5,35 @@ One stratified 80/20 split per run, shared by every model (``split.json``);
 accuracy on the test split, its mean and standard deviation over repeats,
 and accuracy over time every 100 ms.
 
-RUN_DIR layout::
+Each (model, repeat) is one :func:`train_repeat` call on a
+:class:`RepeatSpec`: one after another in this process, or as Ray tasks
+(``executor="ray"``, :mod:`lava_proprio.training.executor`), with the same
+results. The sweep (:mod:`lava_proprio.training.sweep`) trains its points
+with it too.
 
-    split.json                          {"seed", "train", "test", ...}
-    <model_key>/repeat_<k>/model.pt     last-epoch model (load_model)
-    <model_key>/repeat_<k>/config.json  class, kwargs, names, dataset path
-    <model_key>/repeat_<k>/last.pt      resumable checkpoint (torch models)
-    <model_key>/repeat_<k>/best.pt      best-epoch weights (torch models)
-    <model_key>/repeat_<k>/history.json per-epoch loss and accuracy
-    <model_key>/repeat_<k>/eval.json    test accuracy, over time, confusion
-    results.json, results.md, *.png
+The run directory's layout is :class:`~lava_proprio.training.run_dir.RunDir`'s.
 """
 
 from __future__ import annotations
 
-import json
 import os
+import socket
 import tempfile
-from pathlib import Path
+import time
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
 
-SNN_KEYS = ("hybrid", "cuba")
-TORCH_KEYS = ("hybrid", "cuba", "lstm")
+from lava_proprio.atomic import write_json
+from lava_proprio.training.report import summarize, write_report
+from lava_proprio.training.run_dir import RunDir, read_json
+
 # LSTM defaults (docs/training.md): 64-64 runs 2100 samples x 160 trials an
 # epoch in ~3 s on 2 cores and learns at lr 0.01 (with gradient clipping);
 # the paper's 400-400 at the SNN's lr took ~50 s for 24 trials and stayed at chance.
 LSTM_HIDDEN = (64, 64)
 LSTM_LR = 0.01
-SPIKE_KEYS = ("hybrid", "cuba", "knn-spike")
-
-
-def write_json(path, obj) -> None:
-    """JSON through a temp file in the same directory, then ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(obj, fh, indent=1)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-
-
-def read_json(path):
-    with open(path) as fh:
-        return json.load(fh)
 
 
 def resolve_models(models) -> list[str]:
@@ -91,25 +69,7 @@ def limit_indices(labels: np.ndarray, limit_per_class: int | None) -> np.ndarray
     return np.sort(np.concatenate(keep))
 
 
-def model_kwargs(key: str, data, hidden, lstm_hidden, window_ms, stride_ms, seed, weight_norm=False,
-                 hold_balance="default", input_gain="default") -> dict:
-    n_classes = data.n_classes
-    if key in SNN_KEYS:
-        return {"n_inputs": int(data.spikes.shape[1]), "n_classes": n_classes, "hidden": list(hidden),
-                "weight_norm": bool(weight_norm), "hold_balance": hold_balance, "input_gain": input_gain}
-    if key == "lstm":
-        return {"n_inputs": data.n_channels, "n_classes": n_classes,
-                "hidden": list(lstm_hidden or LSTM_HIDDEN), "sample_rate_hz": float(data.sample_rate_hz)}
-    if key == "knn-raw":
-        return {"n_inputs": data.n_channels, "n_classes": n_classes,
-                "sample_rate_hz": float(data.sample_rate_hz), "seed": int(seed)}
-    if key == "knn-spike":
-        return {"n_inputs": int(data.spikes.shape[1]), "n_classes": n_classes,
-                "window_ms": int(window_ms), "stride_ms": int(stride_ms or window_ms), "seed": int(seed)}
-    raise ValueError(f"unknown model {key!r}")
-
-
-def _prepare_split(out: Path, data_path: str, labels, subset, seed, train_fraction, resume) -> dict:
+def _prepare_split(run: RunDir, data_path: str, labels, subset, seed, train_fraction, resume) -> dict:
     from lava_proprio.data import stratified_split
 
     tr, te = stratified_split(labels[subset], train_fraction=train_fraction, seed=seed)
@@ -120,7 +80,7 @@ def _prepare_split(out: Path, data_path: str, labels, subset, seed, train_fracti
         "train_fraction": float(train_fraction),
         "dataset": str(data_path),
     }
-    path = out / "split.json"
+    path = run.split_path
     if path.is_file():
         old = read_json(path)
         if old.get("train") != split["train"] or old.get("test") != split["test"]:
@@ -131,8 +91,23 @@ def _prepare_split(out: Path, data_path: str, labels, subset, seed, train_fracti
                 f"trials) than this run asks for; resume with the same data/--seed/--limit-per-class or "
                 f"use a new --out"
             )
-    write_json(path, split)
+    run.write_split(split)
     return split
+
+
+def check_settings(epochs=1, repeats=1, batch_size=1, lr=1.0, lr_schedule="constant", **_) -> None:
+    """A ValueError for a training setting out of range (before any work starts)."""
+    from lava_proprio.models.fitting import check_lr_schedule
+
+    if int(epochs) < 1:
+        raise ValueError(f"epochs must be at least 1, got {epochs}")
+    if int(repeats) < 1:
+        raise ValueError(f"repeats must be at least 1, got {repeats}")
+    if int(batch_size) < 1:
+        raise ValueError(f"batch size must be at least 1, got {batch_size}")
+    if not lr > 0:
+        raise ValueError(f"learning rate must be positive, got {lr}")
+    check_lr_schedule(lr_schedule)
 
 
 def run_protocol(
@@ -195,32 +170,25 @@ def run_protocol(
         model's own default (held and x3 for the hybrid, neither for CUBA)
     executor : ``"local"`` (one repeat after another in this process) or
         ``"ray"`` (every (model, repeat) a Ray task; see
-        :mod:`lava_proprio.training.executor`): same results either way
+        :mod:`lava_proprio.training.executor`): the same results either way
     ray_address : Ray cluster to join (default ``RAY_ADDRESS``, else an
         embedded Ray on this machine with ``ray_cpus`` CPUs, default all)
     cpus_per_task, gpus_per_task : a Ray task's resources; its torch threads
         follow ``cpus_per_task``
     """
     from lava_proprio.data import read_dataset
-    from lava_proprio.training.executor import check_executor
-    from lava_proprio.training.loop import check_lr_schedule, enable_accel, pick_device
+    from lava_proprio.models import MODEL_CLASSES
+    from lava_proprio.models.fitting import enable_accel, pick_device
+    from lava_proprio.training.executor import Task, check_executor, run_tasks
 
     keys = resolve_models(models)
     epochs, repeats, batch_size = int(epochs), int(repeats), int(batch_size)
-    if epochs < 1:
-        raise ValueError(f"epochs must be at least 1, got {epochs}")
-    if repeats < 1:
-        raise ValueError(f"repeats must be at least 1, got {repeats}")
-    if batch_size < 1:
-        raise ValueError(f"batch size must be at least 1, got {batch_size}")
-    if not lr > 0:
-        raise ValueError(f"learning rate must be positive, got {lr}")
-    check_lr_schedule(lr_schedule)
+    check_settings(epochs=epochs, repeats=repeats, batch_size=batch_size, lr=lr, lr_schedule=lr_schedule)
     check_executor(executor, cpus_per_task, gpus_per_task)
     hidden = [int(h) for h in hidden]
     data_path = str(data_path)
-    data = read_dataset(data_path, spikes=any(k in SPIKE_KEYS for k in keys))
-    needs_spikes = [k for k in keys if k in SPIKE_KEYS]
+    needs_spikes = [k for k in keys if MODEL_CLASSES[k].input_kind == "spikes"]
+    data = read_dataset(data_path, spikes=bool(needs_spikes))
     if needs_spikes and data.spikes is None:
         raise ValueError(
             f"{data_path} has no encoded spikes, which {', '.join(needs_spikes)} need; "
@@ -228,10 +196,10 @@ def run_protocol(
         )
     if data.n_classes < 2:
         raise ValueError(f"{data_path} has {data.n_classes} class(es); classification needs at least 2")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    run = RunDir(out)
+    run.path.mkdir(parents=True, exist_ok=True)
     subset = limit_indices(data.labels, limit_per_class)
-    split = _prepare_split(out, data_path, data.labels, subset, seed, train_fraction, resume)
+    split = _prepare_split(run, data_path, data.labels, subset, seed, train_fraction, resume)
     train, test = np.asarray(split["train"]), np.asarray(split["test"])
     if len(test) == 0:
         raise ValueError(f"{data_path}: too few trials per class for a test split")
@@ -255,22 +223,19 @@ def run_protocol(
         "label_names": list(data.label_names), "channel_names": list(data.channel_names),
         "model_keys": [],
     }
-    if (out / "results.json").is_file():
-        old = read_json(out / "results.json")
+    if run.results_path.is_file():
+        old = run.read_results()
         results["model_keys"] = [k for k in old.get("model_keys", []) if k not in keys]
         for k in results["model_keys"]:
             results[k] = old[k]
 
-    from lava_proprio.training.executor import Task, run_tasks
-    from lava_proprio.training.repeat import RepeatSpec, finished_eval, train_repeat
-
-    # what a task needs: the requested device and accel (a worker picks its own GPU)
+    # what a task needs: the requested device (a worker picks its own GPU) and accel
     task_settings = {**settings, "device": device, "accel": bool(accel)}
     evals, pending = {}, []
     for key in keys:
         for k in range(repeats):
-            spec = RepeatSpec(key=key, repeat=k, seed=int(seed) + k, train=tuple(int(i) for i in train),
-                              test=tuple(int(i) for i in test), rdir=str(out / key / f"repeat_{k}"),
+            spec = RepeatSpec(run_dir=str(run.path), key=key, repeat=k, seed=int(seed) + k,
+                              train=tuple(int(i) for i in train), test=tuple(int(i) for i in test),
                               dataset=data_path, settings=task_settings, resume=resume,
                               progress=progress and executor == "local")
             kept = finished_eval(spec)
@@ -281,31 +246,167 @@ def run_protocol(
                 evals[key, k] = kept
     kept_keys = list(results["model_keys"])
 
-    def summarize_finished():
+    def write_finished():
         # every model whose repeats are all in, in the order asked for
         done = [key for key in keys if all((key, k) in evals for k in range(repeats))]
         for key in done:
             results[key] = summarize([evals[key, k] for k in range(repeats)])
         results["model_keys"] = kept_keys + done
-        write_json(out / "results.json", results)
+        run.write_results(results)
 
     def landed(task, ev):
         spec = task.args[0]
         evals[spec.key, spec.repeat] = ev
         if all((spec.key, k) in evals for k in range(repeats)):
-            summarize_finished()
+            write_finished()
         return f"{spec.label}: test accuracy {ev['accuracy']:.3f} ({ev['fit_seconds']:.1f} s)"
 
-    summarize_finished()
+    write_finished()
     run_tasks(train_repeat, [Task(spec.label, (spec,)) for spec in pending], shared=data, executor=executor,
               address=ray_address, cpus_per_task=cpus_per_task, gpus_per_task=gpus_per_task, num_cpus=ray_cpus,
               progress=progress, desc="repeats", on_result=landed, log=log)
-    summarize_finished()
+    write_finished()
     if report:
-        from lava_proprio.training.report import write_report
-
-        write_report(out)
+        write_report(run.path)
     return results
+
+
+@dataclass(frozen=True)
+class RepeatSpec:
+    """One (model, repeat) training, all but the data.
+
+    ``train``/``test`` are trial indices into the dataset (the protocol's test
+    split, or a sweep's validation trials); the repeat's files go to
+    ``RunDir(run_dir).repeat_dir(key, repeat)``. ``settings`` holds
+    run_protocol's settings (``epochs``, ``lr``, ``lstm_lr``, ``batch_size``,
+    ``hidden``, ``lstm_hidden``, ``window_ms``, ``stride_ms``, ``step_ms``,
+    ``eval_every``, ``weight_norm``, ``lr_schedule``, ``hold_balance``,
+    ``input_gain``; ``device`` as requested, None for the worker's choice;
+    ``accel``).
+    """
+
+    run_dir: str
+    key: str
+    repeat: int
+    seed: int
+    train: tuple
+    test: tuple
+    dataset: str
+    settings: dict = field(hash=False)
+    resume: bool = True
+    progress: bool = False
+
+    @property
+    def label(self) -> str:
+        return f"{self.key} repeat {self.repeat}"
+
+    def recorded(self) -> tuple:
+        """The (epochs, lr_schedule) eval.json records: None, None for models that don't train by epochs."""
+        from lava_proprio.models import MODEL_CLASSES
+
+        if MODEL_CLASSES[self.key].trains_by_epochs:
+            return int(self.settings["epochs"]), self.settings["lr_schedule"]
+        return None, None
+
+
+def _recorded_schedule(ev: dict, schedule):
+    # files from before lr_schedule was recorded were constant-rate runs
+    return ev.get("lr_schedule", "constant" if schedule else None)
+
+
+def finished_eval(spec: RepeatSpec) -> dict | None:
+    """The repeat's eval.json when resuming and it was trained as ``spec`` asks; else None."""
+    done = RunDir(spec.run_dir).eval_path(spec.key, spec.repeat)
+    if not (spec.resume and done.is_file()):
+        return None
+    kept = read_json(done)
+    epochs, schedule = spec.recorded()
+    if _recorded_schedule(kept, schedule) != schedule or kept.get("epochs") != epochs:
+        return None
+    return kept
+
+
+def check_writable(directory) -> None:
+    """An OSError naming ``directory`` and this host when this process cannot write there."""
+    try:
+        os.makedirs(directory, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write-probe.", dir=directory)
+        os.close(fd)
+        os.remove(probe)
+    except OSError as exc:
+        raise OSError(
+            f"cannot write the run directory {directory} on host {socket.gethostname()}: "
+            f"{exc.strerror or exc}; every worker must reach RUN_DIR at the same path "
+            f"(a shared filesystem on a cluster, see docs/scale.md)"
+        ) from None
+
+
+def train_repeat(data, spec: RepeatSpec) -> dict:
+    """Train, save and evaluate one (model, repeat); returns what its eval.json holds.
+
+    ``data`` is the dataset (:class:`lava_proprio.data.ProprioData`, with its
+    spikes when the model reads them). Writes the repeat's model.pt,
+    config.json, history.json and eval.json (and the torch models'
+    checkpoints, from which an interrupted repeat resumes).
+    """
+    import torch
+
+    from lava_proprio.models import MODEL_CLASSES
+    from lava_proprio.models.fitting import pick_device
+
+    run, key, k, rseed, s = RunDir(spec.run_dir), spec.key, int(spec.repeat), int(spec.seed), spec.settings
+    rdir = run.repeat_dir(key, k)
+    check_writable(rdir)
+    train, test = np.asarray(spec.train, dtype=int), np.asarray(spec.test, dtype=int)
+    cls = MODEL_CLASSES[key]
+    x = data.spikes if cls.input_kind == "spikes" else data.raw
+    lengths_test = None if cls.input_kind == "spikes" else data.lengths[test]
+    y_train, y_test = data.labels[train], data.labels[test]
+    trained_epochs, schedule = spec.recorded()
+    done = run.eval_path(key, k)
+    # a repeat trained with another schedule is retrained, not resumed
+    other_schedule = (spec.resume and done.is_file()
+                      and _recorded_schedule(read_json(done), schedule) != schedule)
+    # each model takes its own from these (from_data)
+    model_settings = {"hidden": s["hidden"], "lstm_hidden": s["lstm_hidden"] or LSTM_HIDDEN,
+                      "weight_norm": bool(s["weight_norm"]),
+                      "hold_balance": s["hold_balance"], "input_gain": s["input_gain"],
+                      "window_ms": int(s["window_ms"]), "stride_ms": int(s["stride_ms"] or s["window_ms"])}
+    learning_rates = {"lr": float(s["lr"]), "lstm_lr": float(s["lstm_lr"] or LSTM_LR)}
+    device = pick_device(s["device"])
+    torch.manual_seed(rseed)
+    np.random.seed(rseed % (2**32))
+    model = cls.from_data(data, seed=rseed, **model_settings)
+    t0 = time.perf_counter()
+    if cls.trains_by_epochs:
+        model.fit(
+            x[train], y_train, epochs=int(s["epochs"]), lr=learning_rates[cls.lr_setting],
+            batch_size=int(s["batch_size"]), eval_data=(x[test], y_test), device=device, seed=rseed,
+            checkpoint_dir=rdir, resume=spec.resume and not other_schedule, progress=spec.progress,
+            desc=f"{key} #{k}", accel=s["accel"], eval_every=int(s["eval_every"]), lr_schedule=s["lr_schedule"],
+        )
+        history = model.history
+    else:
+        model.fit(x[train], y_train)
+        history = []
+    fit_s = time.perf_counter() - t0
+    config = {
+        "model_key": key, "model_class": cls.__name__, "kwargs": model.config(),
+        "input_kind": cls.input_kind, "channel_names": list(data.channel_names),
+        "label_names": list(data.label_names), "dataset": spec.dataset,
+        "sample_rate_hz": float(data.sample_rate_hz), "repeat": k, "seed": rseed,
+        "n_steps": int(x.shape[-1]),
+    }
+    model.save(run.model_path(key, k), metadata=config)
+    write_json(run.config_path(key, k), config)
+    write_json(run.history_path(key, k), history)
+    ev = evaluate_model(model, x[test], y_test, step_ms=int(s["step_ms"]), lengths=lengths_test,
+                        n_classes=data.n_classes)
+    ev.update({"epochs": trained_epochs, "lr_schedule": schedule, "fit_seconds": fit_s,
+               "seed": rseed, "device": str(device), "test_indices": [int(i) for i in test]})
+    ev.update(model.fit_record())
+    write_json(done, ev)
+    return ev
 
 
 def evaluate_model(model, x, y, step_ms=100, lengths=None, n_classes=None) -> dict:
@@ -322,23 +423,4 @@ def evaluate_model(model, x, y, step_ms=100, lengths=None, n_classes=None) -> di
         "predictions": [int(p) for p in final],
         "labels": [int(v) for v in y],
         "confusion": confusion_matrix(y, final, labels=list(range(n_classes))).tolist(),
-    }
-
-
-def summarize(evals: list[dict]) -> dict:
-    """Mean/std over repeats (population std, ddof=0)."""
-    acc = np.array([e["accuracy"] for e in evals], dtype=float)
-    aot = np.array([e["accuracy_over_time"] for e in evals], dtype=float)
-    conf = np.sum([np.asarray(e["confusion"]) for e in evals], axis=0)
-    return {
-        "accuracy_mean": float(acc.mean()),
-        "accuracy_std": float(acc.std()),
-        "accuracies": [float(a) for a in acc],
-        "accuracy_over_time": {
-            "t_ms": list(evals[0]["t_ms"]),
-            "mean": [float(v) for v in aot.mean(axis=0)],
-            "std": [float(v) for v in aot.std(axis=0)],
-        },
-        "confusion": conf.tolist(),
-        "repeats": len(evals),
     }

@@ -10,12 +10,12 @@ point can then be trained and tested once by the protocol.
 Points run one after another in this process (``executor="local"``) or as
 Ray Tune trials of a grid search (``executor="ray"``, an embedded Ray or a
 cluster); both train every point with
-:func:`lava_proprio.training.repeat.train_repeat`.
+:func:`lava_proprio.training.protocol.train_repeat`.
 
 SWEEP_DIR layout::
 
     split.json                       protocol split + the fit/val carve-out
-    point_<i>/repeat_<k>/...         as a protocol repeat (eval.json: validation)
+    point_<i>/<model>/repeat_<k>/... a protocol RunDir's repeats (eval.json: validation)
     sweep.json, sweep.md, sweep.png
     tune/                            Ray Tune's own experiment state (ray only)
 """
@@ -29,9 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
+from lava_proprio.atomic import save_figure, write_json, write_text
 from lava_proprio.training.executor import Task, TaskError, check_executor, prepare_worker, run_tasks
-from lava_proprio.training.protocol import limit_indices, read_json, write_json
-from lava_proprio.training.repeat import RepeatSpec, finished_eval, train_repeat
+from lava_proprio.training.protocol import RepeatSpec, check_settings, finished_eval, limit_indices, train_repeat
+from lava_proprio.training.run_dir import read_json
 
 
 def _sizes(text: str) -> list[int]:
@@ -293,7 +294,8 @@ def run_sweep(
         does not set
     """
     from lava_proprio.data import read_dataset, stratified_split
-    from lava_proprio.training.protocol import SPIKE_KEYS, resolve_models
+    from lava_proprio.models import MODEL_CLASSES
+    from lava_proprio.training.protocol import resolve_models
 
     keys = resolve_models(model)
     if len(keys) != 1:
@@ -305,15 +307,16 @@ def run_sweep(
     if unknown:
         raise ValueError(f"unknown setting(s) {', '.join(unknown)}")
     base = {**defaults, **settings}
-    if int(repeats) < 1:
-        raise ValueError(f"repeats must be at least 1, got {repeats}")
+    points = grid_points(grid)
+    for point in points:
+        check_settings(**{**base, **point, "repeats": repeats})
     if not 0.0 < float(val_fraction) < 1.0:
         raise ValueError(f"val_fraction must be in (0, 1), got {val_fraction}")
     check_executor(executor, cpus_per_task, gpus_per_task)
-    points = grid_points(grid)
     data_path = str(data_path)
-    data = read_dataset(data_path, spikes=key in SPIKE_KEYS)
-    if key in SPIKE_KEYS and data.spikes is None:
+    spikes = MODEL_CLASSES[key].input_kind == "spikes"
+    data = read_dataset(data_path, spikes=spikes)
+    if spikes and data.spikes is None:
         raise ValueError(f"{data_path} has no encoded spikes, which {key} needs; encode it first")
 
     seed = int(base["seed"])
@@ -337,8 +340,8 @@ def run_sweep(
 
     def specs_of(i, point):
         s = {**base, **point, "hidden": list(point.get("hidden", base["hidden"]))}
-        return [RepeatSpec(key=key, repeat=r, seed=seed + r, train=tuple(int(v) for v in fit),
-                           test=tuple(int(v) for v in val), rdir=str(out / f"point_{i}" / f"repeat_{r}"),
+        return [RepeatSpec(run_dir=str(out / f"point_{i}"), key=key, repeat=r, seed=seed + r,
+                           train=tuple(int(v) for v in fit), test=tuple(int(v) for v in val),
                            dataset=data_path, settings=s, resume=resume, progress=False)
                 for r in range(int(repeats))]
 
@@ -365,15 +368,9 @@ def run_sweep(
         "best": {**best, "command": train_command(data_path, key, {**base, **best["params"]})},
     }
     write_json(out / "sweep.json", result)
-    _write_text(out / "sweep.md", sweep_markdown(result))
+    write_text(out / "sweep.md", sweep_markdown(result))
     plot_sweep(result, out / "sweep.png")
     return result
-
-
-def _write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
 
 
 def _ranked(result: dict) -> list[dict]:
@@ -408,8 +405,6 @@ def plot_sweep(result: dict, path) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from lava_proprio.encoding.demo import save_figure
 
     ranked = _ranked(result)
     fig, ax = plt.subplots(figsize=(7, 1.2 + 0.35 * len(ranked)))

@@ -129,7 +129,7 @@ def test_sweep_of_four_points_on_ray_tune(dataset, embedded_ray, tmp_path, capsy
     # scored on validation trials carved from the training trials, never the test split
     split = json.loads((tmp_path / "ray" / "split.json").read_text())
     assert not set(split["val"]) & set(split["test_not_used"]) and not set(split["fit"]) & set(split["val"])
-    ev = json.loads((tmp_path / "ray" / "point_0" / "repeat_0" / "eval.json").read_text())
+    ev = json.loads((tmp_path / "ray" / "point_0" / "hybrid" / "repeat_0" / "eval.json").read_text())
     assert ev["test_indices"] == split["val"]
     # the best setting as a train command line that the train parser reads back
     assert best["command"] in printed
