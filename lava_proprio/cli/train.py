@@ -70,8 +70,9 @@ def add_executor_options(p) -> None:
     p.add_argument("--ray-address", default=None, metavar="ADDR",
                    help="Ray cluster to join: HOST:PORT of its head, or auto for the cluster of this node "
                         "(default: $RAY_ADDRESS, else an embedded Ray)")
-    p.add_argument("--cpus-per-task", type=float, default=1, metavar="C",
-                   help="CPUs of each Ray task; its torch threads follow (default: 1)")
+    p.add_argument("--cpus-per-task", type=float, default=None, metavar="C",
+                   help="CPUs and torch threads of each training (default: 1 on Ray, torch's own count "
+                        "locally); runs with the same count give the same results bit for bit")
     p.add_argument("--gpus-per-task", type=float, default=0, metavar="G",
                    help="GPUs of each Ray task, e.g. 1 or 0.5 (default: 0)")
 

@@ -15,7 +15,8 @@ whatever executor ran them. There is no scheduler of our own:
   cancelled.
 
 A Ray task sets its torch (and numba) threads to its CPUs, so tasks sharing
-a node don't oversubscribe it. Lava sets the ``'fork'`` start method when it
+a node don't oversubscribe it (the local executor does so only when asked:
+by default a local training keeps torch's own thread count). Lava sets the ``'fork'`` start method when it
 is imported (lava-dl's SLAYER blocks import it), in the driver and in every
 worker that imports this package. Ray workers are processes the raylet
 starts with exec, so they inherit nothing from the driver; in a worker,
@@ -52,11 +53,11 @@ class TaskError(RuntimeError):
         super().__init__(f"{label} failed: {type(cause).__name__}: {cause}")
 
 
-def check_executor(executor: str, cpus_per_task: float = 1, gpus_per_task: float = 0) -> str:
+def check_executor(executor: str, cpus_per_task: float | None = None, gpus_per_task: float = 0) -> str:
     """``executor`` if known and the per-task resources make sense; a ValueError otherwise."""
     if executor not in EXECUTORS:
         raise ValueError(f"executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
-    if not float(cpus_per_task) > 0:
+    if cpus_per_task is not None and not float(cpus_per_task) > 0:
         raise ValueError(f"cpus per task must be positive, got {cpus_per_task}")
     if float(gpus_per_task) < 0:
         raise ValueError(f"gpus per task must be at least 0, got {gpus_per_task}")
@@ -78,6 +79,31 @@ def set_task_threads(cpus: float) -> int:
     return threads
 
 
+class task_threads:
+    """Context manager: torch's and numba's threads set to ``cpus`` for the block (None: left as they
+    are), and restored after."""
+
+    def __init__(self, cpus: float | None):
+        self.cpus = cpus
+
+    def __enter__(self):
+        import numba
+        import torch
+
+        self.saved = torch.get_num_threads(), numba.get_num_threads()
+        if self.cpus is not None:
+            set_task_threads(self.cpus)
+        return self
+
+    def __exit__(self, *exc):
+        import numba
+        import torch
+
+        torch.set_num_threads(self.saved[0])
+        numba.set_num_threads(self.saved[1])
+        return False
+
+
 def prepare_worker(cpus: float) -> None:
     """In a Ray worker, before a task: threads to the task's CPUs, ``'spawn'`` for any child process."""
     import multiprocessing
@@ -97,7 +123,7 @@ def run_tasks(
     *,
     executor: str = "local",
     address: str | None = None,
-    cpus_per_task: float = 1,
+    cpus_per_task: float | None = None,
     gpus_per_task: float = 0,
     num_cpus: int | None = None,
     max_retries: int = 3,
@@ -118,8 +144,11 @@ def run_tasks(
     executor : ``"local"`` or ``"ray"``
     address : Ray cluster to join (default ``RAY_ADDRESS``, else an
         embedded Ray on this machine)
-    cpus_per_task, gpus_per_task : Ray resources of a task (a task's torch
-        threads follow ``cpus_per_task``; the local executor ignores both)
+    cpus_per_task : CPUs of a task, and its torch and numba threads (Ray's
+        default 1; the local executor's default leaves torch's own count).
+        Torch's CPU sums depend on the thread count: a run reproduces
+        another bit for bit when both give their tasks the same count
+    gpus_per_task : GPUs of a Ray task (the local executor ignores it)
     num_cpus : CPUs of an embedded Ray (default: all of this machine's)
     max_retries : Ray's retries of a task whose worker or node died
     shared : an object every task gets as its first argument (the dataset);
@@ -146,14 +175,20 @@ def run_tasks(
     try:
         if executor == "local" or not tasks:
             results = []
-            for task in tasks:
-                results.append(fn(*lead, *task.args))
-                landed(task, results[-1])
+            with task_threads(cpus_per_task):
+                for task in tasks:
+                    results.append(fn(*lead, *task.args))
+                    landed(task, results[-1])
             return results
-        return _run_on_ray(fn, tasks, lead, address, cpus_per_task, gpus_per_task, num_cpus, max_retries,
-                           landed)
+        return _run_on_ray(fn, tasks, lead, address, ray_task_cpus(cpus_per_task), gpus_per_task, num_cpus,
+                           max_retries, landed)
     finally:
         bar.close()
+
+
+def ray_task_cpus(cpus_per_task: float | None) -> float:
+    """A Ray task's CPUs: ``cpus_per_task``, by default 1."""
+    return 1 if cpus_per_task is None else cpus_per_task
 
 
 def ray_address(address: str | None = None) -> str:

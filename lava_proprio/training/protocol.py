@@ -139,7 +139,7 @@ def run_protocol(
     input_gain: float | str = "default",
     executor: str = "local",
     ray_address: str | None = None,
-    cpus_per_task: float = 1,
+    cpus_per_task: float | None = None,
     gpus_per_task: float = 0,
     ray_cpus: int | None = None,
     log=print,
@@ -173,8 +173,11 @@ def run_protocol(
         :mod:`lava_proprio.training.executor`): the same results either way
     ray_address : Ray cluster to join (default ``RAY_ADDRESS``, else an
         embedded Ray on this machine with ``ray_cpus`` CPUs, default all)
-    cpus_per_task, gpus_per_task : a Ray task's resources; its torch threads
-        follow ``cpus_per_task``
+    cpus_per_task : CPUs and torch threads of each training (Ray's default 1;
+        locally torch's own count unless given). Torch's CPU sums depend on
+        the thread count, so two runs give the same results bit for bit when
+        their trainings use the same count (eval.json records it)
+    gpus_per_task : GPUs of each Ray task
     """
     from lava_proprio.data import read_dataset
     from lava_proprio.models import MODEL_CLASSES
@@ -403,7 +406,8 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     ev = evaluate_model(model, x[test], y_test, step_ms=int(s["step_ms"]), lengths=lengths_test,
                         n_classes=data.n_classes)
     ev.update({"epochs": trained_epochs, "lr_schedule": schedule, "fit_seconds": fit_s,
-               "seed": rseed, "device": str(device), "test_indices": [int(i) for i in test]})
+               "seed": rseed, "device": str(device), "torch_threads": torch.get_num_threads(),
+               "test_indices": [int(i) for i in test]})
     ev.update(model.fit_record())
     write_json(done, ev)
     return ev

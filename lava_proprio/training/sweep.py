@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from lava_proprio.atomic import save_figure, write_json, write_text
-from lava_proprio.training.executor import Task, TaskError, check_executor, prepare_worker, run_tasks
+from lava_proprio.training.executor import Task, TaskError, check_executor, prepare_worker, ray_task_cpus, run_tasks
 from lava_proprio.training.protocol import RepeatSpec, check_settings, finished_eval, limit_indices, train_repeat
 from lava_proprio.training.run_dir import read_json
 
@@ -208,10 +208,11 @@ def _score_on_tune(data, specs, labels, out, address, cpus_per_task, gpus_per_ta
                  f"({r['fit_seconds']:.1f} s)")
 
     try:
+        cpus = ray_task_cpus(cpus_per_task)
         with ray_session(address, ray_cpus):
             trainable = tune.with_resources(
-                tune.with_parameters(_tune_trainable, data=data, specs=specs, cpus=cpus_per_task),
-                {"cpu": cpus_per_task, "gpu": gpus_per_task},
+                tune.with_parameters(_tune_trainable, data=data, specs=specs, cpus=cpus),
+                {"cpu": cpus, "gpu": gpus_per_task},
             )
             tuner = tune.Tuner(
                 trainable,
@@ -269,7 +270,7 @@ def run_sweep(
     val_fraction: float = 0.25,
     executor: str = "local",
     ray_address: str | None = None,
-    cpus_per_task: float = 1,
+    cpus_per_task: float | None = None,
     gpus_per_task: float = 0,
     ray_cpus: int | None = None,
     resume: bool = True,
@@ -353,7 +354,7 @@ def run_sweep(
     else:
         scores = run_tasks(
             score_point, [Task(lbl, (sp,)) for lbl, sp in zip(labels, specs)], shared=data,
-            progress=progress, desc="sweep",
+            cpus_per_task=cpus_per_task, progress=progress, desc="sweep",
             on_result=lambda t, r: f"{t.label}: validation accuracy {r['val_accuracy']:.3f} "
                                    f"({r['fit_seconds']:.1f} s)",
             log=log,

@@ -6,6 +6,7 @@ import shlex
 
 import numpy as np
 import pytest
+import torch
 
 ray = pytest.importorskip("ray")
 
@@ -16,6 +17,8 @@ from lava_proprio.training.synthetic import write_synthetic_dataset  # noqa: E40
 
 TINY = dict(models="hybrid,lstm", epochs=2, repeats=2, hidden=(8, 8), batch_size=8, lr=0.01, limit_per_class=8,
             progress=False, report=False)
+# torch's CPU sums depend on the thread count: same results need the same threads per training (Ray's default 1)
+ONE_THREAD = dict(cpus_per_task=1)
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +38,10 @@ def embedded_ray():
 @pytest.fixture(scope="module")
 def local_run(dataset, tmp_path_factory):
     out = tmp_path_factory.mktemp("local") / "RUN"
-    return out, run_protocol(dataset, out, executor="local", **TINY)
+    threads = torch.get_num_threads()
+    results = run_protocol(dataset, out, executor="local", **ONE_THREAD, **TINY)
+    assert torch.get_num_threads() == threads  # the local executor gives the process its threads back
+    return out, results
 
 
 def _evals(run_dir, keys=("hybrid", "lstm"), repeats=2):
@@ -49,6 +55,7 @@ def _same_results(a_dir, a, b_dir, b):
         assert a[key]["accuracy_over_time"] == b[key]["accuracy_over_time"]
     ea, eb = _evals(a_dir), _evals(b_dir)
     for rep in ea:
+        assert ea[rep]["torch_threads"] == eb[rep]["torch_threads"] == 1
         assert ea[rep]["predictions"] == eb[rep]["predictions"]
         assert ea[rep]["accuracy_over_time"] == eb[rep]["accuracy_over_time"]
 
@@ -116,7 +123,8 @@ def test_sweep_of_four_points_on_ray_tune(dataset, embedded_ray, tmp_path, capsy
     base = ["--model", "hybrid", "--epochs", "2", "--batch-size", "8", "--limit-per-class", "8", "--quiet"]
     assert main(["sweep", dataset, "--grid", grid, "--out", str(tmp_path / "ray"), "--executor", "ray", *base]) == 0
     printed = capsys.readouterr().out
-    assert main(["sweep", dataset, "--grid", grid, "--out", str(tmp_path / "local"), *base]) == 0
+    assert main(["sweep", dataset, "--grid", grid, "--out", str(tmp_path / "local"), "--cpus-per-task", "1",
+                 *base]) == 0
     capsys.readouterr()
     on_ray = json.loads((tmp_path / "ray" / "sweep.json").read_text())
     local = json.loads((tmp_path / "local" / "sweep.json").read_text())

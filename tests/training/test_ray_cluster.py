@@ -91,7 +91,7 @@ def head_node():
 def test_a_worker_killed_mid_task_is_retried_and_the_run_matches_local(head_node, tmp_path):
     head, address, env = head_node
     data = write_synthetic_dataset(tmp_path / "syn.h5", n_per_class=8, n_classes=3, n_sensors=2, steps=200)
-    local = run_protocol(data, tmp_path / "local", executor="local", **SETTINGS)
+    local = run_protocol(data, tmp_path / "local", executor="local", cpus_per_task=1, **SETTINGS)  # Ray's 1 thread
 
     # the driver: `lava-proprio train` joining the cluster by address (the auth token set in its environment)
     out = tmp_path / "cluster"
