@@ -77,7 +77,7 @@ def test_every_readme_command_parses():
 
 #: flag -> value used here (the README's numbers are for people; these keep the suite fast)
 SMALL = {
-    "--trials-per-object": "2",
+    "--trials-per-object": "3",  # 3 a class: the sweep carves a validation trial out of 2 training trials
     "--epochs": "1",
     "--repeats": "1",
     "--trials": "1",
