@@ -16,8 +16,9 @@ from lava_proprio.encoding.conditioning import (DT, calibrate, calibration_from_
                                                 check_calibration, check_finite, check_fs,
                                                 check_lengths, check_raw, n_steps, resample)
 from lava_proprio.encoding.params import SpindleParams
+from lava_proprio.encoding.population import Population
 from lava_proprio.encoding.stream import (check_gamma, check_index, interleave_probabilities,
-                                          poisson_spikes, trial_rng)
+                                          poisson_spikes, trial_rngs)
 
 #: Spindles integrated per kernel call in :func:`encode` (bounds memory: ~3 x 8 B x steps each).
 BLOCK_SPINDLES = 512
@@ -106,7 +107,8 @@ def _count_clipped(raw: np.ndarray, lengths: np.ndarray, cal: np.ndarray) -> np.
 
 def encode(raw, fs, calibration=None, seed=0, gamma_dynamic=70.0, gamma_static=70.0,
            params: Optional[SpindleParams] = None, lengths=None, *, trial_offset: int = 0,
-           return_stats: bool = False, progress: bool = False):
+           afferents_per_sensor: int = 1, gamma_spread=0.0, return_stats: bool = False,
+           progress: bool = False):
     """Encode sensor readings into muscle-spindle spikes on the 1 ms grid.
 
     Parameters
@@ -123,9 +125,11 @@ def encode(raw, fs, calibration=None, seed=0, gamma_dynamic=70.0, gamma_static=7
         stats; a :class:`ClippingWarning` says where).
     seed : int
         Base seed. Trial ``k`` of the batch draws its Poisson spikes from
-        ``trial_rng(seed, trial_offset + k)``, its own generator.
+        ``trial_rngs(seed, trial_offset + k, N)``, its own generators (one per
+        spindle rank; with N = 1 that is ``trial_rng(seed, trial_offset + k)``).
     gamma_dynamic, gamma_static : float or array (channels,)
-        Fusimotor drives (pps), 70 by default as in the seed paper.
+        Fusimotor drives (pps), 70 by default as in the seed paper; with a
+        population, the centre of each sensor's drive grid.
     params : SpindleParams, optional
         Model parameters (Table 1 defaults).
     lengths : array (trials,), optional
@@ -137,6 +141,14 @@ def encode(raw, fs, calibration=None, seed=0, gamma_dynamic=70.0, gamma_static=7
         ``trial_offset=k`` and the batch's calibration (``stats.calibration``
         or :func:`calibration_from_data` of the whole batch): the spikes
         are identical.
+    afferents_per_sensor : int
+        Spindles per sensor, N >= 1 (population coding; see
+        :mod:`lava_proprio.encoding.population`). N = 1 with no spread is the
+        single-spindle encoder, bit for bit.
+    gamma_spread : float or (float, float)
+        Half-width (pps) of the grid of fusimotor drives over a sensor's N
+        spindles, one number for both drives or (dynamic, static); a spread
+        that would make a drive negative is an error.
     return_stats : bool
         Also return an :class:`EncodeStats`.
     progress : bool
@@ -144,9 +156,10 @@ def encode(raw, fs, calibration=None, seed=0, gamma_dynamic=70.0, gamma_static=7
 
     Returns
     -------
-    spikes : ndarray of bool (trials, 2 * channels, steps)
-        ``steps = floor(samples * 1000 / fs)``; channel ``2c`` is the Ia
-        (primary) afferent of sensor ``c``, ``2c + 1`` its II (secondary).
+    spikes : ndarray of bool (trials, 2 * channels * N, steps)
+        ``steps = floor(samples * 1000 / fs)``; channel ``2 * (c * N + j)`` is
+        the Ia (primary) afferent of spindle ``j`` of sensor ``c``, the next one
+        its II (secondary); with N = 1: ``2c`` Ia, ``2c + 1`` II.
     stats : EncodeStats
         Only with ``return_stats=True``.
     """
@@ -166,6 +179,10 @@ def encode(raw, fs, calibration=None, seed=0, gamma_dynamic=70.0, gamma_static=7
     params = SpindleParams() if params is None else params
     if not isinstance(params, SpindleParams):
         raise ValueError(f"params must be a SpindleParams, got {type(params).__name__}")
+    population = Population(afferents_per_sensor, gamma_spread)
+    gd_levels, gs_levels = population.drive_levels(gd, gs)  # a negative drive: error before any work
+    _, _, pairs = population.design()
+    n_sp = population.n
 
     clipped = _count_clipped(raw, lengths, cal)
     if calibration is not None and clipped.any():
@@ -178,37 +195,38 @@ def encode(raw, fs, calibration=None, seed=0, gamma_dynamic=70.0, gamma_static=7
 
     total = int(n_steps(n_samples, fs))
     steps = n_steps(lengths, fs)
-    spikes = np.zeros((n_trials, 2 * n_ch, total), dtype=bool)
+    spikes = np.zeros((n_trials, population.n_outputs(n_ch), total), dtype=bool)
     stats = EncodeStats(calibration=cal, clipped=clipped, samples=lengths, steps=steps)
     if total == 0:
         return (spikes, stats) if return_stats else spikes
 
-    fib, tau1, tau2, occlusion, substeps = kernel.kernel_args(params)
+    args = kernel.kernel_args(params)
     alpha = kernel.filter_alpha(params, DT)
-    per_block = max(1, BLOCK_SPINDLES // n_ch)
+    per_block = max(1, BLOCK_SPINDLES // (n_ch * n_sp))
 
     def encode_block(start: int) -> None:
         stop = min(start + per_block, n_trials)
         b = stop - start
         cal_min = np.tile(cal[:, 0:1], (b, 1))
         cal_max = np.tile(cal[:, 1:2], (b, 1))
+        # Conditioning once per sensor, shared by its spindles.
         grid, _ = resample(raw[start:stop], fs, lengths[start:stop])  # per block: less memory
         length, _ = calibrate(grid.reshape(b * n_ch, total), cal_min, cal_max, params.length_range)
-        g_dyn = np.tile(gd, b)
-        g_stat = np.tile(gs, b)
+        g_dyn = np.tile(gd_levels, (b, 1))
+        g_stat = np.tile(gs_levels, (b, 1))
         state = kernel.steady_state(length[:, 0], g_dyn, g_stat, params)
-        ia = np.empty_like(length)
-        ii = np.empty_like(length)
-        kernel.integrate(length, g_dyn, g_stat, state, fib, tau1, tau2, occlusion, substeps, DT,
-                         alpha, ia, ii)
+        ia = np.empty((b * n_ch, n_sp, total))
+        ii = np.empty_like(ia)
+        kernel.run(length, g_dyn, g_stat, pairs, state, args, DT, alpha, ia, ii)
+        ia = ia.reshape(b, n_ch * n_sp, total)
+        ii = ii.reshape(b, n_ch * n_sp, total)
         for j in range(b):
             k = start + j
             n = int(steps[k])
             if n == 0:
                 continue
-            rows = slice(j * n_ch, (j + 1) * n_ch)
-            prob = interleave_probabilities(ia[rows, :n], ii[rows, :n])
-            spikes[k, :, :n] = poisson_spikes(prob, trial_rng(seed, trial_offset + k)).T
+            prob = interleave_probabilities(ia[j, :, :n], ii[j, :, :n])
+            spikes[k, :, :n] = poisson_spikes(prob, trial_rngs(seed, trial_offset + k, n_sp)).T
 
     _map_blocks(encode_block, range(0, n_trials, per_block), progress)
     return (spikes, stats) if return_stats else spikes
@@ -262,16 +280,17 @@ def spindle_rates(length, dt=1e-3, gamma_dynamic=70.0, gamma_static=70.0,
                              f"{np.shape(g)}") from None
         gains.append(check_gamma(g_arr, n, name))
     g_dyn, g_stat = gains
-    fib, tau1, tau2, occlusion, substeps = kernel.kernel_args(params)
+    args = kernel.kernel_args(params)
     state = kernel.steady_state(flat[:, 0], g_dyn, g_stat, params)
-    ia = np.empty_like(flat)
-    ii = np.empty_like(flat)
+    ia = np.empty((n, 1, flat.shape[1]))
+    ii = np.empty_like(ia)
     alpha = kernel.filter_alpha(params, dt)
+    g_dyn, g_stat = g_dyn[:, None], g_stat[:, None]
 
     def rates_block(start: int) -> None:
         rows = slice(start, min(start + BLOCK_SPINDLES, n))
-        kernel.integrate(flat[rows], g_dyn[rows], g_stat[rows], state[rows], fib, tau1, tau2,
-                         occlusion, substeps, dt, alpha, ia[rows], ii[rows])
+        kernel.run(flat[rows], g_dyn[rows], g_stat[rows], kernel.SINGLE, state[rows], args, dt, alpha,
+                   ia[rows], ii[rows])
 
     _map_blocks(rates_block, range(0, n, BLOCK_SPINDLES), False)
     return ia.reshape(arr.shape), ii.reshape(arr.shape)

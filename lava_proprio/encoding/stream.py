@@ -1,7 +1,7 @@
 """The streaming spindle encoder: state plus a step function.
 
 :class:`SpindleStream` is the one implementation of "readings on the 1 ms
-grid -> spindle spikes" for ``C`` channels. The batch :func:`encode` runs the
+grid -> spindle spikes" for ``C`` sensors with ``N`` spindles each. The batch :func:`encode` runs the
 same pieces (:func:`~.conditioning.calibrate`, :func:`~.kernel.steady_state`,
 the kernel, :func:`poisson_spikes`) over blocks of trials, and the Lava
 ``SpindleEncoder`` process model calls :meth:`SpindleStream.step` once per
@@ -17,6 +17,7 @@ import numpy as np
 from lava_proprio.encoding import kernel
 from lava_proprio.encoding.conditioning import DT, calibrate, check_calibration
 from lava_proprio.encoding.params import SpindleParams
+from lava_proprio.encoding.population import Population
 
 
 def trial_rng(seed: int, trial: int) -> np.random.Generator:
@@ -28,6 +29,19 @@ def trial_rng(seed: int, trial: int) -> np.random.Generator:
     seed = check_index(seed, "seed")
     trial = check_index(trial, "trial index")
     return np.random.default_rng(np.random.SeedSequence([seed, trial]))
+
+
+def trial_rngs(seed: int, trial: int, n: int = 1) -> list:
+    """The Poisson generators of trial ``trial``, one per spindle rank ``j < n``.
+
+    Rank 0 is :func:`trial_rng` (so one spindle per sensor draws exactly the
+    single-spindle stream); rank ``j >= 1`` is PCG64 seeded by
+    ``SeedSequence([seed, trial, j])``. Spindle ``j`` of every sensor draws from
+    rank ``j``'s generator, so each of a sensor's spindles has its own stream.
+    """
+    first = trial_rng(seed, trial)
+    return [first] + [np.random.default_rng(np.random.SeedSequence([int(seed), int(trial), j]))
+                      for j in range(1, int(n))]
 
 
 def check_index(value, what: str) -> int:
@@ -51,28 +65,42 @@ def check_gamma(gamma, n_channels: int, name: str) -> np.ndarray:
 
 
 def interleave_probabilities(ia: np.ndarray, ii: np.ndarray, dt: float = DT) -> np.ndarray:
-    """Spike probabilities per step, (steps, 2C): column 2c = Ia of channel c, 2c+1 = II.
+    """Spike probabilities per step, (steps, 2S): column 2s = Ia of spindle s, 2s+1 = II.
 
-    ``ia``/``ii`` are (C, steps) rates in pps; P(spike in a step) = rate * dt.
+    ``ia``/``ii`` are (S, steps) rates in pps, spindles in layout order
+    (``s = c * N + j``); P(spike in a step) = rate * dt.
     """
-    n_ch, steps = ia.shape
-    prob = np.empty((steps, 2 * n_ch))
+    n_sp, steps = ia.shape
+    prob = np.empty((steps, 2 * n_sp))
     np.multiply(ia.T, dt, out=prob[:, 0::2])
     np.multiply(ii.T, dt, out=prob[:, 1::2])
     return prob
 
 
-def poisson_spikes(prob: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Bernoulli draws per step: (steps, 2C) bool, one uniform per channel and step.
+def poisson_spikes(prob: np.ndarray, rng) -> np.ndarray:
+    """Bernoulli draws per step: (steps, 2CN) bool, one uniform per channel and step.
 
-    Draws ``rng.random(prob.shape)`` row by row (step by step), so drawing the
-    steps one at a time consumes the generator identically.
+    ``rng`` is one generator (N = 1) or a list of N (:func:`trial_rngs`):
+    generator ``j`` draws ``random((steps, C, 2))`` for spindle ``j`` of every
+    sensor, row by row (step by step), so drawing the steps one at a time
+    consumes the generators identically. With one generator this is
+    ``rng.random(prob.shape) < prob``.
     """
-    return rng.random(prob.shape) < prob
+    if isinstance(rng, np.random.Generator):
+        rng = [rng]
+    if len(rng) == 1:
+        return rng[0].random(prob.shape) < prob
+    n = len(rng)
+    steps = prob.shape[0]
+    by_rank = prob.reshape(steps, -1, n, 2)
+    out = np.empty(by_rank.shape, dtype=bool)
+    for j, g in enumerate(rng):
+        np.less(g.random((steps, by_rank.shape[1], 2)), by_rank[:, :, j, :], out=out[:, :, j, :])
+    return out.reshape(prob.shape)
 
 
 class SpindleStream:
-    """Causal spindle encoder for ``C`` channels, one 1 ms step at a time.
+    """Causal spindle encoder for ``C`` sensors, one 1 ms step at a time.
 
     Parameters
     ----------
@@ -85,37 +113,61 @@ class SpindleStream:
     params : SpindleParams, optional
         Model parameters (Table 1 defaults).
     seed : int
-        Base seed; trial ``k`` draws from ``trial_rng(seed, k)``.
+        Base seed; trial ``k`` draws from ``trial_rngs(seed, k, N)``.
+    afferents_per_sensor : int
+        Spindles per sensor, N (see :mod:`~lava_proprio.encoding.population`).
+    gamma_spread : float or (float, float)
+        Half-width (pps) of the population's drive grid.
 
     Notes
     -----
     Call :meth:`reset` with the first reading of a trial (it starts the
-    spindles in the steady state of that reading and seeds the generator for
+    spindles in the steady state of that reading and seeds the generators for
     the trial), then :meth:`step` for every reading of the trial, the first
     one included. :meth:`run` does many steps at once with the same result.
+    Spikes are (2CN,) per step in the layout of
+    :class:`~lava_proprio.encoding.population.Population`.
     """
 
     def __init__(self, calibration, gamma_dynamic=70.0, gamma_static=70.0,
-                 params: Optional[SpindleParams] = None, seed: int = 0) -> None:
+                 params: Optional[SpindleParams] = None, seed: int = 0,
+                 afferents_per_sensor: int = 1, gamma_spread=0.0) -> None:
         self.params = SpindleParams() if params is None else params
         if not isinstance(self.params, SpindleParams):
             raise ValueError(f"params must be a SpindleParams, got {type(self.params).__name__}")
+        self.population = Population(afferents_per_sensor, gamma_spread)
         cal = np.asarray(calibration, dtype=np.float64)
         self.n_channels = cal.shape[0] if cal.ndim == 2 else -1
         self.calibration = check_calibration(cal, self.n_channels)
         self.gamma_dynamic = check_gamma(gamma_dynamic, self.n_channels, "gamma_dynamic")
         self.gamma_static = check_gamma(gamma_static, self.n_channels, "gamma_static")
+        self.population.drive_levels(self.gamma_dynamic, self.gamma_static)  # raises before any work
         self.seed = check_index(seed, "seed")
-        self._fib, self._tau1, self._tau2, self._occlusion, self._substeps = kernel.kernel_args(self.params)
+        self._args = kernel.kernel_args(self.params)
         self._alpha = kernel.filter_alpha(self.params, DT)
-        self.state = np.zeros((self.n_channels, kernel.STATE_WIDTH))
+        self._offsets_dyn, self._offsets_stat, self._pairs = self.population.design()
+        n, c = self.population.n, self.n_channels
+        self.n_outputs = self.population.n_outputs(c)
+        self.state = kernel.steady_state(np.ones(c), np.zeros((c, self._offsets_dyn.size)),
+                                         np.zeros((c, self._offsets_stat.size)), self.params)
         self.trial: Optional[int] = None
-        self.rng: Optional[np.random.Generator] = None
+        self.rng: Optional[list] = None
         #: Steps whose reading was clipped, per channel, since the last reset.
         self.clipped = np.zeros(self.n_channels, dtype=np.int64)
-        self._length1 = np.empty((self.n_channels, 1))
-        self._ia1 = np.empty((self.n_channels, 1))
-        self._ii1 = np.empty((self.n_channels, 1))
+        self._length1 = np.empty((c, 1))
+        self._ia1 = np.empty((c, n, 1))
+        self._ii1 = np.empty((c, n, 1))
+
+    def _levels(self) -> tuple:
+        """Drive levels (C, D), (C, G) from the current gamma arrays."""
+        if self._offsets_dyn.size == 1 and self._offsets_stat.size == 1:
+            return self.gamma_dynamic[:, None], self.gamma_static[:, None]
+        # x + 0.0 == x: a drive without spread stays the drive, bit for bit
+        gd = self.gamma_dynamic[:, None] + self._offsets_dyn[None, :]
+        gs = self.gamma_static[:, None] + self._offsets_stat[None, :]
+        if gd.min() < 0 or gs.min() < 0:  # a gamma Var set too low for the spread
+            self.population.drive_levels(self.gamma_dynamic, self.gamma_static)  # raises, naming it
+        return gd, gs
 
     def _lengths(self, readings: np.ndarray, out=None) -> np.ndarray:
         cal = self.calibration
@@ -129,8 +181,9 @@ class SpindleStream:
         reading = self._check_reading(reading)
         cal = self.calibration
         length, _ = calibrate(reading, cal[:, 0], cal[:, 1], self.params.length_range)
-        kernel.steady_state(length, self.gamma_dynamic, self.gamma_static, self.params, out=self.state)
-        self.rng = trial_rng(self.seed, trial)
+        gd, gs = self._levels()
+        kernel.steady_state(length, gd, gs, self.params, out=self.state)
+        self.rng = trial_rngs(self.seed, trial, self.population.n)
         self.trial = int(trial)
         self.clipped[:] = 0
 
@@ -146,12 +199,11 @@ class SpindleStream:
         return reading
 
     def _integrate(self, lengths: np.ndarray, ia: np.ndarray, ii: np.ndarray) -> None:
-        kernel.integrate(lengths, self.gamma_dynamic, self.gamma_static, self.state, self._fib,
-                                self._tau1, self._tau2, self._occlusion, self._substeps, DT,
-                                self._alpha, ia, ii)
+        gd, gs = self._levels()
+        kernel.run(lengths, gd, gs, self._pairs, self.state, self._args, DT, self._alpha, ia, ii)
 
     def step(self, reading) -> np.ndarray:
-        """Advance one 1 ms step; returns the (2C,) bool spikes of the step."""
+        """Advance one 1 ms step; returns the (2CN,) bool spikes of the step."""
         if self.rng is None:
             raise RuntimeError("SpindleStream.reset(first_reading, trial) must be called first")
         reading = np.asarray(reading, dtype=np.float64)
@@ -159,10 +211,15 @@ class SpindleStream:
             self._check_reading(reading)  # raises, naming the channel
         lengths = self._lengths(reading[:, None], out=self._length1)
         self._integrate(lengths, self._ia1, self._ii1)
-        return poisson_spikes(interleave_probabilities(self._ia1, self._ii1), self.rng)[0]
+        n_sp = self._ia1.shape[0] * self._ia1.shape[1]
+        prob = interleave_probabilities(self._ia1.reshape(n_sp, 1), self._ii1.reshape(n_sp, 1))
+        return poisson_spikes(prob, self.rng)[0]
 
     def rates(self, readings) -> tuple:
-        """Advance ``T`` steps of (C, T) readings; returns (ia, ii) rates (C, T) in pps."""
+        """Advance ``T`` steps of (C, T) readings; returns (ia, ii) rates (C * N, T) in pps.
+
+        Row ``c * N + j`` is spindle ``j`` of sensor ``c`` (with N = 1: row ``c``).
+        """
         if self.rng is None:
             raise RuntimeError("SpindleStream.reset(first_reading, trial) must be called first")
         readings = np.asarray(readings, dtype=np.float64)
@@ -173,12 +230,13 @@ class SpindleStream:
             c, t = (int(v) for v in bad[0])
             raise ValueError(f"reading of channel {c} at step {t} is not finite in trial {self.trial}")
         lengths = self._lengths(readings)
-        ia = np.empty_like(lengths)
-        ii = np.empty_like(lengths)
+        shape = (self.n_channels, self.population.n, lengths.shape[1])
+        ia = np.empty(shape)
+        ii = np.empty(shape)
         self._integrate(lengths, ia, ii)
-        return ia, ii
+        return ia.reshape(-1, shape[2]), ii.reshape(-1, shape[2])
 
     def run(self, readings) -> np.ndarray:
-        """Advance ``T`` steps of (C, T) readings; returns (2C, T) bool spikes."""
+        """Advance ``T`` steps of (C, T) readings; returns (2CN, T) bool spikes."""
         ia, ii = self.rates(readings)
         return poisson_spikes(interleave_probabilities(ia, ii), self.rng).T

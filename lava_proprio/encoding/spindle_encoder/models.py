@@ -17,6 +17,7 @@ from lava.magma.core.sync.protocols.loihi_protocol import LoihiProtocol
 
 from lava_proprio.encoding.conditioning import check_calibration
 from lava_proprio.encoding.params import SpindleParams
+from lava_proprio.encoding.population import Population
 from lava_proprio.encoding.spindle_encoder.process import SpindleEncoder
 from lava_proprio.encoding.stream import SpindleStream
 
@@ -41,14 +42,19 @@ class PySpindleEncoderModel(PyLoihiProcessModel):
         super().__init__(proc_params)
         self._params = SpindleParams.from_dict(proc_params["params"])
         self._n_channels = int(proc_params["n_channels"])
+        self._population = Population(int(proc_params["afferents_per_sensor"]),
+                                      tuple(proc_params["gamma_spread"]))
         self._stream = None
         self._playing = None  # trial index being encoded; -1 idle; None before the first step
-        self._silent = np.zeros(2 * self._n_channels, dtype=bool)
+        self._silent = np.zeros(self._population.n_outputs(self._n_channels), dtype=bool)
 
     def _make_stream(self) -> SpindleStream:
         # The stream keeps references to the Var arrays, so Var.set() (in place)
         # takes effect at the next step.
-        stream = SpindleStream(self.calibration, params=self._params, seed=int(self.seed[0]))
+        stream = SpindleStream(self.calibration, self.gamma_dynamic, self.gamma_static, params=self._params,
+                               seed=int(self.seed[0]),
+                               afferents_per_sensor=self._population.n,
+                               gamma_spread=self._population.gamma_spread)
         stream.calibration = self.calibration
         stream.gamma_dynamic = self.gamma_dynamic
         stream.gamma_static = self.gamma_static
@@ -56,8 +62,10 @@ class PySpindleEncoderModel(PyLoihiProcessModel):
         return stream
 
     def on_var_update(self) -> None:
-        # A calibration set from outside must still be (min < max) per channel.
+        # A calibration set from outside must still be (min < max) per channel,
+        # and the drives must stay >= 0 across the population's spread.
         check_calibration(self.calibration, self._n_channels)
+        self._population.drive_levels(self.gamma_dynamic, self.gamma_static)
 
     def run_spk(self) -> None:
         reading = self.a_in.recv()

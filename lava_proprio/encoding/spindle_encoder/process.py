@@ -15,11 +15,12 @@ from lava.magma.core.process.variable import Var
 
 from lava_proprio.encoding.conditioning import check_calibration
 from lava_proprio.encoding.params import SpindleParams
+from lava_proprio.encoding.population import Population
 from lava_proprio.encoding.stream import check_index, check_gamma
 
 
 class SpindleEncoder(AbstractProcess):
-    """Muscle-spindle encoder for ``C`` sensor channels, one 1 ms step per time step.
+    """Muscle-spindle encoder for ``C`` sensors x ``N`` spindles, one 1 ms step per time step.
 
     Parameters
     ----------
@@ -37,6 +38,10 @@ class SpindleEncoder(AbstractProcess):
         reading and plays one trial, like ``encode(..., trial_offset=trial)``).
     params : SpindleParams, optional
         Model parameters.
+    afferents_per_sensor : int
+        Spindles per sensor, N (population coding), as in ``encode``.
+    gamma_spread : float or (float, float)
+        Half-width (pps) of the population's drive grid, as in ``encode``.
 
     Ports
     -----
@@ -46,8 +51,9 @@ class SpindleEncoder(AbstractProcess):
         Index of the trial being played, -1 between trials. When it changes
         the encoder restarts from the steady state of the current reading and
         re-seeds for (seed, index); while it is -1 no spikes are sent.
-    s_out : OutPort (2C,)
-        Spikes (bool): ``2c`` = Ia of channel ``c``, ``2c + 1`` = II.
+    s_out : OutPort (2CN,)
+        Spikes (bool): ``2 * (c * N + j)`` = Ia of spindle ``j`` of sensor ``c``,
+        the next channel its II (N = 1: ``2c`` Ia, ``2c + 1`` II).
 
     Vars
     ----
@@ -58,6 +64,7 @@ class SpindleEncoder(AbstractProcess):
 
     def __init__(self, *, calibration, gamma_dynamic=70.0, gamma_static=70.0, seed: int = 0,
                  trial: int = 0, params: Optional[SpindleParams] = None,
+                 afferents_per_sensor: int = 1, gamma_spread=0.0,
                  name: Optional[str] = None) -> None:
         # Set before validating, so that a rejected process can still be
         # garbage-collected (AbstractProcess.__del__ looks at the runtime).
@@ -72,11 +79,16 @@ class SpindleEncoder(AbstractProcess):
         params = SpindleParams() if params is None else params
         if not isinstance(params, SpindleParams):
             raise ValueError(f"params must be a SpindleParams, got {type(params).__name__}")
-        super().__init__(n_channels=n_ch, params=params.to_dict(), name=name)
+        population = Population(afferents_per_sensor, gamma_spread)
+        population.drive_levels(gd, gs)  # a spread that makes a drive negative: error now
+        super().__init__(n_channels=n_ch, params=params.to_dict(), name=name,
+                         afferents_per_sensor=population.n, gamma_spread=population.gamma_spread)
         self.n_channels = n_ch
+        self.population = population
+        self.n_outputs = population.n_outputs(n_ch)
         self.a_in = InPort(shape=(n_ch,))
         self.trial_in = InPort(shape=(1,))
-        self.s_out = OutPort(shape=(2 * n_ch,))
+        self.s_out = OutPort(shape=(self.n_outputs,))
         self.calibration = Var(shape=(n_ch, 2), init=cal)
         self.gamma_dynamic = Var(shape=(n_ch,), init=gd)
         self.gamma_static = Var(shape=(n_ch,), init=gs)
