@@ -9,6 +9,11 @@
 3. The Lava ``SpindleEncoder`` for 4 sensors in a source -> encoder -> sink
    graph under ``Loihi2SimCfg(select_tag='fixed_pt')``: steps per second
    (target: >= 2000), next to a source -> sink graph without the encoder.
+4. Population coding: the workload of 1 at N = 4 spindles per sensor
+   (``--population-spread`` pps; conditioning and fibre units shared by a
+   sensor's spindles) against N = 1, timed in the same run, printed as
+   ``population_cost: X`` (target: <= 3), and the Lava encoder at 4 sensors x
+   N = 4 (target: >= 1000 steps/s).
 
 Run: ``.venv/bin/python benchmarks/encoder.py`` (``--help`` for sizes).
 """
@@ -35,10 +40,10 @@ def workload(n_trials: int, seconds: float, fs: float) -> np.ndarray:
                      for s in range(n_trials)])
 
 
-def bench_encode(raw: np.ndarray, fs: float) -> tuple:
-    encode(raw[:1, :, :200], fs)  # compile (or load the numba cache) outside the timing
+def bench_encode(raw: np.ndarray, fs: float, **population) -> tuple:
+    encode(raw[:1, :, :200], fs, **population)  # compile (or load the numba cache) outside the timing
     t0, c0 = time.perf_counter(), time.process_time()
-    spikes = encode(raw, fs, seed=0)
+    spikes = encode(raw, fs, seed=0, **population)
     elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     spindle_steps = raw.shape[0] * raw.shape[1] * spikes.shape[2]
     return spikes, elapsed, cpu, spindle_steps / elapsed
@@ -51,31 +56,32 @@ def bench_python_loop(raw: np.ndarray, fs: float, n_spindles: int, n_steps: int)
     grid, _ = resample(raw[:1], fs)
     length, _ = calibrate(grid[0, :n_spindles, :n_steps], cal[:n_spindles, 0:1],
                           cal[:n_spindles, 1:2], params.length_range)
-    gd = np.full(n_spindles, 70.0)
-    gs = np.full(n_spindles, 70.0)
+    gd = np.full((n_spindles, 1), 70.0)
+    gs = np.full((n_spindles, 1), 70.0)
     state = kernel.steady_state(length[:, 0], gd, gs, params)
-    fib, tau1, tau2, occlusion, substeps = kernel.kernel_args(params)
+    args = kernel.kernel_args(params)
     alpha = kernel.filter_alpha(params, 1e-3)
 
     def as_objects(a):  # element access then yields Python floats, not numpy scalars
         return np.array(a.tolist(), dtype=object)
 
-    args_py = [as_objects(length), as_objects(gd), as_objects(gs), as_objects(state), as_objects(fib)]
-    ia_py = np.empty(length.shape, dtype=object)
-    ii_py = np.empty(length.shape, dtype=object)
+    state_py = kernel.KernelState(as_objects(state.filt), as_objects(state.act), as_objects(state.fibre))
+    args_py = (as_objects(args[0]),) + args[1:]
+    ia_py = np.empty((n_spindles, 1, n_steps), dtype=object)
+    ii_py = np.empty_like(ia_py)
     t0 = time.perf_counter()
-    kernel.integrate_python(*args_py, tau1, tau2, occlusion, substeps, 1e-3, alpha, ia_py, ii_py)
+    kernel.run(as_objects(length), as_objects(gd), as_objects(gs), kernel.SINGLE, state_py, args_py, 1e-3,
+               alpha, ia_py, ii_py, kernel=kernel.integrate_python)
     elapsed = time.perf_counter() - t0
     # the loop computes what the compiled kernel computes
-    ia = np.empty_like(length)
-    ii = np.empty_like(length)
-    kernel.integrate(length, gd, gs, state.copy(), fib, tau1, tau2, occlusion, substeps, 1e-3, alpha,
-                     ia, ii)
+    ia = np.empty(ia_py.shape)
+    ii = np.empty(ia_py.shape)
+    kernel.run(length, gd, gs, kernel.SINGLE, state.copy(), args, 1e-3, alpha, ia, ii)
     assert np.allclose(ia_py.astype(float), ia, rtol=1e-9, atol=1e-9)
     return n_spindles * n_steps / elapsed
 
 
-def bench_lava(n_steps: int, tag: str, repeats: int) -> tuple:
+def bench_lava(n_steps: int, tag: str, repeats: int, **population) -> tuple:
     """Best steps/s of ``repeats`` interleaved runs, with and without the encoder."""
     from lava.magma.core.run_conditions import RunSteps
     from lava.magma.core.run_configs import Loihi2SimCfg
@@ -93,8 +99,8 @@ def bench_lava(n_steps: int, tag: str, repeats: int) -> tuple:
         for with_encoder in (False, True):
             source = Source(data=raw.astype(np.int32))
             if with_encoder:
-                encoder = SpindleEncoder(calibration=cal)
-                sink = Sink(shape=(8,), buffer=n_steps)
+                encoder = SpindleEncoder(calibration=cal, **population)
+                sink = Sink(shape=encoder.s_out.shape, buffer=n_steps)
                 source.s_out.connect(encoder.a_in)
                 encoder.s_out.connect(sink.a_in)
             else:
@@ -123,6 +129,10 @@ def main() -> None:
     parser.add_argument("--lava-steps", type=int, default=5000)
     parser.add_argument("--lava-tag", default="fixed_pt")
     parser.add_argument("--lava-repeats", type=int, default=3)
+    parser.add_argument("--population", type=int, default=4, help="spindles per sensor of case 4")
+    parser.add_argument("--population-spread", type=float, default=20.0, help="gamma_spread (pps) of case 4")
+    parser.add_argument("--skip", nargs="*", default=[], choices=["python", "lava", "population"],
+                        help="cases to leave out")
     args = parser.parse_args()
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     print(f"machine: {platform.processor() or platform.machine()}, {cpus} CPUs, "
@@ -133,17 +143,31 @@ def main() -> None:
     print(f"encode: {args.trials} trials x 4 sensors x {args.seconds:g} s at {args.fs:g} Hz -> "
           f"spikes {spikes.shape} in {elapsed:.2f} s, {cpu:.2f} CPU-s ({rate / 1e6:.2f} M "
           f"spindle-steps/s, mean rate {spikes.mean() * 1000:.1f} Hz; target < 20 s)")
+    del spikes
 
-    py_rate = bench_python_loop(raw, args.fs, args.slice_spindles, args.slice_steps)
-    print(f"python loop (same equations, {args.slice_spindles} spindles x {args.slice_steps} steps): "
-          f"{py_rate:.0f} spindle-steps/s")
+    if "python" not in args.skip:
+        py_rate = bench_python_loop(raw, args.fs, args.slice_spindles, args.slice_steps)
+        print(f"python loop (same equations, {args.slice_spindles} spindles x {args.slice_steps} steps): "
+              f"{py_rate:.0f} spindle-steps/s")
 
-    lava_rate, bare_rate, fired = bench_lava(args.lava_steps, args.lava_tag, args.lava_repeats)
-    print(f"lava ({args.lava_tag}, best of {args.lava_repeats}): source -> SpindleEncoder(4) -> sink: "
-          f"{lava_rate:.0f} steps/s "
-          f"(target >= 2000; source -> sink alone: {bare_rate:.0f} steps/s; {fired} spikes)")
-    print(f"speedup: {rate / py_rate:.1f}")
+    if "lava" not in args.skip:
+        lava_rate, bare_rate, fired = bench_lava(args.lava_steps, args.lava_tag, args.lava_repeats)
+        print(f"lava ({args.lava_tag}, best of {args.lava_repeats}): source -> SpindleEncoder(4) -> sink: "
+              f"{lava_rate:.0f} steps/s "
+              f"(target >= 2000; source -> sink alone: {bare_rate:.0f} steps/s; {fired} spikes)")
 
+    if "population" not in args.skip:
+        population = dict(afferents_per_sensor=args.population, gamma_spread=args.population_spread)
+        spikes, pop_elapsed, pop_cpu, _ = bench_encode(raw, args.fs, **population)
+        print(f"encode N={args.population} (gamma_spread {args.population_spread:g} pps): spikes "
+              f"{spikes.shape} in {pop_elapsed:.2f} s, {pop_cpu:.2f} CPU-s (N=1: {elapsed:.2f} s)")
+        del spikes
+        pop_lava, _, fired = bench_lava(args.lava_steps, args.lava_tag, args.lava_repeats, **population)
+        print(f"lava ({args.lava_tag}, best of {args.lava_repeats}): source -> SpindleEncoder(4 x "
+              f"{args.population}) -> sink: {pop_lava:.0f} steps/s (target >= 1000; {fired} spikes)")
+        print(f"population_cost: {pop_elapsed / elapsed:.2f}")
+    if "python" not in args.skip:
+        print(f"speedup: {rate / py_rate:.1f}")
 
 if __name__ == "__main__":
     main()
