@@ -11,6 +11,7 @@ import numpy as np
 
 from lava_proprio.encoding.batch import encode
 from lava_proprio.encoding.conditioning import calibrate, resample
+from lava_proprio.encoding.population import Population
 from lava_proprio.encoding.stream import SpindleStream
 
 
@@ -87,6 +88,68 @@ def plot_encoding(raw: np.ndarray, fs: float, path, seed: int = 0, title: str = 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     return save_figure(fig, path)
+
+
+def plot_population_raster(raw: np.ndarray, spikes: np.ndarray, fs: float, population: Population, path,
+                           sensor_names=None, title: str = "") -> Path:
+    """One trial's readings (C, samples) next to its population raster (2CN, steps), as a PNG.
+
+    The raster's rows follow the layout of ``population`` (sensor, then spindle,
+    then Ia/II), grouped by sensor; each sensor's reading is drawn beside its rows.
+    """
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    raw = np.asarray(raw, dtype=np.float64)
+    n_ch = raw.shape[0]
+    n = population.n
+    if spikes.shape[0] != population.n_outputs(n_ch):
+        raise ValueError(f"spikes have {spikes.shape[0]} channels, the layout of {n_ch} sensors x {n} "
+                         f"spindles has {population.n_outputs(n_ch)}")
+    names = list(sensor_names) if sensor_names is not None else [f"sensor {c}" for c in range(n_ch)]
+    t_raw = np.arange(raw.shape[1]) / fs
+    t = np.arange(spikes.shape[1]) * 1e-3
+    colors = plt.cm.tab10(np.arange(n_ch))
+    fig, axes = plt.subplots(n_ch, 2, figsize=(11, 1.0 + 0.32 * spikes.shape[0]), sharex=True,
+                             gridspec_kw=dict(width_ratios=[1, 2.2]), squeeze=False)
+    for c in range(n_ch):
+        ax_r, ax_s = axes[c]
+        ax_r.plot(t_raw, raw[c], color=colors[c], lw=1.0)
+        ax_r.set_ylabel(names[c], fontsize=8)
+        labels = []
+        for j in range(n):
+            for a, aff in enumerate(("Ia", "II")):
+                row = 2 * j + a
+                ch = population.channel(c, j, aff)
+                ax_s.vlines(t[spikes[ch]], row + 0.1, row + 0.9, lw=0.5,
+                            color=colors[c] if a == 0 else 0.55 * colors[c] + 0.45)
+                labels.append(f"s{j} {aff}" if n > 1 else aff)
+        ax_s.set_yticks(np.arange(2 * n) + 0.5)
+        ax_s.set_yticklabels(labels, fontsize=6)
+        ax_s.set_ylim(2 * n, 0)
+    axes[0, 0].set_title("sensor reading", fontsize=9)
+    axes[0, 1].set_title(f"spindle afferents ({n} spindle{'s' if n > 1 else ''} per sensor, "
+                         f"gamma_spread {population.gamma_spread[0]:g}/{population.gamma_spread[1]:g} pps)",
+                         fontsize=9)
+    axes[-1, 0].set_xlabel("time (s)")
+    axes[-1, 1].set_xlabel("time (s)")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return save_figure(fig, path)
+
+
+def plot_population(raw: np.ndarray, fs: float, path, afferents_per_sensor: int = 4, gamma_spread=20.0,
+                    seed: int = 0, title: str = "") -> Path:
+    """Encode one trial (channels, samples) with a population per sensor and plot its raster."""
+    raw = np.asarray(raw, dtype=np.float64)
+    population = Population(afferents_per_sensor, gamma_spread)
+    spikes = encode(raw[None], fs, seed=seed, afferents_per_sensor=population.n,
+                    gamma_spread=population.gamma_spread)[0]
+    return plot_population_raster(raw, spikes, fs, population, path, title=title)
 
 
 def save_figure(fig, path: Path) -> Path:

@@ -3,7 +3,9 @@
 * ``encoding_ramp_hold.png``: ramp-and-hold stretch (0.95 -> 1.08 L0 over
   0.5 s, then hold) for gamma_dynamic = 0, 70, 140 pps (Ia) and
   gamma_static = 0, 70, 140 pps (II);
-* ``encoding_example.png``: an encoded grasp-like profile (4 sensors, 350 Hz).
+* ``encoding_example.png``: an encoded grasp-like profile (4 sensors, 350 Hz);
+* ``encoding_population.png``: the same profile with 4 spindles per sensor
+  (gamma_spread 20 pps): each sensor's reading next to its 8 afferents.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from lava_proprio.encoding.batch import spindle_rates
-from lava_proprio.encoding.demo import grasp_profile, plot_encoding, save_figure
+from lava_proprio.encoding.demo import grasp_profile, plot_encoding, plot_population, save_figure
 
 
 def ramp_hold_figure(path) -> Path:
@@ -63,6 +65,10 @@ def main(argv=None) -> int:
     print(plot_encoding(raw, 350.0, args.out_dir / "encoding_example.png", seed=0,
                         title="Grasp-like profile: 4 sensors at 350 Hz -> 8 afferents "
                               "(gamma 70/70 pps)"))
+    print(plot_population(raw, 350.0, args.out_dir / "encoding_population.png", afferents_per_sensor=4,
+                          gamma_spread=20.0, seed=0,
+                          title="Population coding: 4 sensors x 4 spindles -> 32 afferents "
+                                "(gamma 70/70 +- 20 pps)"))
     return 0
 
 

@@ -175,3 +175,13 @@ def test_linear_readout_of_window_counts_gains_from_four_spindles_per_sensor():
         scores[n] = cross_val_score(clf, counts, labels, cv=5).mean()
     # measured: 0.59 with one spindle per sensor, 0.70 with four
     assert scores[4] >= scores[1] + 0.05, scores
+
+
+def test_population_raster_figure_follows_the_layout(tmp_path):
+    from lava_proprio.encoding.demo import plot_population, plot_population_raster
+
+    raw = grasp_profile(duration_s=0.3, fs=FS, seed=0)
+    path = plot_population(raw, FS, tmp_path / "pop.png", afferents_per_sensor=2, gamma_spread=10.0)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(ValueError, match="spikes have 8 channels, the layout of 4 sensors x 2 spindles has 16"):
+        plot_population_raster(raw, np.zeros((8, 300), bool), FS, Population(2), tmp_path / "x.png")
