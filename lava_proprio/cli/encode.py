@@ -7,16 +7,34 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "encode", help="encode a dataset's readings into muscle-spindle spikes",
         description="Encode every trial of a dataset file with the muscle-spindle model "
-                    "(Ia and II afferent per sensor, 1 ms steps) and store the spikes in the file "
-                    "(or in --out). The file is replaced atomically.")
+                    "(Ia and II afferent per spindle, N spindles per sensor, 1 ms steps) and store the "
+                    "spikes, their channel layout and the encoder settings in the file (or in --out). "
+                    "The file is replaced atomically.")
     p.add_argument("file", help="dataset file (.h5)")
     p.add_argument("--out", default=None, help="write the encoded dataset here instead of replacing FILE")
     p.add_argument("--seed", type=int, default=0, help="base seed of the Poisson spikes (trial k uses (seed, k))")
     p.add_argument("--gamma-dynamic", type=float, default=70.0, help="dynamic fusimotor drive, pps (default 70)")
     p.add_argument("--gamma-static", type=float, default=70.0, help="static fusimotor drive, pps (default 70)")
+    p.add_argument("--afferents-per-sensor", type=int, default=1, metavar="N",
+                   help="muscle spindles per sensor (population coding; default 1, the paper's encoder)")
+    p.add_argument("--gamma-spread", type=_spread, default=0.0, metavar="S[,S_STATIC]",
+                   help="half-width (pps) of the fusimotor drive grid over a sensor's spindles, one value "
+                        "for both drives or DYNAMIC,STATIC (default 0; docs/encoding.md)")
     p.add_argument("--batch", type=int, default=32, help="trials per encoder call (default 32)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
+
+
+def _spread(text: str):
+    import argparse
+
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) not in (1, 2):
+        raise argparse.ArgumentTypeError(f"expected S or S_DYNAMIC,S_STATIC in pps, got {text!r}")
+    return values[0] if len(values) == 1 else values
 
 
 def run(args) -> int:
@@ -24,8 +42,11 @@ def run(args) -> int:
     from lava_proprio.data.layout import summarize
 
     out = encode_dataset(args.file, out=args.out, seed=args.seed, gamma_dynamic=args.gamma_dynamic,
-                         gamma_static=args.gamma_static, batch_trials=args.batch, progress=not args.quiet)
+                         gamma_static=args.gamma_static, batch_trials=args.batch, progress=not args.quiet,
+                         afferents_per_sensor=args.afferents_per_sensor, gamma_spread=args.gamma_spread)
     sp = summarize(out)["spikes"]
-    print(f"encoded {args.file} -> {out}: {sp['channels']} afferent channels x {sp['steps']} steps, "
+    lay = sp["layout"]
+    print(f"encoded {args.file} -> {out}: {sp['channels']} afferent channels ({lay['n_sensors']} sensors x "
+          f"{lay['afferents_per_sensor']} spindles x Ia, II) x {sp['steps']} steps, "
           f"seed {sp['seed']}, mean rate {sp['mean_rate_hz']:.1f} Hz")
     return 0

@@ -52,8 +52,16 @@ def _format(info: dict) -> str:
     if sp is None:
         out.append(f"spikes: none (run `lava-proprio encode {info['path']}`)")
     else:
-        out.append(f"spikes: {sp['channels']} afferent channels (Ia, II per sensor) x {sp['steps']} steps of 1 ms, "
+        lay = sp["layout"]
+        out.append(f"spikes: {sp['channels']} afferent channels x {sp['steps']} steps of 1 ms, "
                    f"seed {sp['seed']}, mean rate {sp['mean_rate_hz']:.1f} Hz")
+        spread = lay["gamma_spread"]
+        out.append(f"spike layout: {lay['n_sensors']} sensors x {lay['afferents_per_sensor']} spindles x "
+                   f"(Ia, II), order {lay['order']}: channel = {lay['channel_formula']}"
+                   f"; gamma_spread {spread[0]:g}/{spread[1]:g} pps (dynamic/static)")
+        names = sp["channel_names"]
+        shown = ", ".join(f"{i}={n}" for i, n in enumerate(names[:8]))
+        out.append(f"  channels: {shown}{', ...' if len(names) > 8 else ''}")
     if settings:
         out.append("settings: " + json.dumps(settings, sort_keys=True)[:2000])
     for k, v in sorted(prov.items()):

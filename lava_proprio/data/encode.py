@@ -14,14 +14,17 @@ __all__ = ["encode_dataset"]
 
 
 def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, gamma_static: float = 70.0,
-                   params=None, batch_trials: int = 32, progress: bool = True) -> str:
+                   params=None, batch_trials: int = 32, progress: bool = True, *,
+                   afferents_per_sensor: int = 1, gamma_spread=0.0) -> str:
     """Encode every trial of a dataset file into spindle spikes and store them.
 
     Uses :func:`lava_proprio.encoding.encode` with the file's own sample rate,
     calibration and trial lengths. Trial ``k`` draws its Poisson randomness from
     its own stream seeded by ``(seed, k)``, so the result does not depend on
     ``batch_trials`` and one trial can be reproduced alone (and by the Lava
-    graph FileSource -> SpindleEncoder).
+    graph FileSource -> SpindleEncoder). The spikes are ``(trials, 2 * C * N,
+    steps)`` in the layout of :class:`~lava_proprio.encoding.Population`, which is
+    recorded in the file with the encoder settings (``encoder["layout"]``).
 
     Parameters
     ----------
@@ -39,6 +42,10 @@ def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, g
         Trials encoded per call (memory vs overhead); a progress bar counts them.
     progress : bool
         Show a tqdm progress bar.
+    afferents_per_sensor : int
+        Spindles per sensor, N (population coding; 1: the paper's encoder).
+    gamma_spread : float or (float, float)
+        Half-width (pps) of the drive grid over a sensor's spindles.
 
     Returns
     -------
@@ -48,14 +55,20 @@ def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, g
     from tqdm import tqdm
 
     from lava_proprio import __version__
-    from lava_proprio.encoding import SpindleParams, encode
+    from lava_proprio.encoding import Population, SpindleParams, encode
 
     params = params if params is not None else SpindleParams()
+    population = Population(afferents_per_sensor, gamma_spread)  # bad values: error before reading
     data = read_dataset(path, spikes=False)
+    try:  # a spread that makes a drive negative: error before any encoding
+        layout = population.layout(data.n_channels, gamma_dynamic, gamma_static)
+    except ValueError as err:
+        raise ValueError(f"{path}: {err}") from None
     n = data.n_trials
     steps = grid_steps(data.lengths, data.sample_rate_hz)
     n_steps = int(grid_steps(data.raw.shape[2], data.sample_rate_hz))
-    spikes = np.zeros((n, 2 * data.n_channels, n_steps), dtype=bool)
+    width = population.n_outputs(data.n_channels)
+    spikes = np.zeros((n, width, n_steps), dtype=bool)
     accepts = inspect.signature(encode).parameters
     if "trial_offset" not in accepts:  # the encoder seeds per batch: encode all trials in one call
         batch_trials = n
@@ -64,13 +77,14 @@ def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, g
         for start in range(0, n, batch_trials):
             stop = min(start + batch_trials, n)
             kwargs = dict(calibration=data.calibration, seed=seed, gamma_dynamic=gamma_dynamic,
-                          gamma_static=gamma_static, params=params, lengths=data.lengths[start:stop])
+                          gamma_static=gamma_static, params=params, lengths=data.lengths[start:stop],
+                          afferents_per_sensor=population.n, gamma_spread=population.gamma_spread)
             if "trial_offset" in accepts:
                 kwargs["trial_offset"] = start
             s = np.asarray(encode(data.raw[start:stop], data.sample_rate_hz, **kwargs), dtype=bool)
-            if s.shape != (stop - start, 2 * data.n_channels, n_steps):
+            if s.shape != (stop - start, width, n_steps):
                 raise ValueError(f"{path}: encoder returned spikes of shape {s.shape}, expected "
-                                 f"{(stop - start, 2 * data.n_channels, n_steps)}")
+                                 f"{(stop - start, width, n_steps)}")
             spikes[start:stop] = s
             bar.update(stop - start)
     encoder = {
@@ -78,6 +92,9 @@ def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, g
         "seed": int(seed),
         "gamma_dynamic": float(gamma_dynamic),
         "gamma_static": float(gamma_static),
+        "afferents_per_sensor": population.n,
+        "gamma_spread": list(population.gamma_spread),
+        "layout": layout,
         "params": params.to_dict() if hasattr(params, "to_dict") else params,
         "calibration": np.asarray(data.calibration).tolist(),
         "sample_rate_hz": data.sample_rate_hz,

@@ -92,8 +92,10 @@ def describe_layout(path) -> str:
 
 def summarize(path) -> dict:
     """What ``lava-proprio info`` shows, as a dict (validated through DatasetFile)."""
+    from lava_proprio.data.channels import spike_layout
     from lava_proprio.data.format import FORMAT_VERSION
     from lava_proprio.data.hdf5 import DatasetFile
+    from lava_proprio.encoding.population import Population
 
     with DatasetFile(path) as f:
         counts = np.bincount(f.labels, minlength=len(f.label_names))
@@ -123,10 +125,13 @@ def summarize(path) -> dict:
             for i in range(f.n_trials):  # popcount per trial: no full unpack
                 total += int(np.unpackbits(packed[i]).sum())
             steps = int(f.spike_lengths.sum())
-            channels = 2 * f.n_channels
+            layout = spike_layout(f.encoder, f.n_channels, packed.shape[1], path)
+            channels = layout["channels"]
             info["spikes"] = {
                 "channels": channels, "steps": int(f.n_steps), "seed": (f.encoder or {}).get("seed"),
                 "mean_rate_hz": float(total / max(steps * channels, 1) * 1000.0),
+                "layout": layout,
+                "channel_names": Population.from_layout(layout).channel_names(f.channel_names),
                 "encoder": f.encoder,
             }
     return info

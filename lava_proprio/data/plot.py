@@ -29,7 +29,9 @@ def plot_dataset(path, out, max_trials_per_class: int = 20) -> str:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from lava_proprio.data.channels import spike_layout
     from lava_proprio.data.hdf5 import DatasetFile
+    from lava_proprio.encoding.population import Population
 
     with DatasetFile(path) as f:
         fs = f.sample_rate_hz
@@ -61,13 +63,14 @@ def plot_dataset(path, out, max_trials_per_class: int = 20) -> str:
                           f"(dotted: calibration min/max)", fontsize=9)
         if f.has_spikes:
             sp = f.spike_trial(0, padded=False)
+            layout = spike_layout(f.encoder, c, sp.shape[0], path)
+            names = Population.from_layout(layout).channel_names(f.channel_names)
             ax = axes[-1]
-            for j in range(sp.shape[0]):
+            for j in range(sp.shape[0]):  # the layout alternates Ia, II
                 t = np.flatnonzero(sp[j]) / 1000.0
                 ax.vlines(t, j + 0.1, j + 0.9, color="C0" if j % 2 == 0 else "C3", lw=0.4)
             ax.set_yticks(np.arange(sp.shape[0]) + 0.5)
-            ax.set_yticklabels([f"{f.channel_names[j // 2]} {'Ia' if j % 2 == 0 else 'II'}"
-                                for j in range(sp.shape[0])], fontsize=6)
+            ax.set_yticklabels(names, fontsize=6 if len(names) <= 16 else 4)
             ax.set_ylim(0, sp.shape[0])
             ax.set_ylabel(f"trial 0 spikes\n({f.label_names[f.labels[0]]})", fontsize=8)
         axes[-1].set_xlabel("time (s)")
