@@ -46,7 +46,8 @@ def run(args) -> int:
                          afferents_per_sensor=args.afferents_per_sensor, gamma_spread=args.gamma_spread)
     sp = summarize(out)["spikes"]
     lay = sp["layout"]
-    print(f"encoded {args.file} -> {out}: {sp['channels']} afferent channels ({lay['n_sensors']} sensors x "
-          f"{lay['afferents_per_sensor']} spindles x Ia, II) x {sp['steps']} steps, "
+    n = lay["afferents_per_sensor"]
+    print(f"encoded {args.file} -> {out}: {sp['channels']} afferent channels x {sp['steps']} steps "
+          f"({lay['n_sensors']} sensors x {n} spindle{'s' if n > 1 else ''} x Ia, II), "
           f"seed {sp['seed']}, mean rate {sp['mean_rate_hz']:.1f} Hz")
     return 0

@@ -7,7 +7,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "run", help="run an exported model in the Lava graph, printing live decisions",
         description="Build source -> SpindleEncoder -> network -> Decision from a model file and "
-                    "run it under Loihi2SimCfg(select_tag='fixed_pt'), printing the current class, "
+                    "run it under SimConfig(select_tag='fixed_pt'), printing the current class, "
                     "its confidence and the time since the trial started; for files also the "
                     "running accuracy.")
     p.add_argument("model", help="model file from `lava-proprio export`")
@@ -35,10 +35,9 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    import lava.magma.core.process.process  # noqa: F401  (before tqdm/torch: start method)
     import numpy as np
 
-    from lava_proprio.deploy.export import read_model_info
+    from lava_proprio.deploy.netx_file import read_netx
     from lava_proprio.deploy.graph import build_graph, parse_source
     from lava_proprio.deploy.report import ConsoleReporter
 
@@ -47,10 +46,11 @@ def run(args) -> int:
         raise ValueError("a serial source runs until stopped: give --seconds")
     if args.seconds is not None and args.seconds <= 0:
         raise ValueError(f"--seconds must be positive, got {args.seconds}")
-    info = read_model_info(args.model)
+    netx = read_netx(args.model)
+    info = netx.info
     realtime = args.realtime or spec.kind == "serial"  # a live stream is read at 1 ms steps
     reporter = ConsoleReporter(info.class_names, every=args.every)
-    graph = build_graph(args.model, spec, network=args.network, margin=args.margin,
+    graph = build_graph(netx, spec, network=args.network, margin=args.margin,
                         pause_ms=args.pause_ms, realtime=realtime, reporter=reporter,
                         window_ms=args.window_ms,
                         merge_decision=None if args.network == "netx" else not args.separate_decision)

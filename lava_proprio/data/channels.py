@@ -11,8 +11,6 @@ population coding, or with spikes from elsewhere) hold one spindle per sensor:
 
 from __future__ import annotations
 
-from lava_proprio.encoding.population import LAYOUT_ORDER, Population
-
 __all__ = ["spike_layout", "spike_population"]
 
 
@@ -37,6 +35,9 @@ def spike_layout(encoder: dict | None, n_sensors: int, n_spike_channels: int | N
     ValueError
         Where the layout disagrees with the sensors or the stored channels.
     """
+    from lava_proprio.encoding.population import LAYOUT_ORDER, Population  # numpy only, but the package
+    # import loads the compiled kernel: only files with spikes pay for it
+
     where = f"{path}: " if path is not None else ""
     layout = dict((encoder or {}).get("layout") or Population(1).layout(n_sensors))
     if layout.get("order", LAYOUT_ORDER) != LAYOUT_ORDER:
@@ -56,4 +57,6 @@ def spike_layout(encoder: dict | None, n_sensors: int, n_spike_channels: int | N
 
 def spike_population(encoder: dict | None) -> Population:
     """The :class:`Population` of a file's encoder settings (one spindle if none recorded)."""
+    from lava_proprio.encoding.population import Population
+
     return Population.from_layout((encoder or {}).get("layout"))

@@ -94,7 +94,7 @@ def summarize(path) -> dict:
     """What ``lava-proprio info`` shows, as a dict (validated through DatasetFile)."""
     from lava_proprio.data.channels import spike_layout
     from lava_proprio.data.format import FORMAT_VERSION
-    from lava_proprio.data.hdf5 import DatasetFile
+    from lava_proprio.data.dataset_file import DatasetFile
     from lava_proprio.encoding.population import Population
 
     with DatasetFile(path) as f:

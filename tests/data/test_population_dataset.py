@@ -69,7 +69,7 @@ def test_cli_encode_and_info_show_the_layout(raw_file, tmp_path, capsys):
     out = tmp_path / "pop.h5"
     assert main(["encode", str(raw_file), "--out", str(out), "--afferents-per-sensor", "4",
                  "--gamma-spread", "20,10", "--quiet"]) == 0
-    assert "24 afferent channels (3 sensors x 4 spindles x Ia, II)" in capsys.readouterr().out
+    assert "24 afferent channels x 200 steps (3 sensors x 4 spindles x Ia, II)" in capsys.readouterr().out
     assert main(["info", str(out)]) == 0
     text = capsys.readouterr().out
     assert "spike layout: 3 sensors x 4 spindles x (Ia, II), order sensor, spindle, afferent" in text

@@ -8,7 +8,7 @@ import pytest
 # Lava fixes multiprocessing's start method when its runtime is first imported.
 import lava.magma.runtime.message_infrastructure.multiprocessing  # noqa: F401,E402
 from lava.magma.core.run_conditions import RunSteps
-from lava.magma.core.run_configs import Loihi2SimCfg
+from lava_proprio.run_config import SimConfig
 from lava.proc.io.sink import RingBuffer as Sink
 from lava.proc.io.source import RingBuffer as Source
 
@@ -119,7 +119,7 @@ def test_lava_graph_with_four_spindles_per_sensor_equals_encode():
     trial_source.s_out.connect(encoder.trial_in)
     encoder.s_out.connect(sink.a_in)
     try:
-        sink.run(condition=RunSteps(num_steps=total), run_cfg=Loihi2SimCfg(select_tag="fixed_pt"))
+        sink.run(condition=RunSteps(num_steps=total), run_cfg=SimConfig(select_tag="fixed_pt"))
         out = sink.data.get().astype(bool)
     finally:
         sink.stop()
