@@ -87,10 +87,11 @@ def export_blocks(blocks, out, info: ModelInfo | None = None, netx_exact_rf: boo
     n_classes = int(blocks[-1].synapse.out_channels)
     if info is None:
         info_kwargs.setdefault("class_names", [f"class_{k}" for k in range(n_classes)])
-        info_kwargs.setdefault(
-            "channel_names", [f"sensor_{c}" for c in range((n_inputs + 1) // 2)]
-        )
-        info = ModelInfo(n_inputs=n_inputs, n_classes=n_classes, layer_kinds=kinds, **info_kwargs)
+        info = ModelInfo(n_inputs=n_inputs, n_classes=n_classes, layer_kinds=kinds,
+                         **{"channel_names": [], **info_kwargs})
+        if not info.channel_names:
+            info.channel_names = [f"sensor_{c}" for c in range(info.n_sensors)]
+    info.check_layout(out)
     if len(info.class_names) != n_classes:
         raise ValueError(
             f"{len(info.class_names)} class names for a network with {n_classes} outputs"
@@ -158,14 +159,11 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
                 # the calibration the training spikes were encoded with
                 calibration = np.asarray(encoder["calibration"], np.float64)
             trial_ms = duration_ms(np.max(data.lengths), data.sample_rate_hz)
-    if channel_names is None:
-        n_in = int(model.blocks[0].synapse.in_channels)
-        channel_names = [f"sensor_{c}" for c in range(n_in // 2)]
     info = ModelInfo(
         n_inputs=int(model.blocks[0].synapse.in_channels),
         n_classes=n_classes,
         class_names=[str(c) for c in class_names],
-        channel_names=[str(c) for c in channel_names],
+        channel_names=[str(c) for c in channel_names or []],
         layer_kinds=[],
         sample_rate_hz=rate,
         calibration=calibration,
@@ -175,6 +173,9 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
         provenance={"run_dir": str(Path(run_dir).resolve()), "repeat": int(repeat),
                     "model_path": str(model_path), "dataset": None if dataset is None else str(dataset)},
     )
+    if not info.channel_names:
+        info.channel_names = [f"sensor_{c}" for c in range(info.n_sensors)]
+
     return export_blocks(model.blocks, out, info=info)
 
 

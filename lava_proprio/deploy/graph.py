@@ -67,12 +67,17 @@ def parse_source(spec: str) -> SourceSpec:
 
 
 def encoder_settings(info: ModelInfo) -> dict:
-    """Encoder keyword arguments recorded at export (seed, gammas, params)."""
+    """Encoder keyword arguments recorded at export (seed, gammas, population, params)."""
+    from lava_proprio.encoding.population import Population
+
     enc = dict(info.encoder or {})
     out = {}
     for key in ("seed", "gamma_dynamic", "gamma_static"):
         if key in enc:
             out[key] = enc[key]
+    population = Population.from_layout(info.layout)  # the layout the network was trained on
+    out["afferents_per_sensor"] = population.n
+    out["gamma_spread"] = population.gamma_spread
     if enc.get("params"):
         from lava_proprio.encoding import SpindleParams
 
@@ -249,6 +254,10 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
         raise ValueError(f"{model_path}: a calibration of shape {calibration.shape} for {n_sensors} sensors; "
                          f"expected ({n_sensors}, 2)")
     encoder = SpindleEncoder(calibration=calibration, **encoder_settings(info))
+    if encoder.n_outputs != info.n_inputs:
+        raise ValueError(f"{model_path}: the encoder gives {encoder.n_outputs} channels "
+                         f"({n_sensors} sensors x {encoder.population.n} spindles x 2), the network takes "
+                         f"{info.n_inputs}")
     source.s_out.connect(encoder.a_in)
     if trial_port is not None:
         trial_port.connect(encoder.trial_in)

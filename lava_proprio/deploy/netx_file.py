@@ -40,7 +40,6 @@ from lava_proprio.deploy.fixed_point import LayerSpec
 META_GROUP = "lava_proprio"
 META_FORMAT = "lava-proprio-netx"
 META_VERSION = 1
-CHANNEL_LAYOUT = "channel 2c = Ia afferent of sensor c, channel 2c+1 = II afferent of sensor c"
 
 
 @dataclass
@@ -60,8 +59,27 @@ class ModelInfo:
     provenance: dict = field(default_factory=dict)
 
     @property
+    def layout(self) -> dict:
+        """The input channel layout: the one the training spikes were encoded with
+        (``encoder["layout"]``, :class:`~lava_proprio.encoding.Population`), or one
+        spindle per sensor (2 channels each) where none was recorded."""
+        from lava_proprio.encoding.population import Population
+
+        recorded = (self.encoder or {}).get("layout")
+        return dict(recorded) if recorded else Population(1).layout(self.n_inputs // 2)
+
+    @property
     def n_sensors(self) -> int:
-        return self.n_inputs // 2
+        """Sensor channels the network's inputs come from (``layout``)."""
+        return int(self.layout["n_sensors"])
+
+    def check_layout(self, path=None) -> None:
+        """ValueError unless the layout has ``n_inputs`` channels."""
+        lay = self.layout
+        if int(lay["channels"]) != self.n_inputs:
+            raise ValueError(f"{path or 'model'}: the network has {self.n_inputs} inputs, but the channel layout "
+                             f"({lay['n_sensors']} sensors x {lay['afferents_per_sensor']} spindles x 2 "
+                             f"afferents) has {lay['channels']}")
 
     def to_json(self) -> str:
         return json.dumps(
@@ -72,7 +90,7 @@ class ModelInfo:
                 "n_classes": self.n_classes,
                 "class_names": list(self.class_names),
                 "channel_names": list(self.channel_names),
-                "channel_layout": CHANNEL_LAYOUT,
+                "channel_layout": self.layout,
                 "layer_kinds": list(self.layer_kinds),
                 "sample_rate_hz": self.sample_rate_hz,
                 "encoder": self.encoder,
@@ -194,7 +212,7 @@ def _info(h, path: Path) -> ModelInfo:
     cal = h[META_GROUP]["calibration"][()] if "calibration" in h[META_GROUP] else None
     if d.get("format") != META_FORMAT or int(d.get("version", 0)) > META_VERSION:
         raise ValueError(f"{path}: unsupported metadata format {d.get('format')!r} v{d.get('version')}")
-    return ModelInfo(
+    info = ModelInfo(
         n_inputs=int(d["n_inputs"]),
         n_classes=int(d["n_classes"]),
         class_names=list(d["class_names"]),
@@ -207,6 +225,8 @@ def _info(h, path: Path) -> ModelInfo:
         model_class=d.get("model_class", ""),
         provenance=d.get("provenance") or {},
     )
+    info.check_layout(path)
+    return info
 
 
 def load_layers(path) -> list[LayerSpec]:

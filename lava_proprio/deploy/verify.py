@@ -138,9 +138,19 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
     if not idx:
         raise ValueError(f"{run_dir}/split.json: empty test split")
     data = read_dataset(data_path)
-    if data.n_channels * 2 != info.n_inputs:
-        raise ValueError(f"{data_path}: {data.n_channels} channels, the model expects "
-                         f"{info.n_inputs // 2}")
+    layout = info.layout
+    if data.n_channels != info.n_sensors:
+        raise ValueError(f"{data_path}: {data.n_channels} sensor channels, the model expects "
+                         f"{info.n_sensors}")
+    if data.spikes is not None:  # the file's spikes are compared with the encoder's: same layout
+        have = data.spike_layout
+        if (have["afferents_per_sensor"], have["gamma_spread"]) != (layout["afferents_per_sensor"],
+                                                                     list(layout["gamma_spread"])):
+            raise ValueError(
+                f"{data_path}: spikes of {have['n_sensors']} sensors x {have['afferents_per_sensor']} spindles "
+                f"(gamma_spread {have['gamma_spread']}), but the model {model_path} was trained on "
+                f"{layout['n_sensors']} sensors x {layout['afferents_per_sensor']} spindles "
+                f"(gamma_spread {list(layout['gamma_spread'])}); verify with the dataset it was trained on")
     rep = int(info.provenance.get("repeat", 0)) if repeat is None else int(repeat)
     cls = model_class_named(info.model_class)
     pt, _ = run.find_model(rep, [cls.key] if cls is not None else ("hybrid", "cuba"))

@@ -43,6 +43,12 @@ def test_train_export_run_and_verify_with_four_spindles_per_sensor(population_ru
     lines = capfd.readouterr().out.strip().splitlines()
     agreement = float(re.match(r"agreement: ([0-9.]+)", lines[-1]).group(1))
     assert agreement >= 0.99
+    text = "\n".join(lines)
+    # the batch encoder (verify's reference) reproduces the file's 32-channel spikes, and the
+    # network is not silent (agreement on silent outputs would be trivial)
+    n = len([l for l in lines if l.startswith("trial ")])
+    assert f"batch encoder reproduces the dataset's spikes on {n}/{n} trials" in text
+    assert all(int(m) > 10 for m in re.findall(r"spikes (\d+)/\d+", text))
     assert all(" agree " in l for l in lines if l.startswith("trial "))
 
 
@@ -71,5 +77,5 @@ def test_a_model_and_a_dataset_of_other_layouts_are_refused(population_run, tmp_
     model = tmp_path / "model.net"
     assert main(["export", str(run_dir), "--out", str(model)]) == 0
     other = encode_dataset(data, out=tmp_path / "n2.h5", afferents_per_sensor=2, progress=False)
-    with pytest.raises(ValueError, match=r"n2.h5: spikes of 4 sensors x 2 spindles .* model .* 4 sensors x 4"):
+    with pytest.raises(ValueError, match=r"n2.h5: spikes of 4 sensors x 2 spindles .* trained on 4 sensors x 4 spindles"):
         verify(model, run_dir, other, trials=1)
