@@ -56,7 +56,8 @@ def _format(info: dict) -> str:
         out.append(f"spikes: {sp['channels']} afferent channels x {sp['steps']} steps of 1 ms, "
                    f"seed {sp['seed']}, mean rate {sp['mean_rate_hz']:.1f} Hz")
         spread = lay["gamma_spread"]
-        out.append(f"spike layout: {lay['n_sensors']} sensors x {lay['afferents_per_sensor']} spindles x "
+        n = lay["afferents_per_sensor"]
+        out.append(f"spike layout: {lay['n_sensors']} sensors x {n} spindle{'s' if n > 1 else ''} x "
                    f"(Ia, II), order {lay['order']}: channel = {lay['channel_formula']}"
                    f"; gamma_spread {spread[0]:g}/{spread[1]:g} pps (dynamic/static)")
         names = sp["channel_names"]

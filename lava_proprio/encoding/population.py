@@ -185,12 +185,3 @@ class Population:
                              f"{LAYOUT_ORDER!r})")
         return cls(int(layout.get("afferents_per_sensor", 1)), tuple(layout.get("gamma_spread", (0.0, 0.0))))
 
-
-def layout_from_channels(n_channels: int, n_sensors: int | None = None) -> dict:
-    """Layout of a file or model with no recorded layout: one spindle per sensor (2 channels each)."""
-    n_sensors = n_channels // 2 if n_sensors is None else n_sensors
-    if n_channels % (2 * max(n_sensors, 1)):
-        raise ValueError(f"{n_channels} spike channels cannot be split over {n_sensors} sensors "
-                         f"x 2 afferents")
-    n = n_channels // (2 * n_sensors)
-    return Population(n).layout(n_sensors)
