@@ -40,8 +40,9 @@ class ProprioData:
         [0.95, 1.08] L0).
     lengths : ndarray, int64, (N,)
         Valid samples per trial.
-    spikes : ndarray of bool, (N, 2C, T), or None
-        Encoded spikes (channel 2c = Ia of sensor c, 2c+1 = II), if present.
+    spikes : ndarray of bool, (N, 2CM, T), or None
+        Encoded spikes in the layout of ``encoder["layout"]`` (:attr:`spike_layout`;
+        M spindles per sensor; M = 1: channel 2c = Ia of sensor c, 2c+1 = II), if present.
     spike_lengths : ndarray, int64, (N,), or None
         Valid 1 ms steps per trial of ``spikes``.
     encoder : dict or None

@@ -52,7 +52,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
     Parameters
     ----------
     n_inputs : int
-        Input channels (2 per sensor: Ia and II afferents).
+        Input channels: the dataset's spike channels, any width (Ia and II of
+        each of N spindles per sensor; see lava_proprio.encoding.Population).
     n_classes : int
         Output neurons, one per class.
     hidden : sequence of two ints
