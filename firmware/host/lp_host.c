@@ -161,7 +161,6 @@ static int stream(int argc, char **argv)
     if (log)
         fclose(log);
     fprintf(stderr, "lp_host stream: %lu lines sent, %lu dropped (UART full)\n", sent, dropped);
-    free(t.samples);
     return 0;
 }
 

@@ -28,14 +28,24 @@ static int read_float(FILE *in, float *v)
     return *end == '\0' ? 0 : -1;
 }
 
-static int read_long(FILE *in, long *v)
+/* A decimal integer; long long so that 32-bit timestamps fit on rv32 too. */
+static int read_ll(FILE *in, long long *v)
 {
     char tok[32];
     if (fscanf(in, "%31s", tok) != 1)
         return -1;
     char *end;
-    *v = strtol(tok, &end, 10);
+    *v = strtoll(tok, &end, 10);
     return *end == '\0' ? 0 : -1;
+}
+
+static int read_long(FILE *in, long *v)
+{
+    long long x;
+    if (read_ll(in, &x) || x < -2147483647LL || x > 2147483647LL)
+        return -1;
+    *v = (long)x;
+    return 0;
 }
 
 int lp_read_trial(FILE *in, lp_trial_t *t, FILE *err)
@@ -70,11 +80,14 @@ int lp_read_trial(FILE *in, lp_trial_t *t, FILE *err)
             fprintf(err, "gamma_static of channel %d missing\n", i);
             return -1;
         }
-    t->samples = malloc(sizeof(float) * (size_t)n * (size_t)c);
-    if (!t->samples) {
-        fprintf(err, "out of memory for %ld samples\n", n);
+    /* a static pool, not malloc: QEMU user mode maps no heap for a bare-metal image */
+    static float pool[LP_SAMPLE_POOL];
+    if (n * c > LP_SAMPLE_POOL) {
+        fprintf(err, "%ld samples of %ld channels are more than the %d values the pool holds\n",
+                n, c, LP_SAMPLE_POOL);
         return -1;
     }
+    t->samples = pool;
     for (long k = 0; k < n * c; ++k)
         if (read_float(in, &t->samples[k])) {
             fprintf(err, "sample %ld channel %ld missing or not a number\n", k / c, k % c);
@@ -127,7 +140,6 @@ static int cmd_encode(FILE *in, FILE *out, FILE *err)
         fprintf(out, " %lx\n", (unsigned long)mask);
     }
     fprintf(out, "clipped %lu\n", (unsigned long)enc.clipped);
-    free(t.samples);
     return 0;
 }
 
@@ -157,9 +169,10 @@ static int cmd_lines(FILE *in, FILE *out, FILE *err)
     char kind[8];
     char buf[LP_LINE_MAX];
     while (fscanf(in, "%7s", kind) == 1) {
-        long t, c;
+        long long t;
+        long c;
         size_t n;
-        if (read_long(in, &t) || read_long(in, &c) || c < 1 || c > LP_MAX_CHANNELS) {
+        if (read_ll(in, &t) || read_long(in, &c) || c < 1 || c > LP_MAX_CHANNELS) {
             fprintf(err, "lines: bad row\n");
             return 2;
         }

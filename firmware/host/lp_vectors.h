@@ -16,6 +16,9 @@
 
 #include "lp_spindle.h"
 
+/* Readings (samples x channels) one trial may hold. */
+#define LP_SAMPLE_POOL (1 << 18)
+
 /* A trial's set-up as read by "encode" (and by the host streamer). */
 typedef struct {
     int n_channels;
@@ -23,7 +26,7 @@ typedef struct {
     long n_samples;
     float cal[LP_MAX_CHANNELS][2];
     float gamma_dyn[LP_MAX_CHANNELS], gamma_stat[LP_MAX_CHANNELS];
-    float *samples; /* n_samples x n_channels, row major */
+    float *samples; /* n_samples x n_channels, row major (a static pool: one trial at a time) */
 } lp_trial_t;
 
 /* Read a trial (header, calibration, drives, samples); 0 or -1 with a message on err. */

@@ -86,6 +86,11 @@ class SpindleStream:
         Model parameters (Table 1 defaults).
     seed : int
         Base seed; trial ``k`` draws from ``trial_rng(seed, k)``.
+    generator : {'pcg64', 'device'}
+        The Poisson generator: numpy's PCG64 (:func:`trial_rng`, the batch
+        encoder's), or the sensor board's xoshiro128+
+        (:class:`~lava_proprio.encoding.device_rng.DeviceRNG` of ``(seed, k)``),
+        which reproduces the firmware's spikes from its rates.
 
     Notes
     -----
@@ -96,7 +101,8 @@ class SpindleStream:
     """
 
     def __init__(self, calibration, gamma_dynamic=70.0, gamma_static=70.0,
-                 params: Optional[SpindleParams] = None, seed: int = 0) -> None:
+                 params: Optional[SpindleParams] = None, seed: int = 0,
+                 generator: str = "pcg64") -> None:
         self.params = SpindleParams() if params is None else params
         if not isinstance(self.params, SpindleParams):
             raise ValueError(f"params must be a SpindleParams, got {type(self.params).__name__}")
@@ -106,6 +112,9 @@ class SpindleStream:
         self.gamma_dynamic = check_gamma(gamma_dynamic, self.n_channels, "gamma_dynamic")
         self.gamma_static = check_gamma(gamma_static, self.n_channels, "gamma_static")
         self.seed = check_index(seed, "seed")
+        if generator not in ("pcg64", "device"):
+            raise ValueError(f"generator must be 'pcg64' or 'device', got {generator!r}")
+        self.generator = generator
         self._fib, self._tau1, self._tau2, self._occlusion, self._substeps = kernel.kernel_args(self.params)
         self._alpha = kernel.filter_alpha(self.params, DT)
         self.state = np.zeros((self.n_channels, kernel.STATE_WIDTH))
@@ -130,7 +139,11 @@ class SpindleStream:
         cal = self.calibration
         length, _ = calibrate(reading, cal[:, 0], cal[:, 1], self.params.length_range)
         kernel.steady_state(length, self.gamma_dynamic, self.gamma_static, self.params, out=self.state)
-        self.rng = trial_rng(self.seed, trial)
+        if self.generator == "device":
+            from lava_proprio.encoding.device_rng import DeviceRNG
+            self.rng = DeviceRNG(self.seed, check_index(trial, "trial index"))
+        else:
+            self.rng = trial_rng(self.seed, trial)
         self.trial = int(trial)
         self.clipped[:] = 0
 

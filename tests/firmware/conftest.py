@@ -1,0 +1,19 @@
+"""Fixtures of the firmware tests: the Debian toolchain (installed if missing) and one build per session."""
+
+import pytest
+
+import firmware_tools as ft
+
+
+@pytest.fixture(scope="session")
+def firmware(tmp_path_factory):
+    """{'host': lp_host, 'rv32': lp_vectors.elf}, built from firmware/ with Debian's gcc and cross gcc.
+
+    Installs gcc-riscv64-unknown-elf, picolibc-riscv64-unknown-elf and qemu-user with apt-get
+    when they are missing; skips (saying why) only where apt itself is unavailable.
+    """
+    try:
+        ft.ensure_toolchain()
+    except ft.ToolchainUnavailable as exc:
+        pytest.skip(f"firmware toolchain cannot be installed here: {exc}")
+    return ft.build(tmp_path_factory.mktemp("firmware-build"))
