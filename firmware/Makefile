@@ -12,7 +12,7 @@ CFLAGS   := -std=c99 -O2 -Wall -Wextra -Werror -Icore -Ihost
 RV_CC    := riscv64-unknown-elf-gcc
 # rv32imafc/ilp32f: a 32-bit core with a single-precision FPU, like the ESP32's.
 RV_ARCH  ?= -march=rv32imafc -mabi=ilp32f
-RV_FLAGS := --specs=picolibc.specs -nostartfiles $(RV_ARCH) -ffunction-sections -fdata-sections \
+RV_FLAGS := -DLP_SAMPLE_POOL=65536 --specs=picolibc.specs -nostartfiles $(RV_ARCH) -ffunction-sections -fdata-sections \
             -Wl,--gc-sections -Wl,--defsym=__flash_size=0x400000 -Wl,--defsym=__ram_size=0x1000000
 PACKAGES := gcc make gcc-riscv64-unknown-elf picolibc-riscv64-unknown-elf qemu-user
 

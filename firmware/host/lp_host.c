@@ -1,7 +1,7 @@
 /* lp_host: the board's core on a PC (POSIX).
  *
  *   lp_host [params | encode | bench N | lines] < input     test vectors (lp_vectors.h)
- *   lp_host bench-time STEPS                                 ns per 1 ms step, 4 sensors
+ *   lp_host bench-time STEPS [C]                             ns per 1 ms step of C (4) sensors
  *   lp_host stream --input TRIAL [--out PATH] [--format readings|spikes]
  *                  [--baud B] [--seconds S] [--t0 US] [--log FILE]
  *
@@ -170,9 +170,10 @@ int main(int argc, char **argv)
         return stream(argc, argv);
     if (argc > 2 && !strcmp(argv[1], "bench-time")) {
         long steps = atol(argv[2]);
-        lp_bench_steps(steps / 10); /* warm up */
+        int channels = argc > 3 ? atoi(argv[3]) : 4;
+        lp_bench_steps(steps / 10, channels); /* warm up */
         double t = now_s();
-        unsigned long d = (unsigned long)lp_bench_steps(steps);
+        unsigned long d = (unsigned long)lp_bench_steps(steps, channels);
         t = now_s() - t;
         printf("ns_per_step %.1f digest %lx\n", 1e9 * t / (double)steps, d);
         return 0;

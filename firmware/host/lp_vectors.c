@@ -193,25 +193,30 @@ static int cmd_lines(FILE *in, FILE *out, FILE *err)
     return 0;
 }
 
-uint32_t lp_bench_steps(long steps)
+uint32_t lp_bench_steps(long steps, int n_channels)
 {
-    /* Four sensors at 350 Hz, grasp-like: a slow ramp and a tremor, from a table. */
-    enum { C = 4, FS = 350, TABLE = 700 };
-    static float table[TABLE][C];
-    static const float cal[C][2] = {{0, 1}, {0, 1}, {0, 1}, {0, 1}};
-    static const float gamma[C] = {70, 70, 70, 70};
+    /* Sensors at 350 Hz, grasp-like: a slow ramp up and down and a ripple, from a table. */
+    enum { FS = 350, TABLE = 700 };
+    static float table[TABLE][LP_MAX_CHANNELS];
+    float cal[LP_MAX_CHANNELS][2], gamma[LP_MAX_CHANNELS];
+    int C = n_channels < 1 ? 1 : (n_channels > LP_MAX_CHANNELS ? LP_MAX_CHANNELS : n_channels);
+    for (int c = 0; c < C; ++c) {
+        cal[c][0] = 0.0f;
+        cal[c][1] = 1.0f;
+        gamma[c] = 70.0f;
+    }
     for (int k = 0; k < TABLE; ++k)
         for (int c = 0; c < C; ++c) {
             float ph = (float)k / TABLE;
             float tri = ph < 0.5f ? 2 * ph : 2 - 2 * ph;
-            table[k][c] = tri * (0.8f + 0.05f * c) + 0.01f * (float)((k * 7 + c * 13) % 11) / 11.0f;
+            table[k][c] = tri * (0.8f + 0.01f * c) + 0.01f * (float)((k * 7 + c * 13) % 11) / 11.0f;
         }
     lp_spindle_params_t p;
     lp_spindle_t enc;
     lp_spindle_default_params(&p);
-    lp_spindle_init(&enc, &p, C, cal, gamma, gamma);
+    lp_spindle_init(&enc, &p, C, (const float (*)[2])cal, gamma, gamma);
     lp_spindle_reset(&enc, table[0], 0, 0);
-    float ia[C], ii[C];
+    float ia[LP_MAX_CHANNELS], ii[LP_MAX_CHANNELS];
     uint32_t digest = 0;
     for (long n = 0; n < steps; ++n) {
         const float *held = table[lp_step_sample(FS, (uint64_t)n) % TABLE];
@@ -235,10 +240,12 @@ int lp_vectors_main(FILE *in, FILE *out, FILE *err)
     if (strcmp(cmd, "lines") == 0)
         return cmd_lines(in, out, err);
     if (strcmp(cmd, "bench") == 0) {
-        long steps;
+        long steps, channels = 4;
         if (read_long(in, &steps) || steps < 0)
             return 2;
-        fprintf(out, "digest %08lx\n", (unsigned long)lp_bench_steps(steps));
+        if (read_long(in, &channels))
+            channels = 4;  /* optional */
+        fprintf(out, "digest %08lx\n", (unsigned long)lp_bench_steps(steps, (int)channels));
         return 0;
     }
     fprintf(err, "unknown command '%s' (params, encode, bench N, lines)\n", cmd);

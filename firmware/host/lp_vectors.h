@@ -6,7 +6,7 @@
  *   encode              encode the trial that follows (format in lp_vectors.c);
  *                       one output line per 1 ms step: "n k ia_0 ii_0 ... mask",
  *                       rates as the hex bits of their float32, mask as on the wire
- *   bench <steps>       encode <steps> steps of 4 synthetic sensors (no output per step)
+ *   bench <steps> [C]   encode <steps> steps of C (default 4) synthetic sensors, print a digest
  *   lines               format the readings / spike lines that follow (protocol check)
  */
 #ifndef LP_VECTORS_H
@@ -17,7 +17,9 @@
 #include "lp_spindle.h"
 
 /* Readings (samples x channels) one trial may hold. */
+#ifndef LP_SAMPLE_POOL
 #define LP_SAMPLE_POOL (1 << 18)
+#endif
 
 /* A trial's set-up as read by "encode" (and by the host streamer). */
 typedef struct {
@@ -35,7 +37,7 @@ int lp_read_trial(FILE *in, lp_trial_t *t, FILE *err);
 /* Run one command from `in`; returns the process exit status. */
 int lp_vectors_main(FILE *in, FILE *out, FILE *err);
 
-/* The bench command's work: `steps` steps of 4 sensors; returns a digest of the spikes. */
-uint32_t lp_bench_steps(long steps);
+/* The bench command's work: `steps` steps of C sensors; returns a digest of the spikes. */
+uint32_t lp_bench_steps(long steps, int n_channels);
 
 #endif /* LP_VECTORS_H */

@@ -13,11 +13,22 @@ _start:
 	.option pop
 	la	t0, __bss_start
 	la	t1, __bss_end
-2:	bgeu	t0, t1, 3f
+	andi	t2, t1, -4
+2:	andi	t3, t0, 3		/* bytes up to a word boundary, */
+	beqz	t3, 3f
+	bgeu	t0, t1, 5f
 	sb	zero, 0(t0)
 	addi	t0, t0, 1
 	j	2b
-3:	la	sp, rv32_stack_top
+3:	bgeu	t0, t2, 4f		/* then words, */
+	sw	zero, 0(t0)
+	addi	t0, t0, 4
+	j	3b
+4:	bgeu	t0, t1, 5f		/* then the bytes left */
+	sb	zero, 0(t0)
+	addi	t0, t0, 1
+	j	4b
+5:	la	sp, rv32_stack_top
 	la	tp, __tls_base
 	call	main
 	call	rv32_exit

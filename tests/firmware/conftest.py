@@ -1,8 +1,12 @@
 """Fixtures of the firmware tests: the Debian toolchain (installed if missing) and one build per session."""
 
+import sys
+from pathlib import Path
+
 import pytest
 
-import firmware_tools as ft
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "firmware" / "tools"))
+import firmware_tools as ft  # noqa: E402
 
 
 @pytest.fixture(scope="session")

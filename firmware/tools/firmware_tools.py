@@ -1,4 +1,4 @@
-"""Build and run the firmware's host and rv32 programs (shared by tests and benchmarks/device_encoder.py).
+"""Build and run the firmware's host and rv32 programs (for tests/firmware and benchmarks/device_encoder.py).
 
 The Debian packages the builds need are installed by firmware/tools/install-toolchain.sh
 (apt-get update, then install; we are root on CI). :func:`ensure_toolchain` says why
@@ -7,14 +7,13 @@ when that cannot work, so callers can skip with the reason.
 
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[2]  # firmware/tools/ -> the repository
 FIRMWARE = ROOT / "firmware"
 PACKAGES = ("gcc", "make", "gcc-riscv64-unknown-elf", "picolibc-riscv64-unknown-elf", "qemu-user")
 QEMU = "qemu-riscv32"
@@ -82,7 +81,3 @@ def parse_encode(out: str, n_channels: int) -> dict:
     spikes = ((masks[None, :] >> np.arange(2 * n_channels)[:, None]) & 1).astype(bool)
     return {"step": a[:, 0].astype(np.int64), "sample": a[:, 1].astype(np.int64),
             "ia": rates[:, 0::2].T.copy(), "ii": rates[:, 1::2].T.copy(), "spikes": spikes}
-
-
-def default_build_dir() -> Path:
-    return Path(os.environ.get("LP_FIRMWARE_BUILD", ROOT / "firmware" / "build"))
