@@ -10,8 +10,14 @@ and ``*`` as two upper-case hex digits. Example (4 channels)::
 
     $LP,1234567,12.503,13.250,11.875,14.001*0E
 
-:class:`LineParser` turns a byte stream into samples, resynchronising on ``$``
-and counting what it had to skip.
+A board that encodes spikes itself (firmware/, docs/hardware.md) also sends one
+line per 1 ms encoder step, its spikes as a hex mask (bit ``2c``: Ia of sensor
+``c``, bit ``2c + 1``: its II), ``ceil(2C / 4)`` digits::
+
+    $LS,<timestamp_us>,<mask>*<XX>\\r\\n
+
+:class:`LineParser` turns a byte stream into samples (and, if asked, spike
+steps), resynchronising on ``$`` and counting what it had to skip.
 """
 
 from __future__ import annotations
@@ -22,16 +28,22 @@ import numpy as np
 
 __all__ = [
     "TAG",
+    "SPIKE_TAG",
     "MAX_LINE",
     "ProtocolError",
     "checksum",
     "format_line",
+    "format_spike_line",
+    "mask_digits",
     "parse_line",
+    "parse_spike_line",
     "LineParser",
     "ParserCounts",
 ]
 
 TAG = b"LP"
+#: Sentence tag of a device-encoded spike step.
+SPIKE_TAG = b"LS"
 #: Longest accepted line in bytes (a 16-channel line is about 150); longer is garbage.
 MAX_LINE = 512
 _HEX = b"0123456789ABCDEFabcdef"
@@ -71,15 +83,22 @@ def format_line(timestamp_us: int, values, decimals: int = 3) -> bytes:
     return b"$" + payload + b"*%02X\r\n" % checksum(payload)
 
 
-def parse_line(line: bytes, n_channels: int):
-    """Parse one line (without its line end) into ``(timestamp_us, values)``.
+def mask_digits(n_channels: int) -> int:
+    """Hex digits of the spike mask of ``n_channels`` sensors (2 afferents each)."""
+    return (2 * int(n_channels) + 3) // 4
 
-    Raises
-    ------
-    ProtocolError
-        ``kind='checksum'`` for a checksum mismatch, ``'channels'`` for a well
-        formed line with the wrong number of values, ``'malformed'`` otherwise.
-    """
+
+def format_spike_line(timestamp_us: int, spikes) -> bytes:
+    """One spike line (with ``\\r\\n``) for a step's (2C,) spikes (Ia_0, II_0, Ia_1, ...)."""
+    bits = np.flatnonzero(np.asarray(spikes, dtype=bool).reshape(-1))
+    n_ch = np.asarray(spikes).size // 2
+    mask = sum(1 << int(j) for j in bits)
+    payload = b"%s,%d,%0*X" % (SPIKE_TAG, int(timestamp_us) & 0xFFFFFFFF, mask_digits(n_ch), mask)
+    return b"$" + payload + b"*%02X\r\n" % checksum(payload)
+
+
+def _fields(line: bytes) -> list:
+    """The comma-separated fields of a framed, checksummed line, or ProtocolError."""
     if not line.startswith(b"$"):
         raise ProtocolError("malformed", f"line does not start with '$': {line[:40]!r}")
     star = line.rfind(b"*")
@@ -88,19 +107,70 @@ def parse_line(line: bytes, n_channels: int):
     payload = line[1:star]
     if checksum(payload) != int(line[star + 1:], 16):
         raise ProtocolError("checksum", f"checksum mismatch: {line[:60]!r}")
-    fields = payload.split(b",")
+    return payload.split(b",")
+
+
+def _timestamp(field: bytes, line: bytes) -> int:
+    try:
+        t = int(field)
+    except ValueError as exc:
+        raise ProtocolError("malformed", f"non-numeric timestamp in {line[:60]!r}") from exc
+    if not 0 <= t <= 0xFFFFFFFF:
+        raise ProtocolError("malformed", f"timestamp out of range in {line[:60]!r}")
+    return t
+
+
+def parse_line(line: bytes, n_channels: int):
+    """Parse one readings line (without its line end) into ``(timestamp_us, values)``.
+
+    Raises
+    ------
+    ProtocolError
+        ``kind='checksum'`` for a checksum mismatch, ``'channels'`` for a well
+        formed line with the wrong number of values, ``'malformed'`` otherwise.
+    """
+    fields = _fields(line)
     if fields[0] != TAG:
         raise ProtocolError("malformed", f"unknown sentence tag {fields[0][:10]!r} (expected {TAG!r})")
+    return _readings(fields, line, n_channels)
+
+
+def _readings(fields, line, n_channels):
     if len(fields) - 2 != n_channels:
         raise ProtocolError("channels", f"line has {len(fields) - 2} values, expected {n_channels}")
+    t = _timestamp(fields[1], line)
     try:
-        t = int(fields[1])
         values = np.array([float(x) for x in fields[2:]], dtype=np.float64)
     except ValueError as exc:
         raise ProtocolError("malformed", f"non-numeric field in {line[:60]!r}") from exc
-    if not 0 <= t <= 0xFFFFFFFF or not np.all(np.isfinite(values)):
+    if not np.all(np.isfinite(values)):
         raise ProtocolError("malformed", f"timestamp or value out of range in {line[:60]!r}")
     return t, values
+
+
+def parse_spike_line(line: bytes, n_channels: int):
+    """Parse one spike line into ``(timestamp_us, spikes)``, spikes (2C,) bool.
+
+    Raises ProtocolError like :func:`parse_line`; ``'channels'`` when the mask
+    has another number of digits than ``n_channels`` sensors need.
+    """
+    fields = _fields(line)
+    if fields[0] != SPIKE_TAG:
+        raise ProtocolError("malformed", f"unknown sentence tag {fields[0][:10]!r} (expected {SPIKE_TAG!r})")
+    return _spikes(fields, line, n_channels)
+
+
+def _spikes(fields, line, n_channels):
+    if len(fields) != 3 or not fields[2] or any(b not in _HEX for b in fields[2]):
+        raise ProtocolError("malformed", f"spike line must be $LS,<timestamp>,<hex mask>: {line[:60]!r}")
+    if len(fields[2]) != mask_digits(n_channels):
+        raise ProtocolError("channels", f"spike mask has {len(fields[2])} hex digits, {n_channels} sensors "
+                                        f"need {mask_digits(n_channels)}")
+    t = _timestamp(fields[1], line)
+    mask = int(fields[2], 16)
+    if mask >> (2 * n_channels):
+        raise ProtocolError("malformed", f"spike mask sets bits beyond {2 * n_channels} afferents: {line[:60]!r}")
+    return t, ((mask >> np.arange(2 * n_channels)) & 1).astype(bool)
 
 
 @dataclass
@@ -113,6 +183,7 @@ class ParserCounts:
     wrong_channels: int = 0    # valid lines with another channel count
     partial: int = 0           # lines cut off by a new '$' or by the line-length limit
     garbage_bytes: int = 0     # bytes outside any '$'-started line
+    spike_lines: int = 0       # valid device-encoded spike lines ($LS), kept or not
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -128,15 +199,22 @@ class LineParser:
     Timestamps are unwrapped across the 32-bit wrap-around, so the returned
     ``timestamp_us`` increases monotonically over a session.
 
+    Spike lines (``$LS``) are always parsed and counted (``spike_lines``); with
+    ``spikes=True`` they are also kept, as ``(timestamp_us, spikes)``, until
+    :meth:`pop_spikes` takes them. Both kinds share one unwrapped clock.
+
     Parameters
     ----------
     n_channels : int
-        Values per line.
+        Values per line (sensors).
+    spikes : bool
+        Keep the spike steps of a device-encoding board.
     """
 
     n_channels: int
     counts: ParserCounts = field(default_factory=ParserCounts)
     last_error: str | None = None
+    spikes: bool = False
 
     def __post_init__(self):
         if int(self.n_channels) < 1:
@@ -144,6 +222,14 @@ class LineParser:
         self._buf = bytearray()
         self._last_raw_t = None
         self._wraps = 0
+        self._spike_steps = []
+        #: Bytes of the valid lines of each kind, line ends included (to size the link).
+        self.line_bytes = {TAG: 0, SPIKE_TAG: 0}
+
+    def pop_spikes(self) -> list:
+        """The spike steps parsed since the last call, ``[(timestamp_us, (2C,) bool), ...]``."""
+        out, self._spike_steps = self._spike_steps, []
+        return out
 
     def feed(self, data: bytes) -> list:
         """Consume bytes; return the complete valid samples they finish."""
@@ -185,7 +271,13 @@ class LineParser:
             self.counts.partial += 1
             return None
         try:
-            t, values = parse_line(line, self.n_channels)
+            fields = _fields(line)
+            if fields[0] == SPIKE_TAG:
+                t, values = _spikes(fields, line, self.n_channels)
+            elif fields[0] == TAG:
+                t, values = _readings(fields, line, self.n_channels)
+            else:
+                raise ProtocolError("malformed", f"unknown sentence tag {fields[0][:10]!r} (expected {TAG!r})")
         except ProtocolError as exc:
             self.last_error = str(exc)
             if exc.kind == "checksum":
@@ -198,5 +290,11 @@ class LineParser:
         if self._last_raw_t is not None and t < self._last_raw_t and self._last_raw_t - t > 0x80000000:
             self._wraps += 1
         self._last_raw_t = t
+        self.line_bytes[fields[0]] += len(line) + 2
+        if fields[0] == SPIKE_TAG:
+            self.counts.spike_lines += 1
+            if self.spikes:
+                self._spike_steps.append((t + (self._wraps << 32), values))
+            return None
         self.counts.samples += 1
         return t + (self._wraps << 32), values

@@ -5,6 +5,13 @@ A background thread reads whatever bytes the port has, parses them with
 sample (and, while capturing, every sample in a queue for the recorder). The
 consumer never blocks on the port: it asks for the latest sample, and checks for
 stalls and disconnects, which the thread reports instead of hanging.
+
+A board that encodes spikes itself (``encoding='device'``) also sends a spike
+line per 1 ms step; the stream queues those steps for a consumer that takes one
+per step, and captures them beside the samples. :meth:`SerialStream.check_link`
+stops a board that sends the other kind of stream, or whose lines arrive
+slower than its sample rate (a baud rate too low for the stream), with the
+baud rate it needs.
 """
 
 from __future__ import annotations
@@ -16,9 +23,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lava_proprio.sensors.protocol import LineParser
+from lava_proprio.sensors.protocol import SPIKE_TAG, TAG, LineParser
 
-__all__ = ["Sample", "SerialStream", "SensorError", "SensorDisconnected", "SensorStalled"]
+__all__ = ["Sample", "SpikeStep", "SerialStream", "SensorError", "SensorDisconnected", "SensorStalled",
+           "WrongStreamKind", "LinkTooSlow", "DEFAULT_BAUD", "ENCODINGS", "required_baud"]
+
+#: Default UART baud rate: 4 sensors of readings need >= 230400, with device spikes >= 460800
+#: (docs/hardware.md); 921600 leaves room for both and for 16 sensors of readings.
+DEFAULT_BAUD = 921600
+#: Where the spikes are made: on the PC (the board sends readings) or on the board.
+ENCODINGS = ("pc", "device")
+#: Standard UART rates, for the advice of :class:`LinkTooSlow`.
+STANDARD_BAUDS = (115200, 230400, 460800, 921600, 1500000, 2000000)
+#: Share of a link's bytes/s a stream may use (start/stop bits aside: 8N1 is counted exactly).
+LINK_HEADROOM = 0.9
 
 
 class SensorError(OSError):
@@ -33,6 +51,22 @@ class SensorStalled(SensorError, TimeoutError):
     """No valid sample arrived within the stall timeout."""
 
 
+class WrongStreamKind(SensorError):
+    """The board sends device-encoded spikes where readings only were expected, or the reverse."""
+
+
+class LinkTooSlow(SensorError):
+    """The board's lines arrive slower than its sample rate (usually: the baud rate is too low)."""
+
+
+def required_baud(bytes_per_s: float) -> int | None:
+    """The smallest standard baud rate that carries ``bytes_per_s`` (8N1, with headroom); None if none does."""
+    for baud in STANDARD_BAUDS:
+        if baud / 10.0 * LINK_HEADROOM >= bytes_per_s:
+            return baud
+    return None
+
+
 @dataclass(frozen=True)
 class Sample:
     """One parsed sample."""
@@ -41,6 +75,15 @@ class Sample:
     values: np.ndarray     # (C,) float64
     arrival: float         # time.monotonic() when the line was complete
     index: int             # count of valid samples before this one
+
+
+@dataclass(frozen=True)
+class SpikeStep:
+    """One 1 ms step of a device-encoding board."""
+
+    timestamp_us: int      # board clock, unwrapped
+    spikes: np.ndarray     # (2C,) bool: Ia_0, II_0, Ia_1, ...
+    arrival: float         # time.monotonic() when the line was complete
 
 
 class SerialStream:
@@ -60,15 +103,29 @@ class SerialStream:
         returns.
     capture : bool
         Queue every sample from the first one on (as :meth:`start_capture`).
+    encoding : {'pc', 'device'}
+        ``'device'``: the board also sends spike lines; keep them (:meth:`next_spikes`,
+        and captured with the samples).
     **serial_kwargs
         Passed to ``serial.serial_for_url``.
     """
 
-    def __init__(self, url, n_channels: int, baudrate: int = 115200, read_timeout_s: float = 0.02,
-                 capture: bool = False, **serial_kwargs):
+    #: Spike steps held for :meth:`next_spikes` (10 s); older ones are dropped and counted.
+    SPIKE_QUEUE = 10000
+
+    def __init__(self, url, n_channels: int, baudrate: int = DEFAULT_BAUD, read_timeout_s: float = 0.02,
+                 capture: bool = False, encoding: str = "pc", **serial_kwargs):
+        if encoding not in ENCODINGS:
+            raise ValueError(f"encoding must be one of {ENCODINGS}, got {encoding!r}")
         self.url = url if isinstance(url, str) else getattr(url, "name", None) or repr(url)
         self.n_channels = int(n_channels)
-        self.parser = LineParser(self.n_channels)
+        self.encoding = encoding
+        self.baudrate = int(baudrate)
+        self.parser = LineParser(self.n_channels, spikes=encoding == "device")
+        self._spike_queue: collections.deque = collections.deque()
+        self._spike_capture: list | None = [] if capture else None
+        #: Spike steps dropped from a full :meth:`next_spikes` queue (the consumer fell behind).
+        self.spikes_dropped = 0
         self._lock = threading.Lock()
         self._new = threading.Condition(self._lock)
         self._latest: Sample | None = None
@@ -109,13 +166,23 @@ class SerialStream:
                 continue
             now = time.monotonic()
             samples = self.parser.feed(data)
-            if samples:
+            steps = self.parser.pop_spikes() if self.parser.spikes else ()
+            if samples or steps:
                 with self._lock:
-                    for t, values in samples:
-                        s = Sample(t, values, now, self.parser.counts.samples - 1)
+                    first = self.parser.counts.samples - len(samples)
+                    for i, (t, values) in enumerate(samples):
+                        s = Sample(t, values, now, first + i)
                         self._latest = s
                         if self._capture is not None:
                             self._capture.append(s)
+                    for t, spikes in steps:
+                        step = SpikeStep(t, spikes, now)
+                        if len(self._spike_queue) >= self.SPIKE_QUEUE:
+                            self._spike_queue.popleft()
+                            self.spikes_dropped += 1
+                        self._spike_queue.append(step)
+                        if self._spike_capture is not None:
+                            self._spike_capture.append(step)
                     self._new.notify_all()
 
     # consumer API ---------------------------------------------------------------------------
@@ -157,13 +224,91 @@ class SerialStream:
             return self._latest
 
     def start_capture(self):
-        """Start queueing every new sample (earlier ones are discarded)."""
+        """Start queueing every new sample, and spike step (earlier ones are discarded)."""
         with self._lock:
             self._capture = collections.deque()
+            self._spike_capture = []
 
-    def stop_capture(self):
+    def stop_capture(self) -> list:
+        """Stop capturing; returns the spike steps captured since :meth:`start_capture`."""
         with self._lock:
             self._capture = None
+            steps, self._spike_capture = self._spike_capture or [], None
+            return steps
+
+    def next_spikes(self) -> SpikeStep | None:
+        """The oldest spike step not taken yet, or None (never waits); raises if disconnected."""
+        with self._lock:
+            self._raise_if_failed()
+            return self._spike_queue.popleft() if self._spike_queue else None
+
+    def check_link(self, rate_hz: float, window_s: float = 1.0) -> dict:
+        """Watch the stream for ``window_s`` and stop a board that cannot be used as configured.
+
+        Raises :class:`WrongStreamKind` when a board sends spike lines but the
+        stream expects readings only (``encoding='pc'``), or sends none while
+        ``encoding='device'``; :class:`LinkTooSlow` when fewer than 90 % of the
+        lines the board's clock says it made in the window arrived (counted on
+        the board's timestamps, so a busy PC does not matter), naming the baud
+        rate the stream needs. Call after :meth:`wait_first`. Returns what it
+        measured: ``lines_per_s`` (on the board's clock), ``bytes_per_s`` the
+        stream needs, ``baud`` (the smallest standard rate that carries it).
+        """
+        spikes0 = self.parser.counts.spike_lines
+        self.start_capture()
+        deadline = time.monotonic() + window_s
+        while time.monotonic() < deadline:
+            time.sleep(min(0.05, max(0.0, deadline - time.monotonic())))
+            self.check()
+        with self._lock:
+            samples = list(self._capture)
+        self.stop_capture()
+        c = self.parser.counts
+        spike_lines = c.spike_lines - spikes0
+        if self.encoding == "pc" and c.spike_lines:
+            raise WrongStreamKind(
+                f"{self.url}: the board sends device-encoded spikes ($LS lines) beside its readings; "
+                f"pass --encoding device (or flash it with LP_DEVICE_ENCODING 0 for readings only)")
+        if self.encoding == "device" and samples and c.spike_lines == 0:
+            raise WrongStreamKind(
+                f"{self.url}: the board sends readings only, no device-encoded spikes ($LS lines); "
+                f"pass --encoding pc (or flash it with LP_DEVICE_ENCODING 1)")
+        ts = np.array([x.timestamp_us for x in samples], dtype=np.float64)
+        n = max(len(ts) - 1, 0)
+        span_us = float(ts[-1] - ts[0]) if n else 0.0
+        lp_bytes = self.parser.line_bytes[TAG] / max(c.samples, 1)
+        ls_bytes = self.parser.line_bytes[SPIKE_TAG] / max(c.spike_lines, 1)
+        need = rate_hz * lp_bytes + (1000.0 * ls_bytes if self.encoding == "device" else 0.0)
+        baud = required_baud(need)
+        out = {"lines_per_s": n / span_us * 1e6 if span_us > 0 else float("nan"),
+               "bytes_per_s": need, "baud": baud}
+        if n < 2 or span_us <= 0:
+            return out
+        board_hz = 1e6 / float(np.median(np.diff(ts))) if np.median(np.diff(ts)) > 0 else float("inf")
+        if abs(board_hz - rate_hz) > 0.1 * rate_hz:
+            link = (f"at least {baud} baud" if baud else f"more than {STANDARD_BAUDS[-1]} baud")
+            raise SensorError(
+                f"{self.url}: the board's clock says it sends {board_hz:.0f} readings/s (median spacing of "
+                f"its timestamps), not {rate_hz:g}: set --rate to the board's LP_SAMPLE_HZ, or, if the "
+                f"board waits on a slow UART, raise the baud rate (the stream needs {need / 1000:.1f} kB/s, "
+                f"{link}; this port is opened at {self.baudrate})")
+        made = span_us * 1e-6 * rate_hz  # lines the board made in the window at its sample rate
+        slow_readings = n < 0.9 * made
+        slow_spikes = self.encoding == "device" and spike_lines < 0.9 * span_us * 1e-3
+        if slow_readings or slow_spikes:
+            what = (f"{n / (span_us * 1e-6):.0f} readings/s" if slow_readings
+                    else f"{spike_lines / (span_us * 1e-6):.0f} spike lines/s (of 1000)")
+            kind = "readings and spikes" if self.encoding == "device" else "readings"
+            advice = (f"at least {baud} baud" if baud else
+                      f"more than {STANDARD_BAUDS[-1]} baud: fewer sensors or a lower rate")
+            raise LinkTooSlow(
+                f"{self.url}: lines arrive slower than the board makes them: {what} on the board's clock, "
+                f"for a {rate_hz:g} Hz sample rate. At {lp_bytes:.0f} bytes a reading line"
+                + (f" and {ls_bytes:.0f} a spike line" if self.encoding == "device" else "")
+                + f" the {kind} need {need / 1000:.1f} kB/s, which needs {advice} (8N1; this port is "
+                f"opened at {self.baudrate}); set LP_BAUD in firmware/esp32/lava_proprio_board/"
+                f"lp_board_config.h and --baudrate to it (921600 carries every 4-sensor stream)")
+        return out
 
     def next_sample(self, timeout_s: float) -> Sample:
         """The next captured sample, waiting at most ``timeout_s`` (then SensorStalled)."""
