@@ -18,6 +18,9 @@ import threading
 import time
 
 
+from lava_proprio.sensors.stream import DEFAULT_BAUD, ENCODINGS
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "record", help="record trials from the sensor board into a dataset file",
@@ -35,7 +38,16 @@ def register(subparsers) -> None:
                    help="comma-separated channel names for a new file (default thumb,index,middle,ring for 4)")
     p.add_argument("--rate", type=float, default=None,
                    help="the board's sample rate in Hz (default: the file's, else 350)")
-    p.add_argument("--baudrate", type=int, default=115200, help="UART baud rate (default 115200)")
+    p.add_argument("--baudrate", type=int, default=DEFAULT_BAUD,
+                   help=f"UART baud rate (default {DEFAULT_BAUD}; 4 sensors need at least 230400, "
+                        f"460800 with device spikes: docs/hardware.md)")
+    p.add_argument("--encoding", choices=ENCODINGS, default="pc",
+                   help="pc: the board sends readings, spikes are made later by `lava-proprio encode` "
+                        "(default); device: the board also sends its own spikes ($LS lines), which are "
+                        "stored with the readings, tagged device-encoded")
+    p.add_argument("--check-seconds", type=float, default=1.0,
+                   help="seconds of stream checked before recording: the kind of stream and whether its "
+                        "lines keep up with the rate (default 1)")
     p.add_argument("--auto", action="store_true", help="start trials automatically instead of on Enter")
     p.add_argument("--pause", type=float, default=2.0, help="seconds between trials with --auto (default 2)")
     p.add_argument("--stall-timeout", type=float, default=1.0,
@@ -69,8 +81,11 @@ def _existing(path):
     if not os.path.exists(path):
         return None
     with DatasetFile(path) as f:
+        settings = dict(f.attrs.get("settings") or {})
+        device = any(s.get("encoding") == "device" for s in settings.get("sessions", []))
         return {"n_trials": f.n_trials, "n_channels": f.n_channels, "rate": f.sample_rate_hz,
-                "channel_names": list(f.channel_names), "settings": dict(f.attrs.get("settings") or {})}
+                "channel_names": list(f.channel_names), "settings": settings,
+                "encoding": "device" if device else "pc"}
 
 
 def _on_board_grid(samples, rate, n_samples):
@@ -92,6 +107,38 @@ def _on_board_grid(samples, rate, n_samples):
     dt = np.diff(ts)
     measured = 1e6 / float(np.median(dt)) if dt.size and np.median(dt) > 0 else float("nan")
     return values[:, idx], filled, measured
+
+
+def _spikes_on_grid(steps, t_first_us, n_steps):
+    """Device spikes (2C, n_steps) of the trial starting at ``t_first_us``, placed by board timestamps.
+
+    Slot ``j`` is the step at ``t0 + j`` ms, ``t0`` the first step at or after the
+    trial's first sample; a step lost on the wire leaves its slot without spikes.
+    Returns (spikes, number of empty slots).
+    """
+    import numpy as np
+
+    steps = [s for s in steps if s.timestamp_us >= t_first_us]
+    n_aff = steps[0].spikes.shape[0] if steps else 0
+    out = np.zeros((n_aff, n_steps), dtype=bool)
+    if not steps:
+        return out, n_steps
+    t0 = steps[0].timestamp_us
+    filled = np.zeros(n_steps, dtype=bool)
+    for s in steps:
+        j = int(round((s.timestamp_us - t0) / 1000.0))
+        if 0 <= j < n_steps and not filled[j]:
+            out[:, j] = s.spikes
+            filled[j] = True
+    return out, int(n_steps - filled.sum())
+
+
+def _device_spikes(spikes, args) -> dict:
+    """append_trial's keywords for a trial's device-encoded spikes (none in PC encoding)."""
+    if spikes is None:
+        return {}
+    return {"spikes": spikes, "spike_source": {"encoder": "device", "port": args.port,
+                                               "firmware": "firmware/esp32/lava_proprio_board"}}
 
 
 def _now() -> str:
@@ -136,8 +183,14 @@ def run(args) -> int:
     if not rate > 0:
         raise ValueError(f"--rate must be positive, got {rate}")
     n_samples = int(round(args.duration * rate))
+    if have is not None:
+        stored = have["encoding"]
+        if stored != args.encoding and (have["n_trials"] > 0):
+            raise ValueError(f"{out}: holds {stored}-encoded trials, --encoding is {args.encoding} "
+                             f"(record into another file)")
     session = {"started": _now(), "port": args.port, "label": args.label, "duration_s": args.duration,
-               "rate_hz": rate, "baudrate": args.baudrate, "lava_proprio_version": __version__, "trials": []}
+               "rate_hz": rate, "baudrate": args.baudrate, "encoding": args.encoding,
+               "lava_proprio_version": __version__, "trials": []}
     settings.setdefault("sessions", []).append(session)
 
     def say(msg):
@@ -147,10 +200,14 @@ def run(args) -> int:
     k = 0
     in_progress = False  # a trial is being recorded and not yet saved
     try:
-        stream = SerialStream(args.port, n_channels, baudrate=args.baudrate)
+        stream = SerialStream(args.port, n_channels, baudrate=args.baudrate, encoding=args.encoding)
         first = stream.wait_first(max(args.stall_timeout, 2.0))
-        say(f"recording from {args.port}: {n_channels} channels at {rate:g} Hz, "
-            f"first reading {np.array2string(first.values, precision=3)}")
+        if args.check_seconds > 0:
+            link = stream.check_link(rate, window_s=args.check_seconds)
+            session["link"] = {k: (round(v, 1) if isinstance(v, float) else v) for k, v in link.items()}
+        say(f"recording from {args.port}: {n_channels} channels at {rate:g} Hz"
+            + (" with device-encoded spikes" if args.encoding == "device" else "")
+            + f", first reading {np.array2string(first.values, precision=3)}")
         for k in range(args.trials):
             title = f"trial {k + 1}/{args.trials} '{args.label}'"
             if args.auto:
@@ -177,18 +234,29 @@ def run(args) -> int:
                     done = min(n_samples, int((samples[-1].timestamp_us - samples[0].timestamp_us)
                                               / period_us + 0.5) + 1)
                     bar.update(done - bar.n)
-            stream.stop_capture()
+            spikes = missing_steps = None
+            if args.encoding == "device":
+                n_steps = int(n_samples * 1000 // rate)
+                # the trial's last steps come just after its last sample
+                stream.wait_spikes_until(samples[0].timestamp_us + (n_steps - 1) * 1000, args.stall_timeout)
+            steps = stream.stop_capture()
             raw, filled, measured = _on_board_grid(samples, rate, n_samples)
-            session["trials"].append({"index": saved, "measured_rate_hz": round(float(measured), 3),
-                                      "filled_samples": filled, "counts": stream.counts})
+            entry = {"index": saved, "measured_rate_hz": round(float(measured), 3),
+                     "filled_samples": filled, "counts": stream.counts}
+            if args.encoding == "device":
+                spikes, missing_steps = _spikes_on_grid(steps, samples[0].timestamp_us, n_steps)
+                entry["missing_spike_steps"] = missing_steps
+            session["trials"].append(entry)
             with _sigint_deferred():  # a Ctrl-C now is delivered once the trial is saved
                 index = append_trial(out, raw, args.label, sample_rate_hz=rate, channel_names=names,
-                                     attrs={"settings": settings})
+                                     attrs={"settings": settings}, **_device_spikes(spikes, args))
                 saved = index + 1
                 in_progress = False
             note = ""
             if filled:
                 note += f", {filled} missing samples filled with the previous reading"
+            if missing_steps:
+                note += f", {missing_steps} spike steps lost on the wire (left without spikes)"
             if np.isfinite(measured) and abs(measured - rate) > 0.05 * rate:
                 note += f", board clock says {measured:.1f} Hz (expected {rate:g})"
             say(f"saved {title} as trial {index} of {out} ({n_samples} samples{note}); file has {saved} trials")

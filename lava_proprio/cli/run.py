@@ -1,4 +1,4 @@
-"""``lava-proprio run model.net --source file:DATA.h5[:TRIALS] | serial:URL [--realtime]``."""
+"""``lava-proprio run model.net --source file:DATA.h5[:TRIALS] | serial:URL [--realtime] [--encoding device]``."""
 
 from __future__ import annotations
 
@@ -28,6 +28,15 @@ def register(subparsers) -> None:
                    help="how long to run (required for serial sources; default for files: all trials)")
     p.add_argument("--window-ms", type=int, default=None,
                    help="decision window for serial sources (default: the trained trial length)")
+    p.add_argument("--encoding", choices=["pc", "device"], default="pc",
+                   help="serial sources: pc: encode the board's readings with the SpindleEncoder "
+                        "(default); device: the board encodes, its spikes ($LS lines) go straight "
+                        "into the network (docs/hardware.md)")
+    p.add_argument("--baudrate", type=int, default=None,
+                   help="serial sources: UART baud rate (default 921600: docs/hardware.md)")
+    p.add_argument("--rate", type=float, default=None,
+                   help="serial sources: the board's sample rate in Hz, checked at start-up "
+                        "(default: the model's, else 350)")
     p.add_argument("--separate-decision", action="store_true",
                    help="fused network: run the Decision as its own Lava process instead of inside "
                         "the network's (slower on a CPU, same results)")
@@ -47,12 +56,19 @@ def run(args) -> int:
         raise ValueError("a serial source runs until stopped: give --seconds")
     if args.seconds is not None and args.seconds <= 0:
         raise ValueError(f"--seconds must be positive, got {args.seconds}")
+    if spec.kind != "serial" and (args.encoding != "pc" or args.baudrate or args.rate):
+        raise ValueError("--encoding, --baudrate and --rate are for serial:URL sources")
     info = read_model_info(args.model)
     realtime = args.realtime or spec.kind == "serial"  # a live stream is read at 1 ms steps
+    serial_kwargs = {}
+    if spec.kind == "serial":
+        serial_kwargs["rate_hz"] = float(args.rate or info.sample_rate_hz or 350.0)
+        if args.baudrate:
+            serial_kwargs["baudrate"] = args.baudrate
     reporter = ConsoleReporter(info.class_names, every=args.every)
     graph = build_graph(args.model, spec, network=args.network, margin=args.margin,
                         pause_ms=args.pause_ms, realtime=realtime, reporter=reporter,
-                        window_ms=args.window_ms,
+                        window_ms=args.window_ms, serial_kwargs=serial_kwargs, encoding=args.encoding,
                         merge_decision=None if args.network == "netx" else not args.separate_decision)
     n = graph.n_steps if args.seconds is None else int(round(args.seconds * 1000))
     print(f"running {args.model} ({args.network} network) on {args.source}: {n} steps"

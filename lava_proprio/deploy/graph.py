@@ -5,6 +5,11 @@
     FileSource / SensorSource --s_out--> SpindleEncoder --s_out--> network --out--> Decision
           |  (file only)  trial_out ----> trial_in (encoder, network, Decision)
 
+    SensorSource(encoding='device') --spikes_out--> network --out--> Decision
+
+With ``encoding='device'`` the board encodes (firmware/, docs/hardware.md): its
+spikes go straight into the network and the PC's SpindleEncoder is left out.
+
 ``network`` is the :class:`~lava_proprio.deploy.procs.FusedNetwork` (default:
 all layers in one process, fast enough for 1 kHz on a CPU) or netx's own
 per-layer processes (``network='netx'``: the path to Loihi 2).
@@ -97,7 +102,7 @@ class DeployGraph:
 
     info: ModelInfo
     source: object
-    encoder: object
+    encoder: object             # None when the board encodes (encoding='device')
     network: object
     decision: object            # the Process holding the Decision Vars
     spec: SourceSpec
@@ -176,7 +181,7 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
                 pause_ms: int = 100, realtime: bool = False, reporter=None,
                 window_ms: int | None = None, limits: str = "slayer",
                 n_channels: int | None = None, serial_kwargs: dict | None = None,
-                merge_decision: bool | None = None) -> DeployGraph:
+                merge_decision: bool | None = None, encoding: str = "pc") -> DeployGraph:
     """Wire source -> SpindleEncoder -> network -> Decision for a model file.
 
     Parameters
@@ -206,9 +211,13 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
         fewer per step (1.7x the steps/s on 2 cores), same results. Default:
         True for the fused network; the netx network always feeds a separate
         :class:`~lava_proprio.deploy.procs.Decision` process.
+    encoding : {'pc', 'device'}
+        Serial sources only: ``'device'`` takes the board's own spikes
+        (``SensorSource.spikes_out``) into the network instead of encoding its
+        readings with a SpindleEncoder; a board that sends the other kind stops
+        the graph with a clear error.
     """
     from lava_proprio.deploy.procs import DecidingNetwork, Decision, FusedNetwork
-    from lava_proprio.encoding import SpindleEncoder
 
     if network not in NETWORKS:
         raise ValueError(f"network must be one of {NETWORKS}, got {network!r}")
@@ -217,6 +226,11 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
     layers = load_layers(model_path)
     spec = parse_source(source_spec) if isinstance(source_spec, str) else source_spec
     n_sensors = info.n_sensors
+    if encoding not in ("pc", "device"):
+        raise ValueError(f"encoding must be 'pc' or 'device', got {encoding!r}")
+    if encoding == "device" and spec.kind != "serial":
+        raise ValueError("encoding='device' takes the spikes of a board that encodes them: it needs a "
+                         "serial:URL source")
 
     n_steps, labels, trials = None, None, None
     if spec.kind == "file":
@@ -243,23 +257,14 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
         from lava_proprio.sensors import SensorSource
 
         source = SensorSource(spec.target, **_accepted(
-            SensorSource, {"n_channels": n_channels or n_sensors, **(serial_kwargs or {})}))
+            SensorSource, {"n_channels": n_channels or n_sensors, "encoding": encoding,
+                           **(serial_kwargs or {})}))
         trial_port = None
 
-    calibration = info.calibration
-    if spec.kind == "file" and calibration is None:
-        calibration = source.calibration
-    if calibration is None:
-        raise ValueError(
-            f"{model_path} records no sensor calibration, which a live stream needs; export it "
-            "from a run whose dataset file is still present"
-        )
-    enc_kwargs = {"n_channels": n_sensors, "calibration": calibration,
-                  **encoder_settings(info)}
-    encoder = SpindleEncoder(**_accepted(SpindleEncoder, enc_kwargs))
-    source.s_out.connect(encoder.a_in)
-    if trial_port is not None:
-        trial_port.connect(encoder.trial_in)
+    if encoding == "device":
+        encoder = None  # the board's spikes feed the network (its calibration is in its firmware)
+    else:
+        encoder = _spindle_encoder(info, spec, source, model_path, n_sensors, trial_port)
 
     window = None
     if trial_port is None:
@@ -284,7 +289,7 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
         net = load_network(model_path)
     if network == "fused" and trial_port is not None:
         trial_port.connect(net.trial_in)
-    encoder.s_out.connect(net.inp)
+    (source.spikes_out if encoder is None else encoder.s_out).connect(net.inp)
     if not merge_decision:
         decision = Decision(info.n_classes, trial_input=trial_port is not None, **decision_kwargs)
         net.out.connect(decision.s_in)
@@ -293,3 +298,24 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
     return DeployGraph(info=info, source=source, encoder=encoder, network=net,
                        decision=decision, spec=spec, n_steps=n_steps, trials=trials,
                        labels=labels, network_kind=network)
+
+
+def _spindle_encoder(info, spec, source, model_path, n_sensors, trial_port):
+    """The PC's SpindleEncoder, fed by the source, with the model's calibration and settings."""
+    from lava_proprio.encoding import SpindleEncoder
+
+    calibration = info.calibration
+    if spec.kind == "file" and calibration is None:
+        calibration = source.calibration
+    if calibration is None:
+        raise ValueError(
+            f"{model_path} records no sensor calibration, which a live stream needs; export it "
+            "from a run whose dataset file is still present"
+        )
+    enc_kwargs = {"n_channels": n_sensors, "calibration": calibration,
+                  **encoder_settings(info)}
+    encoder = SpindleEncoder(**_accepted(SpindleEncoder, enc_kwargs))
+    source.s_out.connect(encoder.a_in)
+    if trial_port is not None:
+        trial_port.connect(encoder.trial_in)
+    return encoder

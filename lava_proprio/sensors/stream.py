@@ -236,6 +236,18 @@ class SerialStream:
             steps, self._spike_capture = self._spike_capture or [], None
             return steps
 
+    def wait_spikes_until(self, timestamp_us: int, timeout_s: float) -> bool:
+        """Wait until a captured spike step at or after ``timestamp_us`` arrived; False on timeout."""
+        deadline = time.monotonic() + timeout_s
+        with self._lock:
+            while not (self._spike_capture and self._spike_capture[-1].timestamp_us >= timestamp_us):
+                self._raise_if_failed()
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self._new.wait(left)
+            return True
+
     def next_spikes(self) -> SpikeStep | None:
         """The oldest spike step not taken yet, or None (never waits); raises if disconnected."""
         with self._lock:
