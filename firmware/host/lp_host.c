@@ -2,13 +2,14 @@
  *
  *   lp_host [params | encode | bench N | lines] < input     test vectors (lp_vectors.h)
  *   lp_host bench-time STEPS [C]                             ns per 1 ms step of C (4) sensors
- *   lp_host stream --input TRIAL [--out PATH] [--format readings|spikes]
+ *   lp_host stream --input TRIAL [--out PATH | --fd N] [--format readings|spikes]
  *                  [--baud B] [--seconds S] [--t0 US] [--log FILE]
  *
  * stream plays a trial (the "encode" input format) in real time, as the board
  * would: on lp_schedule's events it sends $LP lines at fs and, with
  * --format spikes, the device encoder's $LS line every 1 ms, to PATH (a
- * pseudo-terminal, a file, or - for stdout). The input's samples repeat until
+ * pseudo-terminal, a file, or - for stdout; --fd: an inherited descriptor, e.g. a
+ * pty master). The input's samples repeat until
  * --seconds of board time have been sent. --baud emulates the UART: bytes leave
  * at B / 10 per second (8N1) from a 256-byte transmit buffer, and a line that
  * does not fit is dropped, as the sketch does (never blocking the schedule).
@@ -67,6 +68,7 @@ static int stream(int argc, char **argv)
     const char *input = NULL, *outp = "-", *format = "readings", *logp = NULL;
     double seconds = 0, baud = 0;
     unsigned long long t0 = 0;
+    int out_fd = -1;
     for (int i = 2; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!v) {
@@ -80,6 +82,7 @@ static int stream(int argc, char **argv)
         else if (!strcmp(a, "--seconds")) seconds = atof(v);
         else if (!strcmp(a, "--baud")) baud = atof(v);
         else if (!strcmp(a, "--t0")) t0 = strtoull(v, NULL, 10);
+        else if (!strcmp(a, "--fd")) out_fd = atoi(v);
         else {
             fprintf(stderr, "lp_host stream: unknown option %s\n", a);
             return 2;
@@ -100,12 +103,14 @@ static int stream(int argc, char **argv)
     if (lp_read_trial(in, &t, stderr))
         return 2;
     fclose(in);
-    int fd = strcmp(outp, "-") ? open(outp, O_WRONLY | O_NOCTTY) : 1;
+    int fd = out_fd >= 0 ? out_fd : (strcmp(outp, "-") ? open(outp, O_WRONLY | O_NOCTTY) : 1);
     if (fd < 0) {
         fprintf(stderr, "lp_host stream: cannot open %s: %s\n", outp, strerror(errno));
         return 2;
     }
     FILE *log = logp ? fopen(logp, "w") : NULL;
+    if (log)
+        setvbuf(log, NULL, _IOLBF, 0); /* complete lines on disk, also if the process is killed */
     lp_spindle_params_t p;
     lp_spindle_t enc;
     lp_spindle_default_params(&p);

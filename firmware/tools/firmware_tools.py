@@ -7,6 +7,7 @@ when that cannot work, so callers can skip with the reason.
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -81,3 +82,53 @@ def parse_encode(out: str, n_channels: int) -> dict:
     spikes = ((masks[None, :] >> np.arange(2 * n_channels)[:, None]) & 1).astype(bool)
     return {"step": a[:, 0].astype(np.int64), "sample": a[:, 1].astype(np.int64),
             "ia": rates[:, 0::2].T.copy(), "ii": rates[:, 1::2].T.copy(), "spikes": spikes}
+
+
+class PtyBoard:
+    """``lp_host stream`` on the master side of a raw pseudo-terminal: a board without hardware.
+
+    ``url`` is the slave device, to be opened like a USB serial port. ``log``
+    gets every line the board sent (:meth:`sent` parses it). Use as a context
+    manager; closing stops the board.
+    """
+
+    def __init__(self, program, trial_text: str, workdir: Path, fmt: str = "readings", baud: float = 0,
+                 seconds: float = 60.0, t0: int = 1_000_000):
+        import tty
+
+        workdir = Path(workdir)
+        self.trial_file = workdir / f"board-trial-{id(self)}.txt"
+        self.trial_file.write_text(trial_text)
+        self.log = workdir / f"board-log-{id(self)}.txt"
+        master, self._slave = os.openpty()
+        tty.setraw(self._slave)  # no echo, no line-end translation
+        self.url = os.ttyname(self._slave)
+        self.proc = subprocess.Popen(
+            [str(program), "stream", "--input", str(self.trial_file), "--fd", str(master), "--format", fmt,
+             "--baud", str(baud), "--seconds", str(seconds), "--t0", str(t0), "--log", str(self.log)],
+            pass_fds=(master,), stderr=subprocess.PIPE)
+        os.close(master)
+
+    def sent(self, n_channels: int):
+        """What the board has sent so far: (readings [(t, values)], spike steps [(t, spikes)], parser)."""
+        from lava_proprio.sensors.protocol import LineParser
+
+        parser = LineParser(n_channels, spikes=True)
+        readings = parser.feed(self.log.read_bytes())
+        return readings, parser.pop_spikes(), parser
+
+    def close(self) -> str:
+        """Stop the board; returns its report (lines sent, dropped)."""
+        if self.proc.poll() is None:
+            self.proc.terminate()
+        _, err = self.proc.communicate(timeout=10)
+        if self._slave is not None:
+            os.close(self._slave)
+            self._slave = None
+        return err.decode(errors="replace")
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -45,9 +45,9 @@ def register(subparsers) -> None:
                    help="pc: the board sends readings, spikes are made later by `lava-proprio encode` "
                         "(default); device: the board also sends its own spikes ($LS lines), which are "
                         "stored with the readings, tagged device-encoded")
-    p.add_argument("--check-seconds", type=float, default=1.0,
+    p.add_argument("--check-seconds", type=float, default=0.5,
                    help="seconds of stream checked before recording: the kind of stream and whether its "
-                        "lines keep up with the rate (default 1)")
+                        "lines keep up with the rate (default 0.5; 0: no check)")
     p.add_argument("--auto", action="store_true", help="start trials automatically instead of on Enter")
     p.add_argument("--pause", type=float, default=2.0, help="seconds between trials with --auto (default 2)")
     p.add_argument("--stall-timeout", type=float, default=1.0,

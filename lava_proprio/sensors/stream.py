@@ -296,8 +296,12 @@ class SerialStream:
                "bytes_per_s": need, "baud": baud}
         if n < 2 or span_us <= 0:
             return out
-        board_hz = 1e6 / float(np.median(np.diff(ts))) if np.median(np.diff(ts)) > 0 else float("inf")
-        if abs(board_hz - rate_hz) > 0.1 * rate_hz:
+        # A board sampling at rate_hz stamps its lines on that rate's grid, also when lines are lost.
+        phase = (ts - ts[0]) * rate_hz * 1e-6
+        on_grid = np.mean(np.abs(phase - np.round(phase)) < 0.1) >= 0.9
+        median = float(np.median(np.diff(ts)))
+        board_hz = 1e6 / median if median > 0 else float("inf")
+        if not on_grid and abs(board_hz - rate_hz) > 0.1 * rate_hz:
             link = (f"at least {baud} baud" if baud else f"more than {STANDARD_BAUDS[-1]} baud")
             raise SensorError(
                 f"{self.url}: the board's clock says it sends {board_hz:.0f} readings/s (median spacing of "
