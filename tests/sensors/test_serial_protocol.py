@@ -79,3 +79,58 @@ def test_timestamps_unwrap_across_32_bit_wrap():
     ts = [2**32 - 2000, 2**32 - 1, 5, 3000]
     out = p.feed(b"".join(format_line(t, [0.0]) for t in ts))
     assert [t for t, _ in out] == [2**32 - 2000, 2**32 - 1, 2**32 + 5, 2**32 + 3000]
+
+
+SPIKE_DOC_EXAMPLE = b"$LS,2917000,21*21"  # docs/serial-protocol.md: Ia of sensor 0 and II of sensor 2
+
+
+def test_documented_spike_line():
+    from lava_proprio.sensors.protocol import format_spike_line, parse_spike_line
+
+    spikes = np.zeros(8, dtype=bool)
+    spikes[[0, 5]] = True
+    assert format_spike_line(2917000, spikes) == SPIKE_DOC_EXAMPLE + b"\r\n"
+    t, got = parse_spike_line(SPIKE_DOC_EXAMPLE, 4)
+    assert t == 2917000
+    np.testing.assert_array_equal(got, spikes)
+    # 16 sensors: 8 hex digits, bit 31 = II of sensor 15
+    wide = np.zeros(32, dtype=bool)
+    wide[31] = True
+    line = format_spike_line(5, wide)
+    assert line.startswith(b"$LS,5,80000000*")
+    np.testing.assert_array_equal(parse_spike_line(line.rstrip(), 16)[1], wide)
+
+
+@pytest.mark.parametrize("payload, kind", [
+    (b"LS,5,2", "channels"),      # 1 digit for 4 sensors (2 needed)
+    (b"LS,5,1FF", "channels"),
+    (b"LS,5,G1", "malformed"),
+    (b"LS,5", "malformed"),
+    (b"LS,x,21", "malformed"),
+])
+def test_bad_spike_lines_are_classified(payload, kind):
+    from lava_proprio.sensors.protocol import parse_spike_line
+
+    with pytest.raises(ProtocolError) as err:
+        parse_spike_line(b"$" + payload + b"*%02X" % checksum(payload), 4)
+    assert err.value.kind == kind
+
+
+def test_parser_keeps_spike_steps_only_when_asked():
+    from lava_proprio.sensors.protocol import format_spike_line
+
+    spikes = np.eye(4, dtype=bool)[[1, 3]].reshape(-1)   # (8,) bits 1 and 7
+    stream = (format_line(1000, [1, 2]) + format_spike_line(1000, spikes[:4])
+              + format_spike_line(2000, spikes[4:]) + format_line(3857, [3, 4]))
+    for keep in (False, True):
+        p = LineParser(2, spikes=keep)
+        samples = p.feed(stream)
+        assert [t for t, _ in samples] == [1000, 3857]
+        assert p.counts.spike_lines == 2 and p.counts.malformed == 0
+        steps = p.pop_spikes()
+        if keep:
+            assert [t for t, _ in steps] == [1000, 2000]
+            np.testing.assert_array_equal(steps[0][1], spikes[:4])
+        else:
+            assert steps == []
+    assert p.pop_spikes() == []
