@@ -111,15 +111,9 @@ static int stream(int argc, char **argv)
     FILE *log = logp ? fopen(logp, "w") : NULL;
     if (log)
         setvbuf(log, NULL, _IOLBF, 0); /* complete lines on disk, also if the process is killed */
-    lp_spindle_params_t p;
     lp_spindle_t enc;
-    lp_spindle_default_params(&p);
-    if (lp_spindle_init(&enc, &p, t.n_channels, (const float (*)[2])t.cal, t.gamma_dyn,
-                        t.gamma_stat)) {
-        fprintf(stderr, "lp_host stream: invalid calibration or drives\n");
+    if (lp_trial_encoder(&t, &enc, stderr))
         return 2;
-    }
-    lp_spindle_reset(&enc, &t.samples[0], t.seed, t.trial);
     lp_schedule_t sch;
     lp_schedule_init(&sch, t.fs_hz, spikes);
     uint64_t end_us = seconds > 0 ? (uint64_t)(seconds * 1e6) : lp_sample_time_us(t.fs_hz, (uint64_t)t.n_samples);

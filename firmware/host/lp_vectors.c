@@ -103,20 +103,25 @@ static unsigned bits(float v)
     return u;
 }
 
+int lp_trial_encoder(const lp_trial_t *t, lp_spindle_t *enc, FILE *err)
+{
+    lp_spindle_params_t p;
+    lp_spindle_default_params(&p);
+    if (lp_spindle_init(enc, &p, t->n_channels, (const float (*)[2])t->cal, t->gamma_dyn,
+                        t->gamma_stat)) {
+        fprintf(err, "invalid calibration (max must be above min) or drives (>= 0)\n");
+        return -1;
+    }
+    lp_spindle_reset(enc, &t->samples[0], t->seed, t->trial);
+    return 0;
+}
+
 static int cmd_encode(FILE *in, FILE *out, FILE *err)
 {
     lp_trial_t t;
-    lp_spindle_params_t p;
     lp_spindle_t enc;
-    if (lp_read_trial(in, &t, err))
+    if (lp_read_trial(in, &t, err) || lp_trial_encoder(&t, &enc, err))
         return 2;
-    lp_spindle_default_params(&p);
-    if (lp_spindle_init(&enc, &p, t.n_channels, (const float (*)[2])t.cal, t.gamma_dyn,
-                        t.gamma_stat)) {
-        fprintf(err, "invalid calibration or drives\n");
-        return 2;
-    }
-    lp_spindle_reset(&enc, &t.samples[0], t.seed, t.trial);
     long steps = (long)((unsigned long long)t.n_samples * 1000u / t.fs_hz);
     lp_schedule_t sch;
     lp_schedule_init(&sch, t.fs_hz, 1);

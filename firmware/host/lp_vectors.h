@@ -34,6 +34,10 @@ typedef struct {
 /* Read a trial (header, calibration, drives, samples); 0 or -1 with a message on err. */
 int lp_read_trial(FILE *in, lp_trial_t *t, FILE *err);
 
+/* The trial's encoder: default parameters, its calibration and drives, started in the
+ * steady state of sample 0 with the generator of (seed, trial). 0, or -1 with a message. */
+int lp_trial_encoder(const lp_trial_t *t, lp_spindle_t *enc, FILE *err);
+
 /* Run one command from `in`; returns the process exit status. */
 int lp_vectors_main(FILE *in, FILE *out, FILE *err);
 
