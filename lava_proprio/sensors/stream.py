@@ -248,18 +248,56 @@ class SerialStream:
                 self._new.wait(left)
             return True
 
-    def next_spikes(self) -> SpikeStep | None:
-        """The oldest spike step not taken yet, or None (never waits); raises if disconnected."""
+    def next_spikes(self, timeout_s: float = 0.0) -> SpikeStep | None:
+        """The oldest spike step not taken yet, waiting up to ``timeout_s``; None if none came."""
+        deadline = time.monotonic() + timeout_s
         with self._lock:
-            self._raise_if_failed()
-            return self._spike_queue.popleft() if self._spike_queue else None
+            while not self._spike_queue:
+                self._raise_if_failed()
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return None
+                self._new.wait(left)
+            return self._spike_queue.popleft()
+
+    def trim_spikes(self, max_lag: int) -> int:
+        """Drop the oldest queued spike steps beyond ``max_lag``; returns how many were dropped."""
+        with self._lock:
+            n = max(0, len(self._spike_queue) - int(max_lag))
+            for _ in range(n):
+                self._spike_queue.popleft()
+            return n
+
+    def drop_spikes(self) -> int:
+        """Empty the spike queue (steps made before the consumer started); returns how many."""
+        return self.trim_spikes(0)
+
+    def check_kind(self, wait_s: float = 0.05) -> None:
+        """WrongStreamKind if the board sends the other kind of stream than ``encoding``.
+
+        Call after :meth:`wait_first`. A device-encoding board sends a spike line
+        within 1 ms of each sample, so ``encoding='device'`` waits up to
+        ``wait_s`` for the first one.
+        """
+        c = self.parser.counts
+        if self.encoding == "pc" and c.spike_lines:
+            raise WrongStreamKind(
+                f"{self.url}: the board sends device-encoded spikes ($LS lines) beside its readings; "
+                f"pass --encoding device (or flash it with LP_DEVICE_ENCODING 0 for readings only)")
+        if self.encoding == "device":
+            deadline = time.monotonic() + wait_s
+            while c.spike_lines == 0 and time.monotonic() < deadline:
+                time.sleep(0.005)
+                self.check()
+            if c.spike_lines == 0 and c.samples:
+                raise WrongStreamKind(
+                    f"{self.url}: the board sends readings only, no device-encoded spikes ($LS lines); "
+                    f"pass --encoding pc (or flash it with LP_DEVICE_ENCODING 1)")
 
     def check_link(self, rate_hz: float, window_s: float = 1.0) -> dict:
         """Watch the stream for ``window_s`` and stop a board that cannot be used as configured.
 
-        Raises :class:`WrongStreamKind` when a board sends spike lines but the
-        stream expects readings only (``encoding='pc'``), or sends none while
-        ``encoding='device'``; :class:`LinkTooSlow` when fewer than 90 % of the
+        Raises :class:`WrongStreamKind` as :meth:`check_kind`; :class:`LinkTooSlow` when fewer than 90 % of the
         lines the board's clock says it made in the window arrived (counted on
         the board's timestamps, so a busy PC does not matter), naming the baud
         rate the stream needs. Call after :meth:`wait_first`. Returns what it
@@ -275,16 +313,9 @@ class SerialStream:
         with self._lock:
             samples = list(self._capture)
         self.stop_capture()
+        self.check_kind()
         c = self.parser.counts
         spike_lines = c.spike_lines - spikes0
-        if self.encoding == "pc" and c.spike_lines:
-            raise WrongStreamKind(
-                f"{self.url}: the board sends device-encoded spikes ($LS lines) beside its readings; "
-                f"pass --encoding device (or flash it with LP_DEVICE_ENCODING 0 for readings only)")
-        if self.encoding == "device" and samples and c.spike_lines == 0:
-            raise WrongStreamKind(
-                f"{self.url}: the board sends readings only, no device-encoded spikes ($LS lines); "
-                f"pass --encoding pc (or flash it with LP_DEVICE_ENCODING 1)")
         ts = np.array([x.timestamp_us for x in samples], dtype=np.float64)
         n = max(len(ts) - 1, 0)
         span_us = float(ts[-1] - ts[0]) if n else 0.0
