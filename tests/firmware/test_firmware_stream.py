@@ -98,3 +98,39 @@ def test_record_names_the_baud_rate_a_slow_board_needs(firmware, board_trial, tm
     # the same board at a sufficient rate records
     with ft.PtyBoard(firmware["host"], board_trial, tmp_path, fmt=fmt, baud=921600) as board:
         assert _record(board.url, out, "--encoding", flag, trials=1) == 0
+
+
+def _sent_spikes_from(steps, t_us, n):
+    """(2C, n) spikes of the ``n`` steps the board sent from the first one at or after ``t_us``."""
+    ts = np.array([t for t, _ in steps])
+    j = int(np.searchsorted(ts, t_us))
+    assert j + n <= len(steps), "the board's log ends before the trial's steps"
+    np.testing.assert_array_equal(np.diff(ts[j:j + n]), 1000)
+    return np.stack([s for _, s in steps[j:j + n]], axis=1)
+
+
+def test_record_stores_the_boards_spikes_with_its_readings(firmware, board_trial, tmp_path, capfd):
+    out = tmp_path / "device.h5"
+    with ft.PtyBoard(firmware["host"], board_trial, tmp_path, fmt="spikes") as board:
+        assert _record(board.url, out, "--encoding", "device") == 0
+        readings, steps, parser = board.sent(4)
+    _check_sent(readings, steps, parser, spikes=True)
+    d = read_dataset(out)
+    assert d.n_trials == 2
+    assert d.encoder["encoded_on"] == "device"                        # tagged device-encoded
+    np.testing.assert_array_equal(d.spike_lengths, [500, 500])       # 0.5 s of 1 ms steps
+    values32 = [(t, v.astype(np.float32)) for t, v in readings]
+    for i in range(2):
+        start = _trial_start(values32, d.trial(i))
+        sent = _sent_spikes_from(steps, readings[start][0], 500)
+        np.testing.assert_array_equal(d.spikes[i, :, :500], sent)   # bit for bit what the board sent
+        assert sent.mean() > 0.01
+    session = d.attrs["settings"]["sessions"][0]
+    assert session["encoding"] == "device"
+    assert all(t["missing_spike_steps"] == 0 for t in session["trials"])
+    # a file of device-encoded trials takes no PC-encoded ones (and the reverse)
+    capfd.readouterr()
+    with ft.PtyBoard(firmware["host"], board_trial, tmp_path, fmt="readings") as board:
+        with pytest.raises(ValueError, match="holds device-encoded trials, --encoding is pc"):
+            _record(board.url, out, trials=1)
+    assert read_dataset(out).n_trials == 2

@@ -1,11 +1,12 @@
-"""Fixtures of the firmware tests: the Debian toolchain (installed if missing) and one build per session."""
+"""Suite-wide fixtures: the board firmware's host builds (tests/firmware, tests/deploy), with the Debian
+toolchain installed if missing."""
 
 import sys
 from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "firmware" / "tools"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "firmware" / "tools"))
 import firmware_tools as ft  # noqa: E402
 
 
