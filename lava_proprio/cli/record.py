@@ -19,6 +19,7 @@ import time
 
 
 from lava_proprio.sensors.stream import DEFAULT_BAUD, ENCODINGS
+from lava_proprio.timebase import duration_ms
 
 
 def register(subparsers) -> None:
@@ -236,7 +237,7 @@ def run(args) -> int:
                     bar.update(done - bar.n)
             spikes = missing_steps = None
             if args.encoding == "device":
-                n_steps = int(n_samples * 1000 // rate)
+                n_steps = duration_ms(n_samples, rate)
                 # the trial's last steps come just after its last sample
                 stream.wait_spikes_until(samples[0].timestamp_us + (n_steps - 1) * 1000, args.stall_timeout)
             steps = stream.stop_capture()

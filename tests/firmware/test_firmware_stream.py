@@ -131,6 +131,6 @@ def test_record_stores_the_boards_spikes_with_its_readings(firmware, board_trial
     # a file of device-encoded trials takes no PC-encoded ones (and the reverse)
     capfd.readouterr()
     with ft.PtyBoard(firmware["host"], board_trial, tmp_path, fmt="readings") as board:
-        with pytest.raises(ValueError, match="holds device-encoded trials, --encoding is pc"):
-            _record(board.url, out, trials=1)
+        assert _record(board.url, out, trials=1) != 0
+    assert "holds device-encoded trials, --encoding is pc" in capfd.readouterr().err
     assert read_dataset(out).n_trials == 2
