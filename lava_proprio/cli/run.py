@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -76,6 +78,13 @@ def run(args) -> int:
     try:
         elapsed = graph.run(num_steps=n)
         res = graph.results()
+    except RuntimeError:
+        # a live source that failed (wrong kind of stream, slow link, disconnect) says why
+        why = getattr(graph.source, "error", None)
+        if not why:
+            raise
+        print(f"lava-proprio run: error: {why}", file=sys.stderr, flush=True)
+        return 1
     finally:
         graph.stop()
     hist = res["history"]
