@@ -7,7 +7,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from lava_proprio.data.dataset_file import read_dataset
+from lava_proprio.data import format as F
+from lava_proprio.data.dataset_file import DatasetFile, read_dataset
 from lava_proprio.data.writer import write_data
 from lava_proprio.timebase import grid_steps
 
@@ -52,6 +53,11 @@ def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, g
     from lava_proprio.encoding import SpindleParams, encode
 
     params = params if params is not None else SpindleParams()
+    with DatasetFile(path) as f:
+        device = f.has_spikes and (f.encoder or {}).get(F.ENCODED_ON) == "device"
+    if out is None and device:
+        raise ValueError(f"{path}: holds the spikes its board encoded (record --encoding device), which "
+                         f"cannot be made again; encode into another file (--out)")
     data = read_dataset(path, spikes=False)
     n = data.n_trials
     steps = grid_steps(data.lengths, data.sample_rate_hz)

@@ -134,3 +134,17 @@ def test_record_stores_the_boards_spikes_with_its_readings(firmware, board_trial
         assert _record(board.url, out, trials=1) != 0
     assert "holds device-encoded trials, --encoding is pc" in capfd.readouterr().err
     assert read_dataset(out).n_trials == 2
+
+
+def test_encoding_a_device_file_in_place_is_refused(firmware, board_trial, tmp_path):
+    from lava_proprio.data import encode_dataset
+
+    out = tmp_path / "device.h5"
+    with ft.PtyBoard(firmware["host"], board_trial, tmp_path, fmt="spikes") as board:
+        assert _record(board.url, out, "--encoding", "device", trials=1, duration="0.2") == 0
+    before = read_dataset(out).spikes.copy()
+    with pytest.raises(ValueError, match="holds the spikes its board encoded"):
+        encode_dataset(out, progress=False)
+    np.testing.assert_array_equal(read_dataset(out).spikes, before)
+    pc = encode_dataset(out, out=tmp_path / "pc.h5", progress=False)    # into another file: fine
+    assert read_dataset(pc).encoder.get("encoded_on") is None
