@@ -2,7 +2,8 @@
 
 - :class:`FileSource`: replays trials of a dataset file on the 1 ms grid.
 - :class:`SensorSource`: reads the ESP32 stream through any pyserial URL.
-- :mod:`~lava_proprio.sensors.protocol`: the wire protocol (docs/serial-protocol.md).
+- :mod:`~lava_proprio.sensors.protocol`: the wire protocol (docs/serial-protocol.md):
+  readings lines, and the spike lines of a board that encodes (docs/hardware.md).
 - :class:`SerialStream`: the non-blocking reader both the SensorSource and
   ``lava-proprio record`` use.
 - :mod:`~lava_proprio.sensors.emulator`: an ESP32 emulator for tests and demos.
@@ -16,18 +17,32 @@ reader load without Lava.
 """
 
 from lava_proprio.sensors.graph import stop_graph
-from lava_proprio.sensors.protocol import LineParser, ProtocolError, checksum, format_line, parse_line
+from lava_proprio.sensors.protocol import (
+    LineParser,
+    ProtocolError,
+    checksum,
+    format_line,
+    format_spike_line,
+    parse_line,
+    parse_spike_line,
+)
 from lava_proprio.sensors.stream import (
+    DEFAULT_BAUD,
+    LinkTooSlow,
     Sample,
     SensorDisconnected,
     SensorError,
     SensorStalled,
     SerialStream,
+    SpikeStep,
+    WrongStreamKind,
 )
 
 __all__ = [
+    "DEFAULT_BAUD",
     "FileSource",
     "LineParser",
+    "LinkTooSlow",
     "ProtocolError",
     "Sample",
     "SensorDisconnected",
@@ -35,9 +50,13 @@ __all__ = [
     "SensorSource",
     "SensorStalled",
     "SerialStream",
+    "SpikeStep",
+    "WrongStreamKind",
     "checksum",
     "format_line",
+    "format_spike_line",
     "parse_line",
+    "parse_spike_line",
     "stop_graph",
 ]
 
