@@ -1,6 +1,7 @@
 """Poisson spikes: statistics, seeding, reproducing one trial alone."""
 
 import numpy as np
+import pytest
 
 from lava_proprio.encoding import SpindleStream, encode, trial_rng
 
@@ -64,3 +65,35 @@ def test_trial_rng_is_seedsequence_of_seed_and_trial():
     # drawing step by step consumes the generator like one block draw
     g1, g2 = trial_rng(1, 2), trial_rng(1, 2)
     np.testing.assert_array_equal(np.stack([g1.random(8) for _ in range(50)]), g2.random((50, 8)))
+
+
+def test_device_rng_is_the_boards_xoshiro128plus():
+    # first outputs of firmware/core/lp_rng.c for (seed 0, trial 0), printed by the C code
+    from lava_proprio.encoding.device_rng import DeviceRNG
+
+    rng = DeviceRNG(0, 0)
+    assert rng.state == [2065550767, 3793791033, 2713282036, 1853398634]
+    assert [rng.next_u32() for _ in range(3)] == [0xE9966C19, 0xB8F8985E, 0xC3536FC5]
+    u = DeviceRNG(0, 0).random((2, 3))            # filled in C order: the board's draw order
+    assert u.shape == (2, 3) and u[0, 0] == (0xE9966C19 >> 8) * 2.0 ** -24
+    assert np.all(u * 2 ** 24 == np.floor(u * 2 ** 24))   # 24-bit uniforms, exact in float32
+    assert not np.array_equal(DeviceRNG(0, 1).random(8), DeviceRNG(0, 0).random(8))
+
+
+def test_spindle_stream_with_the_device_generator_draws_from_it():
+    from lava_proprio.encoding import SpindleStream
+    from lava_proprio.encoding.device_rng import DeviceRNG
+
+    cal = np.array([[0.0, 1.0]] * 2)
+    readings = np.linspace(0.2, 0.8, 300)[None].repeat(2, axis=0)
+    s = SpindleStream(cal, seed=3, generator="device")
+    s.reset(readings[:, 0], trial=7)
+    spikes = s.run(readings)
+    t = SpindleStream(cal, seed=3)
+    t.reset(readings[:, 0], trial=7)
+    ia, ii = t.rates(readings)
+    prob = np.empty((300, 4))
+    prob[:, 0::2], prob[:, 1::2] = ia.T * 1e-3, ii.T * 1e-3
+    np.testing.assert_array_equal(spikes, (DeviceRNG(3, 7).random((300, 4)) < prob).T)
+    with pytest.raises(ValueError, match="generator must be"):
+        SpindleStream(cal, generator="mt19937")
