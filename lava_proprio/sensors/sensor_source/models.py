@@ -99,7 +99,8 @@ class PySensorSourceModel(PyLoihiProcessModel):
         p = self.proc_params
         dropped = self._stream.trim_spikes(p["max_lag_steps"])
         self.spike_steps[1] += dropped
-        step = self._stream.next_spikes(timeout_s=p["stall_timeout_s"])
+        # while stalled, do not wait at every step: the graph keeps its pace, without spikes
+        step = self._stream.next_spikes(timeout_s=0.0 if self.stalled[0] else p["stall_timeout_s"])
         if step is None:
             return self._no_spikes  # the stall itself is seen on the readings below
         self.spike_steps[0] += 1
