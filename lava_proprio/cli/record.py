@@ -17,7 +17,6 @@ import sys
 import threading
 import time
 
-
 from lava_proprio.sensors.stream import DEFAULT_BAUD, ENCODINGS
 from lava_proprio.timebase import duration_ms
 
@@ -138,7 +137,7 @@ def _device_spikes(spikes, args) -> dict:
     """append_trial's keywords for a trial's device-encoded spikes (none in PC encoding)."""
     if spikes is None:
         return {}
-    return {"spikes": spikes, "spike_source": {"encoder": "device", "port": args.port,
+    return {"spikes": spikes, "spike_source": {"port": args.port,
                                                "firmware": "firmware/esp32/lava_proprio_board"}}
 
 
