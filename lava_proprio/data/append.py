@@ -24,7 +24,7 @@ __all__ = ["append_trial"]
 
 
 def append_trial(path, raw_trial, label_name, sample_rate_hz=None, channel_names=None,
-                 calibration=None, attrs=None) -> int:
+                 calibration=None, attrs=None, spikes=None, spike_source=None) -> int:
     """Append one trial to a dataset file (creating it if needed), durably.
 
     The file is copied to a temporary file beside it, the trial is added to the
@@ -51,6 +51,14 @@ def append_trial(path, raw_trial, label_name, sample_rate_hz=None, channel_names
     attrs : dict, optional
         Provenance for a new file (``kind`` defaults to ``recorded``); for an
         existing file these keys replace the stored ones.
+    spikes : array of bool (2C, T), optional
+        The trial's spikes as a device-encoding board sent them (1 ms steps,
+        channel 2c = Ia of sensor c). A file holds them for every trial or for
+        none: they are stored with the readings, and the file's encoder record
+        says ``encoded_on: 'device'`` (with ``spike_source``, a dict of where
+        they came from).
+    spike_source : dict, optional
+        Provenance of device spikes for a new file's encoder record.
 
     Returns
     -------
@@ -59,28 +67,39 @@ def append_trial(path, raw_trial, label_name, sample_rate_hz=None, channel_names
 
     Notes
     -----
-    Spikes stored in the file would no longer match its trials (and a
-    data-derived calibration may change), so an append drops them with a
-    warning; run ``lava-proprio encode`` after recording.
+    Spikes the PC encoder stored in the file would no longer match its trials
+    (and a data-derived calibration may change), so an append without
+    ``spikes`` drops them with a warning; run ``lava-proprio encode`` after
+    recording. Device-encoded spikes cannot be made again, so a file holding
+    them takes only trials with their spikes, and the reverse.
     """
     path = Path(path)
     trial = np.asarray(raw_trial, dtype=np.float64)
     if trial.ndim != 2 or trial.shape[1] == 0:
         raise ValueError(f"{path}: appended trial must be (channels, samples), got shape {trial.shape}")
     label_name = str(label_name)
+    if spikes is not None:
+        spikes = np.asarray(spikes, dtype=bool)
+        if spikes.shape[:1] != (2 * trial.shape[0],) or spikes.ndim != 2 or spikes.shape[1] == 0:
+            raise ValueError(f"{path}: the trial's spikes must be (2 x {trial.shape[0]} channels, steps), "
+                             f"got shape {spikes.shape}")
     if not path.exists():
         if sample_rate_hz is None:
             raise ValueError(f"{path}: does not exist; sample_rate_hz is needed to create it")
         a = {F.ATTR_KIND: "recorded"}
         a.update(attrs or {})
+        device = {} if spikes is None else dict(
+            spikes=spikes[None], spike_lengths=[spikes.shape[1]],
+            encoder={F.ENCODED_ON: "device", **(spike_source or {})})
         write_dataset(path, trial[None].astype(np.float32), [0], sample_rate_hz, [label_name],
-                      channel_names=channel_names, calibration=calibration, attrs=a)
+                      channel_names=channel_names, calibration=calibration, attrs=a, **device)
         return 0
     with DatasetFile(path) as f:
         n, c, s = f.raw_shape
         rate, names, cal, lengths = f.sample_rate_hz, list(f.label_names), f.calibration, f.lengths.copy()
         channels = list(f.channel_names)
         cal_source = f.attrs.get(F.ATTR_CAL_SOURCE, "given")
+        device_file = f.has_spikes and (f.encoder or {}).get(F.ENCODED_ON) == "device"
         in_place = not f.has_spikes and all(
             f._h[k].maxshape[0] is None for k in (F.RAW, F.LABELS, F.LENGTHS, F.LABEL_NAMES))
         in_place = in_place and f._h[F.RAW].maxshape[2] is None
@@ -97,6 +116,12 @@ def append_trial(path, raw_trial, label_name, sample_rate_hz=None, channel_names
     if bad.any():
         ch, k = np.argwhere(bad)[0]
         raise ValueError(f"{path}: appended trial {n}, channel {ch}: non-finite reading at sample {k}")
+    if spikes is not None and not device_file:
+        raise ValueError(f"{path}: its {n} trials have no device-encoded spikes; record device-encoded "
+                         f"trials into another file")
+    if spikes is None and device_file:
+        raise ValueError(f"{path}: holds device-encoded spikes for every trial, which cannot be made "
+                         f"again; append trials with their spikes (record --encoding device)")
     attrs = dict(attrs or {})
     if F.ATTR_KIND in attrs and attrs[F.ATTR_KIND] not in F.KINDS:
         raise _fail(path, f"attribute '{F.ATTR_KIND}' must be one of {F.KINDS}, got {attrs[F.ATTR_KIND]!r}")
@@ -104,7 +129,7 @@ def append_trial(path, raw_trial, label_name, sample_rate_hz=None, channel_names
         _append_in_place(path, trial.astype(np.float32), label_name, n, c, s, names, cal, cal_source, lengths,
                          attrs)
         return n
-    return _append_rebuild(path, trial, label_name, attrs)
+    return _append_rebuild(path, trial, label_name, attrs, spikes)
 
 
 def _append_in_place(path, trial, label_name, n, c, s, names, cal, cal_source, lengths, attrs):
@@ -150,8 +175,11 @@ def _append_in_place(path, trial, label_name, n, c, s, names, cal, cal_source, l
     replace_file(Path(path), fill, copy_of=Path(path), make_parents=False)
 
 
-def _append_rebuild(path, trial, label_name, attrs) -> int:
-    """Append by rewriting the whole file (files with spikes, or not resizable)."""
+def _append_rebuild(path, trial, label_name, attrs, spikes=None) -> int:
+    """Append by rewriting the whole file (files with spikes, or not resizable).
+
+    ``spikes`` (2C, T): the new trial's device spikes, kept with the file's.
+    """
     d = read_dataset(path)
     names = list(d.label_names)
     if label_name not in names:
@@ -171,10 +199,18 @@ def _append_rebuild(path, trial, label_name, attrs) -> int:
         cal = _data_calibration(raw, lengths)
     else:
         cal = d.calibration
-    if d.spikes is not None:
+    kept = {"spikes": None, "spike_lengths": None, "encoder": None}
+    if spikes is not None:
+        t_new = max(d.spikes.shape[2], spikes.shape[1])
+        all_spikes = np.zeros((n + 1, 2 * c, t_new), dtype=bool)
+        all_spikes[:n, :, :d.spikes.shape[2]] = d.spikes
+        all_spikes[n, :, :spikes.shape[1]] = spikes
+        kept = {"spikes": all_spikes, "encoder": d.encoder,
+                "spike_lengths": np.append(d.spike_lengths, spikes.shape[1]).astype(np.int64)}
+    elif d.spikes is not None:
         warnings.warn(f"{path}: appending a trial drops the stored spikes (they would no longer match); "
                       f"run `lava-proprio encode {path}` again", stacklevel=3)
     out = replace(d, raw=raw, labels=labels, label_names=names, lengths=lengths, calibration=cal,
-                  spikes=None, spike_lengths=None, encoder=None, attrs=new_attrs)
+                  attrs=new_attrs, **kept)
     write_data(path, out)
     return n

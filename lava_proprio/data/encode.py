@@ -6,7 +6,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from lava_proprio.data.dataset_file import read_dataset
+from lava_proprio.data import format as F
+from lava_proprio.data.dataset_file import DatasetFile, read_dataset
 from lava_proprio.data.writer import write_data
 from lava_proprio.timebase import grid_steps
 
@@ -59,6 +60,11 @@ def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, g
 
     params = params if params is not None else SpindleParams()
     population = Population(afferents_per_sensor, gamma_spread)  # bad values: error before reading
+    with DatasetFile(path) as f:
+        device = f.has_spikes and (f.encoder or {}).get(F.ENCODED_ON) == "device"
+    if out is None and device:
+        raise ValueError(f"{path}: holds the spikes its board encoded (record --encoding device), which "
+                         f"cannot be made again; encode into another file (--out)")
     data = read_dataset(path, spikes=False)
     try:  # a spread that makes a drive negative: error before any encoding
         layout = population.layout(data.n_channels, gamma_dynamic, gamma_static)

@@ -24,7 +24,8 @@ _GZIP_LEVEL = 4
 
 
 def write_dataset(path, raw, labels, sample_rate_hz, label_names, channel_names=None,
-                  calibration=None, lengths=None, attrs=None) -> str:
+                  calibration=None, lengths=None, attrs=None, spikes=None, spike_lengths=None,
+                  encoder=None) -> str:
     """Write a dataset file atomically (temporary file, then ``os.replace``).
 
     Parameters
@@ -50,6 +51,12 @@ def write_dataset(path, raw, labels, sample_rate_hz, label_names, channel_names=
         Provenance: ``kind`` (simulated, recorded, imported; default imported),
         ``settings`` (a dict, stored as JSON), ``created`` (default now) and any
         other attributes (scalars and strings; dicts and lists are stored as JSON).
+    spikes : array of bool (N, 2C, T), optional
+        Spikes made elsewhere (a device-encoding board), stored with the readings.
+    spike_lengths : array of int (N,), optional
+        Valid steps per trial of ``spikes``.
+    encoder : dict, optional
+        How ``spikes`` were made (``encoded_on: 'device'`` for a board's).
 
     Returns
     -------
@@ -83,6 +90,9 @@ def write_dataset(path, raw, labels, sample_rate_hz, label_names, channel_names=
         raw=np.array(raw, dtype=np.float32), labels=labels.astype(np.int64),
         sample_rate_hz=float(sample_rate_hz), label_names=label_names, channel_names=channel_names,
         calibration=cal, lengths=lengths, attrs=attrs,
+        spikes=None if spikes is None else np.asarray(spikes, dtype=bool),
+        spike_lengths=None if spike_lengths is None else np.asarray(spike_lengths, dtype=np.int64),
+        encoder=encoder,
     )
     write_data(path, data)
     return str(path)

@@ -118,6 +118,12 @@ class SpindleStream:
         Spindles per sensor, N (see :mod:`~lava_proprio.encoding.population`).
     gamma_spread : float or (float, float)
         Half-width (pps) of the population's drive grid.
+    generator : {'pcg64', 'device'}
+        The Poisson generator: numpy's PCG64 (:func:`trial_rngs`, the batch
+        encoder's), or the sensor board's xoshiro128+
+        (:class:`~lava_proprio.encoding.device_rng.DeviceRNG` of ``(seed, k)``),
+        which reproduces the firmware's spikes from its rates (one spindle
+        per sensor only, as the firmware encodes).
 
     Notes
     -----
@@ -131,7 +137,8 @@ class SpindleStream:
 
     def __init__(self, calibration, gamma_dynamic=70.0, gamma_static=70.0,
                  params: Optional[SpindleParams] = None, seed: int = 0,
-                 afferents_per_sensor: int = 1, gamma_spread=0.0) -> None:
+                 afferents_per_sensor: int = 1, gamma_spread=0.0,
+                 generator: str = "pcg64") -> None:
         self.params = SpindleParams() if params is None else params
         if not isinstance(self.params, SpindleParams):
             raise ValueError(f"params must be a SpindleParams, got {type(self.params).__name__}")
@@ -143,6 +150,12 @@ class SpindleStream:
         self.gamma_static = check_gamma(gamma_static, self.n_channels, "gamma_static")
         self.population.drive_levels(self.gamma_dynamic, self.gamma_static)  # raises before any work
         self.seed = check_index(seed, "seed")
+        if generator not in ("pcg64", "device"):
+            raise ValueError(f"generator must be 'pcg64' or 'device', got {generator!r}")
+        if generator == "device" and self.population.n != 1:
+            raise ValueError("generator='device' reproduces the board's one spindle per sensor; "
+                             f"got afferents_per_sensor={self.population.n}")
+        self.generator = generator
         self._args = kernel.kernel_args(self.params)
         self._alpha = kernel.filter_alpha(self.params, DT)
         self._offsets_dyn, self._offsets_stat, self._pairs = self.population.design()
@@ -183,7 +196,11 @@ class SpindleStream:
         length, _ = calibrate(reading, cal[:, 0], cal[:, 1], self.params.length_range)
         gd, gs = self._levels()
         kernel.steady_state(length, gd, gs, self.params, out=self.state)
-        self.rng = trial_rngs(self.seed, trial, self.population.n)
+        if self.generator == "device":
+            from lava_proprio.encoding.device_rng import DeviceRNG
+            self.rng = [DeviceRNG(self.seed, check_index(trial, "trial index"))]
+        else:
+            self.rng = trial_rngs(self.seed, trial, self.population.n)
         self.trial = int(trial)
         self.clipped[:] = 0
 
