@@ -163,7 +163,7 @@ def _integrate(lengths, gamma_dyn, gamma_stat, state, fib, tau1, tau2, occlusion
                     # s_e = |w_e|^(1/a - 1)), so the first Newton step of a sub-step
                     # needs no power; a new evaluation is made only while the step
                     # is larger than 1e-2 |w| (the error after such a step is ~1e-4 |w|;
-                    # the rates then agree with a full solve to ~3e-5).
+                    # the rates then agree with a full solve to 4e-5, measured 3.1e-5).
                     if c <= 0.0:
                         u = y
                     else:
