@@ -1,0 +1,59 @@
+"""The RF-IZ decay round trip through netx, over every decay pair training can produce.
+
+lava-dl's RF-IZ neuron keeps (sin_decay, cos_decay) inside the unit circle's first quadrant:
+``clamp()`` limits the gain to p_scale - 1 = 4095 and clamps sin >= 1, cos >= 0; exported, they
+are integers. So the whole grid is every integer pair with 1 <= sin, 0 <= cos and
+sin**2 + cos**2 <= 4095**2: 13.2 million pairs. netx converts each pair to (period, decay) and
+Lava's RF_IZ converts back with a truncating int32; the export's nudge (+RF_DECAY_NUDGE) must
+bring every pair that the plain round trip gets wrong back to itself (about 5.1 million do).
+"""
+
+import numpy as np
+
+from lava_proprio.deploy.export import RF_DECAY_NUDGE
+from lava_proprio.deploy.netx import rf_decay_roundtrip
+
+P_SCALE = 1 << 12
+
+
+def _roundtrip(sin_decay, cos_decay):
+    """rf_decay_roundtrip on arrays: netx's neuron_params, then RF_IZ's int32 conversion."""
+    from lava.lib.dl.slayer.neuron.rf import neuron_params
+
+    p = neuron_params({"sinDecay": sin_decay, "cosDecay": cos_decay, "vThMant": 64})
+    s = (1 - p["decay"]) * np.sin(np.pi * 2 / p["period"])
+    c = (1 - p["decay"]) * np.cos(np.pi * 2 / p["period"])
+    return np.int32(s * P_SCALE), np.int32(c * P_SCALE)
+
+
+def test_array_round_trip_is_the_one_export_uses():
+    rng = np.random.default_rng(0)
+    s = rng.integers(1, 2896, 300).astype(float)
+    c = rng.integers(0, 2896, 300).astype(float)
+    got = _roundtrip(s, c)
+    for k in range(s.size):
+        assert rf_decay_roundtrip(s[k], c[k]) == (got[0][k], got[1][k])
+        nudged = (s[k] + RF_DECAY_NUDGE, c[k] + RF_DECAY_NUDGE)
+        want = _roundtrip(np.array([nudged[0]]), np.array([nudged[1]]))
+        assert rf_decay_roundtrip(*nudged) == (want[0][0], want[1][0])
+
+
+def test_the_nudge_fixes_every_pair_of_the_grid():
+    cos_all = np.arange(P_SCALE, dtype=np.float64)
+    total = broken = still_broken = 0
+    for s in range(1, P_SCALE):
+        cos = cos_all[s * s + cos_all ** 2 <= (P_SCALE - 1) ** 2]
+        if cos.size == 0:
+            break
+        sin = np.full(cos.size, float(s))
+        total += cos.size
+        a, b = _roundtrip(sin, cos)
+        off = (a != sin) | (b != cos)
+        broken += int(off.sum())
+        a, b = _roundtrip(sin[off] + RF_DECAY_NUDGE, cos[off] + RF_DECAY_NUDGE)
+        still = (a != sin[off]) | (b != cos[off])
+        still_broken += int(still.sum())
+        assert not still.any(), f"sinDecay {s}, cosDecay {cos[off][still][:5]}: nudge does not help"
+    assert total > 13_000_000
+    assert broken > 1_000_000  # the plain round trip really is off for many pairs
+    assert still_broken == 0
