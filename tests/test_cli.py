@@ -1,6 +1,8 @@
 import subprocess
 import sys
 
+import pytest
+
 import lava_proprio
 from lava_proprio.cli import main
 
@@ -13,12 +15,21 @@ def test_version_flag_prints_package_version(capsys):
     assert lava_proprio.__version__ in capsys.readouterr().out
 
 
-def test_console_script_help_lists_subcommands():
+def test_console_script_help_lists_subcommands(capsys):
     out = subprocess.run(
         [sys.executable, "-m", "lava_proprio", "--help"], capture_output=True, text=True, check=True
     ).stdout
     assert "lava-proprio" in out
     assert "--version" in out
+    # every subcommand, each with its one-line help
+    listed = {line.split()[0] for line in out.splitlines() if line.startswith("    ") and line.split()}
+    commands = {"encode", "export", "info", "record", "report", "run", "simulate", "train", "verify"}
+    assert commands <= listed, commands - listed
+    for name in commands:
+        with pytest.raises(SystemExit) as exc:
+            main([name, "--help"])
+        assert exc.value.code == 0
+        assert capsys.readouterr().out.startswith(f"usage: lava-proprio {name}")
 
 
 def test_no_command_prints_help_and_fails(capsys):

@@ -2,6 +2,7 @@
 lava-dl's own CPU path, and training with them ends on identical weights."""
 
 import copy
+import importlib.util
 import os
 import subprocess
 import sys
@@ -304,8 +305,28 @@ def test_benchmark_quick_run_reports_identical_results():
     assert result.returncode == 0, result.stderr[-2000:]
     lines = result.stdout.strip().splitlines()
     assert 'outputs and weight gradients identical: True' in lines
+    # the speedup it prints is the ratio of the two totals it prints
+    totals = [float(line.split('total')[1].split()[0]) for line in lines
+              if line.startswith(('lava-dl CPU path', 'lava_proprio     :'))]
+    assert len(totals) == 2 and min(totals) > 0
     assert lines[-1].startswith('speedup: ')
-    assert float(lines[-1].split()[-1]) > 0
+    speedup = float(lines[-1].split()[-1])
+    assert abs(speedup - totals[0] / totals[1]) <= 0.05 + 0.02 * speedup
+    # and "identical" is true, checked here on the script's own network and input
+    spec = importlib.util.spec_from_file_location('slayer_cpu', script)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    x = bench.input_spikes(2, 8, 40)
+    results = []
+    for on in (False, True):
+        (accel.enable if on else accel.disable)()
+        net = bench.build_network()
+        out, grads, *_ = bench.forward_backward(net, x)
+        results.append((out, grads))
+    (ref_out, ref_grads), (out, grads) = results
+    assert ref_out.sum() > 0 and len(grads) == len(ref_grads) > 0
+    assert torch.equal(out, ref_out)
+    assert all(torch.equal(a, b) for a, b in zip(grads, ref_grads))
 
 
 FORK_SCRIPT = '''

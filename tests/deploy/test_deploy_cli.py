@@ -3,12 +3,6 @@
 import re
 
 import numpy as np
-import pytest
-
-try:
-    from lava_proprio.encoding import SpindleEncoder, encode  # noqa: F401
-except ImportError:  # pragma: no cover - the encoder stage not merged yet
-    pytest.skip("needs lava_proprio.encoding (encode, SpindleEncoder)", allow_module_level=True)
 
 
 def test_export_run_and_verify(trained_run, tmp_path, capfd):

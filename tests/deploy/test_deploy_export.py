@@ -73,6 +73,20 @@ def test_unsupported_blocks_are_refused_and_old_file_kept(tmp_path):
     with pytest.raises(ValueError, match="3 class names for a network with 4 outputs"):
         export_blocks(make_blocks("cuba"), out, class_names=["a", "b", "c"])
     assert out.read_bytes() == b"previous model"
+    # those are refused before anything is written; this one fails in the middle of the write,
+    # after two layers are in the new file
+    late = make_blocks("cuba")
+    written = []
+
+    def fail_on_write(group):
+        written.append(sorted(group.parent.keys()))
+        raise ValueError("block 2 cannot be written")
+
+    late[2].export_hdf5 = fail_on_write
+    with pytest.raises(ValueError, match="block 2 cannot be written"):
+        export_blocks(late, out)
+    assert written == [["0", "1", "2"]]  # the write was under way
+    assert out.read_bytes() == b"previous model"
     assert list(tmp_path.iterdir()) == [out]  # no temp file left behind
 
 

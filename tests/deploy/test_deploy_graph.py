@@ -3,10 +3,6 @@
 import numpy as np
 import pytest
 
-try:
-    from lava_proprio.encoding import SpindleEncoder, encode  # noqa: F401
-except ImportError:  # pragma: no cover - the encoder stage not merged yet
-    pytest.skip("needs lava_proprio.encoding (encode, SpindleEncoder)", allow_module_level=True)
 
 
 @pytest.fixture(scope="module")

@@ -130,17 +130,23 @@ def test_decision_paces_the_graph_to_the_wall_clock():
     n = 400
     src = Source(data=np.zeros((2, n + 20), np.int32))
     dec = Decision(2, margin=2, trial_input=False, window=100, realtime_hz=1000.0)
+    # in the same graph, a clock no step can keep: every step of it is an overrun
+    rushed = Decision(2, margin=2, trial_input=False, window=100, realtime_hz=1e6)
     src.s_out.connect(dec.s_in)
+    src.s_out.connect(rushed.s_in)
     cfg = Loihi2SimCfg(select_tag="fixed_pt")
     try:
         dec.run(condition=RunSteps(num_steps=20), run_cfg=cfg)  # start-up, not timed
+        before = int(rushed.status.get()[6])
         t0 = time.perf_counter()
         dec.run(condition=RunSteps(num_steps=n), run_cfg=cfg)
         wall = time.perf_counter() - t0
         status = dec.status.get().astype(int)
+        rushed_overruns = int(rushed.status.get()[6]) - before
         n_done = int(dec.n_done.get()[0])
     finally:
         stop_graph(dec)
     assert wall >= (n - 1) / 1000.0  # 1 kHz: never ahead of the clock, also after a pause
-    assert 0 <= status[6] <= n + 20  # overruns counted, at most one per step
+    assert rushed_overruns >= n - 1  # a step that ends after its slot is counted ...
+    assert 0 <= status[6] <= n + 20  # ... at most once per step
     assert n_done == 4 and status[1] == 20  # 420 steps = 4 windows of 100 + 20

@@ -102,13 +102,15 @@ def test_report_rebuilds_results_md_and_figures(run, capsys):
 
 
 def test_rerun_resumes_instead_of_retraining(run, dataset):
-    model_pt = run / "knn-raw" / "repeat_0" / "model.pt"
-    before = model_pt.stat().st_mtime_ns
+    kept = [run / key / f"repeat_{k}" / name for key in ("knn-raw", "cuba") for k in (0, 1)
+            for name in ("model.pt", "eval.json")] + [run / "cuba" / "repeat_1" / "last.pt"]
+    before = [p.stat().st_mtime_ns for p in kept]
     logs = []
     run_protocol(dataset, run, models="knn-raw,cuba", epochs=2, repeats=2, hidden=(8, 8), batch_size=8,
                  lr=0.01, limit_per_class=8, progress=False, log=logs.append)
-    assert model_pt.stat().st_mtime_ns == before
-    assert all("already done" in line for line in logs)
+    assert [p.stat().st_mtime_ns for p in kept] == before
+    assert sorted(logs) == sorted(f"{key} repeat {k}: already done, kept"
+                                  for key in ("knn-raw", "cuba") for k in (0, 1))
     with pytest.raises(ValueError, match="different split"):
         run_protocol(dataset, run, models="knn-raw", epochs=1, repeats=1, seed=5, limit_per_class=8,
                      progress=False)
