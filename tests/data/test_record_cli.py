@@ -161,3 +161,26 @@ def test_ctrl_c_while_saving_keeps_the_trial(tmp_path, monkeypatch, capsys):
     assert rc == 130
     assert "interrupted: stopped; " in capsys.readouterr().err
     assert read_dataset(out).n_trials == 1
+
+
+def test_board_stalling_mid_trial_loses_only_that_trial(tmp_path, capsys):
+    out = tmp_path / "stall.h5"
+    with PtyEmulator() as link:
+        link.start()
+        # once two trials are saved, the board stops sending in the middle of the third
+        _watch(str(out), 2, lambda: link.emulator.hold(True))
+        rc = _record(link.url, out, "jar", 4, "--auto", "--pause", "0", "--stall-timeout", "0.3",
+                     duration="0.6")
+        kept = read_dataset(out)
+        assert rc == 1 and kept.n_trials == 2
+        saved = [kept.trial(i).copy() for i in range(2)]
+        err = capsys.readouterr().err
+        assert "the trial in progress was discarded" in err and "keeps 2 trials" in err
+        # the board comes back: recording goes on into the same file, the saved trials untouched
+        link.emulator.hold(False)
+        assert _record(link.url, out, "jar", 1, "--auto", duration="0.2") == 0
+    d = read_dataset(out)
+    assert d.n_trials == 3 and d.lengths.tolist() == [210, 210, 70]
+    for i in range(2):
+        np.testing.assert_array_equal(d.trial(i), saved[i])
+    assert [p.name for p in tmp_path.iterdir()] == ["stall.h5"]
