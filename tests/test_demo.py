@@ -72,6 +72,26 @@ def test_update_readme_refuses_a_readme_without_markers(tmp_path):
     assert readme.read_text() == "no markers here\n"
 
 
+def test_whole_demo_end_to_end_in_the_default_run(tmp_path, capfd):
+    # every stage at the smallest size (about 40 s on 2 cores): simulate, encode, train all five
+    # models, export, verify torch against Lava, run live decisions
+    out, data = tmp_path / "run", tmp_path / "demo.h5"
+    args = ["--out", str(out), "--data", str(data), "--trials-per-object", "2", "--epochs", "1",
+            "--hidden", "8,8", "--verify-trials", "1", "--run-trials", "1"]
+    assert demo.main(args) == 0
+    printed = capfd.readouterr().out
+    assert DatasetFile(data).has_spikes
+    results = json.loads((out / "results.json").read_text())
+    assert set(results["model_keys"]) == {"hybrid", "cuba", "lstm", "knn-raw", "knn-spike"}
+    for key in results["model_keys"]:
+        assert (out / key / "repeat_0" / "model.pt").is_file()
+    assert (out / "hybrid.net").is_file() and (out / "results.md").read_text().strip()
+    assert "agreement: 1.0000" in printed  # verify: the Lava graph decides as torch does
+    assert "done after" in printed  # run: the live graph finished its trial
+    times = json.loads((out / "demo_times.json").read_text())
+    assert set(times) >= {"simulate", "encode", "train", "export", "verify", "run", "total"}
+
+
 @pytest.mark.slow
 def test_whole_demo_at_a_tiny_size(tmp_path):
     out, data = tmp_path / "run", tmp_path / "demo.h5"
