@@ -21,6 +21,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from lava_proprio.atomic import write_json, write_text
+
 #: Settings chosen so the whole demo ends within 15 minutes on a 2-core CPU machine (the paper:
 #: 100 trials per object, 1000 epochs, 5 repeats, on a GPU): 30 epochs, as the hybrid with its held
 #: balance needs them, and a cosine learning-rate decay, so that the evaluated last epoch is not
@@ -72,9 +74,9 @@ class Stage:
 
 def _test_trials(run_dir: Path, n: int) -> str:
     """The first ``n`` test trials of the run's split, as a trial list for ``--source``."""
-    from lava_proprio.deploy.verify import split_test_indices
+    from lava_proprio.training.run_dir import RunDir
 
-    return ",".join(str(i) for i in split_test_indices(run_dir)[:n])
+    return ",".join(str(i) for i in RunDir(run_dir).test_indices()[:n])
 
 
 def _dataset_state(path: Path) -> str:
@@ -90,9 +92,10 @@ def _dataset_state(path: Path) -> str:
 def _complete_run(run_dir: Path) -> bool:
     """Whether the run's results.json holds every model of the protocol."""
     from lava_proprio.models import MODEL_KEYS
+    from lava_proprio.training.run_dir import RunDir
 
     try:
-        results = json.loads((run_dir / "results.json").read_text())
+        results = RunDir(run_dir).read_results()
         return all(k in results for k in MODEL_KEYS)
     except Exception:
         return False
@@ -179,9 +182,7 @@ def update_readme(run_dir: Path, readme: Path = Path("README.md"),
     body += f"\n\n![Accuracy over time]({png.as_posix()})"
     head, rest = text.split(start, 1)
     _, tail = rest.split(end, 1)
-    tmp = readme.with_suffix(".md.tmp")
-    tmp.write_text(f"{head}{start}\n{body}\n{end}{tail}")
-    tmp.replace(readme)  # atomic: the README is never half-written
+    write_text(readme, f"{head}{start}\n{body}\n{end}{tail}")  # the README is never half-written
     return readme
 
 
@@ -232,7 +233,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     times["total"] = time.perf_counter() - total
     rounded = {k: None if v is None else round(v, 1) for k, v in times.items()}  # None: reused
-    (args.out / "demo_times.json").write_text(json.dumps(rounded, indent=2))
+    write_json(args.out / "demo_times.json", rounded, indent=2)
 
     print("\nDemo finished in {:.1f} min. Results in {}:".format(times["total"] / 60, args.out))
     for name in ("results.md", "results.json", "accuracy_over_time.png", "hybrid.net"):

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from lava_proprio.models.base import TorchClassifierMixin
-from lava_proprio.models.timeline import samples_by
+from lava_proprio.timebase import duration_ms, samples_by
 
 
 class LSTMClassifier(TorchClassifierMixin, torch.nn.Module):
@@ -35,8 +35,15 @@ class LSTMClassifier(TorchClassifierMixin, torch.nn.Module):
         Sample rate of the raw input (maps sample indices to ms).
     """
 
+    key = "lstm"
     input_kind = "raw"
     grad_clip = 1.0  # the training loop clips the gradient norm to this (long sequences)
+    lr_setting = "lstm_lr"
+
+    @classmethod
+    def from_data(cls, data, seed: int = 0, lstm_hidden=(400, 400), **_other_models_settings):
+        return cls(cls.n_inputs_of(data), data.n_classes, hidden=list(lstm_hidden),
+                   sample_rate_hz=float(data.sample_rate_hz))
 
     def __init__(
         self,
@@ -119,7 +126,7 @@ class LSTMClassifier(TorchClassifierMixin, torch.nn.Module):
         return output[..., -1].argmax(dim=1)
 
     def _duration_ms(self, x) -> int:
-        return int(np.floor(x.shape[-1] * 1000.0 / self.sample_rate_hz + 1e-9))
+        return duration_ms(x.shape[-1], self.sample_rate_hz)
 
     def _scores_over_time(self, output, t_ms, lengths=None) -> np.ndarray:
         s = output.shape[-1]
