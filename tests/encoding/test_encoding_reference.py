@@ -18,6 +18,7 @@ from __future__ import annotations
 import importlib.util
 import inspect
 import json
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -118,15 +119,15 @@ def test_more_substeps_approach_the_reference():
 
 # -- Newton solve ------------------------------------------------------------------------------
 
-_EARLY_EXIT = "abs(step) <= 1e-2 * abs(w)"
+_EARLY_EXIT = re.compile(r"abs\(step\) <= [0-9.eE+-]+ \* abs\(w\)")
 
 
 def _tight_kernel():
     """The kernel's own source with the Newton loop run to machine precision."""
     src = inspect.getsource(kernel._integrate)
-    assert src.count(_EARLY_EXIT) == 1, "the Newton exit test moved; update this test"
+    assert len(_EARLY_EXIT.findall(src)) == 1, "the Newton exit test moved; update this test"
     namespace = dict(vars(kernel))
-    exec(compile(src.replace(_EARLY_EXIT, "abs(step) <= 1e-15 * abs(w)"), "<tight kernel>", "exec"),
+    exec(compile(_EARLY_EXIT.sub("abs(step) <= 1e-15 * abs(w)", src), "<tight kernel>", "exec"),
          namespace)
     return numba.njit(namespace["_integrate"])
 
