@@ -98,14 +98,21 @@ class NetxFile:
 RF_DECAY_NUDGE = 1e-6
 
 
-def rf_decay_roundtrip(sin_decay: float, cos_decay: float) -> tuple[int, int]:
-    """The (sin, cos) decays netx's RF_IZ process ends up with for the stored values."""
+def rf_decay_roundtrip(sin_decay, cos_decay) -> tuple:
+    """The (sin, cos) decays netx's RF_IZ process ends up with for the stored values.
+
+    Scalars give a pair of ints; arrays (elementwise, e.g. a whole grid of pairs) a pair of
+    int32 arrays.
+    """
     from lava.lib.dl.slayer.neuron.rf import neuron_params
 
     p = neuron_params({"sinDecay": sin_decay, "cosDecay": cos_decay, "vThMant": 64})
     s = (1 - p["decay"]) * np.sin(np.pi * 2 / p["period"])
     c = (1 - p["decay"]) * np.cos(np.pi * 2 / p["period"])
-    return int(np.int32(s * (1 << 12))), int(np.int32(c * (1 << 12)))
+    s, c = np.int32(s * (1 << 12)), np.int32(c * (1 << 12))
+    if np.ndim(s) == 0:
+        return int(s), int(c)
+    return s, c
 
 
 def write_netx(out, blocks, kinds, info: ModelInfo, netx_exact_rf: bool = True) -> Path:

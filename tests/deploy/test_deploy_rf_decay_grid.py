@@ -10,32 +10,19 @@ bring every pair that the plain round trip gets wrong back to itself (about 5.1 
 
 import numpy as np
 
-from lava_proprio.deploy.export import RF_DECAY_NUDGE
-from lava_proprio.deploy.netx import rf_decay_roundtrip
+from lava_proprio.deploy.netx_file import RF_DECAY_NUDGE, rf_decay_roundtrip
 
 P_SCALE = 1 << 12
 
 
-def _roundtrip(sin_decay, cos_decay):
-    """rf_decay_roundtrip on arrays: netx's neuron_params, then RF_IZ's int32 conversion."""
-    from lava.lib.dl.slayer.neuron.rf import neuron_params
-
-    p = neuron_params({"sinDecay": sin_decay, "cosDecay": cos_decay, "vThMant": 64})
-    s = (1 - p["decay"]) * np.sin(np.pi * 2 / p["period"])
-    c = (1 - p["decay"]) * np.cos(np.pi * 2 / p["period"])
-    return np.int32(s * P_SCALE), np.int32(c * P_SCALE)
-
-
-def test_array_round_trip_is_the_one_export_uses():
+def test_the_array_round_trip_is_the_scalar_one():
     rng = np.random.default_rng(0)
     s = rng.integers(1, 2896, 300).astype(float)
     c = rng.integers(0, 2896, 300).astype(float)
-    got = _roundtrip(s, c)
-    for k in range(s.size):
-        assert rf_decay_roundtrip(s[k], c[k]) == (got[0][k], got[1][k])
-        nudged = (s[k] + RF_DECAY_NUDGE, c[k] + RF_DECAY_NUDGE)
-        want = _roundtrip(np.array([nudged[0]]), np.array([nudged[1]]))
-        assert rf_decay_roundtrip(*nudged) == (want[0][0], want[1][0])
+    for offset in (0.0, RF_DECAY_NUDGE):
+        got = rf_decay_roundtrip(s + offset, c + offset)
+        for k in range(s.size):
+            assert rf_decay_roundtrip(s[k] + offset, c[k] + offset) == (got[0][k], got[1][k])
 
 
 def test_the_nudge_fixes_every_pair_of_the_grid():
@@ -47,10 +34,10 @@ def test_the_nudge_fixes_every_pair_of_the_grid():
             break
         sin = np.full(cos.size, float(s))
         total += cos.size
-        a, b = _roundtrip(sin, cos)
+        a, b = rf_decay_roundtrip(sin, cos)
         off = (a != sin) | (b != cos)
         broken += int(off.sum())
-        a, b = _roundtrip(sin[off] + RF_DECAY_NUDGE, cos[off] + RF_DECAY_NUDGE)
+        a, b = rf_decay_roundtrip(sin[off] + RF_DECAY_NUDGE, cos[off] + RF_DECAY_NUDGE)
         still = (a != sin[off]) | (b != cos[off])
         still_broken += int(still.sum())
         assert not still.any(), f"sinDecay {s}, cosDecay {cos[off][still][:5]}: nudge does not help"
