@@ -101,11 +101,11 @@ MUTANTS = [
     Mutant("resume-without-optimizer", "resume restores the weights but not Adam's state",
            "lava_proprio/models/fitting.py", "        optimizer.load_state_dict(state[\"optimizer\"])\n", "",
            ("tests/training/test_training_protocol.py::test_train_torch_resume_matches_an_uninterrupted_run",
-            "tests/training/test_training_resume_killed.py")),
+            "tests/test_resume_killed.py")),
     Mutant("resume-repeats-an-epoch", "resume starts again at the checkpoint's own epoch",
            "lava_proprio/models/fitting.py", "start_epoch = int(state[\"epoch\"]) + 1",
            "start_epoch = int(state[\"epoch\"])",
-           ("tests/training/test_training_resume_killed.py",)),
+           ("tests/test_resume_killed.py",)),
 ]
 
 

@@ -14,18 +14,12 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-import lava_proprio
-
-ROOT = Path(lava_proprio.__file__).resolve().parents[1]
+from sigkill import child_env, kill_when
 
 # The writers, one per artifact. ``variant`` changes the content so old and new differ.
 WRITERS = r'''
@@ -118,12 +112,6 @@ _NS: dict = {}
 exec(WRITERS, _NS)  # the same writers, run in this process for the old file and the later run
 
 
-def _env():
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT)] + [p for p in [env.get("PYTHONPATH")] if p])
-    return env
-
-
 def _digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
@@ -151,29 +139,12 @@ def _readable(case: str, target: Path):
     return True
 
 
-def _kill_when_held(case, target: Path, variant: int, nth: int, env=None, timeout=120.0) -> str:
+def _kill_when_held(case, target: Path, variant: int, nth: int) -> str:
     marker = target.parent / f"held-{case}"
-    child = subprocess.Popen([sys.executable, "-c", CHILD, case, str(target), str(marker), str(variant),
-                              str(nth)], env=env or _env(), stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + timeout
-    try:
-        while not marker.exists():
-            if child.poll() is not None:
-                raise AssertionError(f"writer ended before the hook: {child.stderr.read()[-2000:]}")
-            if time.monotonic() > deadline:
-                raise AssertionError("writer never reached the rename")
-            time.sleep(0.02)
-        child.send_signal(signal.SIGKILL)
-        child.wait(30)
-    finally:
-        if child.poll() is None:
-            child.kill()
-            child.wait()
-    marker_text = marker.read_text()
+    kill_when(CHILD, [case, target, marker, variant, nth], marker.exists, timeout=120, poll=0.02)
+    held = marker.read_text()
     marker.unlink()
-    assert child.returncode == -signal.SIGKILL
-    return marker_text
+    return held
 
 
 CASES = {  # artifact: (file name, hook on the n-th rename of it)
@@ -220,25 +191,13 @@ def test_sigkill_while_hdf5_is_still_writing_the_temporary(tmp_path):
     target = tmp_path / "big.h5"
     _NS["WRITERS"]["dataset"](target, 0)
     before = _digest(target)
-    env = _env()
-    env["KILL_TEST_TRIALS"] = "9000"
-    child = subprocess.Popen([sys.executable, "-c", CHILD, "dataset", str(target), "-", "1", "0"], env=env,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 120
-    try:
-        while True:
-            tmp = _temporaries(target)
-            if tmp and tmp[0].stat().st_size > 1 << 20:
-                break
-            assert child.poll() is None, "the write ended before it could be interrupted"
-            assert time.monotonic() < deadline
-            time.sleep(0.005)
-        child.send_signal(signal.SIGKILL)
-        child.wait(30)
-    finally:
-        if child.poll() is None:
-            child.kill()
-            child.wait()
+
+    def growing():
+        tmp = _temporaries(target)
+        return bool(tmp) and tmp[0].stat().st_size > 1 << 20
+
+    kill_when(CHILD, ["dataset", target, "-", 1, 0], growing, env=child_env(KILL_TEST_TRIALS=9000),
+              timeout=120, poll=0.005)
     assert _digest(target) == before and _readable("dataset", target) == 4
     assert _temporaries(target)
     _NS["WRITERS"]["dataset"](target, 2)

@@ -4,19 +4,13 @@ import numpy as np
 import pytest
 
 from lava_proprio.encoding import SpindleParams, SpindleStream, encode, spindle_rates
-from lava_proprio.encoding.conditioning import calibrate, calibration_from_data, resample
+from lava_proprio.encoding.conditioning import calibration_from_data, resample
 from lava_proprio.encoding.demo import grasp_profile
+
+from encoding_profiles import grasp_lengths
 
 T = np.arange(3000) * 1e-3
 RAMP_HOLD = np.where(T < 0.5, 0.95, np.where(T < 1.0, 0.95 + 0.13 * (T - 0.5) / 0.5, 1.08))
-
-
-def _grasp_lengths(seed=0):
-    raw = grasp_profile(duration_s=3.0, fs=350.0, seed=seed)[None]
-    grid, _ = resample(raw, 350.0)
-    cal = calibration_from_data(raw)
-    length, _ = calibrate(grid[0], cal[:, 0:1], cal[:, 1:2], (0.95, 1.08))
-    return length
 
 
 def test_halving_the_substep_changes_ramp_hold_rates_by_under_1_percent():
@@ -36,7 +30,7 @@ def test_halving_the_substep_on_a_noisy_grasp_profile():
     # here is on the RMS change (and a looser one on the worst step).
     default = SpindleParams()
     halved = SpindleParams(substeps=2 * default.substeps)
-    length = _grasp_lengths()
+    length = grasp_lengths()
     for (r1, r2) in zip(spindle_rates(length, params=default), spindle_rates(length, params=halved)):
         d = np.abs(r1 - r2)
         assert np.all(np.sqrt((d ** 2).mean(axis=1)) < 0.01 * r2.mean(axis=1))
@@ -45,7 +39,7 @@ def test_halving_the_substep_on_a_noisy_grasp_profile():
 
 def test_more_substeps_converge():
     # Successive halvings shrink the change (first-order convergence).
-    length = _grasp_lengths()[:1]
+    length = grasp_lengths()[:1]
     rates = [spindle_rates(length, params=SpindleParams(substeps=n))[0] for n in (1, 2, 4, 8)]
     changes = [np.abs(a - b).mean() for a, b in zip(rates, rates[1:])]
     assert changes[0] > changes[1] > changes[2]

@@ -27,8 +27,8 @@ import numpy as np
 import pytest
 
 from lava_proprio.encoding import SpindleParams, kernel, spindle_rates
-from lava_proprio.encoding.conditioning import calibrate, calibration_from_data, resample
-from lava_proprio.encoding.demo import grasp_profile
+
+from encoding_profiles import grasp_lengths
 
 REF_DIR = Path(__file__).resolve().parents[1] / "reference"
 REFERENCE = json.loads((REF_DIR / "spindle_myogen.json").read_text())
@@ -132,17 +132,9 @@ def _tight_kernel():
     return numba.njit(namespace["_integrate"])
 
 
-def _grasp(seed):
-    raw = grasp_profile(duration_s=3.0, fs=350.0, seed=seed)[None]
-    grid, _ = resample(raw, 350.0)
-    cal = calibration_from_data(raw)
-    length, _ = calibrate(grid[0], cal[:, 0:1], cal[:, 1:2], (0.95, 1.08))
-    return length
-
-
 def test_newton_early_exit_is_within_4e_5_of_a_full_solve():
     params = SpindleParams()
-    length = np.ascontiguousarray(np.concatenate([_grasp(0), _grasp(1)]))
+    length = np.ascontiguousarray(np.concatenate([grasp_lengths(0), grasp_lengths(1)]))
     n = length.shape[0]
     fib, tau1, tau2, occlusion, substeps = kernel.kernel_args(params)
     alpha = kernel.filter_alpha(params, 1e-3)

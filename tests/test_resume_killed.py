@@ -10,21 +10,14 @@ ends where a run asked for those epochs from the start ends.
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
 import torch
 
-import lava_proprio
 from lava_proprio.cli import main
 from lava_proprio.training.synthetic import write_synthetic_dataset
-
-ROOT = Path(lava_proprio.__file__).resolve().parents[1]
+from sigkill import kill_when
 MODELS = ("cuba", "hybrid")
 REPEATS = 2
 
@@ -96,27 +89,10 @@ def test_killed_train_resumes_to_the_uninterrupted_result(data, tmp_path, capsys
     assert main(_args(data, straight, 3)) == 0
 
     killed = tmp_path / "killed"
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT)] + [p for p in [env.get("PYTHONPATH")] if p])
-    child = subprocess.Popen([sys.executable, "-c", SLOW_TRAIN, *_args(data, killed, 3)], env=env,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     # kill once the hybrid's second repeat has saved its first epoch: the CUBA repeats and the
     # hybrid's first are done, the hybrid's second is in its second epoch
     last = killed / "hybrid" / f"repeat_{REPEATS - 1}" / "last.pt"
-    deadline = time.monotonic() + 300
-    try:
-        while not last.exists():
-            assert child.poll() is None, child.stderr.read()[-2000:]
-            assert time.monotonic() < deadline
-            time.sleep(0.01)
-        time.sleep(0.1)
-        child.send_signal(signal.SIGKILL)
-        child.wait(30)
-    finally:
-        if child.poll() is None:
-            child.kill()
-            child.wait()
-    assert child.returncode == -signal.SIGKILL
+    kill_when(SLOW_TRAIN, _args(data, killed, 3), last.exists, delay=0.1)
     cut = killed / "hybrid" / f"repeat_{REPEATS - 1}"
     assert not (cut / "eval.json").exists()  # killed before that repeat ended ...
     epoch = torch.load(last, weights_only=False)["epoch"]
