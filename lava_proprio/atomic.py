@@ -5,7 +5,10 @@ made in a temporary file in the target's own folder, fsync'ed, given the mode a
 new file gets under the user's umask (or the mode of the file it replaces; not
 ``mkstemp``'s 0600), and renamed over the target; the folder is fsync'ed after
 the rename. On any exception (KeyboardInterrupt included) the temporary file is
-removed and what the user already had is untouched.
+removed and what the user already had is untouched. A writer killed outright
+(SIGKILL, power loss) cannot remove its temporary file; the name carries the
+writer's process id, and the next write of the same target removes those whose
+process is gone.
 
 The lowest layer of the package: it imports nothing of it.
 """
@@ -19,7 +22,8 @@ import tempfile
 from pathlib import Path
 from typing import Callable
 
-__all__ = ["new_file_mode", "replace_file", "save_figure", "write_json", "write_text"]
+__all__ = ["new_file_mode", "remove_stale_temporaries", "replace_file", "save_figure", "write_json",
+           "write_text"]
 
 
 def new_file_mode(path=None) -> int:
@@ -61,7 +65,8 @@ def replace_file(path, fill: Callable[[str], None], *, copy_of=None, make_parent
     elif not directory.is_dir():
         raise FileNotFoundError(f"{path}: directory {directory} does not exist")
     mode = new_file_mode(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=directory)
+    remove_stale_temporaries(path, suffix)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=suffix, dir=directory)
     os.close(fd)
     try:
         if copy_of is not None:
@@ -86,6 +91,44 @@ def replace_file(path, fill: Callable[[str], None], *, copy_of=None, make_parent
     except OSError:
         pass
     return path
+
+
+def _process_gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:  # alive, someone else's
+        return False
+    return False
+
+
+def remove_stale_temporaries(path, suffix: str = ".tmp") -> list[Path]:
+    """Remove the temporary files of ``path`` left by writers that were killed.
+
+    A temporary file is ``.<name>.<pid>.<random><suffix>`` beside ``path``; it is
+    stale once process ``pid`` no longer runs (a live writer's file is kept).
+    """
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    head = f".{path.name}."
+    removed = []
+    try:
+        names = os.listdir(directory)
+    except FileNotFoundError:
+        return removed
+    for name in names:
+        if not (name.startswith(head) and name.endswith(suffix)):
+            continue
+        pid = name[len(head):].split(".", 1)[0]
+        if not pid.isdigit() or int(pid) == os.getpid() or not _process_gone(int(pid)):
+            continue
+        try:
+            os.unlink(directory / name)
+            removed.append(directory / name)
+        except FileNotFoundError:
+            pass
+    return removed
 
 
 def write_text(path, text: str, encoding: str = "utf-8") -> Path:

@@ -47,7 +47,7 @@ def _check_spikes(dev, ia, ii, stream):
     where the uniform fell between the two probabilities. Returns that count.
     """
     n_ch = ia.shape[0]
-    u = stream.rng.random((ia.shape[1], 2 * n_ch)).T  # the draws, in the device's order
+    u = stream.rng[0].random((ia.shape[1], 2 * n_ch)).T  # the draws, device order
     dt32 = np.float32(1e-3)
     p_dev = np.empty_like(u)
     p_dev[0::2] = dev["ia"] * dt32
