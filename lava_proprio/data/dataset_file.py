@@ -8,6 +8,7 @@ import os
 import numpy as np
 
 from lava_proprio.data import format as F
+from lava_proprio.data.channels import spike_layout
 from lava_proprio.data.dataset import ProprioData, _check_finite, _decode, _fail, _validate, unpack_spikes
 
 __all__ = ["DatasetFile", "read_dataset"]
@@ -81,6 +82,8 @@ class DatasetFile:
         self.spike_lengths = None
         self.encoder = None
         self.n_steps = None
+        #: The spikes' channel layout (:func:`~lava_proprio.data.channels.spike_layout`), None without spikes.
+        self.spike_layout = None
         if self.has_spikes:
             if "packed" not in h[F.SPIKES]:
                 raise _fail(self.path, f"missing field '{F.SPIKES_PACKED}'")
@@ -90,21 +93,26 @@ class DatasetFile:
             if F.ATTR_N_STEPS not in g.attrs:
                 raise _fail(self.path, f"missing attribute '{F.SPIKES}/{F.ATTR_N_STEPS}'")
             self.n_steps = int(_decode(g.attrs[F.ATTR_N_STEPS]))
-            n, c, _ = self.raw_shape
-            expect = (n, 2 * c, (self.n_steps + 7) // 8)
-            if tuple(g["packed"].shape) != expect:
-                raise _fail(self.path, f"field '{F.SPIKES_PACKED}' has shape {g['packed'].shape}, expected "
-                                       f"{expect} ({n} trials, {2 * c} afferent channels, {self.n_steps} steps)")
-            self.spike_lengths = np.asarray(g["lengths"][()]).astype(np.int64)
             self.encoder = json.loads(_decode(g.attrs.get(F.ATTR_ENCODER, "{}")))
             self.encoder.setdefault("seed", int(_decode(g.attrs.get(F.ATTR_SEED, 0))))
+            n, c, _ = self.raw_shape
+            layout = spike_layout(self.encoder, c, path=self.path)
+            width = layout["channels"]
+            expect = (n, width, (self.n_steps + 7) // 8)
+            if tuple(g["packed"].shape) != expect:
+                raise _fail(self.path, f"field '{F.SPIKES_PACKED}' has shape {g['packed'].shape}, expected "
+                                       f"{expect} ({n} trials, {width} afferent channels = {c} sensors x "
+                                       f"{layout['afferents_per_sensor']} spindles x 2, {self.n_steps} steps)")
+            self.spike_layout = layout
+            self.spike_lengths = np.asarray(g["lengths"][()]).astype(np.int64)
         # Shapes and ranges (readings themselves are checked when read).
         probe = ProprioData(
             raw=np.empty(self.raw_shape, dtype=np.float32) if 0 in self.raw_shape else _Shape(self.raw_shape),
             labels=self.labels, sample_rate_hz=self.sample_rate_hz, label_names=self.label_names,
             channel_names=self.channel_names, calibration=self.calibration, lengths=self.lengths,
-            spikes=_Shape((self.raw_shape[0], 2 * self.raw_shape[1], self.n_steps)) if self.has_spikes else None,
-            spike_lengths=self.spike_lengths,
+            spikes=_Shape((self.raw_shape[0], self.spike_layout["channels"], self.n_steps))
+            if self.has_spikes else None,
+            spike_lengths=self.spike_lengths, encoder=self.encoder,
         )
         _validate(probe, self.path, check_values=False)
 

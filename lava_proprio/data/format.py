@@ -38,6 +38,9 @@ ATTR_N_STEPS = "n_steps"
 ATTR_BITORDER = "bitorder"
 ATTR_ENCODER = "encoder"            # JSON: encoder params, gammas, calibration
 ATTR_SEED = "seed"
+#: Key of the encoder record saying where the spikes were made: "device" for a board's own
+#: (firmware/, stored by ``record --encoding device``); absent for the PC encoder's.
+ENCODED_ON = "encoded_on"
 
 KINDS = ("simulated", "recorded", "imported")
 #: Attributes that the format itself manages; everything else in ``attrs`` is the user's.

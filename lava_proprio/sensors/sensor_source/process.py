@@ -12,8 +12,11 @@ from lava.magma.core.process.variable import Var
 
 __all__ = ["SensorSource", "COUNT_NAMES"]
 
+from lava_proprio.sensors.stream import DEFAULT_BAUD, ENCODINGS
+
 #: Order of the entries of the ``counts`` Var.
-COUNT_NAMES = ("samples", "bad_checksum", "malformed", "wrong_channels", "partial", "garbage_bytes")
+COUNT_NAMES = ("samples", "bad_checksum", "malformed", "wrong_channels", "partial", "garbage_bytes",
+               "spike_lines")
 
 
 class SensorSource(AbstractProcess):
@@ -43,6 +46,25 @@ class SensorSource(AbstractProcess):
         :class:`~lava_proprio.sensors.SensorStalled`.
     startup_timeout_s : float
         How long the first step waits for a first valid sample.
+    encoding : {'pc', 'device'}
+        ``'pc'``: the board sends readings (a SpindleEncoder makes the spikes);
+        ``'device'``: the board also encodes, and ``spikes_out`` emits one of its
+        1 ms spike steps per Lava step, in order: the board's stream paces the
+        graph (each step waits up to ``stall_timeout_s`` for the next spike
+        step; a stall emits no spikes). A board that sends the other kind
+        stops the graph with a clear error.
+    rate_hz : float or None
+        The board's sample rate. When set, the first step also watches the
+        stream for ``check_s`` and stops a board whose lines arrive slower than
+        this rate, naming the baud rate it needs (see
+        :meth:`~lava_proprio.sensors.SerialStream.check_link`), or one of the
+        other kind. None: only the kind is checked, on the first samples.
+    check_s : float
+        How long that check watches the stream.
+    max_lag_steps : int
+        Device encoding: spike steps the source may fall behind the board
+        before it drops the oldest (counted in ``spike_steps[1]``), so that the
+        network's input stays within this many ms of the hand.
 
     Ports
     -----
@@ -51,6 +73,9 @@ class SensorSource(AbstractProcess):
     stalled_out : OutPort (1,)
         1 while the stream is stalled, else 0 (int32), for processes downstream
         that should not trust a held value; may be left unconnected.
+    spikes_out : OutPort (2C,)
+        Device encoding: the board's spikes of the step (Ia_0, II_0, Ia_1, ...,
+        bool); all False with PC encoding. May be left unconnected.
 
     Vars
     ----
@@ -60,8 +85,10 @@ class SensorSource(AbstractProcess):
         Number of stalls so far.
     timestamp_us : (1,) int
         Board timestamp of the emitted sample (unwrapped).
-    counts : (6,) int
+    counts : (7,) int
         Parser counters, in the order of :data:`COUNT_NAMES`.
+    spike_steps : (2,) int
+        Device encoding: board steps emitted, and steps dropped for lag.
 
     Notes
     -----
@@ -71,11 +98,21 @@ class SensorSource(AbstractProcess):
     and is available afterwards as :attr:`error`.
     """
 
-    def __init__(self, url: str, n_channels: int = 4, baudrate: int = 115200, stall_timeout_s: float = 0.5,
-                 on_stall: str = "hold", startup_timeout_s: float = 5.0, name=None, log_config=None):
+    def __init__(self, url: str, n_channels: int = 4, baudrate: int = DEFAULT_BAUD, stall_timeout_s: float = 0.5,
+                 on_stall: str = "hold", startup_timeout_s: float = 5.0, encoding: str = "pc",
+                 rate_hz: float | None = None, check_s: float = 0.5, max_lag_steps: int = 100,
+                 name=None, log_config=None):
         super().__init__(url=str(url), n_channels=int(n_channels), baudrate=int(baudrate),
                          stall_timeout_s=float(stall_timeout_s), on_stall=on_stall,
-                         startup_timeout_s=float(startup_timeout_s), name=name, log_config=log_config)
+                         startup_timeout_s=float(startup_timeout_s), encoding=encoding,
+                         rate_hz=None if rate_hz is None else float(rate_hz), check_s=float(check_s),
+                         max_lag_steps=int(max_lag_steps), name=name, log_config=log_config)
+        if encoding not in ENCODINGS:
+            raise ValueError(f"SensorSource: encoding must be one of {ENCODINGS}, got {encoding!r}")
+        if rate_hz is not None and not rate_hz > 0:
+            raise ValueError(f"SensorSource: rate_hz must be positive, got {rate_hz}")
+        if int(max_lag_steps) < 1:
+            raise ValueError(f"SensorSource: max_lag_steps must be >= 1, got {max_lag_steps}")
         if on_stall not in ("hold", "raise"):
             raise ValueError(f"SensorSource: on_stall must be 'hold' or 'raise', got {on_stall!r}")
         if int(n_channels) < 1:
@@ -88,6 +125,8 @@ class SensorSource(AbstractProcess):
         self.url = str(url)
         self.s_out = OutPort(shape=(int(n_channels),))
         self.stalled_out = OutPort(shape=(1,))
+        self.spikes_out = OutPort(shape=(2 * int(n_channels),))
+        self.spike_steps = Var(shape=(2,), init=np.zeros(2, dtype=np.int64))
         self.stalled = Var(shape=(1,), init=np.zeros(1, dtype=np.int64))
         self.stalls = Var(shape=(1,), init=np.zeros(1, dtype=np.int64))
         self.timestamp_us = Var(shape=(1,), init=np.full(1, -1, dtype=np.int64))
