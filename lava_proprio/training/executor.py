@@ -204,7 +204,8 @@ class ray_session:
     """Context manager: Ray initialised for the block (and shut down after, if it started it here).
 
     A Ray already initialised in this process (a notebook, a test fixture) is
-    used as it is and left running.
+    used as it is and left running. Workers' output goes to Ray's log files
+    (``/tmp/ray/session_latest/logs`` on each node), not to the driver.
     """
 
     def __init__(self, address: str | None = None, num_cpus: int | None = None):
@@ -233,7 +234,7 @@ class ray_session:
 
 def _run_on_ray(fn, tasks, lead, address, cpus_per_task, gpus_per_task, num_cpus, max_retries, landed):
     with ray_session(address, num_cpus) as ray:
-        from ray.exceptions import RayTaskError, TaskCancelledError
+        from ray.exceptions import RayError, RayTaskError
 
         remote = ray.remote(num_cpus=cpus_per_task, num_gpus=gpus_per_task, max_retries=int(max_retries),
                             retry_exceptions=False)(_call_in_worker)
@@ -248,11 +249,9 @@ def _run_on_ray(fn, tasks, lead, address, cpus_per_task, gpus_per_task, num_cpus
                 i = refs[ready[0]]
                 try:
                     results[i] = ray.get(ready[0])
-                except RayTaskError as err:
+                except RayTaskError as err:  # the task raised: its own exception, not Ray's traceback
                     raise TaskError(tasks[i].label, err.cause) from None
-                except TaskCancelledError:
-                    raise
-                except ray.exceptions.RayError as err:  # the worker or node died more than max_retries times
+                except RayError as err:  # its worker or node died more than max_retries times
                     raise TaskError(tasks[i].label, err) from None
                 landed(tasks[i], results[i])
         finally:
