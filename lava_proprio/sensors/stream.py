@@ -304,7 +304,6 @@ class SerialStream:
         measured: ``lines_per_s`` (on the board's clock), ``bytes_per_s`` the
         stream needs, ``baud`` (the smallest standard rate that carries it).
         """
-        spikes0 = self.parser.counts.spike_lines
         self.start_capture()
         deadline = time.monotonic() + window_s
         while time.monotonic() < deadline:
@@ -312,10 +311,9 @@ class SerialStream:
             self.check()
         with self._lock:
             samples = list(self._capture)
-        self.stop_capture()
+        steps = self.stop_capture()
         self.check_kind()
         c = self.parser.counts
-        spike_lines = c.spike_lines - spikes0
         ts = np.array([x.timestamp_us for x in samples], dtype=np.float64)
         n = max(len(ts) - 1, 0)
         span_us = float(ts[-1] - ts[0]) if n else 0.0
@@ -341,6 +339,8 @@ class SerialStream:
                 f"{link}; this port is opened at {self.baudrate})")
         made = span_us * 1e-6 * rate_hz  # lines the board made in the window at its sample rate
         slow_readings = n < 0.9 * made
+        # spike steps in the readings' span, on the board's clock (the lines interleave, so all are parsed)
+        spike_lines = sum(1 for x in steps if ts[0] <= x.timestamp_us <= ts[-1])
         slow_spikes = self.encoding == "device" and spike_lines < 0.9 * span_us * 1e-3
         if slow_readings or slow_spikes:
             what = (f"{n / (span_us * 1e-6):.0f} readings/s" if slow_readings
