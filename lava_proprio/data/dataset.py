@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lava_proprio.data import format as F
+from lava_proprio.data.channels import spike_layout
 
 __all__ = ["ProprioData", "pack_spikes", "unpack_spikes"]
 
@@ -39,8 +40,9 @@ class ProprioData:
         [0.95, 1.08] L0).
     lengths : ndarray, int64, (N,)
         Valid samples per trial.
-    spikes : ndarray of bool, (N, 2C, T), or None
-        Encoded spikes (channel 2c = Ia of sensor c, 2c+1 = II), if present.
+    spikes : ndarray of bool, (N, 2CM, T), or None
+        Encoded spikes in the layout of ``encoder["layout"]`` (:attr:`spike_layout`;
+        M spindles per sensor; M = 1: channel 2c = Ia of sensor c, 2c+1 = II), if present.
     spike_lengths : ndarray, int64, (N,), or None
         Valid 1 ms steps per trial of ``spikes``.
     encoder : dict or None
@@ -76,6 +78,13 @@ class ProprioData:
     @property
     def n_classes(self) -> int:
         return len(self.label_names)
+
+    @property
+    def spike_layout(self) -> dict | None:
+        """The spikes' channel layout (:func:`lava_proprio.data.channels.spike_layout`); None without spikes."""
+        if self.spikes is None:
+            return None
+        return spike_layout(self.encoder, self.n_channels, self.spikes.shape[1], self.path)
 
     def trial(self, index: int) -> np.ndarray:
         """The valid readings of one trial, (C, lengths[index])."""
@@ -220,8 +229,11 @@ def _validate(d: ProprioData, path, check_values: bool = True) -> None:
                               f"need finite min <= max, got {cal[ch].tolist()}")
     if d.spikes is not None:
         sp = d.spikes
-        if sp.ndim != 3 or sp.shape[0] != n or sp.shape[1] != 2 * c:
-            raise _fail(path, f"field 'spikes' has shape {sp.shape}, expected ({n}, {2 * c}, steps)")
+        width = spike_layout(d.encoder, c, path=path)["channels"]  # 2 C x spindles per sensor
+        if sp.ndim != 3 or sp.shape[0] != n or sp.shape[1] != width:
+            if sp.ndim == 3 and sp.shape[0] == n:
+                spike_layout(d.encoder, c, sp.shape[1], path)  # raises, naming the layout
+            raise _fail(path, f"field 'spikes' has shape {sp.shape}, expected ({n}, {width}, steps)")
         sl = d.spike_lengths
         if sl is None or sl.shape != (n,):
             raise _fail(path, f"field '{F.SPIKES_LENGTHS}' must have shape ({n},)")

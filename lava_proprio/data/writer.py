@@ -146,7 +146,7 @@ def write_data(path, data: ProprioData) -> str:
                 g = h.create_group(F.SPIKES)
                 t = data.spikes.shape[2]
                 packed = pack_spikes(data.spikes)
-                g.create_dataset("packed", data=packed, chunks=(1, 2 * c, packed.shape[2]),
+                g.create_dataset("packed", data=packed, chunks=(1, packed.shape[1], packed.shape[2]),
                                  compression="gzip", compression_opts=_GZIP_LEVEL)
                 g.create_dataset("lengths", data=np.asarray(data.spike_lengths, dtype=np.int64))
                 g.attrs[F.ATTR_N_STEPS] = int(t)
