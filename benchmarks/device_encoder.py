@@ -7,7 +7,10 @@
    ESP32's, built with Debian's gcc-riscv64-unknown-elf and picolibc): the
    instructions of one step, counted under QEMU user mode (``-singlestep -d
    exec,nochain`` logs each executed instruction); the count of N1 steps is
-   taken from that of N2 steps, so start-up is left out.
+   taken from that of N2 steps, so start-up is left out (default: steps
+   100-600, half a second of a grasp-like ramp; the cost per step varies by
+   about 10 % with the movement, as the Newton solve takes more iterations
+   when the velocity changes).
 3. The share of one 240 MHz ESP32 core the encoder needs, from that count and
    an assumed CPI (cycles per instruction, default 2: the LX6 is single-issue,
    its float divide and the libm calls of expf/logf take several cycles, and
@@ -93,8 +96,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--steps", type=int, default=20000, help="host steps per timing run (default 20000)")
     ap.add_argument("--repeats", type=int, default=5, help="timing runs, best taken (default 5)")
-    ap.add_argument("--qemu-steps", type=int, nargs=2, default=(20, 120), metavar=("N1", "N2"),
-                    help="steps of the two counted rv32 runs (default 20 120)")
+    ap.add_argument("--qemu-steps", type=int, nargs=2, default=(100, 600), metavar=("N1", "N2"),
+                    help="steps of the two counted rv32 runs (default 100 600)")
     ap.add_argument("--cpi", type=float, default=2.0, help="assumed ESP32 cycles per instruction (default 2)")
     args = ap.parse_args(argv)
 
