@@ -1,6 +1,8 @@
-"""``lava-proprio run model.net --source file:DATA.h5[:TRIALS] | serial:URL [--realtime]``."""
+"""``lava-proprio run model.net --source file:DATA.h5[:TRIALS] | serial:URL [--realtime] [--encoding device]``."""
 
 from __future__ import annotations
+
+import sys
 
 
 def register(subparsers) -> None:
@@ -28,6 +30,15 @@ def register(subparsers) -> None:
                    help="how long to run (required for serial sources; default for files: all trials)")
     p.add_argument("--window-ms", type=int, default=None,
                    help="decision window for serial sources (default: the trained trial length)")
+    p.add_argument("--encoding", choices=["pc", "device"], default="pc",
+                   help="serial sources: pc: encode the board's readings with the SpindleEncoder "
+                        "(default); device: the board encodes, its spikes ($LS lines) go straight "
+                        "into the network (docs/hardware.md)")
+    p.add_argument("--baudrate", type=int, default=None,
+                   help="serial sources: UART baud rate (default 921600: docs/hardware.md)")
+    p.add_argument("--rate", type=float, default=None,
+                   help="serial sources: the board's sample rate in Hz, checked at start-up "
+                        "(default: the model's, else 350)")
     p.add_argument("--separate-decision", action="store_true",
                    help="fused network: run the Decision as its own Lava process instead of inside "
                         "the network's (slower on a CPU, same results)")
@@ -46,13 +57,20 @@ def run(args) -> int:
         raise ValueError("a serial source runs until stopped: give --seconds")
     if args.seconds is not None and args.seconds <= 0:
         raise ValueError(f"--seconds must be positive, got {args.seconds}")
+    if spec.kind != "serial" and (args.encoding != "pc" or args.baudrate or args.rate):
+        raise ValueError("--encoding, --baudrate and --rate are for serial:URL sources")
     netx = read_netx(args.model)
     info = netx.info
     realtime = args.realtime or spec.kind == "serial"  # a live stream is read at 1 ms steps
+    serial_kwargs = {}
+    if spec.kind == "serial":
+        serial_kwargs["rate_hz"] = float(args.rate or info.sample_rate_hz or 350.0)
+        if args.baudrate:
+            serial_kwargs["baudrate"] = args.baudrate
     reporter = ConsoleReporter(info.class_names, every=args.every)
     graph = build_graph(netx, spec, network=args.network, margin=args.margin,
                         pause_ms=args.pause_ms, realtime=realtime, reporter=reporter,
-                        window_ms=args.window_ms,
+                        window_ms=args.window_ms, serial_kwargs=serial_kwargs, encoding=args.encoding,
                         merge_decision=None if args.network == "netx" else not args.separate_decision)
     n = graph.n_steps if args.seconds is None else int(round(args.seconds * 1000))
     print(f"running {args.model} ({args.network} network) on {args.source}: {n} steps"
@@ -60,6 +78,13 @@ def run(args) -> int:
     try:
         elapsed = graph.run(num_steps=n)
         res = graph.results()
+    except RuntimeError:
+        # a live source that failed (wrong kind of stream, slow link, disconnect) says why
+        why = getattr(graph.source, "error", None)
+        if not why:
+            raise
+        print(f"lava-proprio run: error: {why}", file=sys.stderr, flush=True)
+        return 1
     finally:
         graph.stop()
     hist = res["history"]

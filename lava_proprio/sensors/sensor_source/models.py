@@ -27,10 +27,12 @@ class PySensorSourceModel(PyLoihiProcessModel):
 
     s_out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, float)
     stalled_out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, np.int32, precision=32)
+    spikes_out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, bool, precision=1)
     stalled: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
     stalls: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
     timestamp_us: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
     counts: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+    spike_steps: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
 
     def __init__(self, proc_params):
         super().__init__(proc_params)
@@ -39,6 +41,8 @@ class PySensorSourceModel(PyLoihiProcessModel):
         self._failed = False
         self._last = np.zeros(int(proc_params["n_channels"]))
         self._stalled_msg = np.zeros(1, dtype=np.int32)
+        self._no_spikes = np.zeros(2 * int(proc_params["n_channels"]), dtype=bool)
+        self._spikes = self._no_spikes
 
     def _fail(self, exc: SensorError):
         # Raising inside run_spk would leave the processes downstream waiting for
@@ -67,8 +71,17 @@ class PySensorSourceModel(PyLoihiProcessModel):
     def _step_sample(self):
         p = self.proc_params
         if self._stream is None:
-            self._stream = SerialStream(p["url"], p["n_channels"], baudrate=p["baudrate"])
+            self._stream = SerialStream(p["url"], p["n_channels"], baudrate=p["baudrate"],
+                                        encoding=p["encoding"])
             self._stream.wait_first(p["startup_timeout_s"])
+            if p["rate_hz"] is not None:
+                self._stream.check_link(p["rate_hz"], window_s=p["check_s"])
+            else:
+                self._stream.check_kind()
+            if p["encoding"] == "device":
+                self._stream.drop_spikes()  # steps made while starting are stale: start live
+        if p["encoding"] == "device":
+            self._spikes = self._next_spikes()
         sample = self._stream.latest()
         age = time.monotonic() - sample.arrival
         if age > p["stall_timeout_s"]:
@@ -80,6 +93,18 @@ class PySensorSourceModel(PyLoihiProcessModel):
         else:
             self.stalled[0] = 0
         return sample
+
+    def _next_spikes(self):
+        """The board's next spike step (waiting up to the stall timeout), or no spikes on a stall."""
+        p = self.proc_params
+        dropped = self._stream.trim_spikes(p["max_lag_steps"])
+        self.spike_steps[1] += dropped
+        # while stalled, do not wait at every step: the graph keeps its pace, without spikes
+        step = self._stream.next_spikes(timeout_s=0.0 if self.stalled[0] else p["stall_timeout_s"])
+        if step is None:
+            return self._no_spikes  # the stall itself is seen on the readings below
+        self.spike_steps[0] += 1
+        return step.spikes
 
     def run_spk(self):
         if self._pending_error is None and not self._failed:
@@ -93,7 +118,9 @@ class PySensorSourceModel(PyLoihiProcessModel):
                 self.timestamp_us[0] = sample.timestamp_us
                 c = self._stream.parser.counts
                 self.counts[:] = (c.samples, c.bad_checksum, c.malformed, c.wrong_channels, c.partial,
-                                  c.garbage_bytes)
+                                  c.garbage_bytes, c.spike_lines)
         self.s_out.send(self._last)
         self._stalled_msg[0] = self.stalled[0]
         self.stalled_out.send(self._stalled_msg)
+        self.spikes_out.send(self._spikes if self._pending_error is None and not self._failed
+                             else self._no_spikes)
