@@ -136,17 +136,17 @@ def test_newton_early_exit_is_within_4e_5_of_a_full_solve():
     params = SpindleParams()
     length = np.ascontiguousarray(np.concatenate([grasp_lengths(0), grasp_lengths(1)]))
     n = length.shape[0]
-    fib, tau1, tau2, occlusion, substeps = kernel.kernel_args(params)
+    args = kernel.kernel_args(params)
     alpha = kernel.filter_alpha(params, 1e-3)
     tight = _tight_kernel()
     worst = 0.0
     for gd in (0.0, 70.0, 140.0):
-        g_dyn, g_stat = np.full(n, gd), np.full(n, 70.0)
+        g_dyn, g_stat = np.full((n, 1), gd), np.full((n, 1), 70.0)
         outs = []
-        for fn in (kernel.integrate, tight):
+        for fn in (None, tight):  # None: the package's compiled kernel
             state = kernel.steady_state(length[:, 0], g_dyn, g_stat, params)
-            ia, ii = np.empty_like(length), np.empty_like(length)
-            fn(length, g_dyn, g_stat, state, fib, tau1, tau2, occlusion, substeps, 1e-3, alpha, ia, ii)
+            ia, ii = np.empty((n, 1, length.shape[1])), np.empty((n, 1, length.shape[1]))
+            kernel.run(length, g_dyn, g_stat, kernel.SINGLE, state, args, 1e-3, alpha, ia, ii, kernel=fn)
             outs.append((ia, ii))
         for fast, full in zip(*outs):
             rel = np.abs(fast - full) / np.maximum(np.abs(full), 10.0)
