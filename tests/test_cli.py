@@ -24,3 +24,27 @@ def test_console_script_help_lists_subcommands():
 def test_no_command_prints_help_and_fails(capsys):
     assert main([]) == 2
     assert "usage" in capsys.readouterr().out
+
+
+def _subparsers():
+    import argparse
+
+    from lava_proprio.cli import build_parser
+
+    parser = build_parser()
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices
+
+
+def test_simulate_and_run_flags_have_help_and_defaults():
+    """Every option of `simulate` and `run` says what it does, and one with a default names it."""
+    for name in ("simulate", "run"):
+        sub = _subparsers()[name]
+        for action in sub._actions:
+            if not action.option_strings or action.dest == "help":
+                continue
+            flag = action.option_strings[-1]
+            assert action.help, f"{name} {flag} has no help text"
+            if action.default not in (None, False) and not action.required:
+                assert f"default: {action.default}" in action.help, (
+                    f"{name} {flag}: help does not name its default {action.default!r}")

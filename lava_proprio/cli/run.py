@@ -15,15 +15,16 @@ def register(subparsers) -> None:
                    help="file:DATA.h5[:TRIALS] (e.g. file:data.h5:0-9,15) or serial:URL "
                         "(any pyserial URL: /dev/ttyUSB0, socket://host:port, ...)")
     p.add_argument("--realtime", action="store_true",
-                   help="pace steps at 1 kHz wall clock and report overruns (always on for serial)")
+                   help="pace steps at 1 kHz wall clock and report overruns (default: off; always on for serial)")
     p.add_argument("--network", choices=["fused", "netx"], default="fused",
-                   help="fused: one process for all layers (default, real-time on a CPU); "
-                        "netx: netx's per-layer processes (the path to Loihi 2)")
+                   help="fused: one process for all layers (real-time on a CPU); "
+                        "netx: netx's per-layer processes (the path to Loihi 2) (default: fused)")
     p.add_argument("--margin", type=int, default=8,
-                   help="early decision when the leader is this many spikes ahead (default 8)")
+                   help="early decision when the leader is this many spikes ahead (default: 8)")
     p.add_argument("--every", type=int, default=250,
-                   help="print the current decision every N ms of a trial (0: only events)")
-    p.add_argument("--pause-ms", type=int, default=100, help="pause between file trials")
+                   help="print the current decision every N ms of a trial, 0: only events (default: 250)")
+    p.add_argument("--pause-ms", type=int, default=100,
+                   help="pause between file trials, in ms (default: 100)")
     p.add_argument("--seconds", type=float, default=None,
                    help="how long to run (required for serial sources; default for files: all trials)")
     p.add_argument("--window-ms", type=int, default=None,
