@@ -17,6 +17,8 @@ import sys
 import threading
 import time
 
+from lava_proprio.data.format import SENSOR_CHANNELS
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -44,7 +46,7 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-_DEFAULT_NAMES = {4: ["thumb", "index", "middle", "ring"]}
+_DEFAULT_NAMES = {len(SENSOR_CHANNELS): list(SENSOR_CHANNELS)}
 
 
 @contextlib.contextmanager

@@ -88,7 +88,7 @@ def append_trial(path, raw_trial, label_name, sample_rate_hz=None, channel_names
         raise ValueError(f"{path}: appended trial has {trial.shape[0]} channels, the file has {c}")
     if sample_rate_hz is not None and abs(float(sample_rate_hz) - rate) > 1e-9:
         raise ValueError(f"{path}: appended trial is at {sample_rate_hz} Hz, the file is at {rate} Hz")
-    if channel_names is not None and [str(x) for x in channel_names] != channels:
+    if channel_names is not None and [F.channel_name(x) for x in channel_names] != channels:
         raise ValueError(f"{path}: appended trial's channels {list(channel_names)} differ from the file's "
                          f"{channels}")
     if calibration is not None and not np.allclose(np.asarray(calibration), cal):

@@ -73,7 +73,7 @@ class DatasetFile:
         self.labels = np.asarray(self._need(F.LABELS)[()]).astype(np.int64)
         self.lengths = np.asarray(self._need(F.LENGTHS)[()]).astype(np.int64)
         self.label_names = [_decode(x) for x in self._need(F.LABEL_NAMES)[()]]
-        self.channel_names = [_decode(x) for x in self._need(F.CHANNEL_NAMES)[()]]
+        self.channel_names = [F.channel_name(_decode(x)) for x in self._need(F.CHANNEL_NAMES)[()]]
         self.calibration = np.asarray(self._need(F.CALIBRATION)[()], dtype=np.float64)
         self.sample_rate_hz = float(_decode(h.attrs[F.ATTR_RATE]))
         self.attrs = self._read_attrs()

@@ -40,5 +40,17 @@ ATTR_ENCODER = "encoder"            # JSON: encoder params, gammas, calibration
 ATTR_SEED = "seed"
 
 KINDS = ("simulated", "recorded", "imported")
+
+#: Channel names: the finger that carries the stretch sensor, the same in simulated and recorded
+#: files (``thumb, index, middle, ring`` for the four-sensor hand).
+SENSOR_CHANNELS = ("thumb", "index", "middle", "ring")
+#: Simulated files written before that convention named their channels ``stretch_thumb`` ...
+LEGACY_CHANNEL_PREFIX = "stretch_"
+
+
+def channel_name(name: str) -> str:
+    """A channel name in the current convention (old simulated files' ``stretch_thumb`` -> ``thumb``)."""
+    name = str(name)
+    return name[len(LEGACY_CHANNEL_PREFIX):] if name.startswith(LEGACY_CHANNEL_PREFIX) else name
 #: Attributes that the format itself manages; everything else in ``attrs`` is the user's.
 RESERVED_ATTRS = (ATTR_FORMAT, ATTR_VERSION, ATTR_RATE, ATTR_LIBRARY, ATTR_CAL_SOURCE)

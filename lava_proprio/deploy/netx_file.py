@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from lava_proprio.atomic import replace_file
+from lava_proprio.data.format import channel_name
 from lava_proprio.deploy.fixed_point import LayerSpec
 
 META_GROUP = "lava_proprio"
@@ -198,7 +199,7 @@ def _info(h, path: Path) -> ModelInfo:
         n_inputs=int(d["n_inputs"]),
         n_classes=int(d["n_classes"]),
         class_names=list(d["class_names"]),
-        channel_names=list(d["channel_names"]),
+        channel_names=[channel_name(c) for c in d["channel_names"]],
         layer_kinds=list(d["layer_kinds"]),
         sample_rate_hz=d.get("sample_rate_hz"),
         calibration=cal,

@@ -18,7 +18,8 @@ from lava_proprio.sim.scene import build_scene
 from lava_proprio.sim.sensor import StretchSensorModel
 from lava_proprio.sim.trial import AFTER_OPEN_S, MAX_OBJECT_SPEED, TrialRunner, Variation, simulation_rng
 
-CHANNEL_NAMES = [f"stretch_{f}" for f in SENSOR_FINGERS]
+# The dataset format's channel convention: the finger carrying the sensor (data/format.py).
+CHANNEL_NAMES = list(SENSOR_FINGERS)
 
 # Per-process cache of compiled scenes (one per object): compiling costs more than a trial.
 _RUNNERS: dict = {}

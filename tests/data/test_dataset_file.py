@@ -282,3 +282,17 @@ def test_file_written_by_hand_from_the_docs_reads_and_appends(tmp_path):
     assert read_dataset(path).labels.tolist() == [1, 0, 2, 0]
     # No calibration_source attribute: the writer's calibration is kept, not recomputed.
     np.testing.assert_array_equal(read_dataset(path).calibration, [[0.0, 30.0]] * 3)
+
+
+def test_old_simulated_channel_names_read_in_the_current_convention(tmp_path):
+    """Simulated files once named channels 'stretch_thumb'; they read (and append) as 'thumb', like recorded ones."""
+    path = tmp_path / "old.h5"
+    old = ["stretch_thumb", "stretch_index", "stretch_middle", "stretch_ring"]
+    write_dataset(path, _raw(n=2), [0, 1], 350.0, ["a", "b"], channel_names=old)
+    with h5py.File(path, "r") as h:  # the file itself keeps what was written
+        assert [x.decode() if isinstance(x, bytes) else x for x in h["channel_names"][()]] == old
+    assert read_dataset(path).channel_names == ["thumb", "index", "middle", "ring"]
+    append_trial(path, _raw(n=1)[0], "a", channel_names=["thumb", "index", "middle", "ring"])
+    with pytest.raises(ValueError, match="channels"):
+        append_trial(path, _raw(n=1)[0], "a", channel_names=["a", "b", "c", "d"])
+    assert len(read_dataset(path).labels) == 3

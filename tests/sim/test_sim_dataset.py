@@ -25,7 +25,7 @@ def test_dataset_has_the_format_and_provenance(small):
     assert small.label_names == names
     assert small.raw.shape == (len(names) * TRIALS, 4, 2100)
     assert small.sample_rate_hz == 350.0
-    assert small.channel_names == ["stretch_thumb", "stretch_index", "stretch_middle", "stretch_ring"]
+    assert small.channel_names == ["thumb", "index", "middle", "ring"]
     assert np.bincount(small.labels).tolist() == [TRIALS] * len(names)
     assert small.attrs["kind"] == "simulated"
     settings = small.attrs["settings"]
