@@ -18,6 +18,35 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def _short(items, width: int) -> str:
+    """Comma-joined items, ending in ', ...' at an item boundary when longer than width."""
+    text = ""
+    for k, item in enumerate(items):
+        more = f", {item}" if k else str(item)
+        if len(text) + len(more) > width:
+            return text + ", ..."
+        text += more
+    return text
+
+
+def _settings_lines(settings: dict, width: int = 88) -> list[str]:
+    """One line per setting: a value as it is (long ones cut at a word), a group by its count and names."""
+    lines = []
+    for key in sorted(settings):
+        value = settings[key]
+        if isinstance(value, dict):
+            text = f"{len(value)} entries: " + _short(sorted(value), width - 10)
+        elif isinstance(value, (list, tuple)):
+            text = (f"{len(value)} items" if any(isinstance(v, (dict, list)) for v in value)
+                    else "[" + _short(value, width - 2) + "]")
+        else:
+            text = str(value)
+            if len(text) > width:
+                text = text[:width].rsplit(" ", 1)[0] + " ..."
+        lines.append(f"  {key}: {text}")
+    return lines
+
+
 def _format(info: dict) -> str:
     out = [f"{info['path']}: lava-proprio dataset, format version {info['format_version']}"]
     prov = dict(info["provenance"])
@@ -55,7 +84,8 @@ def _format(info: dict) -> str:
         out.append(f"spikes: {sp['channels']} afferent channels (Ia, II per sensor) x {sp['steps']} steps of 1 ms, "
                    f"seed {sp['seed']}, mean rate {sp['mean_rate_hz']:.1f} Hz")
     if settings:
-        out.append("settings: " + json.dumps(settings, sort_keys=True)[:2000])
+        out.append(f"settings (all of them: lava-proprio info {info['path']} --json):")
+        out.extend(_settings_lines(settings))
     for k, v in sorted(prov.items()):
         out.append(f"{k}: {v}")
     return "\n".join(out)

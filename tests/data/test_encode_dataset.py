@@ -94,3 +94,24 @@ def test_commands_report_bad_files_in_one_line(tmp_path, capsys):
     assert "not an HDF5 file" in err and str(junk) in err and "Traceback" not in err
     assert main(["encode", str(tmp_path / "missing.h5")]) == 1
     assert "no such file" in capsys.readouterr().err
+
+
+def test_info_summarises_long_settings_and_json_shows_them_all(tmp_path, capsys):
+    settings = {"seed": 7, "generator": "lava_proprio.sim",
+                "hand": {f"param_{k}": [0.1 * k] * 3 for k in range(40)},
+                "objects": {f"object_{k}": {"mass": k} for k in range(12)},
+                "note": "word " * 200}
+    path = tmp_path / "long.h5"
+    write_dataset(path, _grasps(), [0, 1, 0, 1], 350.0, ["light", "heavy"],
+                  attrs={"kind": "simulated", "settings": settings})
+    assert main(["info", str(path)]) == 0
+    text = capsys.readouterr().out
+    assert max(len(line) for line in text.splitlines()) <= 120
+    assert "  seed: 7" in text and "  generator: lava_proprio.sim" in text
+    assert "  hand: 40 entries: param_0, param_1," in text and text.count("param_") < 40
+    assert "  objects: 12 entries: object_0," in text
+    note = next(line for line in text.splitlines() if line.startswith("  note: "))
+    assert note.endswith("word ...")                            # cut at a word, said so
+    assert "--json" in text
+    assert main(["info", str(path), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["provenance"]["settings"] == settings
