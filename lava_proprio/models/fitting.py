@@ -110,6 +110,43 @@ class Trainer:
         return float(self.error(output, target)), int((self.classifier(output) == target).sum())
 
 
+def _trainer_for(model, device, lr, loss_kwargs=None, grad_clip=None) -> Trainer:
+    """The model on ``device`` with its own loss, Adam and decisions, in a Trainer."""
+    model.to(device)
+    loss_fn = model.make_loss(**(loss_kwargs or {}))
+    # gradient-norm clipping where the model asks for it (the LSTM: long
+    # sequences, exploding gradients at a useful learning rate)
+    clip = grad_clip if grad_clip is not None else model.grad_clip
+    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
+    # a model may constrain its weights after each step (the SNNs' held balance)
+    return Trainer(model, loss_fn, optimizer, model.decide, grad_clip=clip,
+                   after_step=model.after_optimizer_step)
+
+
+def time_one_batch(model, x, y, *, batch_size: int = 32, lr: float = 1e-3, device=None,
+                   accel: bool = True) -> float:
+    """Seconds one training step of ``model`` takes on the first ``batch_size`` trials of ``x``.
+
+    The step changes the model's weights: time a throw-away copy (the protocol
+    times a model built only for this). Used to estimate a training's duration
+    before it starts.
+    """
+    import time
+
+    if accel:
+        enable_accel()
+    device = pick_device(device)
+    trainer = _trainer_for(model, device, lr)
+    n = max(1, min(int(batch_size), len(x)))
+    xb = model._to_tensor(np.asarray(x[:n]), device)
+    yb = torch.as_tensor(check_labels(y[:n], model.n_classes), device=device)
+    t0 = time.perf_counter()
+    trainer.train(xb, yb)
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+    return time.perf_counter() - t0
+
+
 def train_torch(
     model,
     x,
@@ -180,15 +217,8 @@ def train_torch(
     if accel:
         enable_accel()
     device = pick_device(device)
-    model.to(device)
-    loss_fn = model.make_loss(**(loss_kwargs or {}))
-    # gradient-norm clipping where the model asks for it (the LSTM: long
-    # sequences, exploding gradients at a useful learning rate)
-    clip = grad_clip if grad_clip is not None else model.grad_clip
-    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
-    # a model may constrain its weights after each step (the SNNs' held balance)
-    trainer = Trainer(model, loss_fn, optimizer, model.decide, grad_clip=clip,
-                      after_step=model.after_optimizer_step)
+    trainer = _trainer_for(model, device, lr, loss_kwargs, grad_clip)
+    optimizer = trainer.optimizer
 
     history: list[dict] = []
     best_acc = -math.inf
@@ -227,7 +257,7 @@ def train_torch(
             group["lr"] = epoch_lr
         model.train()
         order = _epoch_order(len(y), seed, epoch)
-        total_loss, correct = 0.0, 0
+        total_loss, correct, seen = 0.0, 0, 0
         for start in range(0, len(order), batch_size):
             idx = np.sort(order[start : start + batch_size])  # sorted: h5py-friendly
             xb = model._to_tensor(x[idx], device)
@@ -235,7 +265,10 @@ def train_torch(
             loss, right = trainer.train(xb, yb)
             total_loss += loss
             correct += right
-            bar.set_postfix(loss=f"{loss:.3g}")
+            seen += len(idx)
+            # the losses are sums over a batch's trials: show the epoch's running
+            # mean per trial, the unit of the epoch's train_loss shown at its end
+            bar.set_postfix(loss=f"{total_loss / seen:.3g}")
         record = {
             "epoch": epoch,
             "train_loss": total_loss / len(y),

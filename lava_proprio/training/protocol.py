@@ -10,6 +10,7 @@ The run directory's layout is :class:`~lava_proprio.training.run_dir.RunDir`'s.
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Sequence
 
@@ -85,6 +86,49 @@ def _prepare_split(run: RunDir, data_path: str, labels, subset, seed, train_frac
     return split
 
 
+def _trained_as(cls, epochs, lr_schedule):
+    """What eval.json records of a training: (epochs, schedule); None, None for the kNNs."""
+    return (epochs, lr_schedule) if cls.trains_by_epochs else (None, None)
+
+
+def _finished_repeat(run: RunDir, key, k, resume, trained_epochs, schedule):
+    """(eval.json's dict or None, whether a finished repeat used another lr schedule).
+
+    A finished repeat is kept only if it was trained the same way (files from
+    before lr_schedule was recorded were constant-rate runs).
+    """
+    done = run.eval_path(key, k)
+    kept = read_json(done) if resume and done.is_file() else None
+    other_schedule = kept is not None and kept.get("lr_schedule", "constant" if schedule else None) != schedule
+    if kept is not None and (other_schedule or kept.get("epochs") != trained_epochs):
+        kept = None
+    return kept, other_schedule
+
+
+def format_duration(seconds: float) -> str:
+    """``45 s``, ``12 min``, ``3.4 h``, ``2.1 days``."""
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 90 * 60:
+        return f"{seconds / 60:.0f} min"
+    if seconds < 48 * 3600:
+        return f"{seconds / 3600:.1f} h"
+    return f"{seconds / 86400:.1f} days"
+
+
+def estimate_fit_seconds(batch_seconds: float, n_train: int, n_test: int, batch_size: int, epochs: int,
+                         eval_every: int = 1) -> float:
+    """One training's seconds from one timed batch: the epochs' batches plus the evaluations.
+
+    An evaluation batch runs the forward pass only, about a third of a
+    training step (the backward pass costs about twice the forward).
+    """
+    train_batches = math.ceil(n_train / batch_size)
+    eval_batches = math.ceil(n_test / batch_size)
+    evaluations = math.ceil(epochs / eval_every) + 1  # the periodic ones and the final one
+    return batch_seconds * (epochs * train_batches + evaluations * eval_batches / 3.0)
+
+
 def run_protocol(
     data_path,
     out,
@@ -112,6 +156,7 @@ def run_protocol(
     lr_schedule: str = "constant",
     hold_balance: bool | str = "default",
     input_gain: float | str = "default",
+    estimate: bool = True,
     log=print,
 ) -> dict:
     """Run the protocol on a dataset file and write RUN_DIR; returns results.json's dict.
@@ -138,6 +183,10 @@ def run_protocol(
     hold_balance, input_gain : the SNNs' options of the same names
         (:class:`lava_proprio.models.HybridSNN`); ``"default"`` keeps each
         model's own default (held and x3 for the hybrid, neither for CUBA)
+    estimate : before training, time one batch of each torch model and log
+        the estimated duration of the run (with a pointer to the CPU preset
+        when it is over an hour on a CPU)
+    log : where the protocol's lines go (``print``)
     """
     import torch
 
@@ -206,6 +255,11 @@ def run_protocol(
                       "hold_balance": hold_balance, "input_gain": input_gain, "window_ms": int(window_ms),
                       "stride_ms": int(stride_ms or window_ms)}
     learning_rates = {"lr": float(lr), "lstm_lr": settings["lstm_lr"]}
+    if estimate:
+        _log_estimate(run, data, keys, train, test, seed=int(seed), repeats=repeats, epochs=epochs,
+                      lr_schedule=lr_schedule, resume=resume, batch_size=batch_size, eval_every=int(eval_every),
+                      device=dev, accel=accel, model_settings=model_settings, learning_rates=learning_rates,
+                      log=log)
     for key in keys:
         cls = MODEL_CLASSES[key]
         x = data.spikes if cls.input_kind == "spikes" else data.raw
@@ -215,13 +269,9 @@ def run_protocol(
             rdir = run.repeat_dir(key, k)
             rseed = int(seed) + k
             done = run.eval_path(key, k)
-            # what eval.json records (None for the kNNs, which have no epochs or schedule)
-            trained_epochs, schedule = (epochs, lr_schedule) if cls.trains_by_epochs else (None, None)
-            # a finished repeat is kept only if it was trained the same way (files from
-            # before lr_schedule was recorded were constant-rate runs)
-            kept = read_json(done) if resume and done.is_file() else None
-            other_schedule = kept is not None and kept.get("lr_schedule", "constant" if schedule else None) != schedule
-            if kept is not None and not other_schedule and kept.get("epochs") == trained_epochs:
+            trained_epochs, schedule = _trained_as(cls, epochs, lr_schedule)
+            kept, other_schedule = _finished_repeat(run, key, k, resume, trained_epochs, schedule)
+            if kept is not None:
                 log(f"{key} repeat {k}: already done, kept")
                 repeat_evals.append(kept)
                 continue
@@ -266,6 +316,40 @@ def run_protocol(
     if report:
         write_report(run.path)
     return results
+
+
+def _log_estimate(run, data, keys, train, test, *, seed, repeats, epochs, lr_schedule, resume, batch_size,
+                  eval_every, device, accel, model_settings, learning_rates, log) -> float:
+    """Time one batch of each torch model still to train and log the run's estimated duration."""
+    from lava_proprio.models import MODEL_CLASSES
+    from lava_proprio.models.fitting import time_one_batch
+
+    parts, total = [], 0.0
+    for key in keys:
+        cls = MODEL_CLASSES[key]
+        if not cls.trains_by_epochs:
+            continue
+        trained_epochs, schedule = _trained_as(cls, epochs, lr_schedule)
+        todo = [k for k in range(repeats)
+                if _finished_repeat(run, key, k, resume, trained_epochs, schedule)[0] is None]
+        if not todo:
+            continue
+        x = data.spikes if cls.input_kind == "spikes" else data.raw
+        # thrown away after one step; each repeat seeds torch and numpy afresh
+        probe = cls.from_data(data, seed=seed, **model_settings)
+        seconds = time_one_batch(probe, x[train], data.labels[train], batch_size=batch_size,
+                                 lr=learning_rates[cls.lr_setting], device=device, accel=accel)
+        fit = len(todo) * estimate_fit_seconds(seconds, len(train), len(test), batch_size, epochs, eval_every)
+        parts.append(f"{key} {format_duration(fit)}")
+        total += fit
+    if parts:
+        line = (f"estimated training time: {format_duration(total)} ({', '.join(parts)}; from one timed batch "
+                f"of {batch_size} on {device})")
+        if device.type == "cpu" and total > 3600:
+            line += ("; on a CPU, `lava-proprio train --preset cpu` trains smaller networks for fewer "
+                     "epochs (docs/training.md)")
+        log(line)
+    return total
 
 
 def evaluate_model(model, x, y, step_ms=100, lengths=None, n_classes=None) -> dict:

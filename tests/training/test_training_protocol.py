@@ -256,3 +256,47 @@ def test_lava_still_imports_after_training_in_the_same_process():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "lava ok" in out.stdout
+
+
+def test_progress_bar_shows_the_loss_per_trial_mid_epoch_and_at_its_end(capsys):
+    """Mid-epoch the bar shows the epoch's running mean per trial, the unit of the epoch's train_loss."""
+    import re
+
+    x, y = timing_spikes(6, 2, 4, 60, spikes_per_channel=4, seed=0)
+    torch.manual_seed(3)
+    history = train_torch(CubaSNN(4, 2, hidden=(6, 6)), x, y, epochs=2, lr=0.01, batch_size=4, seed=1,
+                          progress=True, accel=False)
+    err = capsys.readouterr().err
+    # each refresh prints the bar; the epoch's end adds acc= to the loss
+    shown = [(re.search(r"loss=([0-9.e+-]+)", chunk).group(1), "acc=" in chunk)
+             for chunk in err.split("\r") if "loss=" in chunk]
+    ends = [i for i, (_, acc) in enumerate(shown) if acc and not shown[i - 1][1]]
+    assert len(ends) == 2
+    for epoch, i in enumerate(ends):
+        assert shown[i][0] == f"{history[epoch]['train_loss']:.3g}"
+        assert shown[i - 1][0] == shown[i][0]          # after the last batch: the same number
+
+
+def test_train_logs_an_estimated_time_from_one_timed_batch_first(dataset, tmp_path):
+    from lava_proprio.training import protocol
+
+    logs = []
+    run_protocol(dataset, tmp_path / "r", models="cuba,knn-raw,lstm", epochs=1, repeats=1, hidden=(8, 8),
+                 batch_size=8, limit_per_class=8, progress=False, log=logs.append)
+    assert logs[0].startswith("estimated training time: ")
+    assert "cuba " in logs[0] and "lstm " in logs[0] and "knn" not in logs[0]
+    assert "--preset cpu" not in logs[0]                    # a short run needs no pointer
+    assert all("estimated" not in line for line in logs[1:])
+    # the paper's 1000 epochs x 5 repeats on a CPU: hours, and a pointer to the CPU preset
+    data = read_dataset(dataset)
+    lines = []
+    total = protocol._log_estimate(
+        protocol.RunDir(tmp_path / "r2"), data, ["cuba"], np.arange(16), np.arange(16, 24), seed=0, repeats=5,
+        epochs=200000, lr_schedule="constant", resume=True, batch_size=8, eval_every=1,
+        device=torch.device("cpu"), accel=True, model_settings={"hidden": [8, 8]},
+        learning_rates={"lr": 1e-3, "lstm_lr": 0.01}, log=lines.append)
+    assert total > 3600 and "--preset cpu" in lines[0] and "cuba" in lines[0]
+    assert protocol.estimate_fit_seconds(2.0, 80, 20, 32, 10, eval_every=5) == pytest.approx(
+        2.0 * (10 * 3 + 3 * 1 / 3))
+    assert protocol.format_duration(30) == "30 s" and protocol.format_duration(7200) == "2.0 h"
+    assert protocol.format_duration(3 * 86400) == "3.0 days"
