@@ -154,3 +154,12 @@ def test_readme_python_quick_start_runs(tmp_path):
     assert "(12, 4, 2100) -> (12, 8, 6000)" in proc.stdout
     assert "test accuracy:" in proc.stdout
     assert (tmp_path / "runs/quick/hybrid.net").exists()
+    # it plays the run's test trials, prints the history with named columns, and shows no bar
+    import json
+
+    test = json.loads((tmp_path / "runs/quick/split.json").read_text())["test"]
+    header = next(line for line in proc.stdout.splitlines() if line.split()[:3] == ["trial", "label", "decision"])
+    rows = proc.stdout.split(header)[1].strip().splitlines()
+    assert sorted(int(r.split()[0]) for r in rows) == sorted(test)
+    assert rows[0].split()[1] in ("orange", "tennis_ball", "sugar_box")
+    assert "%|" not in proc.stderr and "it/s" not in proc.stderr, proc.stderr[-3000:]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import inspect
 from dataclasses import replace
 
 import numpy as np
@@ -57,17 +56,13 @@ def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, g
     steps = grid_steps(data.lengths, data.sample_rate_hz)
     n_steps = int(grid_steps(data.raw.shape[2], data.sample_rate_hz))
     spikes = np.zeros((n, 2 * data.n_channels, n_steps), dtype=bool)
-    accepts = inspect.signature(encode).parameters
-    if "trial_offset" not in accepts:  # the encoder seeds per batch: encode all trials in one call
-        batch_trials = n
     batch_trials = max(1, int(batch_trials))
     with tqdm(total=n, desc=f"encode {path}", unit="trial", disable=not progress, leave=False) as bar:
         for start in range(0, n, batch_trials):
             stop = min(start + batch_trials, n)
             kwargs = dict(calibration=data.calibration, seed=seed, gamma_dynamic=gamma_dynamic,
-                          gamma_static=gamma_static, params=params, lengths=data.lengths[start:stop])
-            if "trial_offset" in accepts:
-                kwargs["trial_offset"] = start
+                          gamma_static=gamma_static, params=params, lengths=data.lengths[start:stop],
+                          trial_offset=start)  # trial k's stream is (seed, k), whatever the batch
             s = np.asarray(encode(data.raw[start:stop], data.sample_rate_hz, **kwargs), dtype=bool)
             if s.shape != (stop - start, 2 * data.n_channels, n_steps):
                 raise ValueError(f"{path}: encoder returned spikes of shape {s.shape}, expected "

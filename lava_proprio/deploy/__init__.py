@@ -9,6 +9,7 @@
 * :class:`Decision` - per-trial counts, current class and early flag;
   :class:`DecidingNetwork` - the fused network with the Decision in one process;
 * :func:`build_graph` - source -> SpindleEncoder -> network -> Decision;
+  :func:`history_table` - its finished trials as a table with named columns;
 * :func:`verify` - torch model vs Lava graph on the same test trials.
 """
 
@@ -17,6 +18,7 @@ from lava_proprio.deploy.export import export_blocks, export_netx
 from lava_proprio.deploy.netx_file import (ModelInfo, NetxFile, load_layers, read_model_info,
                                            read_netx)
 from lava_proprio.deploy.fixed_point import FixedPointNetwork, LayerSpec
+from lava_proprio.deploy.report import history_table
 
 
 def __getattr__(name):
@@ -47,4 +49,5 @@ def __getattr__(name):
 __all__ = ["export_netx", "export_blocks", "read_model_info", "load_layers", "read_netx", "NetxFile",
            "ModelInfo",
            "FixedPointNetwork", "LayerSpec", "DecisionState", "decide_batch", "FusedNetwork",
-           "Decision", "DecidingNetwork", "load_network", "build_graph", "parse_source", "DeployGraph", "verify"]
+           "Decision", "DecidingNetwork", "load_network", "build_graph", "parse_source", "DeployGraph", "verify",
+           "history_table"]

@@ -1,8 +1,37 @@
-"""Live console output of a running graph (called from the Decision model)."""
+"""Console output of a graph: live lines while it runs (called from the Decision model), the history after."""
 
 from __future__ import annotations
 
 import sys
+
+import numpy as np
+
+#: History columns that hold a class (-1: none).
+_CLASS_FIELDS = ("label", "decision", "early_class")
+
+
+def history_table(history, class_names=None) -> str:
+    """The Decision's finished trials (``graph.results()["history"]``) as a table with named columns.
+
+    One column per :data:`~lava_proprio.deploy.decision.HISTORY_FIELDS` entry;
+    with ``class_names`` the class columns show names. ``-`` marks no class
+    (no label, no output spike, no early decision) and no early step.
+    """
+    from lava_proprio.deploy.decision.state import HISTORY_FIELDS
+
+    rows = np.asarray(history, dtype=np.int64).reshape(-1, len(HISTORY_FIELDS))
+    names = list(class_names) if class_names is not None else None
+
+    def cell(field, value):
+        if value < 0 and (field in _CLASS_FIELDS or field == "early_step"):
+            return "-"
+        if names is not None and field in _CLASS_FIELDS and value < len(names):
+            return names[value]
+        return str(value)
+
+    table = [list(HISTORY_FIELDS)] + [[cell(f, int(v)) for f, v in zip(HISTORY_FIELDS, row)] for row in rows]
+    widths = [max(len(r[j]) for r in table) for j in range(len(HISTORY_FIELDS))]
+    return "\n".join("  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in table)
 
 
 class ConsoleReporter:
