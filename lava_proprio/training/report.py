@@ -113,6 +113,11 @@ def _plt():
 
 
 def plot_accuracy_over_time(results: dict, path) -> Path:
+    return save_figure(accuracy_over_time_figure(results), path, dpi=120)
+
+
+def accuracy_over_time_figure(results: dict):
+    """Mean test accuracy (band: std over repeats) against time, per model, and the chance level."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 4))
     for key in results["model_keys"]:
@@ -122,14 +127,15 @@ def plot_accuracy_over_time(results: dict, path) -> Path:
         ax.plot(t, m, label=PAPER_TABLE_III[key][0], color=COLOURS[key])
         ax.fill_between(t, m - sd, m + sd, color=COLOURS[key], alpha=0.2, linewidth=0)
     n = len(results.get("label_names", [])) or 1
-    ax.axhline(1.0 / n, color="grey", linestyle=":", label="chance")
+    # drawn over the models' lines and bands: a model at chance must not hide it
+    ax.axhline(1.0 / n, color="black", linestyle="--", linewidth=1.0, zorder=5, label="chance")
     ax.set_xlabel("time since trial start (s)")
     ax.set_ylabel("test accuracy")
     ax.set_ylim(0, 1)
     ax.set_title("Accuracy over time")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    return save_figure(fig, path, dpi=120)
+    return fig
 
 
 def plot_confusion(results: dict, key: str, path) -> Path:
@@ -150,6 +156,14 @@ def plot_confusion(results: dict, key: str, path) -> Path:
 
 
 def plot_training_curves(run_dir, results: dict, path) -> Path | None:
+    fig = training_curves_figure(run_dir, results)
+    return None if fig is None else save_figure(fig, path, dpi=120)
+
+
+def training_curves_figure(run_dir, results: dict):
+    """Training loss and train/test accuracy per epoch of every torch model's repeats (None: no histories)."""
+    from matplotlib.ticker import MaxNLocator
+
     run = RunDir(run_dir)
     curves = {}
     for key in results["model_keys"]:
@@ -179,8 +193,10 @@ def plot_training_curves(run_dir, results: dict, path) -> Path | None:
     ax_a.set_xlabel("epoch")
     ax_a.set_ylabel("accuracy (dashed: train, solid: test)")
     ax_a.set_ylim(0, 1)
+    for ax in (ax_l, ax_a):
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # epochs are whole
     fig.tight_layout()
-    return save_figure(fig, path, dpi=120)
+    return fig
 
 
 def write_report(run_dir) -> list[Path]:

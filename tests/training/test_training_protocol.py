@@ -300,3 +300,19 @@ def test_train_logs_an_estimated_time_from_one_timed_batch_first(dataset, tmp_pa
         2.0 * (10 * 3 + 3 * 1 / 3))
     assert protocol.format_duration(30) == "30 s" and protocol.format_duration(7200) == "2.0 h"
     assert protocol.format_duration(3 * 86400) == "3.0 days"
+
+
+def test_figures_show_the_chance_line_on_top_and_whole_epochs(run):
+    from lava_proprio.training.report import accuracy_over_time_figure, training_curves_figure
+
+    results = json.loads((run / "results.json").read_text())
+    ax = accuracy_over_time_figure(results).axes[0]
+    chance = next(line for line in ax.get_lines() if line.get_label() == "chance")
+    assert chance.get_ydata()[0] == pytest.approx(1 / 3)
+    others = [a for a in ax.get_lines() + ax.collections if a is not chance]
+    assert len(others) == 2 * len(KEYS) and chance.get_zorder() > max(a.get_zorder() for a in others)
+    fig = training_curves_figure(run, results)  # 2 epochs: matplotlib alone would tick 1.25, 1.5 ...
+    for ax in fig.axes:
+        fig.canvas.draw()
+        ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
+        assert ticks and all(float(t).is_integer() for t in ticks), ticks
