@@ -1,7 +1,8 @@
 """Deployment: netx export, the Lava process graph and its checks.
 
 * :func:`export_netx` / :func:`export_blocks` - trained SNN -> netx HDF5 file
-  with the metadata a graph needs; the file format is :mod:`~lava_proprio.deploy.netx_file`'s
+  with the metadata a graph needs (:func:`dataset_info`: a dataset's part of
+  it); the file format is :mod:`~lava_proprio.deploy.netx_file`'s
   (:func:`read_netx`, :func:`read_model_info`, :func:`load_layers`);
 * :class:`FusedNetwork` - one Process for all layers (bit-exact integer
   dynamics, fast on CPU); :func:`load_network` - netx's own processes (the
@@ -14,7 +15,7 @@
 """
 
 from lava_proprio.deploy.decision import DecisionState, decide_batch
-from lava_proprio.deploy.export import export_blocks, export_netx
+from lava_proprio.deploy.export import dataset_info, export_blocks, export_netx
 from lava_proprio.deploy.netx_file import (ModelInfo, NetxFile, load_layers, read_model_info,
                                            read_netx)
 from lava_proprio.deploy.fixed_point import FixedPointNetwork, LayerSpec
@@ -46,7 +47,7 @@ def __getattr__(name):
     raise AttributeError(name)
 
 
-__all__ = ["export_netx", "export_blocks", "read_model_info", "load_layers", "read_netx", "NetxFile",
+__all__ = ["export_netx", "export_blocks", "dataset_info", "read_model_info", "load_layers", "read_netx", "NetxFile",
            "ModelInfo",
            "FixedPointNetwork", "LayerSpec", "DecisionState", "decide_batch", "FusedNetwork",
            "Decision", "DecidingNetwork", "load_network", "build_graph", "parse_source", "DeployGraph", "verify",

@@ -117,6 +117,26 @@ def _first(d: dict, *keys, default=None):
     return default
 
 
+def dataset_info(data) -> dict:
+    """The ModelInfo fields a dataset gives a network trained on its spikes.
+
+    ``class_names``, ``channel_names``, ``sample_rate_hz``, ``calibration``
+    (the one its spikes were encoded with), ``encoder`` and ``trial_ms``:
+    ``export_blocks(model.blocks, out, **dataset_info(data))`` writes a file
+    that ``build_graph`` runs on the dataset's readings as
+    :func:`export_netx` does for a training run.
+    """
+    encoder = dict(data.encoder or {})
+    calibration = np.asarray(data.calibration, np.float64)
+    if encoder.get("calibration") is not None:
+        # the calibration the training spikes were encoded with
+        calibration = np.asarray(encoder["calibration"], np.float64)
+    return {"class_names": [str(c) for c in data.label_names],
+            "channel_names": [str(c) for c in data.channel_names],
+            "sample_rate_hz": float(data.sample_rate_hz), "calibration": calibration,
+            "encoder": _jsonable(encoder), "trial_ms": duration_ms(np.max(data.lengths), data.sample_rate_hz)}
+
+
 def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> Path:
     """Export a training run's SNN (RUN_DIR/<hybrid|cuba>/repeat_<k>) as netx HDF5.
 
@@ -147,17 +167,12 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
         if ds.is_file():
             from lava_proprio.data import read_dataset
 
-            data = read_dataset(ds)
-            rate = float(data.sample_rate_hz)
-            calibration = np.asarray(data.calibration, np.float64)
-            channel_names = channel_names or list(data.channel_names)
+            d = dataset_info(read_dataset(ds))
+            rate, calibration, encoder, trial_ms = (d["sample_rate_hz"], d["calibration"], d["encoder"],
+                                                    d["trial_ms"])
+            channel_names = channel_names or d["channel_names"]
             if not class_names or class_names[0] == "class_0":
-                class_names = list(data.label_names)
-            encoder = dict(data.encoder or {})
-            if encoder.get("calibration") is not None:
-                # the calibration the training spikes were encoded with
-                calibration = np.asarray(encoder["calibration"], np.float64)
-            trial_ms = duration_ms(np.max(data.lengths), data.sample_rate_hz)
+                class_names = d["class_names"]
     if channel_names is None:
         n_in = int(model.blocks[0].synapse.in_channels)
         channel_names = [f"sensor_{c}" for c in range(n_in // 2)]
