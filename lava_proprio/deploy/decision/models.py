@@ -18,6 +18,16 @@ from lava.magma.core.sync.protocols.loihi_protocol import LoihiProtocol
 
 from lava_proprio.deploy.decision.process import Decision
 from lava_proprio.deploy.decision.state import DecisionState
+from lava_proprio.lava_types import int64_var, trial_in_port
+
+
+class DecisionVars:
+    """The Decision's Vars as a ProcessModel declares them (a mixin of both models that decide)."""
+
+    status: np.ndarray = int64_var()
+    history: np.ndarray = int64_var()
+    history_counts: np.ndarray = int64_var()
+    n_done: np.ndarray = int64_var()
 
 
 class DecisionRunner:
@@ -79,15 +89,11 @@ class DecisionRunner:
 @implements(proc=Decision, protocol=LoihiProtocol)
 @requires(CPU)
 @tag("fixed_pt", "floating_pt")  # integer counts only: exact under either tag
-class PyDecisionModel(PyLoihiProcessModel):
+class PyDecisionModel(DecisionVars, PyLoihiProcessModel):
     """Counts, decides, reports and (optionally) paces to the wall clock."""
 
     s_in: PyInPort = LavaPyType(PyInPort.VEC_DENSE, np.int32, precision=24)
-    trial_in: PyInPort = LavaPyType(PyInPort.VEC_DENSE, np.int32, precision=32)
-    status: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
-    history: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
-    history_counts: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
-    n_done: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+    trial_in: PyInPort = trial_in_port()
 
     def __init__(self, proc_params):
         super().__init__(proc_params)

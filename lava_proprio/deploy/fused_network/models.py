@@ -10,7 +10,6 @@ which is most of a step's price.
 
 from __future__ import annotations
 
-
 import numpy as np
 from lava.magma.core.decorator import implements, requires, tag
 from lava.magma.core.model.py.model import PyLoihiProcessModel
@@ -19,9 +18,10 @@ from lava.magma.core.model.py.type import LavaPyType
 from lava.magma.core.resources import CPU
 from lava.magma.core.sync.protocols.loihi_protocol import LoihiProtocol
 
-from lava_proprio.deploy.decision.models import DecisionRunner
+from lava_proprio.deploy.decision.models import DecisionRunner, DecisionVars
 from lava_proprio.deploy.fixed_point import FixedPointNetwork
 from lava_proprio.deploy.fused_network.process import DecidingNetwork, FusedNetwork
+from lava_proprio.lava_types import int64_var, trial_in_port
 
 
 class _AbstractFusedNetworkModel(PyLoihiProcessModel):
@@ -29,8 +29,8 @@ class _AbstractFusedNetworkModel(PyLoihiProcessModel):
 
     inp: PyInPort = LavaPyType(PyInPort.VEC_DENSE, np.int8, precision=1)
     out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, np.int8, precision=1)
-    trial_in: PyInPort = LavaPyType(PyInPort.VEC_DENSE, np.int32, precision=32)
-    spike_count: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+    trial_in: PyInPort = trial_in_port()
+    spike_count: np.ndarray = int64_var()
 
     def __init__(self, proc_params):
         super().__init__(proc_params)
@@ -68,13 +68,8 @@ class PyFusedNetworkModel(_AbstractFusedNetworkModel):
 @implements(proc=DecidingNetwork, protocol=LoihiProtocol)
 @requires(CPU)
 @tag("fixed_pt")
-class PyDecidingNetworkModel(_AbstractFusedNetworkModel):
+class PyDecidingNetworkModel(DecisionVars, _AbstractFusedNetworkModel):
     """The fused network and the Decision in one ``run_spk`` (one process fewer)."""
-
-    status: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
-    history: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
-    history_counts: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
-    n_done: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
 
     def __init__(self, proc_params):
         super().__init__(proc_params)

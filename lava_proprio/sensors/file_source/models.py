@@ -6,13 +6,13 @@ import numpy as np
 from lava.magma.core.decorator import implements, requires, tag
 from lava.magma.core.model.py.model import PyLoihiProcessModel
 from lava.magma.core.model.py.ports import PyOutPort
-from lava.magma.core.model.py.type import LavaPyType
 from lava.magma.core.resources import CPU
 from lava.magma.core.sync.protocols.loihi_protocol import LoihiProtocol
 
 from lava_proprio.data.dataset_file import DatasetFile
-from lava_proprio.sensors.replay import Schedule, hold_on_grid
+from lava_proprio.lava_types import int64_var, readings_out_port, trial_out_port
 from lava_proprio.sensors.file_source.process import FileSource
+from lava_proprio.sensors.replay import Schedule, hold_on_grid
 
 __all__ = ["PyFileSourceModel"]
 
@@ -23,11 +23,11 @@ __all__ = ["PyFileSourceModel"]
 class PyFileSourceModel(PyLoihiProcessModel):
     """Plays the schedule; reads each trial from the file when it starts."""
 
-    s_out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, float)
-    trial_out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, np.int32, precision=32)
-    trial: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
-    label: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
-    trial_step: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+    s_out: PyOutPort = readings_out_port()
+    trial_out: PyOutPort = trial_out_port()
+    trial: np.ndarray = int64_var()
+    label: np.ndarray = int64_var()
+    trial_step: np.ndarray = int64_var()
 
     def __init__(self, proc_params):
         super().__init__(proc_params)

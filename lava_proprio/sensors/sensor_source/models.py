@@ -13,6 +13,7 @@ from lava.magma.core.model.py.type import LavaPyType
 from lava.magma.core.resources import CPU
 from lava.magma.core.sync.protocols.loihi_protocol import LoihiProtocol
 
+from lava_proprio.lava_types import int64_var, readings_out_port
 from lava_proprio.sensors.sensor_source.process import SensorSource
 from lava_proprio.sensors.stream import SensorError, SensorStalled, SerialStream
 
@@ -25,12 +26,12 @@ __all__ = ["PySensorSourceModel"]
 class PySensorSourceModel(PyLoihiProcessModel):
     """Takes the latest sample of a :class:`SerialStream` at every step."""
 
-    s_out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, float)
+    s_out: PyOutPort = readings_out_port()
     stalled_out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, np.int32, precision=32)
-    stalled: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
-    stalls: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
-    timestamp_us: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
-    counts: np.ndarray = LavaPyType(np.ndarray, np.int64, precision=64)
+    stalled: np.ndarray = int64_var()
+    stalls: np.ndarray = int64_var()
+    timestamp_us: np.ndarray = int64_var()
+    counts: np.ndarray = int64_var()
 
     def __init__(self, proc_params):
         super().__init__(proc_params)
