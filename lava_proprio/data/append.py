@@ -16,9 +16,9 @@ import numpy as np
 
 from lava_proprio.atomic import replace_file
 from lava_proprio.data import format as F
-from lava_proprio.data.dataset import _data_calibration, _fail, _now
+from lava_proprio.data.dataset import data_calibration, dataset_error, utc_now
 from lava_proprio.data.dataset_file import DatasetFile, read_dataset
-from lava_proprio.data.writer import _write_user_attrs, write_data, write_dataset
+from lava_proprio.data.writer import write_user_attrs, write_data, write_dataset
 
 __all__ = ["append_trial"]
 
@@ -99,7 +99,7 @@ def append_trial(path, raw_trial, label_name, sample_rate_hz=None, channel_names
         raise ValueError(f"{path}: appended trial {n}, channel {ch}: non-finite reading at sample {k}")
     attrs = dict(attrs or {})
     if F.ATTR_KIND in attrs and attrs[F.ATTR_KIND] not in F.KINDS:
-        raise _fail(path, f"attribute '{F.ATTR_KIND}' must be one of {F.KINDS}, got {attrs[F.ATTR_KIND]!r}")
+        raise dataset_error(path, f"attribute '{F.ATTR_KIND}' must be one of {F.KINDS}, got {attrs[F.ATTR_KIND]!r}")
     if in_place:
         _append_in_place(path, trial.astype(np.float32), label_name, n, c, s, names, cal, cal_source, lengths,
                          attrs)
@@ -143,8 +143,8 @@ def _append_in_place(path, trial, label_name, n, c, s, names, cal, cal_source, l
                 h.attrs[F.ATTR_SETTINGS] = json.dumps(user.pop(F.ATTR_SETTINGS), sort_keys=True, default=str)
             for k in F.RESERVED_ATTRS + ("json_attrs", F.ATTR_MODIFIED):
                 user.pop(k, None)
-            h.attrs[F.ATTR_MODIFIED] = _now()
-            _write_user_attrs(h, user)
+            h.attrs[F.ATTR_MODIFIED] = utc_now()
+            write_user_attrs(h, user)
             h.flush()
 
     replace_file(Path(path), fill, copy_of=Path(path), make_parents=False)
@@ -165,10 +165,10 @@ def _append_rebuild(path, trial, label_name, attrs) -> int:
     labels = np.append(d.labels, names.index(label_name)).astype(np.int64)
     new_attrs = dict(d.attrs)
     new_attrs.update(attrs)
-    new_attrs[F.ATTR_MODIFIED] = _now()
+    new_attrs[F.ATTR_MODIFIED] = utc_now()
     new_attrs.pop(F.ATTR_LIBRARY, None)
     if new_attrs.get(F.ATTR_CAL_SOURCE, "given") == "data":
-        cal = _data_calibration(raw, lengths)
+        cal = data_calibration(raw, lengths)
     else:
         cal = d.calibration
     if d.spikes is not None:

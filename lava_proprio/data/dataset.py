@@ -14,6 +14,7 @@ import numpy as np
 
 from lava_proprio.data import format as F
 
+# the rest is the data package's own: the validation and helpers its writer, reader and appender share
 __all__ = ["ProprioData", "pack_spikes", "unpack_spikes"]
 
 
@@ -88,7 +89,8 @@ class ProprioData:
         return grid_steps(self.lengths, self.sample_rate_hz)
 
 
-def _now() -> str:
+def utc_now() -> str:
+    """The current UTC time, ISO 8601 to the second (the files' created/modified stamps)."""
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
 
 
@@ -102,61 +104,64 @@ def unpack_spikes(packed: np.ndarray, n_steps: int) -> np.ndarray:
     return np.unpackbits(packed, axis=-1, count=int(n_steps), bitorder="big").astype(bool)
 
 
-def _fail(path, what: str) -> ValueError:
+def dataset_error(path, what: str) -> ValueError:
+    """The ValueError every dataset check raises: ``"<file>: <what is wrong, naming field/trial/channel>"``."""
     return ValueError(f"{path}: {what}")
 
 
-def _as_names(names, n: int, default_prefix: str, path, fieldname: str) -> list:
+def as_names(names, n: int, default_prefix: str, path, fieldname: str) -> list:
+    """``n`` names as str (``<prefix><k>`` when None), or a dataset_error naming ``fieldname``."""
     if names is None:
         return [f"{default_prefix}{i}" for i in range(n)]
     names = [str(x) for x in names]
     if len(names) != n:
-        raise _fail(path, f"field '{fieldname}' has {len(names)} names, expected {n}")
+        raise dataset_error(path, f"field '{fieldname}' has {len(names)} names, expected {n}")
     if len(set(names)) != len(names):
-        raise _fail(path, f"field '{fieldname}' has duplicate names: {names}")
+        raise dataset_error(path, f"field '{fieldname}' has duplicate names: {names}")
     return names
 
 
-def _stack_trials(raw, lengths, path):
+def stack_trials(raw, lengths, path):
     """Accept (N, C, S) with optional lengths, or a sequence of (C, S_i) arrays."""
     if not isinstance(raw, (list, tuple)):
         arr = np.asarray(raw)
         if arr.ndim != 3:
-            raise _fail(path, f"field 'raw' must be (trials, channels, samples), got shape {arr.shape}")
+            raise dataset_error(path, f"field 'raw' must be (trials, channels, samples), got shape {arr.shape}")
         n, c, s = arr.shape
         if lengths is None:
             lengths = np.full(n, s, dtype=np.int64)
         return arr.astype(np.float32, copy=False), np.asarray(lengths)
     trials = [np.asarray(t) for t in raw]
     if not trials:
-        raise _fail(path, "field 'raw' has no trials")
+        raise dataset_error(path, "field 'raw' has no trials")
     for i, t in enumerate(trials):
         if t.ndim != 2:
-            raise _fail(path, f"field 'raw', trial {i}: must be (channels, samples), got shape {t.shape}")
+            raise dataset_error(path, f"field 'raw', trial {i}: must be (channels, samples), got shape {t.shape}")
         if t.shape[0] != trials[0].shape[0]:
-            raise _fail(path, f"field 'raw', trial {i}: has {t.shape[0]} channels, trial 0 has "
+            raise dataset_error(path, f"field 'raw', trial {i}: has {t.shape[0]} channels, trial 0 has "
                               f"{trials[0].shape[0]}")
     own = np.array([t.shape[1] for t in trials], dtype=np.int64)
     if lengths is not None and not np.array_equal(np.asarray(lengths), own):
-        raise _fail(path, "field 'lengths' disagrees with the lengths of the trials given as a list")
+        raise dataset_error(path, "field 'lengths' disagrees with the lengths of the trials given as a list")
     arr = np.zeros((len(trials), trials[0].shape[0], int(own.max())), dtype=np.float32)
     for i, t in enumerate(trials):
         arr[i, :, : t.shape[1]] = t
     return arr, own
 
 
-def _as_integers(values, path, fieldname: str) -> np.ndarray:
+def as_integers(values, path, fieldname: str) -> np.ndarray:
+    """``values`` as int64, or a dataset_error naming ``fieldname`` when they are not whole numbers."""
     arr = np.asarray(values)
     if arr.ndim != 1:
-        raise _fail(path, f"field '{fieldname}' must be 1-D (one per trial), got shape {arr.shape}")
+        raise dataset_error(path, f"field '{fieldname}' must be 1-D (one per trial), got shape {arr.shape}")
     if arr.dtype.kind in "iu":
         return arr.astype(np.int64)
     if arr.dtype.kind in "fb" and np.all(np.isfinite(arr)) and np.all(np.mod(arr, 1) == 0):
         return arr.astype(np.int64)
-    raise _fail(path, f"field '{fieldname}' must hold integers, got {arr.dtype}: {arr[:5].tolist()}")
+    raise dataset_error(path, f"field '{fieldname}' must hold integers, got {arr.dtype}: {arr[:5].tolist()}")
 
 
-def _pad_hold(raw: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+def pad_hold(raw: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     """Fill each trial's padding with its last valid reading (a held sensor)."""
     s = raw.shape[2]
     for i, n in enumerate(lengths):
@@ -166,16 +171,18 @@ def _pad_hold(raw: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     return raw
 
 
-def _check_finite(raw, lengths, path):
+def check_readings_finite(raw, lengths, path):
+    """Raise a dataset_error naming the trial, channel and sample of the first NaN/inf reading."""
     for i, n in enumerate(lengths):
         bad = ~np.isfinite(raw[i, :, : int(n)])
         if bad.any():
             ch, k = np.argwhere(bad)[0]
-            raise _fail(path, f"field 'raw', trial {i}, channel {ch}: non-finite reading "
+            raise dataset_error(path, f"field 'raw', trial {i}, channel {ch}: non-finite reading "
                               f"({raw[i, ch, k]}) at sample {k}")
 
 
-def _data_calibration(raw, lengths) -> np.ndarray:
+def data_calibration(raw, lengths) -> np.ndarray:
+    """Per-channel (min, max) of all readings within the trials' lengths: float64 (C, 2)."""
     c = raw.shape[1]
     lo = np.full(c, np.inf)
     hi = np.full(c, -np.inf)
@@ -186,53 +193,54 @@ def _data_calibration(raw, lengths) -> np.ndarray:
     return np.stack([lo, hi], axis=1).astype(np.float64)
 
 
-def _validate(d: ProprioData, path, check_values: bool = True) -> None:
+def validate_data(d: ProprioData, path, check_values: bool = True) -> None:
     """Check shapes, ranges and consistency; raise ValueError naming file, field, trial."""
     raw = d.raw
     if raw.ndim != 3:
-        raise _fail(path, f"field 'raw' must be 3-D (trials, channels, samples), got shape {raw.shape}")
+        raise dataset_error(path, f"field 'raw' must be 3-D (trials, channels, samples), got shape {raw.shape}")
     n, c, s = raw.shape
     if n == 0 or c == 0 or s == 0:
-        raise _fail(path, f"field 'raw' is empty, shape {raw.shape}")
+        raise dataset_error(path, f"field 'raw' is empty, shape {raw.shape}")
     if not (np.isfinite(d.sample_rate_hz) and d.sample_rate_hz > 0):
-        raise _fail(path, f"attribute '{F.ATTR_RATE}' must be a positive number, got {d.sample_rate_hz}")
+        raise dataset_error(path, f"attribute '{F.ATTR_RATE}' must be a positive number, got {d.sample_rate_hz}")
     if d.labels.shape != (n,):
-        raise _fail(path, f"field 'labels' has shape {d.labels.shape}, expected ({n},) (one per trial)")
+        raise dataset_error(path, f"field 'labels' has shape {d.labels.shape}, expected ({n},) (one per trial)")
     if d.lengths.shape != (n,):
-        raise _fail(path, f"field 'lengths' has shape {d.lengths.shape}, expected ({n},) (one per trial)")
+        raise dataset_error(path, f"field 'lengths' has shape {d.lengths.shape}, expected ({n},) (one per trial)")
     if len(d.channel_names) != c:
-        raise _fail(path, f"field 'channel_names' has {len(d.channel_names)} names, 'raw' has {c} channels")
+        raise dataset_error(path, f"field 'channel_names' has {len(d.channel_names)} names, 'raw' has {c} channels")
     if not d.label_names:
-        raise _fail(path, "field 'label_names' is empty")
+        raise dataset_error(path, "field 'label_names' is empty")
     for i in range(n):
         if not 0 <= d.labels[i] < len(d.label_names):
-            raise _fail(path, f"field 'labels', trial {i}: label {d.labels[i]} is outside the class list "
+            raise dataset_error(path, f"field 'labels', trial {i}: label {d.labels[i]} is outside the class list "
                               f"(0..{len(d.label_names) - 1})")
         if not 1 <= d.lengths[i] <= s:
-            raise _fail(path, f"field 'lengths', trial {i}: length {d.lengths[i]} outside 1..{s} "
+            raise dataset_error(path, f"field 'lengths', trial {i}: length {d.lengths[i]} outside 1..{s} "
                               f"(the padded sample axis of 'raw')")
     cal = d.calibration
     if cal.shape != (c, 2):
-        raise _fail(path, f"field 'calibration' has shape {cal.shape}, expected ({c}, 2) (min, max per channel)")
+        raise dataset_error(path, f"field 'calibration' has shape {cal.shape}, expected ({c}, 2) (min, max per channel)")
     for ch in range(c):
         if not np.all(np.isfinite(cal[ch])) or cal[ch, 0] > cal[ch, 1]:
-            raise _fail(path, f"field 'calibration', channel {ch} ({d.channel_names[ch]}): "
+            raise dataset_error(path, f"field 'calibration', channel {ch} ({d.channel_names[ch]}): "
                               f"need finite min <= max, got {cal[ch].tolist()}")
     if d.spikes is not None:
         sp = d.spikes
         if sp.ndim != 3 or sp.shape[0] != n or sp.shape[1] != 2 * c:
-            raise _fail(path, f"field 'spikes' has shape {sp.shape}, expected ({n}, {2 * c}, steps)")
+            raise dataset_error(path, f"field 'spikes' has shape {sp.shape}, expected ({n}, {2 * c}, steps)")
         sl = d.spike_lengths
         if sl is None or sl.shape != (n,):
-            raise _fail(path, f"field '{F.SPIKES_LENGTHS}' must have shape ({n},)")
+            raise dataset_error(path, f"field '{F.SPIKES_LENGTHS}' must have shape ({n},)")
         for i in range(n):
             if not 0 <= sl[i] <= sp.shape[2]:
-                raise _fail(path, f"field '{F.SPIKES_LENGTHS}', trial {i}: {sl[i]} outside 0..{sp.shape[2]}")
+                raise dataset_error(path, f"field '{F.SPIKES_LENGTHS}', trial {i}: {sl[i]} outside 0..{sp.shape[2]}")
     if check_values:
-        _check_finite(raw, d.lengths, path)
+        check_readings_finite(raw, d.lengths, path)
 
 
-def _attr_value(v):
+def attr_value(v):
+    """An attribute value as HDF5 stores it (dicts and lists as JSON, None as ``"null"``)."""
     if isinstance(v, (dict, list, tuple)):
         return json.dumps(v, sort_keys=True)
     if v is None:
@@ -240,7 +248,8 @@ def _attr_value(v):
     return v
 
 
-def _decode(v):
+def decode_text(v):
+    """An HDF5 value as Python (bytes -> str, numpy scalars -> Python scalars)."""
     if isinstance(v, bytes):
         return v.decode("utf-8")
     if isinstance(v, np.generic):

@@ -8,7 +8,7 @@ import os
 import numpy as np
 
 from lava_proprio.data import format as F
-from lava_proprio.data.dataset import ProprioData, _check_finite, _decode, _fail, _validate, unpack_spikes
+from lava_proprio.data.dataset import ProprioData, check_readings_finite, decode_text, dataset_error, validate_data, unpack_spikes
 
 __all__ = ["DatasetFile", "read_dataset"]
 
@@ -48,34 +48,34 @@ class DatasetFile:
     # metadata -----------------------------------------------------------------------------
     def _need(self, name):
         if name not in self._h:
-            raise _fail(self.path, f"missing field '{name}'")
+            raise dataset_error(self.path, f"missing field '{name}'")
         return self._h[name]
 
     def _load_meta(self):
         h = self._h
-        fmt = _decode(h.attrs.get(F.ATTR_FORMAT))
+        fmt = decode_text(h.attrs.get(F.ATTR_FORMAT))
         if fmt != F.FORMAT_NAME:
-            raise _fail(self.path, f"not a lava-proprio dataset (attribute '{F.ATTR_FORMAT}' is {fmt!r}, "
+            raise dataset_error(self.path, f"not a lava-proprio dataset (attribute '{F.ATTR_FORMAT}' is {fmt!r}, "
                                    f"expected {F.FORMAT_NAME!r})")
         if F.ATTR_VERSION not in h.attrs:
-            raise _fail(self.path, f"missing attribute '{F.ATTR_VERSION}'")
-        version = int(_decode(h.attrs[F.ATTR_VERSION]))
+            raise dataset_error(self.path, f"missing attribute '{F.ATTR_VERSION}'")
+        version = int(decode_text(h.attrs[F.ATTR_VERSION]))
         if version not in F.SUPPORTED_VERSIONS:
-            raise _fail(self.path, f"unknown format version {version} (attribute '{F.ATTR_VERSION}'); this "
+            raise dataset_error(self.path, f"unknown format version {version} (attribute '{F.ATTR_VERSION}'); this "
                                    f"lava-proprio reads versions {list(F.SUPPORTED_VERSIONS)}")
         self.format_version = version
         if F.ATTR_RATE not in h.attrs:
-            raise _fail(self.path, f"missing attribute '{F.ATTR_RATE}'")
+            raise dataset_error(self.path, f"missing attribute '{F.ATTR_RATE}'")
         raw = self._need(F.RAW)
         if raw.ndim != 3:
-            raise _fail(self.path, f"field 'raw' must be 3-D (trials, channels, samples), got shape {raw.shape}")
+            raise dataset_error(self.path, f"field 'raw' must be 3-D (trials, channels, samples), got shape {raw.shape}")
         self.raw_shape = tuple(raw.shape)
         self.labels = np.asarray(self._need(F.LABELS)[()]).astype(np.int64)
         self.lengths = np.asarray(self._need(F.LENGTHS)[()]).astype(np.int64)
-        self.label_names = [_decode(x) for x in self._need(F.LABEL_NAMES)[()]]
-        self.channel_names = [F.channel_name(_decode(x)) for x in self._need(F.CHANNEL_NAMES)[()]]
+        self.label_names = [decode_text(x) for x in self._need(F.LABEL_NAMES)[()]]
+        self.channel_names = [F.channel_name(decode_text(x)) for x in self._need(F.CHANNEL_NAMES)[()]]
         self.calibration = np.asarray(self._need(F.CALIBRATION)[()], dtype=np.float64)
-        self.sample_rate_hz = float(_decode(h.attrs[F.ATTR_RATE]))
+        self.sample_rate_hz = float(decode_text(h.attrs[F.ATTR_RATE]))
         self.attrs = self._read_attrs()
         self.has_spikes = F.SPIKES in h
         self.spike_lengths = None
@@ -83,21 +83,21 @@ class DatasetFile:
         self.n_steps = None
         if self.has_spikes:
             if "packed" not in h[F.SPIKES]:
-                raise _fail(self.path, f"missing field '{F.SPIKES_PACKED}'")
+                raise dataset_error(self.path, f"missing field '{F.SPIKES_PACKED}'")
             if "lengths" not in h[F.SPIKES]:
-                raise _fail(self.path, f"missing field '{F.SPIKES_LENGTHS}'")
+                raise dataset_error(self.path, f"missing field '{F.SPIKES_LENGTHS}'")
             g = h[F.SPIKES]
             if F.ATTR_N_STEPS not in g.attrs:
-                raise _fail(self.path, f"missing attribute '{F.SPIKES}/{F.ATTR_N_STEPS}'")
-            self.n_steps = int(_decode(g.attrs[F.ATTR_N_STEPS]))
+                raise dataset_error(self.path, f"missing attribute '{F.SPIKES}/{F.ATTR_N_STEPS}'")
+            self.n_steps = int(decode_text(g.attrs[F.ATTR_N_STEPS]))
             n, c, _ = self.raw_shape
             expect = (n, 2 * c, (self.n_steps + 7) // 8)
             if tuple(g["packed"].shape) != expect:
-                raise _fail(self.path, f"field '{F.SPIKES_PACKED}' has shape {g['packed'].shape}, expected "
+                raise dataset_error(self.path, f"field '{F.SPIKES_PACKED}' has shape {g['packed'].shape}, expected "
                                        f"{expect} ({n} trials, {2 * c} afferent channels, {self.n_steps} steps)")
             self.spike_lengths = np.asarray(g["lengths"][()]).astype(np.int64)
-            self.encoder = json.loads(_decode(g.attrs.get(F.ATTR_ENCODER, "{}")))
-            self.encoder.setdefault("seed", int(_decode(g.attrs.get(F.ATTR_SEED, 0))))
+            self.encoder = json.loads(decode_text(g.attrs.get(F.ATTR_ENCODER, "{}")))
+            self.encoder.setdefault("seed", int(decode_text(g.attrs.get(F.ATTR_SEED, 0))))
         # Shapes and ranges (readings themselves are checked when read).
         probe = ProprioData(
             raw=np.empty(self.raw_shape, dtype=np.float32) if 0 in self.raw_shape else _Shape(self.raw_shape),
@@ -106,21 +106,21 @@ class DatasetFile:
             spikes=_Shape((self.raw_shape[0], 2 * self.raw_shape[1], self.n_steps)) if self.has_spikes else None,
             spike_lengths=self.spike_lengths,
         )
-        _validate(probe, self.path, check_values=False)
+        validate_data(probe, self.path, check_values=False)
 
     def _read_attrs(self) -> dict:
         h = self._h
-        json_attrs = set(json.loads(_decode(h.attrs.get("json_attrs", "[]"))))
+        json_attrs = set(json.loads(decode_text(h.attrs.get("json_attrs", "[]"))))
         out = {}
         for k, v in h.attrs.items():
             if k in (F.ATTR_FORMAT, F.ATTR_VERSION, F.ATTR_RATE, "json_attrs"):
                 continue
-            v = _decode(v)
+            v = decode_text(v)
             if k == F.ATTR_SETTINGS or k in json_attrs:
                 try:
                     v = json.loads(v)
                 except (TypeError, ValueError) as exc:
-                    raise _fail(self.path, f"attribute '{k}' is not valid JSON ({exc})") from exc
+                    raise dataset_error(self.path, f"attribute '{k}' is not valid JSON ({exc})") from exc
             elif isinstance(v, np.ndarray):
                 v = v.tolist()
             out[k] = v
@@ -155,7 +155,7 @@ class DatasetFile:
         bad = ~np.isfinite(x[:, :n])
         if bad.any():
             ch, k = np.argwhere(bad)[0]
-            raise _fail(self.path, f"field 'raw', trial {i}, channel {ch}: non-finite reading at sample {k}")
+            raise dataset_error(self.path, f"field 'raw', trial {i}, channel {ch}: non-finite reading at sample {k}")
         return x
 
     def spike_trial(self, i, padded: bool = True) -> np.ndarray:
@@ -168,7 +168,7 @@ class DatasetFile:
 
     def read_raw(self) -> np.ndarray:
         raw = np.asarray(self._h[F.RAW][()], dtype=np.float32)
-        _check_finite(raw, self.lengths, self.path)
+        check_readings_finite(raw, self.lengths, self.path)
         return raw
 
     def read_spikes(self) -> np.ndarray | None:

@@ -14,8 +14,8 @@ import numpy as np
 
 from lava_proprio.atomic import replace_file
 from lava_proprio.data import format as F
-from lava_proprio.data.dataset import (ProprioData, _as_integers, _as_names, _attr_value, _data_calibration,
-                                       _decode, _fail, _now, _pad_hold, _stack_trials, _validate,
+from lava_proprio.data.dataset import (ProprioData, as_integers, as_names, attr_value, data_calibration,
+                                       decode_text, dataset_error, utc_now, pad_hold, stack_trials, validate_data,
                                        pack_spikes)
 
 __all__ = ["write_dataset", "write_data"]
@@ -56,25 +56,25 @@ def write_dataset(path, raw, labels, sample_rate_hz, label_names, channel_names=
     str
         The path written.
     """
-    raw, lengths = _stack_trials(raw, lengths, path)
-    labels = _as_integers(labels, path, "labels")
-    lengths = _as_integers(lengths, path, "lengths")
+    raw, lengths = stack_trials(raw, lengths, path)
+    labels = as_integers(labels, path, "labels")
+    lengths = as_integers(lengths, path, "lengths")
     try:
         sample_rate_hz = float(sample_rate_hz)
     except (TypeError, ValueError):
-        raise _fail(path, f"attribute '{F.ATTR_RATE}' must be a positive number, got {sample_rate_hz!r}") from None
+        raise dataset_error(path, f"attribute '{F.ATTR_RATE}' must be a positive number, got {sample_rate_hz!r}") from None
     n, c, _ = raw.shape
     if isinstance(label_names, str):
-        raise _fail(path, f"field 'label_names' must be a sequence of names, got the string {label_names!r}")
+        raise dataset_error(path, f"field 'label_names' must be a sequence of names, got the string {label_names!r}")
     label_names = list(label_names)
-    label_names = _as_names(label_names, len(label_names), "class", path, "label_names")
-    channel_names = _as_names(channel_names, c, "ch", path, "channel_names")
+    label_names = as_names(label_names, len(label_names), "class", path, "label_names")
+    channel_names = as_names(channel_names, c, "ch", path, "channel_names")
     attrs = dict(attrs or {})
     if calibration is None:
         # Validate lengths before looking at the data inside them.
-        _validate(ProprioData(raw, labels.astype(np.int64), float(sample_rate_hz), label_names, channel_names,
+        validate_data(ProprioData(raw, labels.astype(np.int64), float(sample_rate_hz), label_names, channel_names,
                               np.zeros((c, 2)), lengths), path, check_values=True)
-        cal = _data_calibration(raw, lengths)
+        cal = data_calibration(raw, lengths)
         attrs.setdefault(F.ATTR_CAL_SOURCE, "data")
     else:
         cal = np.asarray(calibration, dtype=np.float64)
@@ -91,20 +91,20 @@ def write_dataset(path, raw, labels, sample_rate_hz, label_names, channel_names=
 def write_data(path, data: ProprioData) -> str:
     """Write a :class:`ProprioData` (spikes included, if any) atomically to ``path``."""
     path = Path(path)
-    _validate(data, path)
+    validate_data(data, path)
     attrs = dict(data.attrs)
     kind = attrs.pop(F.ATTR_KIND, "imported")
     if kind not in F.KINDS:
-        raise _fail(path, f"attribute '{F.ATTR_KIND}' must be one of {F.KINDS}, got {kind!r}")
+        raise dataset_error(path, f"attribute '{F.ATTR_KIND}' must be one of {F.KINDS}, got {kind!r}")
     settings = attrs.pop(F.ATTR_SETTINGS, {})
-    created = attrs.pop(F.ATTR_CREATED, None) or _now()
+    created = attrs.pop(F.ATTR_CREATED, None) or utc_now()
     cal_source = attrs.pop(F.ATTR_CAL_SOURCE, "given")
     for k in F.RESERVED_ATTRS:
         attrs.pop(k, None)
     attrs.pop("json_attrs", None)
     attrs.pop(F.ATTR_KIND, None)
 
-    raw = _pad_hold(np.array(data.raw, dtype=np.float32), data.lengths)
+    raw = pad_hold(np.array(data.raw, dtype=np.float32), data.lengths)
     n, c, s = raw.shape
 
     def fill(tmp):
@@ -121,7 +121,7 @@ def write_data(path, data: ProprioData) -> str:
             from lava_proprio import __version__
 
             h.attrs[F.ATTR_LIBRARY] = __version__
-            _write_user_attrs(h, attrs)
+            write_user_attrs(h, attrs)
             # Trial-indexed datasets are resizable so that append_trial can grow them in place.
             h.create_dataset(F.RAW, data=raw, chunks=(1, c, s), maxshape=(None, c, None), compression="gzip",
                              compression_opts=_GZIP_LEVEL, shuffle=True)
@@ -150,14 +150,15 @@ def write_data(path, data: ProprioData) -> str:
     return str(path)
 
 
-def _write_user_attrs(h, attrs: dict) -> None:
-    json_attrs = set(json.loads(_decode(h.attrs.get("json_attrs", "[]"))))
+def write_user_attrs(h, attrs: dict) -> None:
+    """Write attributes onto an open file's root (dicts, lists and None as JSON, named in ``json_attrs``)."""
+    json_attrs = set(json.loads(decode_text(h.attrs.get("json_attrs", "[]"))))
     for k, v in attrs.items():
         if isinstance(v, (dict, list, tuple)) or v is None:
             json_attrs.add(k)
         else:
             json_attrs.discard(k)
-        h.attrs[k] = _attr_value(v)
+        h.attrs[k] = attr_value(v)
     h.attrs["json_attrs"] = json.dumps(sorted(json_attrs))
 
 

@@ -58,6 +58,21 @@ def check_lr_schedule(schedule: str) -> str:
     return schedule
 
 
+def check_training_settings(epochs, batch_size, lr, lr_schedule="constant", eval_every=1) -> tuple[int, int]:
+    """``(epochs, batch_size)`` as ints, or a ValueError naming the setting that is out of range."""
+    epochs, batch_size = int(epochs), int(batch_size)
+    if epochs < 1:
+        raise ValueError(f"epochs must be at least 1, got {epochs}")
+    if int(eval_every) < 1:
+        raise ValueError(f"eval_every must be at least 1, got {eval_every}")
+    if batch_size < 1:
+        raise ValueError(f"batch_size must be at least 1, got {batch_size}")
+    if not lr > 0:
+        raise ValueError(f"lr must be positive, got {lr}")
+    check_lr_schedule(lr_schedule)
+    return epochs, batch_size
+
+
 def epoch_learning_rate(lr: float, epoch: int, epochs: int, schedule: str = "constant") -> float:
     """The learning rate of ``epoch`` (0-based) of ``epochs`` under ``schedule``."""
     if check_lr_schedule(schedule) == "cosine":
@@ -201,16 +216,7 @@ def train_torch(
         One entry per epoch: ``epoch``, ``train_loss``, ``train_accuracy`` and,
         with ``eval_data``, ``eval_loss``, ``eval_accuracy``.
     """
-    epochs = int(epochs)
-    if epochs < 1:
-        raise ValueError(f"epochs must be at least 1, got {epochs}")
-    if int(eval_every) < 1:
-        raise ValueError(f"eval_every must be at least 1, got {eval_every}")
-    if batch_size < 1:
-        raise ValueError(f"batch_size must be at least 1, got {batch_size}")
-    if not lr > 0:
-        raise ValueError(f"lr must be positive, got {lr}")
-    check_lr_schedule(lr_schedule)
+    epochs, batch_size = check_training_settings(epochs, batch_size, lr, lr_schedule, eval_every)
     y = check_labels(y, model.n_classes)
     if len(x) != len(y) or len(y) == 0:
         raise ValueError(f"need as many trials as labels (and at least one): {len(x)} vs {len(y)}")

@@ -192,19 +192,13 @@ def run_protocol(
 
     from lava_proprio.data import read_dataset
     from lava_proprio.models import MODEL_CLASSES
-    from lava_proprio.models.fitting import check_lr_schedule, enable_accel, pick_device
+    from lava_proprio.models.fitting import check_training_settings, enable_accel, pick_device
 
     keys = resolve_models(models)
-    epochs, repeats, batch_size = int(epochs), int(repeats), int(batch_size)
-    if epochs < 1:
-        raise ValueError(f"epochs must be at least 1, got {epochs}")
+    epochs, batch_size = check_training_settings(epochs, batch_size, lr, lr_schedule, eval_every)
+    repeats = int(repeats)
     if repeats < 1:
         raise ValueError(f"repeats must be at least 1, got {repeats}")
-    if batch_size < 1:
-        raise ValueError(f"batch size must be at least 1, got {batch_size}")
-    if not lr > 0:
-        raise ValueError(f"learning rate must be positive, got {lr}")
-    check_lr_schedule(lr_schedule)
     hidden = [int(h) for h in hidden]
     data_path = str(data_path)
     needs_spikes = [k for k in keys if MODEL_CLASSES[k].input_kind == "spikes"]
