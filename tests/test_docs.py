@@ -8,9 +8,10 @@ PAGES = sorted((ROOT / "docs").glob("*.md")) + [ROOT / "README.md"]
 
 
 def _anchors(text: str) -> set[str]:
-    # GitHub's rule: lower case, punctuation dropped, spaces to hyphens
-    return {re.sub(r"[^\w\- ]", "", h.strip().lower()).replace(" ", "-")
-            for h in re.findall(r"^#+ (.*)$", text, flags=re.M)}
+    # GitHub's rule for headings: lower case, punctuation dropped, spaces to hyphens; and <a id=...>
+    return ({re.sub(r"[^\w\- ]", "", h.strip().lower()).replace(" ", "-")
+             for h in re.findall(r"^#+ (.*)$", text, flags=re.M)}
+            | set(re.findall(r'<a id="([^"]+)"', text)))
 
 
 def test_docs_link_only_inside_the_repository_and_every_link_resolves():

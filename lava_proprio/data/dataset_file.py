@@ -8,7 +8,9 @@ import os
 import numpy as np
 
 from lava_proprio.data import format as F
-from lava_proprio.data.dataset import ProprioData, check_readings_finite, decode_text, dataset_error, validate_data, unpack_spikes
+from lava_proprio.data.channels import spike_layout
+from lava_proprio.data.dataset import (ProprioData, check_readings_finite, dataset_error, decode_text, unpack_spikes,
+                                       validate_data)
 
 __all__ = ["DatasetFile", "read_dataset"]
 
@@ -81,6 +83,8 @@ class DatasetFile:
         self.spike_lengths = None
         self.encoder = None
         self.n_steps = None
+        #: The spikes' channel layout (:func:`~lava_proprio.data.channels.spike_layout`), None without spikes.
+        self.spike_layout = None
         if self.has_spikes:
             if "packed" not in h[F.SPIKES]:
                 raise dataset_error(self.path, f"missing field '{F.SPIKES_PACKED}'")
@@ -90,21 +94,26 @@ class DatasetFile:
             if F.ATTR_N_STEPS not in g.attrs:
                 raise dataset_error(self.path, f"missing attribute '{F.SPIKES}/{F.ATTR_N_STEPS}'")
             self.n_steps = int(decode_text(g.attrs[F.ATTR_N_STEPS]))
-            n, c, _ = self.raw_shape
-            expect = (n, 2 * c, (self.n_steps + 7) // 8)
-            if tuple(g["packed"].shape) != expect:
-                raise dataset_error(self.path, f"field '{F.SPIKES_PACKED}' has shape {g['packed'].shape}, expected "
-                                       f"{expect} ({n} trials, {2 * c} afferent channels, {self.n_steps} steps)")
-            self.spike_lengths = np.asarray(g["lengths"][()]).astype(np.int64)
             self.encoder = json.loads(decode_text(g.attrs.get(F.ATTR_ENCODER, "{}")))
             self.encoder.setdefault("seed", int(decode_text(g.attrs.get(F.ATTR_SEED, 0))))
+            n, c, _ = self.raw_shape
+            layout = spike_layout(self.encoder, c, path=self.path)
+            width = layout["channels"]
+            expect = (n, width, (self.n_steps + 7) // 8)
+            if tuple(g["packed"].shape) != expect:
+                raise dataset_error(self.path, f"field '{F.SPIKES_PACKED}' has shape {g['packed'].shape}, expected "
+                                       f"{expect} ({n} trials, {width} afferent channels = {c} sensors x "
+                                       f"{layout['afferents_per_sensor']} spindles x 2, {self.n_steps} steps)")
+            self.spike_layout = layout
+            self.spike_lengths = np.asarray(g["lengths"][()]).astype(np.int64)
         # Shapes and ranges (readings themselves are checked when read).
         probe = ProprioData(
             raw=np.empty(self.raw_shape, dtype=np.float32) if 0 in self.raw_shape else _Shape(self.raw_shape),
             labels=self.labels, sample_rate_hz=self.sample_rate_hz, label_names=self.label_names,
             channel_names=self.channel_names, calibration=self.calibration, lengths=self.lengths,
-            spikes=_Shape((self.raw_shape[0], 2 * self.raw_shape[1], self.n_steps)) if self.has_spikes else None,
-            spike_lengths=self.spike_lengths,
+            spikes=_Shape((self.raw_shape[0], self.spike_layout["channels"], self.n_steps))
+            if self.has_spikes else None,
+            spike_lengths=self.spike_lengths, encoder=self.encoder,
         )
         validate_data(probe, self.path, check_values=False)
 
