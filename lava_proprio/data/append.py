@@ -81,9 +81,7 @@ def append_trial(path, raw_trial, label_name, sample_rate_hz=None, channel_names
         rate, names, cal, lengths = f.sample_rate_hz, list(f.label_names), f.calibration, f.lengths.copy()
         channels = list(f.channel_names)
         cal_source = f.attrs.get(F.ATTR_CAL_SOURCE, "given")
-        in_place = not f.has_spikes and all(
-            f._h[k].maxshape[0] is None for k in (F.RAW, F.LABELS, F.LENGTHS, F.LABEL_NAMES))
-        in_place = in_place and f._h[F.RAW].maxshape[2] is None
+        in_place = not f.has_spikes and f.resizable
     if trial.shape[0] != c:
         raise ValueError(f"{path}: appended trial has {trial.shape[0]} channels, the file has {c}")
     if sample_rate_hz is not None and abs(float(sample_rate_hz) - rate) > 1e-9:

@@ -167,6 +167,19 @@ class DatasetFile:
             raise dataset_error(self.path, f"field 'raw', trial {i}, channel {ch}: non-finite reading at sample {k}")
         return x
 
+    @property
+    def resizable(self) -> bool:
+        """Whether a trial can be added in place: the trial-indexed datasets and ``raw``'s length grow."""
+        h = self._h
+        return (all(h[k].maxshape[0] is None for k in (F.RAW, F.LABELS, F.LENGTHS, F.LABEL_NAMES))
+                and h[F.RAW].maxshape[2] is None)
+
+    def packed_spike_trial(self, i) -> np.ndarray:
+        """Trial ``i``'s spikes as stored: uint8 (spike channels, ceil(n_steps / 8)), bit-packed along time."""
+        if not self.has_spikes:
+            raise dataset_error(self.path, "has no spikes (encode it first)")
+        return np.asarray(self._h[F.SPIKES_PACKED][self._index(i)])
+
     def spike_trial(self, i, padded: bool = True) -> np.ndarray:
         """Spikes of trial ``i``: bool (2C, T), or (2C, spike_lengths[i]) when not padded."""
         if not self.has_spikes:

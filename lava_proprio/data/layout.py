@@ -92,7 +92,6 @@ def describe_layout(path) -> str:
 
 def summarize(path) -> dict:
     """What ``lava-proprio info`` shows, as a dict (validated through DatasetFile)."""
-    from lava_proprio.data.channels import spike_layout
     from lava_proprio.data.format import FORMAT_VERSION
     from lava_proprio.data.dataset_file import DatasetFile
     from lava_proprio.encoding.population import Population
@@ -118,14 +117,11 @@ def summarize(path) -> dict:
             "provenance": {k: v for k, v in f.attrs.items() if k != "calibration_source"},
         }
         if f.has_spikes:
-            import h5py  # noqa: F401  (h5py is open through f)
-
-            packed = f._h["spikes/packed"]
             total = 0
             for i in range(f.n_trials):  # popcount per trial: no full unpack
-                total += int(np.unpackbits(packed[i]).sum())
+                total += int(np.unpackbits(f.packed_spike_trial(i)).sum())
             steps = int(f.spike_lengths.sum())
-            layout = spike_layout(f.encoder, f.n_channels, packed.shape[1], path)
+            layout = f.spike_layout  # checked against the packed spikes when the file was opened
             channels = layout["channels"]
             info["spikes"] = {
                 "channels": channels, "steps": int(f.n_steps), "seed": (f.encoder or {}).get("seed"),
