@@ -12,7 +12,8 @@ def register(subparsers) -> None:
                     "running accuracy.")
     p.add_argument("model", help="model file from `lava-proprio export`")
     p.add_argument("--source", required=True,
-                   help="file:DATA.h5[:TRIALS] (e.g. file:data.h5:0-9,15) or serial:URL "
+                   help="file:DATA.h5[:TRIALS] (e.g. file:data.h5:0-9,15; file:data.h5:test plays the "
+                        "test trials of the run the model was exported from) or serial:URL "
                         "(any pyserial URL: /dev/ttyUSB0, socket://host:port, ...)")
     p.add_argument("--realtime", action="store_true",
                    help="pace steps at 1 kHz wall clock and report overruns (default: off; always on for serial)")
@@ -35,6 +36,21 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def _plays_test_trials(source: str) -> bool:
+    return source.startswith("file:") and source.endswith(":test")
+
+
+def with_test_trials(source: str, info, model) -> str:
+    """``file:DATA.h5:test`` with the test trials of the model's training run (its split.json) listed."""
+    from lava_proprio.training.run_dir import RunDir
+
+    run_dir = (info.provenance or {}).get("run_dir")
+    if not run_dir:
+        raise ValueError(f"{model} records no training run (exported with export_blocks?): "
+                         "list the trials instead of 'test'")
+    return source[: -len("test")] + ",".join(str(i) for i in RunDir(run_dir).test_indices())
+
+
 def run(args) -> int:
     import numpy as np
 
@@ -42,12 +58,16 @@ def run(args) -> int:
     from lava_proprio.deploy.graph import build_graph, parse_source
     from lava_proprio.deploy.report import ConsoleReporter
 
-    spec = parse_source(args.source)
+    netx = None
+    if _plays_test_trials(args.source):
+        netx = read_netx(args.model)
+        args.source = with_test_trials(args.source, netx.info, args.model)
+    spec = parse_source(args.source)  # a bad source fails before the model file is read
     if spec.kind == "serial" and args.seconds is None:
         raise ValueError("a serial source runs until stopped: give --seconds")
     if args.seconds is not None and args.seconds <= 0:
         raise ValueError(f"--seconds must be positive, got {args.seconds}")
-    netx = read_netx(args.model)
+    netx = netx or read_netx(args.model)
     info = netx.info
     realtime = args.realtime or spec.kind == "serial"  # a live stream is read at 1 ms steps
     reporter = ConsoleReporter(info.class_names, every=args.every)

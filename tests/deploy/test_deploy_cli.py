@@ -71,3 +71,25 @@ def test_run_from_a_serial_board(trained_run, tmp_path, capfd):
     windows = re.findall(r"trial +(\d+) +done after (\d+) ms", out)
     assert [(int(k), int(ms)) for k, ms in windows] == [(0, 200), (1, 200), (2, 200)]
     assert "label" not in out  # no labels, no accuracy, from a live board
+
+
+def test_run_plays_the_test_trials_of_the_models_run(trained_run, tmp_path, capfd):
+    from lava_proprio.cli import main
+    from lava_proprio.training import RunDir
+
+    data, run_dir = trained_run
+    model = tmp_path / "model.net"
+    assert main(["export", str(run_dir), "--out", str(model)]) == 0
+    capfd.readouterr()
+    assert main(["run", str(model), "--source", f"file:{data}:test", "--every", "0", "--pause-ms", "10"]) == 0
+    out = capfd.readouterr().out
+    played = [int(t) for t in re.findall(r"trial +(\d+) +done after", out)]
+    assert sorted(played) == sorted(RunDir(run_dir).test_indices()) and played
+    # a model without a recorded run says what to do instead
+    from lava_proprio.deploy import export_blocks
+    from lava_proprio.models import load_model
+
+    bare = tmp_path / "bare.net"
+    export_blocks(load_model(RunDir(run_dir).find_model(0, ["hybrid"])[0]).blocks, bare)
+    assert main(["run", str(bare), "--source", f"file:{data}:test"]) == 1
+    assert "list the trials instead of 'test'" in capfd.readouterr().err
