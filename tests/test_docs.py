@@ -18,7 +18,9 @@ def test_docs_link_only_inside_the_repository_and_every_link_resolves():
     problems = []
     for page in PAGES:
         text = page.read_text()
-        for url in re.findall(r"https?://\S+", text):
+        # a URL a command needs (in a code block or span) is a value, not a link
+        prose = re.sub(r"`[^`]*`", "", re.sub(r"```.*?```", "", text, flags=re.S))
+        for url in re.findall(r"https?://\S+", prose):
             problems.append(f"{page.name}: links outside the repository: {url}")
         for target in re.findall(r"\]\(([^)\s]+)\)", text):
             if target.startswith(("http://", "https://")):

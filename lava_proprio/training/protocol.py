@@ -5,13 +5,23 @@ One stratified 80/20 split per run, shared by every model (``split.json``);
 accuracy on the test split, its mean and standard deviation over repeats,
 and accuracy over time every 100 ms.
 
+Each (model, repeat) is one :func:`train_repeat` call on a
+:class:`RepeatSpec`: one after another in this process, or as Ray tasks
+(``executor="ray"``, :mod:`lava_proprio.training.executor`), with the same
+results. The sweep (:mod:`lava_proprio.training.sweep`) trains its points
+with it too.
+
 The run directory's layout is :class:`~lava_proprio.training.run_dir.RunDir`'s.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import socket
+import tempfile
 import time
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
@@ -86,23 +96,13 @@ def _prepare_split(run: RunDir, data_path: str, labels, subset, seed, train_frac
     return split
 
 
-def _trained_as(cls, epochs, lr_schedule):
-    """What eval.json records of a training: (epochs, schedule); None, None for the kNNs."""
-    return (epochs, lr_schedule) if cls.trains_by_epochs else (None, None)
+def check_settings(epochs=1, repeats=1, batch_size=1, lr=1.0, lr_schedule="constant", eval_every=1, **_) -> None:
+    """A ValueError for a training setting out of range (before any work starts)."""
+    from lava_proprio.models.fitting import check_training_settings
 
-
-def _finished_repeat(run: RunDir, key, k, resume, trained_epochs, schedule):
-    """(eval.json's dict or None, whether a finished repeat used another lr schedule).
-
-    A finished repeat is kept only if it was trained the same way (files from
-    before lr_schedule was recorded were constant-rate runs).
-    """
-    done = run.eval_path(key, k)
-    kept = read_json(done) if resume and done.is_file() else None
-    other_schedule = kept is not None and kept.get("lr_schedule", "constant" if schedule else None) != schedule
-    if kept is not None and (other_schedule or kept.get("epochs") != trained_epochs):
-        kept = None
-    return kept, other_schedule
+    check_training_settings(epochs, batch_size, lr, lr_schedule, eval_every)  # the fit's own checks
+    if int(repeats) < 1:
+        raise ValueError(f"repeats must be at least 1, got {repeats}")
 
 
 def format_duration(seconds: float) -> str:
@@ -156,6 +156,11 @@ def run_protocol(
     lr_schedule: str = "constant",
     hold_balance: bool | str = "default",
     input_gain: float | str = "default",
+    executor: str = "local",
+    ray_address: str | None = None,
+    cpus_per_task: float = 1,
+    gpus_per_task: float = 0,
+    ray_cpus: int | None = None,
     estimate: bool = True,
     log=print,
 ) -> dict:
@@ -183,22 +188,27 @@ def run_protocol(
     hold_balance, input_gain : the SNNs' options of the same names
         (:class:`lava_proprio.models.HybridSNN`); ``"default"`` keeps each
         model's own default (held and x3 for the hybrid, neither for CUBA)
-    estimate : before training, time one batch of each torch model and log
-        the estimated duration of the run (with a pointer to the CPU preset
-        when it is over an hour on a CPU)
+    executor : ``"local"`` (one repeat after another in this process) or
+        ``"ray"`` (every (model, repeat) a Ray task; see
+        :mod:`lava_proprio.training.executor`): the same results either way
+    ray_address : Ray cluster to join (default ``RAY_ADDRESS``, else an
+        embedded Ray on this machine with ``ray_cpus`` CPUs, default all)
+    cpus_per_task, gpus_per_task : a Ray task's resources; its torch threads
+        follow ``cpus_per_task``
+    estimate : before training, time one batch of each torch model still to
+        train and log the estimated duration (:func:`estimate_training`)
     log : where the protocol's lines go (``print``)
     """
-    import torch
-
     from lava_proprio.data import read_dataset
     from lava_proprio.models import MODEL_CLASSES
-    from lava_proprio.models.fitting import check_training_settings, enable_accel, pick_device
+    from lava_proprio.models.fitting import enable_accel, pick_device
+    from lava_proprio.training.executor import Task, check_executor, run_tasks
 
     keys = resolve_models(models)
-    epochs, batch_size = check_training_settings(epochs, batch_size, lr, lr_schedule, eval_every)
-    repeats = int(repeats)
-    if repeats < 1:
-        raise ValueError(f"repeats must be at least 1, got {repeats}")
+    epochs, repeats, batch_size = int(epochs), int(repeats), int(batch_size)
+    check_settings(epochs=epochs, repeats=repeats, batch_size=batch_size, lr=lr, lr_schedule=lr_schedule,
+                   eval_every=eval_every)
+    check_executor(executor, cpus_per_task, gpus_per_task)
     hidden = [int(h) for h in hidden]
     data_path = str(data_path)
     needs_spikes = [k for k in keys if MODEL_CLASSES[k].input_kind == "spikes"]
@@ -217,7 +227,6 @@ def run_protocol(
     train, test = np.asarray(split["train"]), np.asarray(split["test"])
     if len(test) == 0:
         raise ValueError(f"{data_path}: too few trials per class for a test split")
-    y_train, y_test = data.labels[train], data.labels[test]
     dev = pick_device(device)
     accel_on = enable_accel() if accel else False
     settings = {
@@ -244,106 +253,229 @@ def run_protocol(
         for k in results["model_keys"]:
             results[k] = old[k]
 
-    # each model takes its own from these (from_data)
-    model_settings = {"hidden": hidden, "lstm_hidden": settings["lstm_hidden"], "weight_norm": bool(weight_norm),
-                      "hold_balance": hold_balance, "input_gain": input_gain, "window_ms": int(window_ms),
-                      "stride_ms": int(stride_ms or window_ms)}
-    learning_rates = {"lr": float(lr), "lstm_lr": settings["lstm_lr"]}
-    if estimate:
-        _log_estimate(run, data, keys, train, test, seed=int(seed), repeats=repeats, epochs=epochs,
-                      lr_schedule=lr_schedule, resume=resume, batch_size=batch_size, eval_every=int(eval_every),
-                      device=dev, accel=accel, model_settings=model_settings, learning_rates=learning_rates,
-                      log=log)
+    # what a task needs: the requested device (a worker picks its own GPU) and accel
+    task_settings = {**settings, "device": device, "accel": bool(accel)}
+    evals, pending = {}, []
     for key in keys:
-        cls = MODEL_CLASSES[key]
-        x = data.spikes if cls.input_kind == "spikes" else data.raw
-        lengths_test = None if cls.input_kind == "spikes" else data.lengths[test]
-        repeat_evals = []
         for k in range(repeats):
-            rdir = run.repeat_dir(key, k)
-            rseed = int(seed) + k
-            done = run.eval_path(key, k)
-            trained_epochs, schedule = _trained_as(cls, epochs, lr_schedule)
-            kept, other_schedule = _finished_repeat(run, key, k, resume, trained_epochs, schedule)
-            if kept is not None:
-                log(f"{key} repeat {k}: already done, kept")
-                repeat_evals.append(kept)
-                continue
-            torch.manual_seed(rseed)
-            np.random.seed(rseed % (2**32))
-            model = cls.from_data(data, seed=rseed, **model_settings)
-            t0 = time.perf_counter()
-            if cls.trains_by_epochs:
-                model.fit(
-                    x[train], y_train, epochs=epochs, lr=learning_rates[cls.lr_setting],
-                    batch_size=batch_size, eval_data=(x[test], y_test), device=dev, seed=rseed,
-                    checkpoint_dir=rdir, resume=resume and not other_schedule, progress=progress,
-                    desc=f"{key} #{k}", accel=accel, eval_every=eval_every, lr_schedule=lr_schedule,
-                )
-                history = model.history
+            spec = RepeatSpec(run_dir=str(run.path), key=key, repeat=k, seed=int(seed) + k,
+                              train=tuple(int(i) for i in train), test=tuple(int(i) for i in test),
+                              dataset=data_path, settings=task_settings, resume=resume,
+                              progress=progress and executor == "local")
+            kept = finished_eval(spec)
+            if kept is None:
+                pending.append(spec)
             else:
-                model.fit(x[train], y_train)
-                history = []
-            fit_s = time.perf_counter() - t0
-            config = {
-                "model_key": key, "model_class": cls.__name__, "kwargs": model.config(),
-                "input_kind": cls.input_kind, "channel_names": list(data.channel_names),
-                "label_names": list(data.label_names), "dataset": data_path,
-                "sample_rate_hz": float(data.sample_rate_hz), "repeat": k, "seed": rseed,
-                "n_steps": int(x.shape[-1]),
-            }
-            model.save(run.model_path(key, k), metadata=config)
-            write_json(run.config_path(key, k), config)
-            write_json(run.history_path(key, k), history)
-            ev = evaluate_model(model, x[test], y_test, step_ms=step_ms, lengths=lengths_test,
-                                n_classes=data.n_classes)
-            ev.update({"epochs": trained_epochs, "lr_schedule": schedule, "fit_seconds": fit_s,
-                       "seed": rseed, "test_indices": [int(i) for i in test]})
-            ev.update(model.fit_record())
-            write_json(done, ev)
-            log(f"{key} repeat {k}: test accuracy {ev['accuracy']:.3f} ({fit_s:.1f} s)")
-            repeat_evals.append(ev)
-        results[key] = summarize(repeat_evals)
-        if key not in results["model_keys"]:
-            results["model_keys"].append(key)
+                log(f"{key} repeat {k}: already done, kept")
+                evals[key, k] = kept
+    kept_keys = list(results["model_keys"])
+
+    def write_finished():
+        # every model whose repeats are all in, in the order asked for
+        done = [key for key in keys if all((key, k) in evals for k in range(repeats))]
+        for key in done:
+            results[key] = summarize([evals[key, k] for k in range(repeats)])
+        results["model_keys"] = kept_keys + done
         run.write_results(results)
+
+    def landed(task, ev):
+        spec = task.args[0]
+        evals[spec.key, spec.repeat] = ev
+        if all((spec.key, k) in evals for k in range(repeats)):
+            write_finished()
+        return f"{spec.label}: test accuracy {ev['accuracy']:.3f} ({ev['fit_seconds']:.1f} s)"
+
+    if estimate:
+        estimate_training(data, pending, log=log)
+    write_finished()
+    run_tasks(train_repeat, [Task(spec.label, (spec,)) for spec in pending], shared=data, executor=executor,
+              address=ray_address, cpus_per_task=cpus_per_task, gpus_per_task=gpus_per_task, num_cpus=ray_cpus,
+              progress=progress, desc="repeats", on_result=landed, log=log)
+    write_finished()
     if report:
         write_report(run.path)
     return results
 
 
-def _log_estimate(run, data, keys, train, test, *, seed, repeats, epochs, lr_schedule, resume, batch_size,
-                  eval_every, device, accel, model_settings, learning_rates, log) -> float:
-    """Time one batch of each torch model still to train and log the run's estimated duration."""
-    from lava_proprio.models import MODEL_CLASSES
-    from lava_proprio.models.fitting import time_one_batch
+@dataclass(frozen=True)
+class RepeatSpec:
+    """One (model, repeat) training, all but the data.
 
-    parts, total = [], 0.0
-    for key in keys:
+    ``train``/``test`` are trial indices into the dataset (the protocol's test
+    split, or a sweep's validation trials); the repeat's files go to
+    ``RunDir(run_dir).repeat_dir(key, repeat)``. ``settings`` holds
+    run_protocol's settings (``epochs``, ``lr``, ``lstm_lr``, ``batch_size``,
+    ``hidden``, ``lstm_hidden``, ``window_ms``, ``stride_ms``, ``step_ms``,
+    ``eval_every``, ``weight_norm``, ``lr_schedule``, ``hold_balance``,
+    ``input_gain``; ``device`` as requested, None for the worker's choice;
+    ``accel``).
+    """
+
+    run_dir: str
+    key: str
+    repeat: int
+    seed: int
+    train: tuple
+    test: tuple
+    dataset: str
+    settings: dict = field(hash=False)
+    resume: bool = True
+    progress: bool = False
+
+    @property
+    def label(self) -> str:
+        return f"{self.key} repeat {self.repeat}"
+
+    def recorded(self) -> tuple:
+        """The (epochs, lr_schedule) eval.json records: None, None for models that don't train by epochs."""
+        from lava_proprio.models import MODEL_CLASSES
+
+        if MODEL_CLASSES[self.key].trains_by_epochs:
+            return int(self.settings["epochs"]), self.settings["lr_schedule"]
+        return None, None
+
+
+def _recorded_schedule(ev: dict, schedule):
+    # files from before lr_schedule was recorded were constant-rate runs
+    return ev.get("lr_schedule", "constant" if schedule else None)
+
+
+def finished_eval(spec: RepeatSpec) -> dict | None:
+    """The repeat's eval.json when resuming and it was trained as ``spec`` asks; else None."""
+    done = RunDir(spec.run_dir).eval_path(spec.key, spec.repeat)
+    if not (spec.resume and done.is_file()):
+        return None
+    kept = read_json(done)
+    epochs, schedule = spec.recorded()
+    if _recorded_schedule(kept, schedule) != schedule or kept.get("epochs") != epochs:
+        return None
+    return kept
+
+
+def check_writable(directory) -> None:
+    """An OSError naming ``directory`` and this host when this process cannot write there."""
+    try:
+        os.makedirs(directory, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write-probe.", dir=directory)
+        os.close(fd)
+        os.remove(probe)
+    except OSError as exc:
+        raise OSError(
+            f"cannot write the run directory {directory} on host {socket.gethostname()}: "
+            f"{exc.strerror or exc}; every worker must reach RUN_DIR at the same path "
+            f"(a shared filesystem on a cluster, see docs/scale.md)"
+        ) from None
+
+
+def _model_settings(s: dict) -> tuple[dict, dict]:
+    """From run_protocol's settings: what each model's from_data takes, and the learning rates by setting."""
+    model_settings = {"hidden": s["hidden"], "lstm_hidden": s["lstm_hidden"] or LSTM_HIDDEN,
+                      "weight_norm": bool(s["weight_norm"]),
+                      "hold_balance": s["hold_balance"], "input_gain": s["input_gain"],
+                      "window_ms": int(s["window_ms"]), "stride_ms": int(s["stride_ms"] or s["window_ms"])}
+    learning_rates = {"lr": float(s["lr"]), "lstm_lr": float(s["lstm_lr"] or LSTM_LR)}
+    return model_settings, learning_rates
+
+
+def estimate_training(data, specs, log=print) -> float:
+    """Time one batch of each torch model among ``specs`` and log how long training them all will take.
+
+    Returns the estimate in seconds. A model built for this only is thrown
+    away after its step (each repeat seeds torch and numpy afresh). Over an
+    hour on a CPU, the line points at the CPU preset.
+    """
+    from lava_proprio.models import MODEL_CLASSES
+    from lava_proprio.models.fitting import pick_device, time_one_batch
+
+    parts, total, device, batch_size = [], 0.0, None, None
+    for key in dict.fromkeys(spec.key for spec in specs):
         cls = MODEL_CLASSES[key]
+        todo = [spec for spec in specs if spec.key == key]
         if not cls.trains_by_epochs:
             continue
-        trained_epochs, schedule = _trained_as(cls, epochs, lr_schedule)
-        todo = [k for k in range(repeats)
-                if _finished_repeat(run, key, k, resume, trained_epochs, schedule)[0] is None]
-        if not todo:
-            continue
+        spec, s = todo[0], todo[0].settings
+        model_settings, learning_rates = _model_settings(s)
+        device, batch_size = pick_device(s["device"]), int(s["batch_size"])
         x = data.spikes if cls.input_kind == "spikes" else data.raw
-        # thrown away after one step; each repeat seeds torch and numpy afresh
-        probe = cls.from_data(data, seed=seed, **model_settings)
+        train = np.asarray(spec.train, dtype=int)
+        probe = cls.from_data(data, seed=spec.seed, **model_settings)
         seconds = time_one_batch(probe, x[train], data.labels[train], batch_size=batch_size,
-                                 lr=learning_rates[cls.lr_setting], device=device, accel=accel)
-        fit = len(todo) * estimate_fit_seconds(seconds, len(train), len(test), batch_size, epochs, eval_every)
+                                 lr=learning_rates[cls.lr_setting], device=device, accel=s["accel"])
+        fit = len(todo) * estimate_fit_seconds(seconds, len(spec.train), len(spec.test), batch_size,
+                                               int(s["epochs"]), int(s["eval_every"]))
         parts.append(f"{key} {format_duration(fit)}")
         total += fit
     if parts:
         line = (f"estimated training time: {format_duration(total)} ({', '.join(parts)}; from one timed batch "
-                f"of {batch_size} on {device})")
+                f"of {batch_size} on {device}, one repeat after another)")
         if device.type == "cpu" and total > 3600:
             line += ("; on a CPU, `lava-proprio train --preset cpu` trains smaller networks for fewer "
                      "epochs (docs/training.md)")
         log(line)
     return total
+
+
+def train_repeat(data, spec: RepeatSpec) -> dict:
+    """Train, save and evaluate one (model, repeat); returns what its eval.json holds.
+
+    ``data`` is the dataset (:class:`lava_proprio.data.ProprioData`, with its
+    spikes when the model reads them). Writes the repeat's model.pt,
+    config.json, history.json and eval.json (and the torch models'
+    checkpoints, from which an interrupted repeat resumes).
+    """
+    import torch
+
+    from lava_proprio.models import MODEL_CLASSES
+    from lava_proprio.models.fitting import pick_device
+
+    run, key, k, rseed, s = RunDir(spec.run_dir), spec.key, int(spec.repeat), int(spec.seed), spec.settings
+    rdir = run.repeat_dir(key, k)
+    check_writable(rdir)
+    train, test = np.asarray(spec.train, dtype=int), np.asarray(spec.test, dtype=int)
+    cls = MODEL_CLASSES[key]
+    x = data.spikes if cls.input_kind == "spikes" else data.raw
+    lengths_test = None if cls.input_kind == "spikes" else data.lengths[test]
+    y_train, y_test = data.labels[train], data.labels[test]
+    trained_epochs, schedule = spec.recorded()
+    done = run.eval_path(key, k)
+    # a repeat trained with another schedule is retrained, not resumed
+    other_schedule = (spec.resume and done.is_file()
+                      and _recorded_schedule(read_json(done), schedule) != schedule)
+    model_settings, learning_rates = _model_settings(s)
+    device = pick_device(s["device"])
+    torch.manual_seed(rseed)
+    np.random.seed(rseed % (2**32))
+    model = cls.from_data(data, seed=rseed, **model_settings)
+    t0 = time.perf_counter()
+    if cls.trains_by_epochs:
+        model.fit(
+            x[train], y_train, epochs=int(s["epochs"]), lr=learning_rates[cls.lr_setting],
+            batch_size=int(s["batch_size"]), eval_data=(x[test], y_test), device=device, seed=rseed,
+            checkpoint_dir=rdir, resume=spec.resume and not other_schedule, progress=spec.progress,
+            desc=f"{key} #{k}", accel=s["accel"], eval_every=int(s["eval_every"]), lr_schedule=s["lr_schedule"],
+        )
+        history = model.history
+    else:
+        model.fit(x[train], y_train)
+        history = []
+    fit_s = time.perf_counter() - t0
+    config = {
+        "model_key": key, "model_class": cls.__name__, "kwargs": model.config(),
+        "input_kind": cls.input_kind, "channel_names": list(data.channel_names),
+        "label_names": list(data.label_names), "dataset": spec.dataset,
+        "sample_rate_hz": float(data.sample_rate_hz), "repeat": k, "seed": rseed,
+        "n_steps": int(x.shape[-1]),
+    }
+    model.save(run.model_path(key, k), metadata=config)
+    write_json(run.config_path(key, k), config)
+    write_json(run.history_path(key, k), history)
+    ev = evaluate_model(model, x[test], y_test, step_ms=int(s["step_ms"]), lengths=lengths_test,
+                        n_classes=data.n_classes)
+    ev.update({"epochs": trained_epochs, "lr_schedule": schedule, "fit_seconds": fit_s,
+               "seed": rseed, "device": str(device), "test_indices": [int(i) for i in test]})
+    ev.update(model.fit_record())
+    write_json(done, ev)
+    return ev
 
 
 def evaluate_model(model, x, y, step_ms=100, lengths=None, n_classes=None) -> dict:

@@ -102,13 +102,15 @@ def test_report_rebuilds_results_md_and_figures(run, capsys):
 
 
 def test_rerun_resumes_instead_of_retraining(run, dataset):
-    model_pt = run / "knn-raw" / "repeat_0" / "model.pt"
-    before = model_pt.stat().st_mtime_ns
+    kept = [run / key / f"repeat_{k}" / name for key in ("knn-raw", "cuba") for k in (0, 1)
+            for name in ("model.pt", "eval.json")] + [run / "cuba" / "repeat_1" / "last.pt"]
+    before = [p.stat().st_mtime_ns for p in kept]
     logs = []
     run_protocol(dataset, run, models="knn-raw,cuba", epochs=2, repeats=2, hidden=(8, 8), batch_size=8,
                  lr=0.01, limit_per_class=8, progress=False, log=logs.append)
-    assert model_pt.stat().st_mtime_ns == before
-    assert all("already done" in line for line in logs)
+    assert [p.stat().st_mtime_ns for p in kept] == before
+    assert sorted(logs) == sorted(f"{key} repeat {k}: already done, kept"
+                                  for key in ("knn-raw", "cuba") for k in (0, 1))
     with pytest.raises(ValueError, match="different split"):
         run_protocol(dataset, run, models="knn-raw", epochs=1, repeats=1, seed=5, limit_per_class=8,
                      progress=False)
@@ -289,12 +291,14 @@ def test_train_logs_an_estimated_time_from_one_timed_batch_first(dataset, tmp_pa
     assert all("estimated" not in line for line in logs[1:])
     # the paper's 1000 epochs x 5 repeats on a CPU: hours, and a pointer to the CPU preset
     data = read_dataset(dataset)
+    settings = {"hidden": [8, 8], "lstm_hidden": None, "weight_norm": False, "hold_balance": "default",
+                "input_gain": "default", "window_ms": 100, "stride_ms": None, "lr": 1e-3, "lstm_lr": None,
+                "device": "cpu", "batch_size": 8, "accel": True, "epochs": 200000, "eval_every": 1}
+    specs = [protocol.RepeatSpec(run_dir=str(tmp_path / "r2"), key="cuba", repeat=k, seed=k,
+                                 train=tuple(range(16)), test=tuple(range(16, 24)), dataset=str(dataset),
+                                 settings=settings) for k in range(5)]
     lines = []
-    total = protocol._log_estimate(
-        protocol.RunDir(tmp_path / "r2"), data, ["cuba"], np.arange(16), np.arange(16, 24), seed=0, repeats=5,
-        epochs=200000, lr_schedule="constant", resume=True, batch_size=8, eval_every=1,
-        device=torch.device("cpu"), accel=True, model_settings={"hidden": [8, 8]},
-        learning_rates={"lr": 1e-3, "lstm_lr": 0.01}, log=lines.append)
+    total = protocol.estimate_training(data, specs, log=lines.append)
     assert total > 3600 and "--preset cpu" in lines[0] and "cuba" in lines[0]
     assert protocol.estimate_fit_seconds(2.0, 80, 20, 32, 10, eval_every=5) == pytest.approx(
         2.0 * (10 * 3 + 3 * 1 / 3))
