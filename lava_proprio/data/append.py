@@ -16,9 +16,9 @@ import numpy as np
 
 from lava_proprio.atomic import replace_file
 from lava_proprio.data import format as F
-from lava_proprio.data.dataset import _data_calibration, _fail, _now
+from lava_proprio.data.dataset import data_calibration, dataset_error, utc_now
 from lava_proprio.data.dataset_file import DatasetFile, read_dataset
-from lava_proprio.data.writer import _write_user_attrs, write_data, write_dataset
+from lava_proprio.data.writer import write_user_attrs, write_data, write_dataset
 
 __all__ = ["append_trial"]
 
@@ -100,14 +100,12 @@ def append_trial(path, raw_trial, label_name, sample_rate_hz=None, channel_names
         channels = list(f.channel_names)
         cal_source = f.attrs.get(F.ATTR_CAL_SOURCE, "given")
         device_file = f.has_spikes and (f.encoder or {}).get(F.ENCODED_ON) == "device"
-        in_place = not f.has_spikes and all(
-            f._h[k].maxshape[0] is None for k in (F.RAW, F.LABELS, F.LENGTHS, F.LABEL_NAMES))
-        in_place = in_place and f._h[F.RAW].maxshape[2] is None
+        in_place = not f.has_spikes and f.resizable
     if trial.shape[0] != c:
         raise ValueError(f"{path}: appended trial has {trial.shape[0]} channels, the file has {c}")
     if sample_rate_hz is not None and abs(float(sample_rate_hz) - rate) > 1e-9:
         raise ValueError(f"{path}: appended trial is at {sample_rate_hz} Hz, the file is at {rate} Hz")
-    if channel_names is not None and [str(x) for x in channel_names] != channels:
+    if channel_names is not None and [F.channel_name(x) for x in channel_names] != channels:
         raise ValueError(f"{path}: appended trial's channels {list(channel_names)} differ from the file's "
                          f"{channels}")
     if calibration is not None and not np.allclose(np.asarray(calibration), cal):
@@ -124,7 +122,7 @@ def append_trial(path, raw_trial, label_name, sample_rate_hz=None, channel_names
                          f"again; append trials with their spikes (record --encoding device)")
     attrs = dict(attrs or {})
     if F.ATTR_KIND in attrs and attrs[F.ATTR_KIND] not in F.KINDS:
-        raise _fail(path, f"attribute '{F.ATTR_KIND}' must be one of {F.KINDS}, got {attrs[F.ATTR_KIND]!r}")
+        raise dataset_error(path, f"attribute '{F.ATTR_KIND}' must be one of {F.KINDS}, got {attrs[F.ATTR_KIND]!r}")
     if in_place:
         _append_in_place(path, trial.astype(np.float32), label_name, n, c, s, names, cal, cal_source, lengths,
                          attrs)
@@ -168,8 +166,8 @@ def _append_in_place(path, trial, label_name, n, c, s, names, cal, cal_source, l
                 h.attrs[F.ATTR_SETTINGS] = json.dumps(user.pop(F.ATTR_SETTINGS), sort_keys=True, default=str)
             for k in F.RESERVED_ATTRS + ("json_attrs", F.ATTR_MODIFIED):
                 user.pop(k, None)
-            h.attrs[F.ATTR_MODIFIED] = _now()
-            _write_user_attrs(h, user)
+            h.attrs[F.ATTR_MODIFIED] = utc_now()
+            write_user_attrs(h, user)
             h.flush()
 
     replace_file(Path(path), fill, copy_of=Path(path), make_parents=False)
@@ -193,10 +191,10 @@ def _append_rebuild(path, trial, label_name, attrs, spikes=None) -> int:
     labels = np.append(d.labels, names.index(label_name)).astype(np.int64)
     new_attrs = dict(d.attrs)
     new_attrs.update(attrs)
-    new_attrs[F.ATTR_MODIFIED] = _now()
+    new_attrs[F.ATTR_MODIFIED] = utc_now()
     new_attrs.pop(F.ATTR_LIBRARY, None)
     if new_attrs.get(F.ATTR_CAL_SOURCE, "given") == "data":
-        cal = _data_calibration(raw, lengths)
+        cal = data_calibration(raw, lengths)
     else:
         cal = d.calibration
     kept = {"spikes": None, "spike_lengths": None, "encoder": None}
