@@ -17,6 +17,7 @@ import sys
 import threading
 import time
 
+from lava_proprio.data.format import SENSOR_CHANNELS
 from lava_proprio.sensors.stream import DEFAULT_BAUD, ENCODINGS
 from lava_proprio.timebase import duration_ms
 
@@ -56,7 +57,7 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-_DEFAULT_NAMES = {4: ["thumb", "index", "middle", "ring"]}
+_DEFAULT_NAMES = {len(SENSOR_CHANNELS): list(SENSOR_CHANNELS)}
 
 
 @contextlib.contextmanager

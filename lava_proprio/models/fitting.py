@@ -58,6 +58,21 @@ def check_lr_schedule(schedule: str) -> str:
     return schedule
 
 
+def check_training_settings(epochs, batch_size, lr, lr_schedule="constant", eval_every=1) -> tuple[int, int]:
+    """``(epochs, batch_size)`` as ints, or a ValueError naming the setting that is out of range."""
+    epochs, batch_size = int(epochs), int(batch_size)
+    if epochs < 1:
+        raise ValueError(f"epochs must be at least 1, got {epochs}")
+    if int(eval_every) < 1:
+        raise ValueError(f"eval_every must be at least 1, got {eval_every}")
+    if batch_size < 1:
+        raise ValueError(f"batch_size must be at least 1, got {batch_size}")
+    if not lr > 0:
+        raise ValueError(f"lr must be positive, got {lr}")
+    check_lr_schedule(lr_schedule)
+    return epochs, batch_size
+
+
 def epoch_learning_rate(lr: float, epoch: int, epochs: int, schedule: str = "constant") -> float:
     """The learning rate of ``epoch`` (0-based) of ``epochs`` under ``schedule``."""
     if check_lr_schedule(schedule) == "cosine":
@@ -108,6 +123,43 @@ class Trainer:
     def test(self, output, target):
         """``(loss, correct)`` of an output computed without gradients."""
         return float(self.error(output, target)), int((self.classifier(output) == target).sum())
+
+
+def _trainer_for(model, device, lr, loss_kwargs=None, grad_clip=None) -> Trainer:
+    """The model on ``device`` with its own loss, Adam and decisions, in a Trainer."""
+    model.to(device)
+    loss_fn = model.make_loss(**(loss_kwargs or {}))
+    # gradient-norm clipping where the model asks for it (the LSTM: long
+    # sequences, exploding gradients at a useful learning rate)
+    clip = grad_clip if grad_clip is not None else model.grad_clip
+    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
+    # a model may constrain its weights after each step (the SNNs' held balance)
+    return Trainer(model, loss_fn, optimizer, model.decide, grad_clip=clip,
+                   after_step=model.after_optimizer_step)
+
+
+def time_one_batch(model, x, y, *, batch_size: int = 32, lr: float = 1e-3, device=None,
+                   accel: bool = True) -> float:
+    """Seconds one training step of ``model`` takes on the first ``batch_size`` trials of ``x``.
+
+    The step changes the model's weights: time a throw-away copy (the protocol
+    times a model built only for this). Used to estimate a training's duration
+    before it starts.
+    """
+    import time
+
+    if accel:
+        enable_accel()
+    device = pick_device(device)
+    trainer = _trainer_for(model, device, lr)
+    n = max(1, min(int(batch_size), len(x)))
+    xb = model._to_tensor(np.asarray(x[:n]), device)
+    yb = torch.as_tensor(check_labels(y[:n], model.n_classes), device=device)
+    t0 = time.perf_counter()
+    trainer.train(xb, yb)
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+    return time.perf_counter() - t0
 
 
 def train_torch(
@@ -164,31 +216,15 @@ def train_torch(
         One entry per epoch: ``epoch``, ``train_loss``, ``train_accuracy`` and,
         with ``eval_data``, ``eval_loss``, ``eval_accuracy``.
     """
-    epochs = int(epochs)
-    if epochs < 1:
-        raise ValueError(f"epochs must be at least 1, got {epochs}")
-    if int(eval_every) < 1:
-        raise ValueError(f"eval_every must be at least 1, got {eval_every}")
-    if batch_size < 1:
-        raise ValueError(f"batch_size must be at least 1, got {batch_size}")
-    if not lr > 0:
-        raise ValueError(f"lr must be positive, got {lr}")
-    check_lr_schedule(lr_schedule)
+    epochs, batch_size = check_training_settings(epochs, batch_size, lr, lr_schedule, eval_every)
     y = check_labels(y, model.n_classes)
     if len(x) != len(y) or len(y) == 0:
         raise ValueError(f"need as many trials as labels (and at least one): {len(x)} vs {len(y)}")
     if accel:
         enable_accel()
     device = pick_device(device)
-    model.to(device)
-    loss_fn = model.make_loss(**(loss_kwargs or {}))
-    # gradient-norm clipping where the model asks for it (the LSTM: long
-    # sequences, exploding gradients at a useful learning rate)
-    clip = grad_clip if grad_clip is not None else model.grad_clip
-    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
-    # a model may constrain its weights after each step (the SNNs' held balance)
-    trainer = Trainer(model, loss_fn, optimizer, model.decide, grad_clip=clip,
-                      after_step=model.after_optimizer_step)
+    trainer = _trainer_for(model, device, lr, loss_kwargs, grad_clip)
+    optimizer = trainer.optimizer
 
     history: list[dict] = []
     best_acc = -math.inf
@@ -227,7 +263,7 @@ def train_torch(
             group["lr"] = epoch_lr
         model.train()
         order = _epoch_order(len(y), seed, epoch)
-        total_loss, correct = 0.0, 0
+        total_loss, correct, seen = 0.0, 0, 0
         for start in range(0, len(order), batch_size):
             idx = np.sort(order[start : start + batch_size])  # sorted: h5py-friendly
             xb = model._to_tensor(x[idx], device)
@@ -235,7 +271,10 @@ def train_torch(
             loss, right = trainer.train(xb, yb)
             total_loss += loss
             correct += right
-            bar.set_postfix(loss=f"{loss:.3g}")
+            seen += len(idx)
+            # the losses are sums over a batch's trials: show the epoch's running
+            # mean per trial, the unit of the epoch's train_loss shown at its end
+            bar.set_postfix(loss=f"{total_loss / seen:.3g}")
         record = {
             "epoch": epoch,
             "train_loss": total_loss / len(y),

@@ -16,6 +16,7 @@ The run directory's layout is :class:`~lava_proprio.training.run_dir.RunDir`'s.
 
 from __future__ import annotations
 
+import math
 import os
 import socket
 import tempfile
@@ -95,19 +96,37 @@ def _prepare_split(run: RunDir, data_path: str, labels, subset, seed, train_frac
     return split
 
 
-def check_settings(epochs=1, repeats=1, batch_size=1, lr=1.0, lr_schedule="constant", **_) -> None:
+def check_settings(epochs=1, repeats=1, batch_size=1, lr=1.0, lr_schedule="constant", eval_every=1, **_) -> None:
     """A ValueError for a training setting out of range (before any work starts)."""
-    from lava_proprio.models.fitting import check_lr_schedule
+    from lava_proprio.models.fitting import check_training_settings
 
-    if int(epochs) < 1:
-        raise ValueError(f"epochs must be at least 1, got {epochs}")
+    check_training_settings(epochs, batch_size, lr, lr_schedule, eval_every)  # the fit's own checks
     if int(repeats) < 1:
         raise ValueError(f"repeats must be at least 1, got {repeats}")
-    if int(batch_size) < 1:
-        raise ValueError(f"batch size must be at least 1, got {batch_size}")
-    if not lr > 0:
-        raise ValueError(f"learning rate must be positive, got {lr}")
-    check_lr_schedule(lr_schedule)
+
+
+def format_duration(seconds: float) -> str:
+    """``45 s``, ``12 min``, ``3.4 h``, ``2.1 days``."""
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 90 * 60:
+        return f"{seconds / 60:.0f} min"
+    if seconds < 48 * 3600:
+        return f"{seconds / 3600:.1f} h"
+    return f"{seconds / 86400:.1f} days"
+
+
+def estimate_fit_seconds(batch_seconds: float, n_train: int, n_test: int, batch_size: int, epochs: int,
+                         eval_every: int = 1) -> float:
+    """One training's seconds from one timed batch: the epochs' batches plus the evaluations.
+
+    An evaluation batch runs the forward pass only, about a third of a
+    training step (the backward pass costs about twice the forward).
+    """
+    train_batches = math.ceil(n_train / batch_size)
+    eval_batches = math.ceil(n_test / batch_size)
+    evaluations = math.ceil(epochs / eval_every) + 1  # the periodic ones and the final one
+    return batch_seconds * (epochs * train_batches + evaluations * eval_batches / 3.0)
 
 
 def run_protocol(
@@ -142,6 +161,7 @@ def run_protocol(
     cpus_per_task: float | None = None,
     gpus_per_task: float = 0,
     ray_cpus: int | None = None,
+    estimate: bool = True,
     log=print,
 ) -> dict:
     """Run the protocol on a dataset file and write RUN_DIR; returns results.json's dict.
@@ -178,6 +198,9 @@ def run_protocol(
         the thread count, so two runs give the same results bit for bit when
         their trainings use the same count (eval.json records it)
     gpus_per_task : GPUs of each Ray task
+    estimate : before training, time one batch of each torch model still to
+        train and log the estimated duration (:func:`estimate_training`)
+    log : where the protocol's lines go (``print``)
     """
     from lava_proprio.data import read_dataset
     from lava_proprio.models import MODEL_CLASSES
@@ -186,7 +209,8 @@ def run_protocol(
 
     keys = resolve_models(models)
     epochs, repeats, batch_size = int(epochs), int(repeats), int(batch_size)
-    check_settings(epochs=epochs, repeats=repeats, batch_size=batch_size, lr=lr, lr_schedule=lr_schedule)
+    check_settings(epochs=epochs, repeats=repeats, batch_size=batch_size, lr=lr, lr_schedule=lr_schedule,
+                   eval_every=eval_every)
     check_executor(executor, cpus_per_task, gpus_per_task)
     hidden = [int(h) for h in hidden]
     data_path = str(data_path)
@@ -264,6 +288,8 @@ def run_protocol(
             write_finished()
         return f"{spec.label}: test accuracy {ev['accuracy']:.3f} ({ev['fit_seconds']:.1f} s)"
 
+    if estimate:
+        estimate_training(data, pending, log=log)
     write_finished()
     run_tasks(train_repeat, [Task(spec.label, (spec,)) for spec in pending], shared=data, executor=executor,
               address=ray_address, cpus_per_task=cpus_per_task, gpus_per_task=gpus_per_task, num_cpus=ray_cpus,
@@ -344,6 +370,54 @@ def check_writable(directory) -> None:
         ) from None
 
 
+def _model_settings(s: dict) -> tuple[dict, dict]:
+    """From run_protocol's settings: what each model's from_data takes, and the learning rates by setting."""
+    model_settings = {"hidden": s["hidden"], "lstm_hidden": s["lstm_hidden"] or LSTM_HIDDEN,
+                      "weight_norm": bool(s["weight_norm"]),
+                      "hold_balance": s["hold_balance"], "input_gain": s["input_gain"],
+                      "window_ms": int(s["window_ms"]), "stride_ms": int(s["stride_ms"] or s["window_ms"])}
+    learning_rates = {"lr": float(s["lr"]), "lstm_lr": float(s["lstm_lr"] or LSTM_LR)}
+    return model_settings, learning_rates
+
+
+def estimate_training(data, specs, log=print) -> float:
+    """Time one batch of each torch model among ``specs`` and log how long training them all will take.
+
+    Returns the estimate in seconds. A model built for this only is thrown
+    away after its step (each repeat seeds torch and numpy afresh). Over an
+    hour on a CPU, the line points at the CPU preset.
+    """
+    from lava_proprio.models import MODEL_CLASSES
+    from lava_proprio.models.fitting import pick_device, time_one_batch
+
+    parts, total, device, batch_size = [], 0.0, None, None
+    for key in dict.fromkeys(spec.key for spec in specs):
+        cls = MODEL_CLASSES[key]
+        todo = [spec for spec in specs if spec.key == key]
+        if not cls.trains_by_epochs:
+            continue
+        spec, s = todo[0], todo[0].settings
+        model_settings, learning_rates = _model_settings(s)
+        device, batch_size = pick_device(s["device"]), int(s["batch_size"])
+        x = data.spikes if cls.input_kind == "spikes" else data.raw
+        train = np.asarray(spec.train, dtype=int)
+        probe = cls.from_data(data, seed=spec.seed, **model_settings)
+        seconds = time_one_batch(probe, x[train], data.labels[train], batch_size=batch_size,
+                                 lr=learning_rates[cls.lr_setting], device=device, accel=s["accel"])
+        fit = len(todo) * estimate_fit_seconds(seconds, len(spec.train), len(spec.test), batch_size,
+                                               int(s["epochs"]), int(s["eval_every"]))
+        parts.append(f"{key} {format_duration(fit)}")
+        total += fit
+    if parts:
+        line = (f"estimated training time: {format_duration(total)} ({', '.join(parts)}; from one timed batch "
+                f"of {batch_size} on {device}, one repeat after another)")
+        if device.type == "cpu" and total > 3600:
+            line += ("; on a CPU, `lava-proprio train --preset cpu` trains smaller networks for fewer "
+                     "epochs (docs/training.md)")
+        log(line)
+    return total
+
+
 def train_repeat(data, spec: RepeatSpec) -> dict:
     """Train, save and evaluate one (model, repeat); returns what its eval.json holds.
 
@@ -370,12 +444,7 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     # a repeat trained with another schedule is retrained, not resumed
     other_schedule = (spec.resume and done.is_file()
                       and _recorded_schedule(read_json(done), schedule) != schedule)
-    # each model takes its own from these (from_data)
-    model_settings = {"hidden": s["hidden"], "lstm_hidden": s["lstm_hidden"] or LSTM_HIDDEN,
-                      "weight_norm": bool(s["weight_norm"]),
-                      "hold_balance": s["hold_balance"], "input_gain": s["input_gain"],
-                      "window_ms": int(s["window_ms"]), "stride_ms": int(s["stride_ms"] or s["window_ms"])}
-    learning_rates = {"lr": float(s["lr"]), "lstm_lr": float(s["lstm_lr"] or LSTM_LR)}
+    model_settings, learning_rates = _model_settings(s)
     device = pick_device(s["device"])
     torch.manual_seed(rseed)
     np.random.seed(rseed % (2**32))
