@@ -144,8 +144,8 @@ def protocol_defaults() -> dict:
     """run_protocol's training settings and their defaults (one source for train and sweep)."""
     from lava_proprio.training.protocol import run_protocol
 
-    skip = {"data_path", "out", "models", "repeats", "resume", "progress", "report", "log", "executor",
-            "ray_address", "cpus_per_task", "gpus_per_task", "ray_cpus"}
+    skip = {"data_path", "out", "models", "repeats", "resume", "progress", "report", "estimate", "log",
+            "executor", "ray_address", "cpus_per_task", "gpus_per_task", "ray_cpus"}
     return {name: p.default for name, p in inspect.signature(run_protocol).parameters.items()
             if name not in skip}
 
