@@ -220,7 +220,8 @@ def _score_on_tune(data, specs, labels, out, address, cpus_per_task, gpus_per_ta
                 tune_config=tune.TuneConfig(metric="val_accuracy", mode="max", reuse_actors=True),
                 run_config=tune.RunConfig(
                     name="tune", storage_path=str(Path(out).resolve()), verbose=0, callbacks=[Landed()],
-                    # a trial whose worker died is retried; one that raised stops the sweep
+                    # Tune cannot tell a dead worker from a trial that raised: any failed trial stops
+                    # the sweep (with its reason), and running it again keeps the finished points
                     failure_config=tune.FailureConfig(max_failures=0, fail_fast=True),
                 ),
             )
