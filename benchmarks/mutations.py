@@ -111,7 +111,7 @@ MUTANTS = [
 
 def _copy_tree(dst: Path) -> None:
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".pytest_cache")
-    for name in ("lava_proprio", "tests"):
+    for name in ("lava_proprio", "tests", "firmware"):
         shutil.copytree(ROOT / name, dst / name, ignore=ignore)
     for name in ("pyproject.toml", "README.md"):
         shutil.copy2(ROOT / name, dst / name)
