@@ -115,6 +115,10 @@ def test_killed_train_resumes_to_the_uninterrupted_result(data, tmp_path, capsys
         return original(self, *a, **k)
 
     monkeypatch.setattr(fitting.Trainer, "train", counted)
+    # the time estimate's one batch per model is not training: leave it out of the count
+    from lava_proprio.training import protocol
+
+    monkeypatch.setattr(protocol, "estimate_training", lambda *a, **k: 0.0)
     batches.append(0)
     assert main(_args(data, killed, 4)) == 0
     longer = _outcome(killed)
