@@ -3,7 +3,8 @@
 Each task is built so that only what a model claims to use separates the
 classes: ``timing_spikes`` gives every class the same spike count on every
 channel (only the timing differs), ``rate_spikes`` differs only in rates,
-``shape_raw`` differs only in the shape of the raw curves.
+``shape_raw`` differs only in the shape of the raw curves, ``order_spikes``
+only in the order of two rate phases (a task that needs memory).
 """
 
 from __future__ import annotations
@@ -149,4 +150,85 @@ def grasp_spikes(n_per_class: int, n_classes: int = 3, n_sensors: int = 4, durat
     raw, labels = grasp_raw(n_per_class, n_classes, n_sensors, samples, sample_rate_hz, seed=seed)
     calibration = np.tile([0.0, 1.0], (n_sensors, 1))
     spikes = encode(np.clip(raw, 0.0, 1.0), sample_rate_hz, calibration=calibration, seed=seed)
+    return spikes, labels
+
+
+#: Window (ms) on whose grid :func:`order_spikes` makes every window statistic class-blind.
+ORDER_WINDOW_MS = 200
+
+
+def order_spikes(n_per_class: int, n_channels: int = 8, phase_ms: int = 1000, low_hz: float = 20.0,
+                 high_hz: float = 80.0, seed: int = 0):
+    """Two classes that differ only in the order of two rate phases: a task that needs memory.
+
+    Construction (exact). A trial is four phases of ``phase_ms`` each, on
+    ``n_channels`` channels (an even number), 1 ms steps:
+
+    ========  =======  =======  =======  =======
+    class     phase 1  phase 2  phase 3  phase 4
+    ========  =======  =======  =======  =======
+    0         A        A        B        A
+    1         A        B        A        A
+    ========  =======  =======  =======  =======
+
+    so phases 2 and 3 hold the two phases A and B in opposite orders, framed
+    by an A phase on either side. In phase A the first half of the channels
+    fires at ``low_hz`` and the second half at ``high_hz``; phase B swaps the
+    halves (the summed input rate is the same in both). Each channel fires
+    *exactly* ``round(rate * phase_ms / 1000)`` spikes in each phase, at
+    distinct steps drawn uniformly at random (without replacement), anew for
+    every trial, phase and channel.
+
+    What that makes equal across the classes:
+
+    * **Whole-trial counts**: every channel has the same spike count in every
+      trial of both classes (three A phases and one B phase each), so a
+      classifier of whole-trial counts is at chance.
+    * **Every 200 ms window**: with ``phase_ms`` a multiple of 200, every
+      window of the 200 ms grid lies inside one phase, and its spikes are
+      distributed as an A window or a B window (of a given position inside
+      its phase); each class has the same number of each, so pooled over
+      positions a window's statistics do not depend on the class.
+    * **Every span shorter than a phase**: both classes start (from rest) with
+      an A phase and end with one, and have one phase boundary of each kind
+      (A|A, A|B, B|A) on the same phase grid. Any statistic of the input over
+      a span of less than ``phase_ms`` (a transient at the trial's start, the
+      direction of a rate change) has the same distribution in both classes,
+      only at other times.
+
+    So a network that forgets within less than ``phase_ms`` and decides by its
+    whole-trial output counts gets identically distributed counts for both
+    classes: it is at chance. What separates them is *when* the B phase came
+    (one phase after the start, or one before the end): telling that takes a
+    memory of at least a phase. Classifiers that are told the time (counts in
+    time-ordered windows, as :class:`~lava_proprio.models.KNNSpike` uses)
+    separate the classes easily.
+
+    Returns
+    -------
+    spikes : bool (N, n_channels, 4 * phase_ms), labels : int64 (N,)
+        Class 0 trials first, then class 1.
+    """
+    n_per_class, n_channels, phase_ms = int(n_per_class), int(n_channels), int(phase_ms)
+    if n_per_class < 1:
+        raise ValueError(f"n_per_class must be at least 1, got {n_per_class}")
+    if n_channels < 2 or n_channels % 2:
+        raise ValueError(f"n_channels must be an even number >= 2, got {n_channels}")
+    if phase_ms < 1:
+        raise ValueError(f"phase_ms must be positive, got {phase_ms}")
+    if not 0 <= low_hz <= high_hz <= 1000:
+        raise ValueError(f"need 0 <= low_hz <= high_hz <= 1000, got {low_hz}, {high_hz}")
+    half = n_channels // 2
+    n_spikes = {"A": np.array([low_hz] * half + [high_hz] * half) * phase_ms / 1000.0}
+    n_spikes["B"] = n_spikes["A"][::-1]
+    n_spikes = {k: np.round(v).astype(int) for k, v in n_spikes.items()}
+    orders = ("AABA", "ABAA")
+    rng = np.random.default_rng(seed)
+    labels = np.repeat(np.arange(2), n_per_class)
+    spikes = np.zeros((len(labels), n_channels, 4 * phase_ms), dtype=bool)
+    for i, c in enumerate(labels):
+        for p, phase in enumerate(orders[c]):
+            for ch in range(n_channels):
+                times = rng.choice(phase_ms, size=n_spikes[phase][ch], replace=False)
+                spikes[i, ch, p * phase_ms + times] = True
     return spikes, labels
