@@ -1,14 +1,20 @@
 """Decisions from output spikes as they arrive (numpy; used by the Decision process).
 
-The rule is the training's (``slayer.classifier.Rate``): the class whose output
-neuron has spiked most since the trial began. An *early* decision is taken
-the first time the leading count exceeds the runner-up by ``margin`` spikes;
-it is latched for the rest of the trial.
+The rule is the torch models' (:mod:`lava_proprio.models.decision`, the same
+:func:`~lava_proprio.models.decision.leading`): the class whose output neuron
+has spiked most since the trial began, the lowest index on ties, no class
+(-1) before the first output spike. An *early* decision is taken the first
+time the leading count is ``margin`` spikes ahead of the runner-up; it is
+latched for the rest of the trial. ``margin=None`` takes no early decisions
+(what ``lava-proprio run`` does when the exported model holds no calibrated
+margin, see :func:`~lava_proprio.models.decision.calibrate_margin`).
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from lava_proprio.models.decision import NO_CLASS, leading as _leading
 
 #: Columns of :attr:`DecisionState.status`, before the per-class counts.
 STATUS_FIELDS = ("trial", "step", "decision", "early", "early_class", "early_step",
@@ -16,19 +22,13 @@ STATUS_FIELDS = ("trial", "step", "decision", "early", "early_class", "early_ste
 #: Columns of one finished trial's row in the history.
 HISTORY_FIELDS = ("trial", "label", "decision", "early_class", "early_step", "steps",
                   "spikes", "margin")
-NO_CLASS = -1
+__all__ = ["DecisionState", "decide_batch", "leading", "NO_CLASS", "STATUS_FIELDS", "HISTORY_FIELDS"]
 
 
-def leading(counts: np.ndarray) -> tuple[int, int]:
-    """``(class, margin)``: argmax (first on ties; -1 with no spikes) and top1 - top2."""
-    counts = np.asarray(counts)
-    if counts.sum() == 0:
-        return NO_CLASS, 0
-    k = int(np.argmax(counts))
-    if counts.size == 1:
-        return k, int(counts[0])
-    top2 = np.partition(counts, -2)[-2:]
-    return k, int(top2[1] - top2[0])
+def leading(counts) -> tuple[int, int]:
+    """``(class, margin)`` of one count vector as ints (:func:`lava_proprio.models.decision.leading`)."""
+    k, m = _leading(counts)
+    return int(k), int(m)
 
 
 class DecisionState:
@@ -38,8 +38,9 @@ class DecisionState:
     ----------
     n_classes : int
         Output neurons.
-    margin : int
-        Lead (in spikes) over the runner-up that raises the early flag.
+    margin : int or None
+        Lead (in spikes) over the runner-up that raises the early flag;
+        None: never decide early.
     labels : array-like, optional
         Label of each trial index (for accuracy); -1 where unknown.
     window : int, optional
@@ -53,12 +54,12 @@ class DecisionState:
                  max_trials: int = 1024):
         if int(n_classes) < 1:
             raise ValueError(f"n_classes must be positive, got {n_classes}")
-        if int(margin) < 1:
-            raise ValueError(f"margin must be at least 1 spike, got {margin}")
+        if margin is not None and int(margin) < 1:
+            raise ValueError(f"margin must be at least 1 spike (or None), got {margin}")
         if window is not None and int(window) < 1:
             raise ValueError(f"window must be positive, got {window}")
         self.n_classes = int(n_classes)
-        self.margin = int(margin)
+        self.margin = None if margin is None else int(margin)
         self.labels = None if labels is None else np.asarray(labels, np.int64)
         self.window = None if window is None else int(window)
         self.max_trials = int(max_trials)
@@ -149,7 +150,7 @@ class DecisionState:
         self.step_in_trial += 1
         k, m = leading(self.counts)
         self.decision = k
-        if not self.early and k >= 0 and m >= self.margin:
+        if not self.early and self.margin is not None and k >= 0 and m >= self.margin:
             self.early = True
             self.early_class = k
             self.early_step = self.step_in_trial
@@ -172,7 +173,7 @@ class DecisionState:
         return self.history[order], self.history_counts[order]
 
 
-def decide_batch(output_spikes: np.ndarray, margin: int = 8) -> dict:
+def decide_batch(output_spikes: np.ndarray, margin: int | None = 8) -> dict:
     """The Decision rule applied to whole trials (N, n_classes, T) at once.
 
     Returns dict of arrays: 'decision', 'early_class', 'early_step', 'counts'.

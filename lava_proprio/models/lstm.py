@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from lava_proprio.models.base import TorchClassifierMixin
+from lava_proprio.models.loss import StepCrossEntropy
 from lava_proprio.models.timeline import samples_by
 
 
@@ -101,22 +102,20 @@ class LSTMClassifier(TorchClassifierMixin, torch.nn.Module):
         return torch.as_tensor(np.asarray(x), dtype=torch.float32, device=device)
 
     def make_loss(self):
-        """Cross-entropy against the trial's label at every time step.
+        """Cross-entropy against the trial's label at every valid time step.
 
         Averaged over steps and summed over trials (like the SNNs' summed
         spike-rate loss, so per-trial losses add up across batches).
         """
-
-        def loss(output, labels):
-            n, _, s = output.shape
-            ce = torch.nn.functional.cross_entropy(output, labels[:, None].expand(n, s), reduction="none")
-            return ce.mean(dim=1).sum()
-
-        return loss
+        return StepCrossEntropy()
 
     @staticmethod
-    def decide(output: torch.Tensor) -> torch.Tensor:
-        return output[..., -1].argmax(dim=1)
+    def decide(output: torch.Tensor, lengths=None) -> torch.Tensor:
+        """The read-out's class at each trial's last valid sample."""
+        if lengths is None:
+            return output[..., -1].argmax(dim=1)
+        last = torch.as_tensor(lengths, device=output.device).reshape(-1).clamp(1, output.shape[-1]) - 1
+        return output[torch.arange(output.shape[0], device=output.device), :, last].argmax(dim=1)
 
     def _duration_ms(self, x) -> int:
         return int(np.floor(x.shape[-1] * 1000.0 / self.sample_rate_hz + 1e-9))

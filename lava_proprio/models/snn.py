@@ -20,6 +20,8 @@ import numpy as np
 import torch
 
 from lava_proprio.models.base import TorchClassifierMixin
+from lava_proprio.models.decision import decisions_at
+from lava_proprio.models.loss import SpikeRateLoss
 
 # Paper Table II (labels un-swapped, see docs/training.md).
 RF_IZ_PARAMS = {"threshold": 1.0, "period": 10.0, "decay": 0.02}
@@ -283,24 +285,25 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         return torch.as_tensor(np.asarray(x), dtype=torch.float32, device=device)
 
     def make_loss(self, true_rate: float = 0.5, false_rate: float = 0.1):
-        """SLAYER's spike-rate loss (the paper's 0.5 / 0.1, summed)."""
-        import lava.lib.dl.slayer as slayer
-
-        return slayer.loss.SpikeRate(true_rate=true_rate, false_rate=false_rate, reduction="sum")
+        """SLAYER's spike-rate loss (the paper's 0.5 / 0.1, summed) on each trial's valid steps."""
+        return SpikeRateLoss(true_rate=true_rate, false_rate=false_rate, reduction="sum")
 
     @staticmethod
-    def decide(output: torch.Tensor) -> torch.Tensor:
-        """The output neuron with the most spikes (``slayer.classifier.Rate``)."""
-        import lava.lib.dl.slayer as slayer
+    def decide(output: torch.Tensor, lengths=None) -> torch.Tensor:
+        """The class with the most output spikes over each trial's valid steps.
 
-        return slayer.classifier.Rate.predict(output)
+        :func:`lava_proprio.models.decision.leading`: the lowest index on
+        ties, -1 (never right) for a silent output, as the Lava Decision does.
+        """
+        final = decisions_at(output, [output.shape[-1]], lengths)[0]
+        return torch.as_tensor(final, device=output.device)
 
     def _scores_over_time(self, output: torch.Tensor, t_ms: np.ndarray, lengths=None) -> np.ndarray:
-        """Decisions from output spike counts accumulated up to each t (ms)."""
-        counts = torch.cumsum(output, dim=-1)
-        idx = torch.as_tensor(np.minimum(t_ms, output.shape[-1]) - 1, device=output.device)
-        # argmax of counts == argmax of the rate slayer.classifier.Rate uses
-        return counts[..., idx].argmax(dim=1).cpu().numpy().T  # (times, N)
+        """Decisions from output spike counts accumulated up to each t (ms), (times, N).
+
+        A trial shorter than t keeps the decision of its last valid step.
+        """
+        return decisions_at(output, t_ms, lengths)
 
     def _duration_ms(self, x: np.ndarray) -> int:
         return int(x.shape[-1])

@@ -1,0 +1,87 @@
+"""Training losses that respect each trial's length.
+
+Trials of different lengths are stored padded to the longest: spike trains
+with silence, raw readings with the last value held. A loss over the whole
+padded array would ask a network to answer on the padding too (SLAYER's
+spike-rate loss, for one, asks a silent tail to fire at the target rate).
+The losses here take ``lengths`` (valid steps per trial, in the output's own
+steps) and see only the valid part; without ``lengths`` they equal the
+library losses they build on.
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+def valid_mask(lengths, n_steps: int, n_trials: int, device=None) -> torch.Tensor:
+    """float (N, 1, T): 1 on each trial's first ``lengths[n]`` steps, 0 on its padding."""
+    if lengths is None:
+        return torch.ones(n_trials, 1, n_steps, device=device)
+    lengths = torch.as_tensor(lengths, device=device).reshape(-1)
+    if lengths.numel() != n_trials:
+        raise ValueError(f"need one length per trial ({n_trials}), got {lengths.numel()}")
+    if bool((lengths < 1).any()):
+        raise ValueError(f"trial lengths must be at least 1 step, got {int(lengths.min())}")
+    steps = torch.arange(n_steps, device=device)
+    return (steps[None, :] < lengths[:, None]).to(torch.float32)[:, None, :]
+
+
+class SpikeRateLoss(torch.nn.Module):
+    """SLAYER's ``SpikeRate`` loss on each trial's valid steps.
+
+    Without a moving window the spike rate of a trial is its output spike
+    count over its valid steps divided by their number (SLAYER's rate is the
+    mean over all steps; the output is masked and rescaled by ``T / length``
+    so that SLAYER's own loss computes exactly that). With a moving window
+    the per-step squared errors of the padding are dropped.
+
+    Parameters
+    ----------
+    true_rate, false_rate : float
+        Target rates of the labelled and the other output neurons.
+    moving_window : int, optional
+        SLAYER's moving-window rate (a target at every step).
+    reduction : {'sum', 'mean'}
+        'sum' adds the squared errors; 'mean' averages them (over the valid
+        steps with a moving window).
+    """
+
+    def __init__(self, true_rate: float = 0.5, false_rate: float = 0.1, moving_window: int | None = None,
+                 reduction: str = "sum"):
+        super().__init__()
+        import lava.lib.dl.slayer as slayer
+
+        if reduction not in ("sum", "mean"):
+            raise ValueError(f"reduction must be 'sum' or 'mean', got {reduction!r}")
+        self.reduction = reduction
+        self.moving_window = None if moving_window is None else int(moving_window)
+        inner = reduction if self.moving_window is None else "none"
+        self.rate_loss = slayer.loss.SpikeRate(true_rate=true_rate, false_rate=false_rate,
+                                               moving_window=self.moving_window, reduction=inner)
+
+    def forward(self, output: torch.Tensor, label: torch.Tensor, lengths=None) -> torch.Tensor:
+        n, _, t = output.shape
+        if lengths is None and self.moving_window is None:
+            return self.rate_loss(output, label)
+        mask = valid_mask(lengths, t, n, device=output.device)
+        if self.moving_window is None:
+            valid = mask.sum(dim=-1, keepdim=True)
+            return self.rate_loss(output * mask * (t / valid), label)
+        err = self.rate_loss(output, label).reshape(output.shape) * mask
+        return err.sum() if self.reduction == "sum" else err.sum() / (mask.sum() * output.shape[1])
+
+
+class StepCrossEntropy(torch.nn.Module):
+    """Cross-entropy against the trial's label at every valid step.
+
+    Averaged over each trial's valid steps and summed over trials (like the
+    SNNs' summed spike-rate loss, so per-trial losses add up across batches).
+    Output logits are (N, n_classes, S).
+    """
+
+    def forward(self, output: torch.Tensor, label: torch.Tensor, lengths=None) -> torch.Tensor:
+        n, _, s = output.shape
+        ce = torch.nn.functional.cross_entropy(output, label[:, None].expand(n, s), reduction="none")
+        mask = valid_mask(lengths, s, n, device=output.device)[:, 0, :]
+        return ((ce * mask).sum(dim=1) / mask.sum(dim=1)).sum()
