@@ -80,7 +80,8 @@ class _KNNBase(ClassifierInterface):
         if self.k_ is None:
             raise ValueError(f"{type(self).__name__} is not fitted yet")
 
-    # subclasses: _prepare(x) -> per-trial feature array (N, C, L); _length_by(t) -> L'
+    # subclasses: _prepare(x) -> per-trial feature array (N, C, L); _length_by(t) -> L' (features
+    # available by t ms); _features_in(n) -> L' (features of a trial with n valid samples/steps)
     def fit(self, x, y, **_ignored):
         """Store the training features and choose k by cross-validation."""
         x = np.asarray(x)
@@ -111,25 +112,41 @@ class _KNNBase(ClassifierInterface):
         return knn.predict(test_feats).astype(np.int64)
 
     def predictions_over_time(self, x, step_ms: int = 100, lengths=None, **_ignored):
+        """Decisions at every ``step_ms`` from the features available by then.
+
+        With ``lengths`` (valid samples or steps per trial, in ``x``'s own
+        units) a trial uses only its valid features: one shorter than t keeps
+        the decision of its end.
+        """
         self._check_fitted()
         x = np.asarray(x)
         self._check_input(x)
         t_ms = time_points(self._duration_ms(x), step_ms)
         feats = self._prepare(x)
         n_tr, n = len(self.train_labels_), len(x)
+        full = feats.shape[-1]
+        if lengths is None:
+            ends = np.full(n, full, dtype=np.int64)
+        else:
+            lengths = np.asarray(lengths, dtype=np.int64).reshape(-1)
+            if lengths.shape != (n,):
+                raise ValueError(f"need one length per trial ({n}), got {lengths.shape[0]}")
+            ends = np.minimum([self._features_in(v) for v in lengths], full)
         preds = np.zeros((len(t_ms), n), dtype=np.int64)
         duration = self._duration_ms(x)
         for i, t in enumerate(t_ms):
             # at the trial's end: every feature (s * 1000 / fs need not be whole ms)
-            length = self._length_by(t) if t < duration else feats.shape[-1]
-            preds[i] = self._classify(
-                self.train_features_[..., :length].reshape(n_tr, -1),
-                feats[..., :length].reshape(n, -1),
-            )
+            length = np.minimum(self._length_by(t) if t < duration else full, ends)
+            for used in np.unique(length):  # trials cut to the same features, classified together
+                sel = length == used
+                preds[i, sel] = self._classify(
+                    self.train_features_[..., :used].reshape(n_tr, -1),
+                    feats[sel][..., :used].reshape(int(sel.sum()), -1),
+                )
         return t_ms, preds
 
     def predict(self, x, lengths=None, **_ignored) -> np.ndarray:
-        t_ms, preds = self.predictions_over_time(x, step_ms=self._duration_ms(np.asarray(x)))
+        t_ms, preds = self.predictions_over_time(x, step_ms=self._duration_ms(np.asarray(x)), lengths=lengths)
         return preds[-1]
 
     # -- persistence ---------------------------------------------------------
@@ -193,6 +210,9 @@ class KNNRaw(_KNNBase):
     def _length_by(self, t_ms) -> int:
         return int(samples_by(t_ms, self.sample_rate_hz))
 
+    def _features_in(self, n_samples: int) -> int:
+        return int(n_samples)  # one feature column per sample
+
     def _extra_arrays(self) -> dict:
         return {"mean": torch.as_tensor(self.mean_), "std": torch.as_tensor(self.std_)}
 
@@ -247,6 +267,9 @@ class KNNSpike(_KNNBase):
         if t_ms < self.window_ms:
             return 0
         return int((t_ms - self.window_ms) // self.stride_ms + 1)
+
+    def _features_in(self, n_steps: int) -> int:
+        return self._length_by(n_steps)  # the windows closed by the trial's end (1 ms steps)
 
     def _extra_arrays(self) -> dict:
         return {"steps": torch.tensor(self.steps_)}

@@ -62,12 +62,14 @@ class SpikeRateLoss(torch.nn.Module):
 
     def forward(self, output: torch.Tensor, label: torch.Tensor, lengths=None) -> torch.Tensor:
         n, _, t = output.shape
-        if lengths is None and self.moving_window is None:
+        if lengths is None and self.moving_window is None:  # SLAYER's loss as it is
             return self.rate_loss(output, label)
         mask = valid_mask(lengths, t, n, device=output.device)
         if self.moving_window is None:
             valid = mask.sum(dim=-1, keepdim=True)
             return self.rate_loss(output * mask * (t / valid), label)
+        if label.ndim == 1:  # SLAYER's own replicate fails on (N,) labels: one label per step
+            label = label[:, None].expand(n, t)
         err = self.rate_loss(output, label).reshape(output.shape) * mask
         return err.sum() if self.reduction == "sum" else err.sum() / (mask.sum() * output.shape[1])
 
