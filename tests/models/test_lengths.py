@@ -1,7 +1,7 @@
 """Trials of different lengths: losses, decisions and training see only each trial's valid part.
 
-The dataset is an HDF5 file whose trials last 1.2 s or 6 s (5-fold), written
-and read back with the data API; spikes and readings are padded to 6 s
+The dataset is an HDF5 file whose trials last 0.3 s or 1.5 s (5-fold), written
+and read back with the data API; spikes and readings are padded to 1.5 s
 (silence / the last reading held), as recorded files of varying length are.
 """
 
@@ -13,7 +13,7 @@ from lava_proprio.models import HybridSNN, KNNRaw, KNNSpike, LSTMClassifier
 from lava_proprio.models.loss import SpikeRateLoss, StepCrossEntropy
 
 FS = 350.0
-SHORT_MS, LONG_MS = 1200, 6000
+SHORT_MS, LONG_MS = 300, 1500  # 5-fold
 N_SENSORS = 4
 
 
@@ -64,6 +64,9 @@ def _other_tail(x, lengths, seed, spikes=True):
 
 
 def _loss_and_grads(model, loss, x, y, lengths):
+    from lava_proprio.training.loop import enable_accel
+
+    enable_accel()
     model.zero_grad()
     value = loss(model(torch.as_tensor(x, dtype=torch.float32)), torch.as_tensor(y), lengths)
     value.backward()
@@ -112,12 +115,6 @@ def test_masked_spike_rate_is_slayers_rate_on_the_valid_steps():
     assert float(masked) == pytest.approx(float(full), rel=1e-6)
 
 
-def _trained_knn(cls, d, kind):
-    x = d.spikes if kind == "spikes" else d.raw
-    model = cls(x.shape[1], 2) if cls is KNNRaw else cls(x.shape[1], 2, window_ms=200)
-    return model.fit(x[:16], d.labels[:16]), x
-
-
 @pytest.mark.parametrize("name", ["hybrid", "lstm", "knn-spike", "knn-raw"])
 def test_decisions_over_time_use_only_the_valid_part(two_lengths, name):
     d = two_lengths
@@ -130,13 +127,13 @@ def test_decisions_over_time_use_only_the_valid_part(two_lengths, name):
     elif name == "lstm":
         model = LSTMClassifier(N_SENSORS, 2, hidden=(8, 8))
     elif name == "knn-spike":
-        model = KNNSpike(2 * N_SENSORS, 2, window_ms=200).fit(x[:16], d.labels[:16])
+        model = KNNSpike(2 * N_SENSORS, 2, window_ms=100).fit(x[:16], d.labels[:16])
     else:
         model = KNNRaw(N_SENSORS, 2, sample_rate_hz=FS).fit(x[:16], d.labels[:16])
     test = np.arange(16, 24)
     xt, lt = x[test], lengths[test]
-    t_ms, preds = model.predictions_over_time(xt, step_ms=200, lengths=lt)
-    _, preds2 = model.predictions_over_time(_other_tail(xt, lt, seed=3, spikes=spikes), step_ms=200, lengths=lt)
+    t_ms, preds = model.predictions_over_time(xt, step_ms=100, lengths=lt)
+    _, preds2 = model.predictions_over_time(_other_tail(xt, lt, seed=3, spikes=spikes), step_ms=100, lengths=lt)
     np.testing.assert_array_equal(preds, preds2)  # the padding changes nothing
     short = d.spike_lengths[test] == SHORT_MS
     assert short.any() and (~short).any()
