@@ -83,16 +83,19 @@ def test_accuracy_over_time_is_chance_until_information_arrives(trained, timing_
     _, _, xt, yt = timing_task
     t_ms, acc = trained.accuracy_over_time(xt, yt, step_ms=50)
     assert list(t_ms) == [50, 100, 150, 200, 250, 300]
-    # no input spikes yet -> no output spikes -> every trial gets the same answer
-    assert acc[0] == pytest.approx(1 / 3) and acc[1] == pytest.approx(1 / 3)
+    # no input spikes yet -> no output spikes -> no class yet (never right), as the Lava Decision says
+    _, preds = trained.predictions_over_time(xt, step_ms=50)
+    assert (preds[:2] == -1).all() and acc[0] == 0 and acc[1] == 0
     assert acc[-1] > acc[1] + 0.2
     assert acc[-1] == pytest.approx(trained.score(xt, yt))
     assert acc[-1] >= 0.55
-    # the decision at the end is slayer.classifier.Rate's on the whole output
+    # the decision at the end is slayer.classifier.Rate's on the whole output (no class if silent)
     with torch.no_grad():
         trained.eval()
         out = trained(torch.as_tensor(xt, dtype=torch.float32))
-    np.testing.assert_array_equal(slayer.classifier.Rate.predict(out).numpy(), trained.predict(xt))
+    silent = out.sum(dim=(1, 2)).numpy() == 0
+    want = np.where(silent, -1, slayer.classifier.Rate.predict(out).numpy())
+    np.testing.assert_array_equal(want, trained.predict(xt))
 
 
 def test_save_load_round_trip_gives_identical_outputs(trained, timing_task, tmp_path):
