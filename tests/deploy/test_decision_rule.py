@@ -38,10 +38,10 @@ def _model_and_outputs():
 def _lava_decisions(outputs, margin):
     """Run outputs through the Lava Decision process; its decision every EVERY steps and its history."""
     from lava.magma.core.run_conditions import RunSteps
-    from lava.magma.core.run_configs import Loihi2SimCfg
     from lava.proc.io.source import RingBuffer as Source
 
-    from lava_proprio.deploy.procs import Decision
+    from lava_proprio.deploy.decision import Decision
+    from lava_proprio.run_config import SimConfig
     from lava_proprio.sensors.graph import stop_graph
 
     n = len(outputs)
@@ -52,7 +52,7 @@ def _lava_decisions(outputs, margin):
     dec = Decision(3, margin=margin, trial_input=True, max_trials=16)
     s_src.s_out.connect(dec.s_in)
     t_src.s_out.connect(dec.trial_in)
-    cfg = Loihi2SimCfg(select_tag="fixed_pt")
+    cfg = SimConfig(select_tag="fixed_pt")
     seen = np.zeros((STEPS // EVERY, n), np.int64)
     try:
         for i in range(n):

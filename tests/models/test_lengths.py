@@ -64,7 +64,7 @@ def _other_tail(x, lengths, seed, spikes=True):
 
 
 def _loss_and_grads(model, loss, x, y, lengths):
-    from lava_proprio.training.loop import enable_accel
+    from lava_proprio.models.fitting import enable_accel
 
     enable_accel()
     model.zero_grad()
