@@ -65,6 +65,19 @@ def epoch_learning_rate(lr: float, epoch: int, epochs: int, schedule: str = "con
     return float(lr)
 
 
+def check_lengths(lengths, n_trials: int, n_steps: int, what: str = "training"):
+    """``lengths`` as int64 (one per trial, each in 1..n_steps), or None; a ValueError naming the trial."""
+    if lengths is None:
+        return None
+    lengths = np.asarray(lengths).reshape(-1)
+    if lengths.shape != (n_trials,):
+        raise ValueError(f"{what} lengths: need one per trial ({n_trials}), got {lengths.shape[0]}")
+    bad = np.flatnonzero((lengths < 1) | (lengths > n_steps))
+    if bad.size:
+        raise ValueError(f"{what} lengths: trial {bad[0]} has length {lengths[bad[0]]}, outside 1..{n_steps}")
+    return lengths.astype(np.int64)
+
+
 class Trainer:
     """One optimiser step per batch for a network, handed its parts as lava-dl's ``Assistant`` is.
 
@@ -73,10 +86,11 @@ class Trainer:
     net : torch.nn.Module
         The network; ``net(x)`` gives its output.
     error : callable
-        ``error(output, labels)`` -> scalar loss.
+        ``error(output, labels, lengths)`` -> scalar loss (``lengths``: valid
+        steps per trial, or None).
     optimizer : torch optimiser
     classifier : callable
-        ``classifier(output)`` -> predicted labels.
+        ``classifier(output, lengths)`` -> predicted labels.
     grad_clip : float, optional
         Clip the gradient norm to this before each step.
     after_step : callable, optional
@@ -91,11 +105,11 @@ class Trainer:
         self.grad_clip = grad_clip
         self.after_step = after_step
 
-    def train(self, input, target):
+    def train(self, input, target, lengths=None):
         """One step on a batch; returns ``(loss, correct)`` as floats/ints, detached."""
         self.net.train()
         output = self.net(input)
-        loss = self.error(output, target)
+        loss = self.error(output, target, lengths)
         self.optimizer.zero_grad()
         loss.backward()
         if self.grad_clip is not None:
@@ -103,11 +117,12 @@ class Trainer:
         self.optimizer.step()
         if self.after_step is not None:
             self.after_step()
-        return float(loss.detach()), int((self.classifier(output.detach()) == target).sum())
+        return float(loss.detach()), int((self.classifier(output.detach(), lengths) == target).sum())
 
-    def test(self, output, target):
+    def test(self, output, target, lengths=None):
         """``(loss, correct)`` of an output computed without gradients."""
-        return float(self.error(output, target)), int((self.classifier(output) == target).sum())
+        return (float(self.error(output, target, lengths)),
+                int((self.classifier(output, lengths) == target).sum()))
 
 
 def train_torch(
@@ -130,6 +145,7 @@ def train_torch(
     eval_every: int = 1,
     grad_clip: float | None = None,
     lr_schedule: str = "constant",
+    lengths=None,
 ):
     """Train ``model`` in place with Adam.
 
@@ -138,8 +154,9 @@ def train_torch(
     model : a torch classifier from :mod:`lava_proprio.models`
     x, y : input array (trials first) and int labels
     epochs, lr, batch_size : the optimiser's schedule
-    eval_data : optional ``(x_eval, y_eval)`` evaluated after every epoch
-        (the protocol passes the test split, as lava-dl's tutorials do)
+    eval_data : optional ``(x_eval, y_eval)`` or ``(x_eval, y_eval, lengths_eval)``
+        evaluated after every epoch (the protocol passes the test split, as
+        lava-dl's tutorials do)
     device : torch device; default cuda when available, else CPU
     seed : seeds the weight-independent parts (batch order)
     checkpoint_dir : where ``last.pt`` / ``best.pt`` go; None keeps nothing
@@ -154,6 +171,9 @@ def train_torch(
         small steps instead of wherever the last noisy step left them; the
         rate is a function of the epoch only, so a resumed run gets the same
         rates as an uninterrupted one
+    lengths : valid steps (samples, for raw input) of each trial of ``x``;
+        the loss and the decisions see only those (the rest is padding).
+        None: every trial fills the array
 
     After every optimiser step the model's ``after_optimizer_step()`` is
     called (the SNNs hold their balanced start with it; the LSTM's does nothing).
@@ -177,6 +197,10 @@ def train_torch(
     y = check_labels(y, model.n_classes)
     if len(x) != len(y) or len(y) == 0:
         raise ValueError(f"need as many trials as labels (and at least one): {len(x)} vs {len(y)}")
+    lengths = check_lengths(lengths, len(y), x.shape[-1])
+    if eval_data is not None:
+        xe, ye, le = (*eval_data, None) if len(eval_data) == 2 else eval_data
+        eval_data = (xe, check_labels(ye, model.n_classes), check_lengths(le, len(ye), xe.shape[-1], "eval"))
     if accel:
         enable_accel()
     device = pick_device(device)
@@ -207,10 +231,11 @@ def train_torch(
                 f"asked for; ask for at least {start_epoch}, or start afresh (resume=False / --no-resume)"
             )
 
-    def evaluate(xe, ye):
+    def evaluate(xe, ye, le):
         total_loss, correct = 0.0, 0
         for sl, out in model.outputs(xe, batch_size=batch_size):
-            loss, right = trainer.test(out, torch.as_tensor(ye[sl], device=device))
+            loss, right = trainer.test(out, torch.as_tensor(ye[sl], device=device),
+                                       None if le is None else le[sl])
             total_loss += loss
             correct += right
         return total_loss / len(ye), correct / len(ye)
@@ -232,7 +257,7 @@ def train_torch(
             idx = np.sort(order[start : start + batch_size])  # sorted: h5py-friendly
             xb = model._to_tensor(x[idx], device)
             yb = torch.as_tensor(y[idx], device=device)
-            loss, right = trainer.train(xb, yb)
+            loss, right = trainer.train(xb, yb, None if lengths is None else lengths[idx])
             total_loss += loss
             correct += right
             bar.set_postfix(loss=f"{loss:.3g}")
@@ -244,8 +269,7 @@ def train_torch(
         }
         evaluated = eval_data is not None and ((epoch + 1) % int(eval_every) == 0 or epoch == epochs - 1)
         if evaluated:
-            xe, ye = eval_data
-            record["eval_loss"], record["eval_accuracy"] = evaluate(xe, check_labels(ye, model.n_classes))
+            record["eval_loss"], record["eval_accuracy"] = evaluate(*eval_data)
         history.append(record)
         acc = record.get("eval_accuracy", record["train_accuracy"] if eval_data is None else -math.inf)
         bar.set_postfix(

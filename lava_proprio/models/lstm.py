@@ -87,11 +87,15 @@ class LSTMClassifier(TorchClassifierMixin, torch.nn.Module):
         return self.readout(h).transpose(1, 2)
 
     def fit(self, x, y, **kwargs):
-        """Set the input standardisation from ``x``, then train (see base)."""
+        """Set the input standardisation from ``x`` (its valid samples), then train (see base)."""
         self._check_input(x)
         xs = np.asarray(x, dtype=np.float64)
-        mean = xs.mean(axis=(0, 2))
-        std = xs.std(axis=(0, 2))
+        lengths = kwargs.get("lengths")
+        valid = np.ones(xs.shape[::2], bool) if lengths is None else \
+            np.arange(xs.shape[-1])[None, :] < np.asarray(lengths).reshape(-1, 1)
+        per_channel = xs.transpose(1, 0, 2)[:, valid]  # (C, valid samples of all trials)
+        mean = per_channel.mean(axis=1)
+        std = per_channel.std(axis=1)
         std[std < 1e-12] = 1.0
         self.input_mean.copy_(torch.as_tensor(mean, dtype=torch.float32))
         self.input_std.copy_(torch.as_tensor(std, dtype=torch.float32))

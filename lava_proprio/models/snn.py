@@ -21,7 +21,7 @@ import torch
 
 from lava_proprio.models.base import TorchClassifierMixin
 from lava_proprio.models.decision import decisions_at
-from lava_proprio.models.loss import SpikeRateLoss
+from lava_proprio.models.loss import SpikeRateLoss, valid_mask
 
 # Paper Table II (labels un-swapped, see docs/training.md).
 RF_IZ_PARAMS = {"threshold": 1.0, "period": 10.0, "decay": 0.02}
@@ -186,11 +186,12 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         hybrid, whose resonators answer input fluctuations, not mean rates)."""
         return {0: BALANCE_GAIN} if cls.first_layer == "cuba" else {1: BALANCE_GAIN}
 
-    def balance_weights(self, x, layers: dict | None = None) -> dict:
+    def balance_weights(self, x, layers: dict | None = None, lengths=None) -> dict:
         """Make the chosen layers' mean drive zero on the data ``x``, then scale.
 
         For layer ``l`` with input mean rates ``r`` (per input neuron, over
-        the first ``BALANCE_TRIALS`` trials of ``x`` and all steps), every
+        the first ``BALANCE_TRIALS`` trials of ``x`` and their valid steps,
+        all of them without ``lengths``), every
         neuron's weight row ``w`` becomes ``gain * (w - (w.r / r.r) r)``: an
         excitation/inhibition balance against the resting rates, so the
         neuron's drive follows how the input departs from them. Only the
@@ -203,7 +204,9 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         layers = self.balance if layers is None else {int(k): float(v) for k, v in layers.items()}
         if not layers:
             return {}
-        xb = self._to_tensor(np.asarray(x[: min(len(x), BALANCE_TRIALS)]), self.device)
+        n = min(len(x), BALANCE_TRIALS)
+        xb = self._to_tensor(np.asarray(x[:n]), self.device)
+        mask = valid_mask(None if lengths is None else np.asarray(lengths)[:n], xb.shape[-1], n, self.device)
         report = {}
         was_training = self.training
         self.eval()
@@ -212,7 +215,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
                 h = xb
                 for i, block in enumerate(self.blocks):
                     if i in layers:
-                        rate = h.mean(dim=(0, 2))
+                        rate = (h * mask).sum(dim=(0, 2)) / mask.sum()
                         before = float(block(h).mean())
                         self._project_out(block, rate)
                         for p in self._balanced_weights(block):
@@ -276,7 +279,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         self._check_input(x)
         if kwargs.get("accel", True):
             enable_accel()  # the balancing forward pass is a full-length one too
-        self.balance_weights(x)
+        self.balance_weights(x, lengths=kwargs.get("lengths"))
         return super().fit(x, y, **kwargs)
 
     # -- hooks for the shared torch training loop ----------------------------

@@ -209,7 +209,8 @@ def run_protocol(
     for key in keys:
         cls = MODEL_CLASSES[key]
         x = data.spikes if cls.input_kind == "spikes" else data.raw
-        lengths_test = None if cls.input_kind == "spikes" else data.lengths[test]
+        # valid steps (spikes) or samples (raw) per trial: losses and decisions skip the padding
+        lengths = data.spike_lengths if cls.input_kind == "spikes" else data.lengths
         repeat_evals = []
         for k in range(repeats):
             rdir = run.repeat_dir(key, k)
@@ -232,9 +233,10 @@ def run_protocol(
             if cls.trains_by_epochs:
                 model.fit(
                     x[train], y_train, epochs=epochs, lr=learning_rates[cls.lr_setting],
-                    batch_size=batch_size, eval_data=(x[test], y_test), device=dev, seed=rseed,
+                    batch_size=batch_size, eval_data=(x[test], y_test, lengths[test]), device=dev, seed=rseed,
                     checkpoint_dir=rdir, resume=resume and not other_schedule, progress=progress,
                     desc=f"{key} #{k}", accel=accel, eval_every=eval_every, lr_schedule=lr_schedule,
+                    lengths=lengths[train],
                 )
                 history = model.history
             else:
@@ -251,7 +253,7 @@ def run_protocol(
             model.save(run.model_path(key, k), metadata=config)
             write_json(run.config_path(key, k), config)
             write_json(run.history_path(key, k), history)
-            ev = evaluate_model(model, x[test], y_test, step_ms=step_ms, lengths=lengths_test,
+            ev = evaluate_model(model, x[test], y_test, step_ms=step_ms, lengths=lengths[test],
                                 n_classes=data.n_classes)
             ev.update({"epochs": trained_epochs, "lr_schedule": schedule, "fit_seconds": fit_s,
                        "seed": rseed, "test_indices": [int(i) for i in test]})
@@ -279,7 +281,7 @@ def evaluate_model(model, x, y, step_ms=100, lengths=None, n_classes=None) -> di
         "accuracy": float((final == y).mean()),
         "t_ms": [int(t) for t in t_ms],
         "accuracy_over_time": [float(a) for a in (preds == y[None, :]).mean(axis=1)],
-        "predictions": [int(p) for p in final],
+        "predictions": [int(p) for p in final],  # -1: no class (an SNN whose output stayed silent)
         "labels": [int(v) for v in y],
         "confusion": confusion_matrix(y, final, labels=list(range(n_classes))).tolist(),
     }

@@ -108,10 +108,17 @@ class RunDir:
 
     def test_indices(self) -> list[int]:
         """The run's test trials (split.json's ``test``)."""
+        return self._split_indices("test")
+
+    def train_indices(self) -> list[int]:
+        """The run's training trials (split.json's ``train``)."""
+        return self._split_indices("train")
+
+    def _split_indices(self, part: str) -> list[int]:
         split = self.read_split()
-        if "test" not in split:
-            raise ValueError(f"{self.split_path}: no 'test' index list")
-        return [int(i) for i in split["test"]]
+        if part not in split:
+            raise ValueError(f"{self.split_path}: no {part!r} index list")
+        return [int(i) for i in split[part]]
 
     def read_results(self) -> dict:
         if not self.results_path.is_file():

@@ -142,3 +142,25 @@ def test_decisions_over_time_use_only_the_valid_part(two_lengths, name):
     np.testing.assert_array_equal(preds[after][:, short], np.broadcast_to(preds[t_ms == SHORT_MS][:, short],
                                                                           (after.sum(), short.sum())))
     np.testing.assert_array_equal(model.predict(xt, lengths=lt), preds[-1])
+
+
+def test_models_trained_by_the_protocol_on_two_lengths_classify_short_and_long_trials(tmp_path):
+    """``run_protocol`` on the file: the losses, decisions and evaluation get each trial's length."""
+    from lava_proprio.data import read_dataset
+    from lava_proprio.training.protocol import run_protocol
+    from lava_proprio.training.run_dir import RunDir, read_json
+
+    path = write_two_length_dataset(tmp_path / "two.h5", 20, seed=5)
+    res = run_protocol(path, tmp_path / "run", models="hybrid,cuba,knn-spike", epochs=12, repeats=1,
+                       hidden=(32, 32), lr=0.01, batch_size=8, window_ms=100, train_fraction=0.6,
+                       lr_schedule="cosine", progress=False, report=False, log=lambda *a, **k: None)
+    d = read_dataset(path)
+    test = RunDir(tmp_path / "run").test_indices()
+    short = d.spike_lengths[test] == SHORT_MS
+    assert short.sum() >= 5 and (~short).sum() >= 5
+    for key in ("hybrid", "cuba", "knn-spike"):
+        ev = read_json(RunDir(tmp_path / "run").eval_path(key, 0))
+        right = np.asarray(ev["predictions"]) == np.asarray(ev["labels"])
+        # the short trials are classified from their 300 ms, not from 1.5 s of padding
+        assert right[short].mean() >= 0.9 and right[~short].mean() >= 0.9, (key, right[short], right[~short])
+        assert res[key]["accuracy_mean"] >= 0.9
