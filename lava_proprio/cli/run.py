@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -19,8 +21,10 @@ def register(subparsers) -> None:
     p.add_argument("--network", choices=["fused", "netx"], default="fused",
                    help="fused: one process for all layers (default, real-time on a CPU); "
                         "netx: netx's per-layer processes (the path to Loihi 2)")
-    p.add_argument("--margin", type=int, default=8,
-                   help="early decision when the leader is this many spikes ahead (default 8)")
+    p.add_argument("--margin", type=_margin, default="calibrated",
+                   help="early decision when the leader is this many spikes ahead; default: the "
+                        "margin calibrated on the training trials at export (none: no early "
+                        "decisions); 'off': no early decisions")
     p.add_argument("--every", type=int, default=250,
                    help="print the current decision every N ms of a trial (0: only events)")
     p.add_argument("--pause-ms", type=int, default=100, help="pause between file trials")
@@ -32,6 +36,34 @@ def register(subparsers) -> None:
                    help="fused network: run the Decision as its own Lava process instead of inside "
                         "the network's (slower on a CPU, same results)")
     p.set_defaults(func=run)
+
+
+def _margin(text: str):
+    """``--margin``: a positive number of spikes, 'calibrated' or 'off' (None)."""
+    if text in ("calibrated", "off"):
+        return None if text == "off" else text
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive number of spikes, 'calibrated' or 'off', got {text!r}")
+    return value
+
+
+def _margin_line(margin, calibration: dict) -> str:
+    if margin is None:
+        return "early decisions: off"
+    if margin != "calibrated":
+        return f"early decisions: at a margin of {margin} spikes (given)"
+    if calibration.get("margin") is None:
+        why = ("no margin was as accurate as the final decision on the training trials"
+               if calibration.get("calibrated_on") else "the model file holds no calibrated margin")
+        return f"early decisions: off ({why})"
+    c = calibration
+    return (f"early decisions: at a margin of {c['margin']} spikes, calibrated on {c['trials']} "
+            f"{c['calibrated_on']} (accuracy {c['early_accuracy']:.3f} deciding early on "
+            f"{c['early_fraction']:.0%} of them, {c['final_accuracy']:.3f} at the trials' end)")
 
 
 def run(args) -> int:
@@ -57,6 +89,7 @@ def run(args) -> int:
     n = graph.n_steps if args.seconds is None else int(round(args.seconds * 1000))
     print(f"running {args.model} ({args.network} network) on {args.source}: {n} steps"
           + (" paced at 1 kHz" if realtime else ""), flush=True)
+    print(_margin_line(args.margin, info.decision), flush=True)
     try:
         elapsed = graph.run(num_steps=n)
         res = graph.results()

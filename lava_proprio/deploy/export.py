@@ -122,7 +122,10 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
 
     Channel/class names come from the run's config.json, the sample rate,
     calibration and encoder settings from the dataset it names (when it is
-    still there).
+    still there), and so does the early-decision margin: calibrated on the
+    run's training trials (:func:`calibrate_early_decisions`), stored in the
+    file's ``decision`` metadata for ``lava-proprio run``. Without the
+    dataset the file holds no margin and the run takes no early decisions.
     """
     from lava_proprio.models import load_model
     from lava_proprio.training.run_dir import RunDir
@@ -140,6 +143,7 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
     dataset = _first(merged, "dataset", "dataset_path", "data", default=None)
     rate = _first(merged, "sample_rate_hz", default=None)
     calibration, encoder, trial_ms = None, {}, None
+    decision = {"margin": None, "calibrated_on": None}  # without the training data: no early decisions
     if dataset is not None:
         ds = Path(dataset)
         if not ds.is_absolute() and not ds.exists():
@@ -158,6 +162,7 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
                 # the calibration the training spikes were encoded with
                 calibration = np.asarray(encoder["calibration"], np.float64)
             trial_ms = duration_ms(np.max(data.lengths), data.sample_rate_hz)
+            decision = calibrate_early_decisions(model, data, RunDir(run_dir).train_indices())
     if channel_names is None:
         n_in = int(model.blocks[0].synapse.in_channels)
         channel_names = [f"sensor_{c}" for c in range(n_in // 2)]
@@ -174,8 +179,30 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
         model_class=type(model).__name__,
         provenance={"run_dir": str(Path(run_dir).resolve()), "repeat": int(repeat),
                     "model_path": str(model_path), "dataset": None if dataset is None else str(dataset)},
+        decision=decision,
     )
     return export_blocks(model.blocks, out, info=info)
+
+
+def calibrate_early_decisions(model, data, train, batch_size: int = 32) -> dict:
+    """The early-decision margin of ``model`` calibrated on the training trials ``train`` of ``data``.
+
+    Runs the model over the trials' spikes (the torch forward pass, whose
+    output spikes the fused Lava network reproduces bit for bit) and returns
+    :func:`~lava_proprio.models.decision.calibrate_margin`'s dict, plus
+    ``calibrated_on`` ("training trials") and the number of trials.
+    """
+    from lava_proprio.models.decision import calibrate_margin
+
+    train = np.sort(np.asarray(train, dtype=np.int64))
+    if data.spikes is None or train.size == 0:
+        return {"margin": None, "calibrated_on": None}
+    x = data.spikes[train]
+    out = np.zeros((len(train), model.n_classes, x.shape[-1]), bool)
+    for sl, o in model.outputs(x, batch_size=batch_size):
+        out[sl] = o.cpu().numpy() > 0
+    res = calibrate_margin(out, data.labels[train], lengths=data.spike_lengths[train])
+    return {**res, "calibrated_on": "training trials"}
 
 
 def _jsonable(x):

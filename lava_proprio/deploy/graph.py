@@ -163,7 +163,7 @@ class DeployGraph:
             self._started = False
 
 
-def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8,
+def build_graph(model_path, source_spec, network: str = "fused", margin: int | str | None = "calibrated",
                 pause_ms: int = 100, realtime: bool = False, reporter=None,
                 window_ms: int | None = None, limits: str = "slayer",
                 n_channels: int | None = None, serial_kwargs: dict | None = None,
@@ -179,8 +179,11 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
         ``file:DATA.h5[:TRIALS]`` (trial list like ``0-9,12``) or ``serial:URL``.
     network : {'fused', 'netx'}
         One fused process, or netx's per-layer processes (RF-IZ decays fixed).
-    margin : int
-        Early-decision margin in spikes.
+    margin : int, "calibrated" or None
+        Early-decision margin in spikes; "calibrated" (default): the margin
+        calibrated on the training trials at export
+        (:attr:`~lava_proprio.deploy.netx_file.ModelInfo.early_margin`; a
+        file without one takes no early decisions); None: no early decisions.
     pause_ms : int
         FileSource's pause between trials.
     realtime : bool
@@ -256,6 +259,10 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
     window = None
     if trial_port is None:
         window = int(window_ms or info.trial_ms or 1000)
+    if isinstance(margin, str):
+        if margin != "calibrated":
+            raise ValueError(f"margin must be a number of spikes, 'calibrated' or None, got {margin!r}")
+        margin = info.early_margin
     decision_kwargs = dict(margin=margin, window=window, labels=labels,
                            max_trials=max(16, len(trials) + 1) if trials else 1024,
                            reporter=reporter, realtime_hz=1000.0 if realtime else None)

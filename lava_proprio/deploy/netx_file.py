@@ -10,7 +10,8 @@ Everything a graph builder needs beyond the network lives in a
 
 * attribute ``info`` (JSON): format/version, model class, channel layout,
   channel and class names, sample rate, encoder settings (seed, gammas,
-  spindle parameters), trial duration, provenance (run dir, repeat, dataset);
+  spindle parameters), trial duration, provenance (run dir, repeat, dataset),
+  the early-decision margin calibrated on the training trials (``decision``);
 * dataset ``calibration`` (C, 2): the min/max reading per sensor channel the
   encoder normalises with.
 
@@ -58,10 +59,19 @@ class ModelInfo:
     trial_ms: int | None = None
     model_class: str = ""
     provenance: dict = field(default_factory=dict)
+    #: The early-decision calibration (:func:`lava_proprio.models.decision.calibrate_margin`'s
+    #: dict: ``margin`` and the training figures it was chosen on); empty if none was made.
+    decision: dict = field(default_factory=dict)
 
     @property
     def n_sensors(self) -> int:
         return self.n_inputs // 2
+
+    @property
+    def early_margin(self) -> int | None:
+        """The calibrated early-decision margin; None: no early decisions (none qualified, or uncalibrated)."""
+        m = self.decision.get("margin")
+        return None if m is None else int(m)
 
     def to_json(self) -> str:
         return json.dumps(
@@ -79,6 +89,7 @@ class ModelInfo:
                 "trial_ms": self.trial_ms,
                 "model_class": self.model_class,
                 "provenance": self.provenance,
+                "decision": self.decision,
             }
         )
 
@@ -206,6 +217,7 @@ def _info(h, path: Path) -> ModelInfo:
         trial_ms=d.get("trial_ms"),
         model_class=d.get("model_class", ""),
         provenance=d.get("provenance") or {},
+        decision=d.get("decision") or {},
     )
 
 

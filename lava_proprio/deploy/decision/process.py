@@ -24,8 +24,10 @@ class Decision(AbstractProcess):
     ----------
     n_classes : int
         Output neurons.
-    margin : int
-        Lead over the runner-up (spikes) that raises the early flag.
+    margin : int or None
+        Lead over the runner-up (spikes) that raises the early flag; None
+        (default): no early decisions (``lava-proprio run`` passes the margin
+        calibrated at export, :attr:`~lava_proprio.deploy.netx_file.ModelInfo.early_margin`).
     trial_input : bool
         Add InPort ``trial_in``: trial index from the source (-1 between
         trials); counts reset when it changes. Without it the stream is cut
@@ -53,7 +55,7 @@ class Decision(AbstractProcess):
     n_done : (1,) trials finished.
     """
 
-    def __init__(self, n_classes: int, margin: int = 8, trial_input: bool = True,
+    def __init__(self, n_classes: int, margin: ty.Optional[int] = None, trial_input: bool = True,
                  window: ty.Optional[int] = None, labels=None, max_trials: int = 1024,
                  reporter=None, realtime_hz: ty.Optional[float] = None,
                  name: ty.Optional[str] = None):
@@ -61,7 +63,7 @@ class Decision(AbstractProcess):
             raise ValueError("a Decision without trial_in needs a window (steps)")
         if realtime_hz is not None and realtime_hz <= 0:
             raise ValueError(f"realtime_hz must be positive, got {realtime_hz}")
-        super().__init__(n_classes=int(n_classes), margin=int(margin),
+        super().__init__(n_classes=int(n_classes), margin=None if margin is None else int(margin),
                          trial_input=bool(trial_input), window=window,
                          labels=None if labels is None else np.asarray(labels, np.int64),
                          max_trials=int(max_trials), reporter=reporter,

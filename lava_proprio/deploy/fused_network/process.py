@@ -69,7 +69,8 @@ class DecidingNetwork(FusedNetwork):
                  decision: ty.Optional[dict] = None, name: ty.Optional[str] = None):
         d = dict(decision or {})
         n_classes = layers[-1].n_out
-        params = dict(n_classes=n_classes, margin=int(d.get("margin", 8)),
+        margin = d.get("margin")
+        params = dict(n_classes=n_classes, margin=None if margin is None else int(margin),
                       trial_input=bool(trial_input), window=d.get("window"),
                       labels=None if d.get("labels") is None else np.asarray(d["labels"], np.int64),
                       max_trials=int(d.get("max_trials", 1024)), reporter=d.get("reporter"),

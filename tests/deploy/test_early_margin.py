@@ -1,0 +1,104 @@
+"""Early decisions in the live run: a margin calibrated on the training trials at export, used by Lava.
+
+A CUBA SNN is trained by the protocol on encoded grasps (the real spindle
+encoder); ``export_netx`` calibrates the early-decision margin on the run's
+training trials and stores it; ``build_graph`` (what ``lava-proprio run``
+builds) hands it to the Decision, whose early flags then match the batch rule
+with that margin.
+"""
+
+import numpy as np
+import pytest
+
+
+@pytest.fixture(scope="module")
+def calibrated(tmp_path_factory):
+    from lava_proprio.data import encode_dataset
+    from lava_proprio.deploy import export_netx
+    from lava_proprio.training.protocol import run_protocol
+    from lava_proprio.training.synthetic import write_synthetic_dataset
+
+    tmp = tmp_path_factory.mktemp("early")
+    data = write_synthetic_dataset(tmp / "grasps.h5", n_per_class=10, n_classes=3, n_sensors=4, steps=600,
+                                   with_spikes=False, raw_kind="grasp", seed=0)
+    encode_dataset(data, progress=False)
+    run_dir = tmp / "run"
+    run_protocol(data, run_dir, models="cuba", epochs=15, repeats=1, hidden=(32, 32), lr=0.01, batch_size=8,
+                 lr_schedule="cosine", progress=False, report=False, log=lambda *a, **k: None)
+    return data, run_dir, export_netx(run_dir, tmp / "cuba.net")
+
+
+def _train_outputs(data_path, run_dir):
+    from lava_proprio.data import read_dataset
+    from lava_proprio.models import load_model
+    from lava_proprio.training.run_dir import RunDir
+
+    data = read_dataset(data_path)
+    train = np.sort(RunDir(run_dir).train_indices())
+    model = load_model(RunDir(run_dir).model_path("cuba", 0))
+    out = np.concatenate([o.numpy() for _, o in model.outputs(data.spikes[train])]) > 0
+    return out, data.labels[train], data.spike_lengths[train]
+
+
+def test_export_stores_the_margin_calibrated_on_the_training_trials(calibrated):
+    from lava_proprio.deploy import read_model_info
+    from lava_proprio.models.decision import calibrate_margin, early_decisions
+
+    data_path, run_dir, model = calibrated
+    info = read_model_info(model)
+    out, y, lengths = _train_outputs(data_path, run_dir)
+    want = calibrate_margin(out, y, lengths)
+    assert info.decision == {**want, "calibrated_on": "training trials"}
+    m = info.early_margin
+    assert m is not None and m == want["margin"] and info.decision["trials"] == len(y) == 24
+    # on the training trials, the early answers are right at least as often as the final decisions
+    final = float((early_decisions(out, None, lengths)["decision"] == y).mean())
+    early = early_decisions(out, m, lengths)
+    assert float((early["answer"] == y).mean()) == info.decision["early_accuracy"] >= final > 0.5
+    assert (early["early_step"] > 0).any()
+
+
+@pytest.mark.parametrize("merge", [True, False], ids=["merged", "decision-process"])
+def test_the_lava_decision_uses_the_stored_margin(calibrated, merge):
+    from lava_proprio.data import read_dataset
+    from lava_proprio.deploy import FixedPointNetwork, load_layers, read_model_info
+    from lava_proprio.deploy.graph import build_graph
+    from lava_proprio.deploy.verify import encode_trials
+    from lava_proprio.models.decision import early_decisions
+
+    data_path, _, model = calibrated
+    info = read_model_info(model)
+    trials = [0, 11, 25]
+    spikes = encode_trials(read_dataset(data_path), trials, info)
+    outputs = np.stack([FixedPointNetwork(load_layers(model)).run(s) for s in spikes])
+    results = {}
+    for margin in ("calibrated", None):
+        g = build_graph(model, f"file:{data_path}:" + ",".join(map(str, trials)), margin=margin, pause_ms=20,
+                        merge_decision=merge)
+        params = g.decision.proc_params["decision"] if merge else g.decision.proc_params
+        assert params["margin"] == (info.early_margin if margin else None)
+        try:
+            g.run()
+            results[margin] = g.results()["history"]
+        finally:
+            g.stop()
+    want = early_decisions(outputs, info.early_margin)
+    hist = results["calibrated"]  # trial, label, decision, early_class, early_step, ...
+    np.testing.assert_array_equal(hist[:, 2], want["decision"])
+    np.testing.assert_array_equal(hist[:, 3], want["early_class"])
+    np.testing.assert_array_equal(hist[:, 4], want["early_step"])
+    assert (hist[:, 4] > 0).any()
+    assert (results[None][:, 3] == -1).all() and (results[None][:, 2] == hist[:, 2]).all()
+
+
+def test_run_cli_reports_the_calibrated_margin(calibrated, capsys):
+    from lava_proprio.cli import main
+    from lava_proprio.deploy import read_model_info
+
+    data_path, _, model = calibrated
+    info = read_model_info(model)
+    assert main(["run", str(model), "--source", f"file:{data_path}:3", "--every", "0"]) == 0
+    out = capsys.readouterr().out
+    assert f"early decisions: at a margin of {info.early_margin} spikes, calibrated on 24 training trials" in out
+    assert main(["run", str(model), "--source", f"file:{data_path}:3", "--margin", "off"]) == 0
+    assert "early decisions: off" in capsys.readouterr().out
