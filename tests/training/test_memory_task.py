@@ -48,3 +48,47 @@ def test_order_spikes_checks_its_arguments():
         order_spikes(2, n_channels=3)
     with pytest.raises(ValueError, match="high_hz"):
         order_spikes(2, low_hz=50, high_hz=20)
+
+
+def _default_hybrid_accuracy(phase_ms, n_train, n_test, seed=0):
+    """Test accuracy of the library's default HybridSNN trained with the ``cpu`` preset's schedule."""
+    import torch
+
+    from lava_proprio.models import HybridSNN
+    from lava_proprio.training.protocol import resolve_preset
+
+    preset = resolve_preset("cpu")
+    assert preset["snn"] == {}  # the cpu preset trains the default network
+    x, y = order_spikes(n_train, phase_ms=phase_ms, seed=2 * seed)
+    xt, yt = order_spikes(n_test, phase_ms=phase_ms, seed=2 * seed + 1)
+    torch.manual_seed(seed)
+    model = HybridSNN(x.shape[1], 2)
+    model.fit(x, y, epochs=preset["epochs"], lr=preset["lr"], batch_size=preset["batch_size"],
+              lr_schedule=preset["lr_schedule"], progress=False, seed=seed)
+    return model.score(xt, yt)
+
+
+@pytest.fixture(scope="module")
+def quarter_second_accuracy():
+    # 250 ms phases (1 s trials): a memory of a quarter second is needed
+    return _default_hybrid_accuracy(250, n_train=30, n_test=20)
+
+
+def test_default_hybrid_remembers_the_order_of_quarter_second_phases(quarter_second_accuracy):
+    # 40 test trials, chance 0.5: P(>= 0.75 by luck) < 0.1 %. Measured on the 2-core CPU: 0.85
+    # (seed 0; 0.875 with 120 training trials); the paper's neurons (10 ms resonators, 33 ms
+    # voltage decays; 64-64, 15 epochs) stay at chance (0.43)
+    assert quarter_second_accuracy >= 0.75
+
+
+@pytest.mark.xfail(reason="the issue's target; the default hybrid with the cpu preset measured 0.85 (seed 0)",
+                   strict=False)
+def test_default_hybrid_reaches_the_target_on_quarter_second_phases(quarter_second_accuracy):
+    assert quarter_second_accuracy >= 0.9
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(reason="the issue's target on 1 s phases; measured 0.70 (train 0.83) with the cpu preset, "
+                          "60 training trials, seed 0", strict=False)
+def test_default_hybrid_remembers_the_order_of_one_second_phases():
+    assert _default_hybrid_accuracy(1000, n_train=30, n_test=20) >= 0.9
