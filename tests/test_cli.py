@@ -1,6 +1,8 @@
 import subprocess
 import sys
 
+import pytest
+
 import lava_proprio
 from lava_proprio.cli import main
 
@@ -13,14 +15,47 @@ def test_version_flag_prints_package_version(capsys):
     assert lava_proprio.__version__ in capsys.readouterr().out
 
 
-def test_console_script_help_lists_subcommands():
+def test_console_script_help_lists_subcommands(capsys):
     out = subprocess.run(
         [sys.executable, "-m", "lava_proprio", "--help"], capture_output=True, text=True, check=True
     ).stdout
     assert "lava-proprio" in out
     assert "--version" in out
+    # every subcommand, each with its one-line help
+    listed = {line.split()[0] for line in out.splitlines() if line.startswith("    ") and line.split()}
+    commands = {"encode", "export", "info", "record", "report", "run", "simulate", "train", "verify"}
+    assert commands <= listed, commands - listed
+    for name in commands:
+        with pytest.raises(SystemExit) as exc:
+            main([name, "--help"])
+        assert exc.value.code == 0
+        assert capsys.readouterr().out.startswith(f"usage: lava-proprio {name}")
 
 
 def test_no_command_prints_help_and_fails(capsys):
     assert main([]) == 2
     assert "usage" in capsys.readouterr().out
+
+
+def _subparsers():
+    import argparse
+
+    from lava_proprio.cli import build_parser
+
+    parser = build_parser()
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices
+
+
+def test_simulate_and_run_flags_have_help_and_defaults():
+    """Every option of `simulate` and `run` says what it does, and one with a default names it."""
+    for name in ("simulate", "run"):
+        sub = _subparsers()[name]
+        for action in sub._actions:
+            if not action.option_strings or action.dest == "help":
+                continue
+            flag = action.option_strings[-1]
+            assert action.help, f"{name} {flag} has no help text"
+            if action.default not in (None, False) and not action.required:
+                assert f"default: {action.default}" in action.help, (
+                    f"{name} {flag}: help does not name its default {action.default!r}")

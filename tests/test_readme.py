@@ -77,13 +77,14 @@ def test_every_readme_command_parses():
 
 #: flag -> value used here (the README's numbers are for people; these keep the suite fast)
 SMALL = {
-    "--trials-per-object": "2",
+    "--trials-per-object": "3",  # 3 a class: the sweep carves a validation trial out of 2 training trials
     "--epochs": "1",
     "--repeats": "1",
     "--trials": "1",
     "--hidden": "8,8",
     "--duration": "0.5",
     "--seconds": "1",
+    "--grid": "lr=0.01,0.003",
 }
 
 
@@ -102,7 +103,7 @@ def _shrink(argv: list[str], port: int, board_port: int) -> list[str]:
         out.append(a)
     if out[:1] == ["simulate"]:
         out += ["--objects", "orange", "tennis_ball", "--no-progress"]
-    if out[:1] == ["train"]:
+    if out[:1] in (["train"], ["sweep"]):
         out += ["--hidden", SMALL["--hidden"], "--lstm-hidden", SMALL["--hidden"], "--quiet"]
     if out[:1] == ["record"] and "--auto" not in out:
         out += ["--auto", "--pause", "0.2"]
@@ -129,7 +130,7 @@ def test_readme_cli_commands_run_in_order(tmp_path):
                 emulate(_shrink([a for a in argv[3:] if a != "&"], port, board_port))
                 continue
             argv = _shrink(argv[1:], port, board_port)
-            if argv[0] == "train":  # a preset's schedule, cut to the small size
+            if argv[0] in ("train", "sweep"):  # a preset's schedule, cut to the small size
                 argv += [a for flag in ("--epochs", "--repeats") if flag not in argv for a in (flag, SMALL[flag])]
             with pytest.MonkeyPatch.context() as mp:
                 mp.chdir(tmp_path)
@@ -154,3 +155,12 @@ def test_readme_python_quick_start_runs(tmp_path):
     assert "(12, 4, 2100) -> (12, 8, 6000)" in proc.stdout
     assert "test accuracy:" in proc.stdout
     assert (tmp_path / "runs/quick/hybrid.net").exists()
+    # it plays the run's test trials, prints the history with named columns, and shows no bar
+    import json
+
+    test = json.loads((tmp_path / "runs/quick/split.json").read_text())["test"]
+    header = next(line for line in proc.stdout.splitlines() if line.split()[:3] == ["trial", "label", "decision"])
+    rows = proc.stdout.split(header)[1].strip().splitlines()
+    assert sorted(int(r.split()[0]) for r in rows) == sorted(test)
+    assert rows[0].split()[1] in ("orange", "tennis_ball", "sugar_box")
+    assert "%|" not in proc.stderr and "it/s" not in proc.stderr, proc.stderr[-3000:]

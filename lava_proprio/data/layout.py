@@ -94,6 +94,7 @@ def summarize(path) -> dict:
     """What ``lava-proprio info`` shows, as a dict (validated through DatasetFile)."""
     from lava_proprio.data.format import FORMAT_VERSION
     from lava_proprio.data.dataset_file import DatasetFile
+    from lava_proprio.encoding.population import Population
 
     with DatasetFile(path) as f:
         counts = np.bincount(f.labels, minlength=len(f.label_names))
@@ -116,17 +117,17 @@ def summarize(path) -> dict:
             "provenance": {k: v for k, v in f.attrs.items() if k != "calibration_source"},
         }
         if f.has_spikes:
-            import h5py  # noqa: F401  (h5py is open through f)
-
-            packed = f._h["spikes/packed"]
             total = 0
             for i in range(f.n_trials):  # popcount per trial: no full unpack
-                total += int(np.unpackbits(packed[i]).sum())
+                total += int(np.unpackbits(f.packed_spike_trial(i)).sum())
             steps = int(f.spike_lengths.sum())
-            channels = 2 * f.n_channels
+            layout = f.spike_layout  # checked against the packed spikes when the file was opened
+            channels = layout["channels"]
             info["spikes"] = {
                 "channels": channels, "steps": int(f.n_steps), "seed": (f.encoder or {}).get("seed"),
                 "mean_rate_hz": float(total / max(steps * channels, 1) * 1000.0),
+                "layout": layout,
+                "channel_names": Population.from_layout(layout).channel_names(f.channel_names),
                 "encoder": f.encoder,
             }
     return info

@@ -87,10 +87,11 @@ def export_blocks(blocks, out, info: ModelInfo | None = None, netx_exact_rf: boo
     n_classes = int(blocks[-1].synapse.out_channels)
     if info is None:
         info_kwargs.setdefault("class_names", [f"class_{k}" for k in range(n_classes)])
-        info_kwargs.setdefault(
-            "channel_names", [f"sensor_{c}" for c in range((n_inputs + 1) // 2)]
-        )
-        info = ModelInfo(n_inputs=n_inputs, n_classes=n_classes, layer_kinds=kinds, **info_kwargs)
+        info = ModelInfo(n_inputs=n_inputs, n_classes=n_classes, layer_kinds=kinds,
+                         **{"channel_names": [], **info_kwargs})
+        if not info.channel_names:
+            info.channel_names = [f"sensor_{c}" for c in range(info.n_sensors)]
+    info.check_layout(out)
     if len(info.class_names) != n_classes:
         raise ValueError(
             f"{len(info.class_names)} class names for a network with {n_classes} outputs"
@@ -115,6 +116,26 @@ def _first(d: dict, *keys, default=None):
         if k in d and d[k] is not None:
             return d[k]
     return default
+
+
+def dataset_info(data) -> dict:
+    """The ModelInfo fields a dataset gives a network trained on its spikes.
+
+    ``class_names``, ``channel_names``, ``sample_rate_hz``, ``calibration``
+    (the one its spikes were encoded with), ``encoder`` and ``trial_ms``:
+    ``export_blocks(model.blocks, out, **dataset_info(data))`` writes a file
+    that ``build_graph`` runs on the dataset's readings as
+    :func:`export_netx` does for a training run.
+    """
+    encoder = dict(data.encoder or {})
+    calibration = np.asarray(data.calibration, np.float64)
+    if encoder.get("calibration") is not None:
+        # the calibration the training spikes were encoded with
+        calibration = np.asarray(encoder["calibration"], np.float64)
+    return {"class_names": [str(c) for c in data.label_names],
+            "channel_names": [str(c) for c in data.channel_names],
+            "sample_rate_hz": float(data.sample_rate_hz), "calibration": calibration,
+            "encoder": _jsonable(encoder), "trial_ms": duration_ms(np.max(data.lengths), data.sample_rate_hz)}
 
 
 def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> Path:
@@ -152,25 +173,18 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
             from lava_proprio.data import read_dataset
 
             data = read_dataset(ds)
-            rate = float(data.sample_rate_hz)
-            calibration = np.asarray(data.calibration, np.float64)
-            channel_names = channel_names or list(data.channel_names)
+            d = dataset_info(data)
+            rate, calibration, encoder, trial_ms = (d["sample_rate_hz"], d["calibration"], d["encoder"],
+                                                    d["trial_ms"])
+            channel_names = channel_names or d["channel_names"]
             if not class_names or class_names[0] == "class_0":
-                class_names = list(data.label_names)
-            encoder = dict(data.encoder or {})
-            if encoder.get("calibration") is not None:
-                # the calibration the training spikes were encoded with
-                calibration = np.asarray(encoder["calibration"], np.float64)
-            trial_ms = duration_ms(np.max(data.lengths), data.sample_rate_hz)
+                class_names = d["class_names"]
             decision = calibrate_early_decisions(model, data, RunDir(run_dir).train_indices())
-    if channel_names is None:
-        n_in = int(model.blocks[0].synapse.in_channels)
-        channel_names = [f"sensor_{c}" for c in range(n_in // 2)]
     info = ModelInfo(
         n_inputs=int(model.blocks[0].synapse.in_channels),
         n_classes=n_classes,
         class_names=[str(c) for c in class_names],
-        channel_names=[str(c) for c in channel_names],
+        channel_names=[str(c) for c in channel_names or []],
         layer_kinds=[],
         sample_rate_hz=rate,
         calibration=calibration,
@@ -181,6 +195,9 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
                     "model_path": str(model_path), "dataset": None if dataset is None else str(dataset)},
         decision=decision,
     )
+    if not info.channel_names:
+        info.channel_names = [f"sensor_{c}" for c in range(info.n_sensors)]
+
     return export_blocks(model.blocks, out, info=info)
 
 
