@@ -54,6 +54,7 @@ class SpikeRateLoss(torch.nn.Module):
 
         if reduction not in ("sum", "mean"):
             raise ValueError(f"reduction must be 'sum' or 'mean', got {reduction!r}")
+        self.true_rate, self.false_rate = float(true_rate), float(false_rate)
         self.reduction = reduction
         self.moving_window = None if moving_window is None else int(moving_window)
         inner = reduction if self.moving_window is None else "none"
