@@ -24,9 +24,9 @@ def register(subparsers) -> None:
                    help="fused: one process for all layers (real-time on a CPU); "
                         "netx: netx's per-layer processes (the path to Loihi 2) (default: fused)")
     p.add_argument("--margin", type=_margin, default="calibrated",
-                   help="early decision when the leader is this many spikes ahead; default: the "
-                        "margin calibrated on the training trials at export (none: no early "
-                        "decisions); 'off': no early decisions")
+                   help="early decision when the leader is N spikes ahead; calibrated: the margin "
+                        "calibrated on the training trials at export (none there: no early decisions); "
+                        "off: no early decisions (default: calibrated)")
     p.add_argument("--every", type=int, default=250,
                    help="print the current decision every N ms of a trial, 0: only events (default: 250)")
     p.add_argument("--pause-ms", type=int, default=100,
