@@ -27,8 +27,13 @@ from typing import Sequence
 import numpy as np
 
 from lava_proprio.atomic import write_json
+from lava_proprio.models.snn import PAPER_NETWORK
+from lava_proprio.models.utils import json_like
 from lava_proprio.training.report import summarize, write_report
 from lava_proprio.training.run_dir import RunDir, read_json
+
+#: Epochs of the ``cpu`` preset (docs/training.md, "The default network").
+CPU_EPOCHS = 30
 
 # LSTM defaults (docs/training.md): 64-64 runs 2100 samples x 160 trials an
 # epoch in ~3 s on 2 cores and learns at lr 0.01 (with gradient clipping);
@@ -96,6 +101,64 @@ def _prepare_split(run: RunDir, data_path: str, labels, subset, seed, train_frac
     return split
 
 
+#: Named protocol configurations (``run_protocol(preset=...)``, ``lava-proprio train --preset``).
+#: ``snn`` holds SNN constructor parameters; those not named are the models' defaults.
+PRESETS = {
+    # the seed paper: its network (Table II), loss and schedule, on lava-dl's plain init
+    "paper": {"epochs": 1000, "repeats": 5, "batch_size": 32, "lr": 1e-3, "lr_schedule": "constant",
+              "snn": dict(PAPER_NETWORK)},
+    # the library's default network, trained in minutes on a 2-core CPU (docs/training.md)
+    "cpu": {"epochs": CPU_EPOCHS, "repeats": 1, "batch_size": 8, "lr": 0.01, "lr_schedule": "cosine",
+            "snn": {}},
+}
+
+
+def snn_parameters(snn: dict | None = None) -> dict:
+    """Every SNN constructor parameter (but the sizes of input and output): the
+    models' defaults updated with ``snn``; JSON-like."""
+    import inspect
+
+    from lava_proprio.models import HybridSNN
+
+    params = {n: p.default for n, p in inspect.signature(HybridSNN.__init__).parameters.items()
+              if p.default is not inspect.Parameter.empty}
+    params.update(snn or {})
+    return json_like(params)
+
+
+def resolve_preset(preset: str = "cpu", **overrides) -> dict:
+    """The protocol settings of ``preset`` with the given (non-None) ``overrides``.
+
+    ``overrides`` are :func:`run_protocol`'s settings (``epochs``, ``lr``, ...);
+    ``hidden``, ``weight_norm``, ``hold_balance`` and ``input_gain`` go into the
+    SNN parameters, and ``snn`` (a dict) updates them. Returns the settings with
+    ``"snn"``: the SNNs' constructor parameters this run passes (the others are
+    the models' defaults).
+    """
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; choose from {', '.join(PRESETS)}")
+    settings = {k: (dict(v) if isinstance(v, dict) else v) for k, v in PRESETS[preset].items()}
+    snn = settings.pop("snn")
+    for name in ("hidden", "weight_norm", "hold_balance", "input_gain"):
+        value = overrides.pop(name, None)
+        if value is not None:
+            snn[name] = [int(h) for h in value] if name == "hidden" else value
+    snn.update(overrides.pop("snn", None) or {})
+    unknown = set(overrides) - set(settings)
+    if unknown:
+        raise ValueError(f"unknown protocol setting(s): {', '.join(sorted(unknown))}")
+    settings.update({k: v for k, v in overrides.items() if v is not None})
+    from lava_proprio.models import HybridSNN
+
+    allowed = set(HybridSNN._param_names()) - {"n_inputs", "n_classes"}
+    bad = set(snn) - allowed
+    if bad:
+        raise ValueError(f"unknown SNN parameter(s): {', '.join(sorted(bad))}; "
+                         f"the SNNs take {', '.join(sorted(allowed))}")
+    settings["snn"] = snn
+    return {"preset": preset, **settings}
+
+
 def check_settings(epochs=1, repeats=1, batch_size=1, lr=1.0, lr_schedule="constant", eval_every=1, **_) -> None:
     """A ValueError for a training setting out of range (before any work starts)."""
     from lava_proprio.models.fitting import check_training_settings
@@ -133,13 +196,14 @@ def run_protocol(
     data_path,
     out,
     models: str | Sequence[str] = "all",
-    epochs: int = 1000,
-    repeats: int = 5,
+    preset: str = "cpu",
+    epochs: int | None = None,
+    repeats: int | None = None,
     seed: int = 0,
     limit_per_class: int | None = None,
-    batch_size: int = 32,
-    lr: float = 1e-3,
-    hidden: Sequence[int] = (400, 400),
+    batch_size: int | None = None,
+    lr: float | None = None,
+    hidden: Sequence[int] | None = None,
     lstm_hidden: Sequence[int] | None = None,
     lstm_lr: float | None = None,
     window_ms: int = 100,
@@ -152,10 +216,11 @@ def run_protocol(
     accel: bool = True,
     report: bool = True,
     eval_every: int = 1,
-    weight_norm: bool = False,
-    lr_schedule: str = "constant",
-    hold_balance: bool | str = "default",
-    input_gain: float | str = "default",
+    weight_norm: bool | None = None,
+    lr_schedule: str | None = None,
+    hold_balance: bool | str | None = None,
+    input_gain: float | str | None = None,
+    snn: dict | None = None,
     executor: str = "local",
     ray_address: str | None = None,
     cpus_per_task: float | None = None,
@@ -173,21 +238,25 @@ def run_protocol(
     out : RUN_DIR (created; an interrupted run resumes from it)
     models : ``"all"``, a key, a comma list or a sequence of keys
         (``hybrid``, ``cuba``, ``lstm``, ``knn-raw``, ``knn-spike``)
-    epochs, repeats : the paper's 1000 and 5
+    preset : ``"cpu"`` (the library's default network, trained in minutes on
+        a 2-core CPU; what ``make demo`` runs) or ``"paper"`` (the seed
+        paper's network, loss and schedule: 400-400, 1000 epochs x 5
+        repeats); see :data:`PRESETS`. Every setting below that is not None
+        overrides the preset's.
+    epochs, repeats : training epochs of the torch models and trainings per model
     seed : seed of the split; repeat k trains with seed + k
     limit_per_class : use only the first K trials of every class
-    batch_size, lr : Adam's batches and learning rate (``lstm_lr`` for the LSTM)
-    hidden : SNN hidden sizes (the paper's 400, 400); ``lstm_hidden`` for the LSTM
+    batch_size, lr, lr_schedule : Adam's batches, learning rate and its schedule
+        (``"constant"`` or ``"cosine"``, see :func:`lava_proprio.training.train_torch`);
+        ``lstm_lr`` for the LSTM
+    hidden, weight_norm, hold_balance, input_gain : the SNNs' parameters of
+        those names; ``snn`` : any other SNN constructor parameters
+        (:class:`lava_proprio.models.HybridSNN`), e.g. ``{"rf_period": 50}``
+    lstm_hidden : the LSTM's sizes
     window_ms, stride_ms : knn-spike's count windows
     step_ms : spacing of accuracy over time
-    weight_norm : lava-dl weight normalisation in the SNN blocks (default off)
     eval_every : evaluate the test split during training every this many epochs
         (for the curves and best.pt; the final evaluation always runs)
-    lr_schedule : ``"constant"`` or ``"cosine"`` (see
-        :func:`lava_proprio.training.train_torch`), for every torch model
-    hold_balance, input_gain : the SNNs' options of the same names
-        (:class:`lava_proprio.models.HybridSNN`); ``"default"`` keeps each
-        model's own default (held and x3 for the hybrid, neither for CUBA)
     executor : ``"local"`` (one repeat after another in this process) or
         ``"ray"`` (every (model, repeat) a Ray task; see
         :mod:`lava_proprio.training.executor`): the same results either way
@@ -201,6 +270,9 @@ def run_protocol(
     estimate : before training, time one batch of each torch model still to
         train and log the estimated duration (:func:`estimate_training`)
     log : where the protocol's lines go (``print``)
+
+    ``results.json`` records the preset and every resolved setting; each
+    model's ``config.json`` all of its constructor parameters.
     """
     from lava_proprio.data import read_dataset
     from lava_proprio.models import MODEL_CLASSES
@@ -208,11 +280,14 @@ def run_protocol(
     from lava_proprio.training.executor import Task, check_executor, run_tasks
 
     keys = resolve_models(models)
-    epochs, repeats, batch_size = int(epochs), int(repeats), int(batch_size)
+    resolved = resolve_preset(preset, epochs=epochs, repeats=repeats, batch_size=batch_size, lr=lr,
+                              lr_schedule=lr_schedule, hidden=hidden, weight_norm=weight_norm,
+                              hold_balance=hold_balance, input_gain=input_gain, snn=snn)
+    epochs, repeats, batch_size = int(resolved["epochs"]), int(resolved["repeats"]), int(resolved["batch_size"])
+    lr, lr_schedule, snn = float(resolved["lr"]), resolved["lr_schedule"], resolved["snn"]
     check_settings(epochs=epochs, repeats=repeats, batch_size=batch_size, lr=lr, lr_schedule=lr_schedule,
                    eval_every=eval_every)
     check_executor(executor, cpus_per_task, gpus_per_task)
-    hidden = [int(h) for h in hidden]
     data_path = str(data_path)
     needs_spikes = [k for k in keys if MODEL_CLASSES[k].input_kind == "spikes"]
     data = read_dataset(data_path, spikes=bool(needs_spikes))
@@ -232,17 +307,20 @@ def run_protocol(
         raise ValueError(f"{data_path}: too few trials per class for a test split")
     dev = pick_device(device)
     accel_on = enable_accel() if accel else False
+    snn_params = snn_parameters(snn)
     settings = {
-        "models": keys, "epochs": epochs, "repeats": repeats, "seed": int(seed),
+        "preset": resolved["preset"], "models": keys, "epochs": epochs, "repeats": repeats, "seed": int(seed),
         "limit_per_class": limit_per_class, "batch_size": batch_size, "lr": float(lr),
-        "lstm_lr": float(lstm_lr or LSTM_LR), "hidden": hidden,
+        "lstm_lr": float(lstm_lr or LSTM_LR), "lr_schedule": lr_schedule,
         "lstm_hidden": [int(h) for h in (lstm_hidden or LSTM_HIDDEN)], "window_ms": int(window_ms),
         "stride_ms": int(stride_ms or window_ms), "step_ms": int(step_ms),
         "train_fraction": float(train_fraction), "device": str(dev), "accel": bool(accel_on),
-        "eval_every": int(eval_every), "weight_norm": bool(weight_norm), "lr_schedule": lr_schedule,
-        "hold_balance": hold_balance, "input_gain": input_gain,
-        "loss": {"snn": "slayer.loss.SpikeRate(true_rate=0.5, false_rate=0.1, reduction='sum')",
-                 "lstm": "cross-entropy at every time step"},
+        "eval_every": int(eval_every),
+        # every SNN parameter this run's SNNs were built with (the given ones and the defaults)
+        "snn": snn_params,
+        "loss": {"snn": f"slayer.loss.SpikeRate(true_rate={snn_params['true_rate']}, "
+                        f"false_rate={snn_params['false_rate']}, reduction='sum') on each trial's valid steps",
+                 "lstm": "cross-entropy at every valid time step"},
     }
     results = {
         "dataset": data_path, "split_seed": int(seed), "settings": settings,
@@ -308,10 +386,9 @@ class RepeatSpec:
     split, or a sweep's validation trials); the repeat's files go to
     ``RunDir(run_dir).repeat_dir(key, repeat)``. ``settings`` holds
     run_protocol's settings (``epochs``, ``lr``, ``lstm_lr``, ``batch_size``,
-    ``hidden``, ``lstm_hidden``, ``window_ms``, ``stride_ms``, ``step_ms``,
-    ``eval_every``, ``weight_norm``, ``lr_schedule``, ``hold_balance``,
-    ``input_gain``; ``device`` as requested, None for the worker's choice;
-    ``accel``).
+    ``snn`` (the SNNs' constructor parameters), ``lstm_hidden``, ``window_ms``,
+    ``stride_ms``, ``step_ms``, ``eval_every``, ``lr_schedule``; ``device`` as
+    requested, None for the worker's choice; ``accel``).
     """
 
     run_dir: str
@@ -372,9 +449,10 @@ def check_writable(directory) -> None:
 
 def _model_settings(s: dict) -> tuple[dict, dict]:
     """From run_protocol's settings: what each model's from_data takes, and the learning rates by setting."""
-    model_settings = {"hidden": s["hidden"], "lstm_hidden": s["lstm_hidden"] or LSTM_HIDDEN,
-                      "weight_norm": bool(s["weight_norm"]),
-                      "hold_balance": s["hold_balance"], "input_gain": s["input_gain"],
+    # the SNNs' constructor parameters: ``snn``, and the ones a sweep may set by name
+    snn = {**(s.get("snn") or {}),
+           **{k: s[k] for k in ("hidden", "weight_norm", "hold_balance", "input_gain") if s.get(k) is not None}}
+    model_settings = {"snn": snn, "lstm_hidden": s["lstm_hidden"] or LSTM_HIDDEN,
                       "window_ms": int(s["window_ms"]), "stride_ms": int(s["stride_ms"] or s["window_ms"])}
     learning_rates = {"lr": float(s["lr"]), "lstm_lr": float(s["lstm_lr"] or LSTM_LR)}
     return model_settings, learning_rates
@@ -437,7 +515,8 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     train, test = np.asarray(spec.train, dtype=int), np.asarray(spec.test, dtype=int)
     cls = MODEL_CLASSES[key]
     x = data.spikes if cls.input_kind == "spikes" else data.raw
-    lengths_test = None if cls.input_kind == "spikes" else data.lengths[test]
+    # valid steps (spikes) or samples (raw) per trial: losses and decisions skip the padding
+    lengths = data.spike_lengths if cls.input_kind == "spikes" else data.lengths
     y_train, y_test = data.labels[train], data.labels[test]
     trained_epochs, schedule = spec.recorded()
     done = run.eval_path(key, k)
@@ -453,11 +532,12 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     if cls.trains_by_epochs:
         model.fit(
             x[train], y_train, epochs=int(s["epochs"]), lr=learning_rates[cls.lr_setting],
-            batch_size=int(s["batch_size"]), eval_data=(x[test], y_test), device=device, seed=rseed,
+            batch_size=int(s["batch_size"]), eval_data=(x[test], y_test, lengths[test]), device=device, seed=rseed,
             checkpoint_dir=rdir, resume=spec.resume and not other_schedule, progress=spec.progress,
             desc=f"{key} #{k}", accel=s["accel"], eval_every=int(s["eval_every"]), lr_schedule=s["lr_schedule"],
+            lengths=lengths[train],
         )
-        history = model.history
+        history = model.history_
     else:
         model.fit(x[train], y_train)
         history = []
@@ -472,7 +552,7 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     model.save(run.model_path(key, k), metadata=config)
     write_json(run.config_path(key, k), config)
     write_json(run.history_path(key, k), history)
-    ev = evaluate_model(model, x[test], y_test, step_ms=int(s["step_ms"]), lengths=lengths_test,
+    ev = evaluate_model(model, x[test], y_test, step_ms=int(s["step_ms"]), lengths=lengths[test],
                         n_classes=data.n_classes)
     ev.update({"epochs": trained_epochs, "lr_schedule": schedule, "fit_seconds": fit_s,
                "seed": rseed, "device": str(device), "torch_threads": torch.get_num_threads(),
@@ -493,7 +573,7 @@ def evaluate_model(model, x, y, step_ms=100, lengths=None, n_classes=None) -> di
         "accuracy": float((final == y).mean()),
         "t_ms": [int(t) for t in t_ms],
         "accuracy_over_time": [float(a) for a in (preds == y[None, :]).mean(axis=1)],
-        "predictions": [int(p) for p in final],
+        "predictions": [int(p) for p in final],  # -1: no class (an SNN whose output stayed silent)
         "labels": [int(v) for v in y],
         "confusion": confusion_matrix(y, final, labels=list(range(n_classes))).tolist(),
     }

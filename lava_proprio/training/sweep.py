@@ -31,7 +31,8 @@ import numpy as np
 
 from lava_proprio.atomic import save_figure, write_json, write_text
 from lava_proprio.training.executor import Task, TaskError, check_executor, prepare_worker, ray_task_cpus, run_tasks
-from lava_proprio.training.protocol import RepeatSpec, check_settings, finished_eval, limit_indices, train_repeat
+from lava_proprio.training.protocol import (RepeatSpec, check_settings, finished_eval, limit_indices, resolve_preset,
+                                            train_repeat)
 from lava_proprio.training.run_dir import read_json
 
 
@@ -309,6 +310,11 @@ def run_sweep(
     if unknown:
         raise ValueError(f"unknown setting(s) {', '.join(unknown)}")
     base = {**defaults, **settings}
+    # the preset's schedule and SNN parameters for what neither the settings nor the grid set
+    preset = resolve_preset(base.get("preset") or "cpu",
+                            **{k: base.get(k) for k in ("epochs", "batch_size", "lr", "lr_schedule")})
+    base.update({k: preset[k] for k in ("epochs", "batch_size", "lr", "lr_schedule")},
+                snn={**preset["snn"], **(base.get("snn") or {})})
     points = grid_points(grid)
     for point in points:
         check_settings(**{**base, **point, "repeats": repeats})
