@@ -40,11 +40,19 @@ def register(subparsers) -> None:
     p.add_argument("--pause", type=float, default=2.0, help="seconds between trials with --auto (default 2)")
     p.add_argument("--stall-timeout", type=float, default=1.0,
                    help="seconds without a valid sample that abort the trial (default 1)")
+    p.add_argument("--max-fill", type=float, default=MAX_FILL,
+                   help="largest fraction of a trial's samples that may be missing (bad lines, filled with "
+                        f"the previous reading); a trial with more is refused (default {MAX_FILL:g})")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
 
 _DEFAULT_NAMES = {4: ["thumb", "index", "middle", "ring"]}
+#: Default --max-fill: a link that loses more than 1 line in 10 is broken, not noisy.
+MAX_FILL = 0.1
+#: A trial starts at its first sample that arrived no later (against its board time)
+#: than this after the freshest one: earlier samples were buffered before it started.
+STALE_S = 0.1
 
 
 @contextlib.contextmanager
@@ -94,6 +102,26 @@ def _on_board_grid(samples, rate, n_samples):
     return values[:, idx], filled, measured
 
 
+def _live_start(samples, start: int) -> int:
+    """Index of the trial's first live sample, given the current one ``start``.
+
+    A sample's lateness is its arrival on the host minus its board time. Lines
+    the board or the link buffered before the trial arrive in a burst, each one
+    period less late than the one before; live lines arrive equally late. So the
+    trial starts at the newest sample once it is ``STALE_S`` less late than the
+    current start: ahead of that, everything was stale.
+    """
+    s = samples[-1]
+    first = samples[start]
+    if (first.arrival - first.timestamp_us / 1e6) - (s.arrival - s.timestamp_us / 1e6) > STALE_S:
+        return len(samples) - 1
+    return start
+
+
+class TrialRefused(Exception):
+    """A complete trial too damaged to keep."""
+
+
 def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
 
@@ -104,13 +132,19 @@ def run(args) -> int:
 
     from lava_proprio import __version__
     from lava_proprio.data import append_trial
+    from lava_proprio.data.format import MAX_TRIAL_S, check_sample_rate
+    from lava_proprio.outputs import check_output
     from lava_proprio.sensors import SensorError, SerialStream
+    from lava_proprio.sensors.clock import BoardClock
 
     if args.trials < 1:
         raise ValueError(f"--trials must be at least 1, got {args.trials}")
-    if not args.duration > 0:
-        raise ValueError(f"--duration must be positive, got {args.duration}")
+    if not 0 < args.duration <= MAX_TRIAL_S:
+        raise ValueError(f"--duration must be in (0, {MAX_TRIAL_S:g}] s, got {args.duration}")
+    if not 0 <= args.max_fill < 1:
+        raise ValueError(f"--max-fill must be a fraction in [0, 1), got {args.max_fill}")
     out = args.out
+    check_output(out)  # before the board is touched: a recorded trial must have somewhere to go
     have = _existing(out)
     if have is not None:
         if args.channels is not None and args.channels != have["n_channels"]:
@@ -133,8 +167,10 @@ def run(args) -> int:
             names = _DEFAULT_NAMES.get(n_channels, [f"ch{i}" for i in range(n_channels)])
         settings = {"recorder": "lava-proprio record"}
         saved = 0
-    if not rate > 0:
-        raise ValueError(f"--rate must be positive, got {rate}")
+    try:
+        rate = check_sample_rate(rate)
+    except ValueError as exc:
+        raise ValueError(f"--rate: {exc.reason}") from None
     n_samples = int(round(args.duration * rate))
     session = {"started": _now(), "port": args.port, "label": args.label, "duration_s": args.duration,
                "rate_hz": rate, "baudrate": args.baudrate, "lava_proprio_version": __version__, "trials": []}
@@ -165,20 +201,30 @@ def run(args) -> int:
                                      "without a keyboard") from None
             in_progress = True
             stream.start_capture()
+            clock = BoardClock(args.port)
             samples = [stream.next_sample(args.stall_timeout)]
+            clock.check(samples[0])
+            start = 0
             period_us = 1e6 / rate
             last_slot_us = (n_samples - 1) * period_us
             with tqdm(total=n_samples, desc=title, unit="sample", disable=args.quiet, leave=False,
                       file=sys.stderr) as bar:
                 bar.update(1)
                 # The trial lasts `duration` on the board's clock (not the host's).
-                while samples[-1].timestamp_us - samples[0].timestamp_us < last_slot_us - period_us / 2:
+                while samples[-1].timestamp_us - samples[start].timestamp_us < last_slot_us - period_us / 2:
                     samples.append(stream.next_sample(args.stall_timeout))
-                    done = min(n_samples, int((samples[-1].timestamp_us - samples[0].timestamp_us)
+                    clock.check(samples[-1])
+                    start = _live_start(samples, start)
+                    done = min(n_samples, int((samples[-1].timestamp_us - samples[start].timestamp_us)
                                               / period_us + 0.5) + 1)
                     bar.update(done - bar.n)
             stream.stop_capture()
-            raw, filled, measured = _on_board_grid(samples, rate, n_samples)
+            raw, filled, measured = _on_board_grid(samples[start:], rate, n_samples)
+            if filled > args.max_fill * n_samples:
+                raise TrialRefused(
+                    f"{title} refused: {filled} of {n_samples} samples ({100 * filled / n_samples:.0f} %) were "
+                    f"missing (bad lines) and would be filled with the previous reading, more than --max-fill "
+                    f"{args.max_fill:g}")
             session["trials"].append({"index": saved, "measured_rate_hz": round(float(measured), 3),
                                       "filled_samples": filled, "counts": stream.counts})
             with _sigint_deferred():  # a Ctrl-C now is delivered once the trial is saved
@@ -196,7 +242,7 @@ def run(args) -> int:
         what = f"trial {k + 1} discarded" if in_progress else "stopped"
         say(f"interrupted: {what}; {out} keeps {saved} trials")
         return 130
-    except SensorError as exc:
+    except (SensorError, TrialRefused) as exc:
         what = "the trial in progress was discarded, " if in_progress else ""
         say(f"lava-proprio record: error: {exc}; {what}{out} keeps {saved} trials")
         return 1
@@ -207,6 +253,7 @@ def run(args) -> int:
             if skipped or c["garbage_bytes"]:
                 say(f"stream: {c['samples']} samples, skipped {c['bad_checksum']} bad-checksum, "
                     f"{c['malformed']} malformed, {c['wrong_channels']} wrong-channel-count and "
-                    f"{c['partial']} partial lines, {c['garbage_bytes']} garbage bytes")
+                    f"{c['partial']} partial lines, {c['garbage_bytes']} garbage bytes"
+                    + (f"; last bad line: {stream.parser.last_error}" if stream.parser.last_error else ""))
             stream.close()
     return 0

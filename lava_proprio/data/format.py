@@ -42,3 +42,25 @@ ATTR_SEED = "seed"
 KINDS = ("simulated", "recorded", "imported")
 #: Attributes that the format itself manages; everything else in ``attrs`` is the user's.
 RESERVED_ATTRS = (ATTR_FORMAT, ATTR_VERSION, ATTR_RATE, ATTR_LIBRARY, ATTR_CAL_SOURCE)
+
+#: Supported sample rates of the readings (Hz). Below, one trial of a few samples lasts
+#: hours of 1 ms steps (the encoder would allocate gigabytes); above, no stretch sensor
+#: reads, and a trial's samples would not fit one storage chunk.
+MIN_RATE_HZ = 1.0
+MAX_RATE_HZ = 100_000.0
+#: Longest supported trial, seconds (3.6 million 1 ms steps).
+MAX_TRIAL_S = 3600.0
+
+
+def check_sample_rate(value, path=None) -> float:
+    """``value`` as a float if it is a supported sample rate; else an InputError naming ``path``."""
+    from lava_proprio.errors import InputError
+
+    try:
+        rate = float(value.decode() if isinstance(value, bytes) else value)
+    except (TypeError, ValueError):
+        rate = None
+    if rate is None or not MIN_RATE_HZ <= rate <= MAX_RATE_HZ:
+        raise InputError(f"must be a number of Hz in {MIN_RATE_HZ:g}..{MAX_RATE_HZ:g}, got {value!r}",
+                         path=path, field=ATTR_RATE)
+    return rate

@@ -23,6 +23,7 @@ import numpy as np
 __all__ = [
     "TAG",
     "MAX_LINE",
+    "MAX_READING",
     "ProtocolError",
     "checksum",
     "format_line",
@@ -34,6 +35,9 @@ __all__ = [
 TAG = b"LP"
 #: Longest accepted line in bytes (a 16-channel line is about 150); longer is garbage.
 MAX_LINE = 512
+#: Largest accepted reading (absolute). No sensor of the board reads beyond it, and a
+#: dataset stores float32: a larger value is a corrupt line, refused like a bad checksum.
+MAX_READING = 1e9
 _HEX = b"0123456789ABCDEFabcdef"
 
 
@@ -98,8 +102,13 @@ def parse_line(line: bytes, n_channels: int):
         values = np.array([float(x) for x in fields[2:]], dtype=np.float64)
     except ValueError as exc:
         raise ProtocolError("malformed", f"non-numeric field in {line[:60]!r}") from exc
-    if not 0 <= t <= 0xFFFFFFFF or not np.all(np.isfinite(values)):
-        raise ProtocolError("malformed", f"timestamp or value out of range in {line[:60]!r}")
+    if not 0 <= t <= 0xFFFFFFFF:
+        raise ProtocolError("malformed", f"timestamp {t} out of range (0..2**32-1) in {line[:60]!r}")
+    bad = ~(np.abs(values) <= MAX_READING)  # NaN and inf included
+    if bad.any():
+        ch = int(np.flatnonzero(bad)[0])
+        raise ProtocolError("malformed", f"reading {values[ch]:g} of channel {ch} out of range "
+                                         f"(|value| <= {MAX_READING:g}) in {line[:60]!r}")
     return t, values
 
 
@@ -149,18 +158,19 @@ class LineParser:
         """Consume bytes; return the complete valid samples they finish."""
         self._buf += data
         out = []
+        pos = 0
         while True:
-            nl = self._buf.find(b"\n")
+            nl = self._buf.find(b"\n", pos)
             if nl < 0:
-                if len(self._buf) > MAX_LINE:  # a runaway line: drop it, resync on the next '$'
-                    self._discard(bytes(self._buf))
-                    self._buf.clear()
                 break
-            line = bytes(self._buf[:nl])
-            del self._buf[: nl + 1]
-            sample = self._line(line)
+            sample = self._line(bytes(self._buf[pos:nl]))
             if sample is not None:
                 out.append(sample)
+            pos = nl + 1
+        del self._buf[:pos]  # once per feed: a chunk of many lines costs linear time
+        if len(self._buf) > MAX_LINE:  # a runaway line: drop it, resync on the next '$'
+            self._discard(bytes(self._buf))
+            self._buf.clear()
         return out
 
     def _discard(self, text: bytes):

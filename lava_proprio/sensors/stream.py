@@ -99,6 +99,8 @@ class SerialStream:
             try:
                 waiting = port.in_waiting
                 data = port.read(waiting if waiting else 1)
+                if data and waiting <= 1:
+                    data += _drain_socket(port)
             except BaseException as exc:  # noqa: BLE001 - any failure of the port ends the stream
                 if not self._stop.is_set():
                     with self._lock:
@@ -194,3 +196,27 @@ class SerialStream:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _drain_socket(port) -> bytes:
+    """What a ``socket://`` port holds beyond its first byte, without waiting.
+
+    pyserial's socket ``in_waiting`` says only 0 or 1, so reading ``in_waiting``
+    bytes would take the stream one byte per call (about 200 kB/s: long garbage
+    lines would starve the valid ones). Serial ports and ptys report their real
+    count and need nothing more.
+    """
+    import serial
+
+    sock = getattr(port, "_socket", None)
+    if sock is None:
+        return b""
+    try:
+        data = sock.recv(1 << 16)
+    except (BlockingIOError, InterruptedError):
+        return b""
+    except OSError as exc:
+        raise serial.SerialException(f"read failed: {exc}") from exc
+    if not data:
+        raise serial.SerialException("socket disconnected")
+    return data

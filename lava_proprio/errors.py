@@ -1,0 +1,47 @@
+"""The one error type of bad input: it names the file and where in it the fault is.
+
+Below every layer (imports nothing of the package), so that sensors, data, models,
+training and deploy raise the same kind of error and the command line prints each
+as one line (``lava-proprio CMD: error: FILE: field 'x', trial 3: what is wrong``).
+"""
+
+from __future__ import annotations
+
+__all__ = ["InputError"]
+
+
+class InputError(ValueError):
+    """Bad input (a file, a field of it, a trial, a line of a stream), named in the message.
+
+    A ValueError, so code that catches ValueError keeps working.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong.
+    path : str or Path, optional
+        The file at fault.
+    field : str, optional
+        The field (dataset, attribute, layer, key) at fault.
+    trial, channel, line : int, optional
+        Where in the field.
+
+    Examples
+    --------
+    >>> str(InputError("label 7 is outside the class list", path="d.h5", field="labels", trial=3))
+    "d.h5: field 'labels', trial 3: label 7 is outside the class list"
+    """
+
+    def __init__(self, message: str, *, path=None, field: str | None = None, trial: int | None = None,
+                 channel: int | None = None, line: int | None = None):
+        self.path = None if path is None else str(path)
+        self.field = field
+        self.trial = trial
+        self.channel = channel
+        self.line = line
+        self.reason = message
+        where = [f"field '{field}'"] if field is not None else []
+        where += [f"{k} {v}" for k, v in (("trial", trial), ("channel", channel), ("line", line)) if v is not None]
+        text = ", ".join(where)
+        text = f"{text}: {message}" if text else message
+        super().__init__(f"{self.path}: {text}" if self.path is not None else text)

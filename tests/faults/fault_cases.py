@@ -1,0 +1,281 @@
+"""Every fault case of docs/reliability.md: a hostile input, the command it is given to, and
+what surviving it means.
+
+Each case builds its input in a fresh folder (a misbehaving board, a corrupt file),
+runs one ``lava-proprio`` command in a subprocess with a timeout, and returns a
+:class:`Verdict`. A case is survived when the command did not hang, printed no
+traceback, exited with the expected code, said what is wrong in a message that names
+the cause, and left every file the user already had intact (no stray temporary file).
+
+The test suite (tests/faults/test_faults.py) asserts each verdict;
+``benchmarks/faults.py`` runs them all and prints the table.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from faulty_board import RATE_HZ, FaultyBoard, bad_checksum, reading, sample_line
+
+REPO = Path(__file__).resolve().parents[2]
+#: Longest a case's command may take before it counts as hung.
+TIMEOUT_S = 60.0
+
+
+# --------------------------------------------------------------------------- running
+@dataclass
+class Result:
+    rc: int | None          # None: killed after the timeout (hung)
+    out: str
+    err: str
+    seconds: float
+
+
+def cli(tmp: Path, *args, timeout: float = TIMEOUT_S, interrupt_when=None) -> Result:
+    """Run ``python -m lava_proprio ARGS`` in ``tmp``.
+
+    ``interrupt_when``: a callable polled while it runs; once it returns true the
+    process gets SIGINT (a Ctrl-C).
+    """
+    env = dict(os.environ, PYTHONPATH=str(REPO), PYTHONUNBUFFERED="1")
+    t0 = time.monotonic()
+    p = subprocess.Popen([sys.executable, "-m", "lava_proprio", *map(str, args)], cwd=tmp, env=env,
+                         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    if interrupt_when is not None:
+        while p.poll() is None and time.monotonic() - t0 < timeout:
+            if interrupt_when():
+                p.send_signal(signal.SIGINT)
+                break
+            time.sleep(0.01)
+    try:
+        out, err = p.communicate(timeout=max(0.1, timeout - (time.monotonic() - t0)))
+        rc = p.returncode
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        out, err = p.communicate()
+        rc = None
+    return Result(rc, out, err, time.monotonic() - t0)
+
+
+@dataclass
+class Verdict:
+    result: Result
+    expect_rc: int
+    message: str                      # a regular expression the output must match
+    intact: list = field(default_factory=list)   # (what, ok) pairs: earlier data unharmed
+
+    @property
+    def hung(self) -> bool:
+        return self.result.rc is None
+
+    @property
+    def traceback(self) -> bool:
+        text = self.result.out + self.result.err
+        return "Traceback (most recent call last)" in text or "Exception(s) occurred" in text
+
+    @property
+    def rc_ok(self) -> bool:
+        return self.result.rc == self.expect_rc
+
+    @property
+    def message_ok(self) -> bool:
+        return re.search(self.message, self.result.out + self.result.err, re.S) is not None
+
+    @property
+    def intact_ok(self) -> bool:
+        return all(ok for _, ok in self.intact)
+
+    @property
+    def survived(self) -> bool:
+        return not self.hung and not self.traceback and self.rc_ok and self.message_ok and self.intact_ok
+
+    def explain(self) -> str:
+        r = self.result
+        bad = [k for k, ok in (("hung", not self.hung), ("traceback", not self.traceback),
+                               (f"rc {r.rc} != {self.expect_rc}", self.rc_ok),
+                               (f"no message /{self.message}/", self.message_ok)) if not ok]
+        bad += [f"lost: {what}" for what, ok in self.intact if not ok]
+        return f"{'; '.join(bad) or 'ok'}\n--- stdout\n{r.out[-3000:]}\n--- stderr\n{r.err[-3000:]}"
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    group: str        # board, dataset, model, run, interrupt, output
+    fault: str        # what is wrong, in words
+    run: object       # callable(tmp: Path) -> Verdict
+
+
+CASES: list = []
+
+
+def case(group: str, fault: str):
+    def register(fn):
+        CASES.append(Case(fn.__name__, group, fault, fn))
+        return fn
+    return register
+
+
+# --------------------------------------------------------------------------- helpers
+def no_temporaries(folder: Path):
+    """('no temporary files', ok): nothing like ``.NAME.XXXX.tmp`` left in ``folder``."""
+    left = sorted(p.name for p in Path(folder).iterdir() if p.name.startswith(".") and p.name.endswith(".tmp"))
+    return (f"no temporary files (found {left})", not left)
+
+
+def good_dataset(path: Path, n_trials: int = 2, samples: int = 140, n_classes: int = 2) -> Path:
+    """A valid 4-channel 350 Hz dataset of ``n_trials`` trials."""
+    from lava_proprio.data import write_dataset
+
+    raw = np.stack([np.stack([reading(k + 37 * i) for k in range(samples)], axis=1) for i in range(n_trials)])
+    labels = np.arange(n_trials) % n_classes
+    write_dataset(path, raw.astype(np.float32), labels, RATE_HZ, [f"class{j}" for j in range(n_classes)],
+                  channel_names=["thumb", "index", "middle", "ring"], attrs={"kind": "recorded"})
+    return path
+
+
+def attempt(check, path: Path) -> bool:
+    """``check(dataset)`` on the dataset at ``path``; False when it does not read."""
+    from lava_proprio.data import read_dataset
+
+    try:
+        return bool(check(read_dataset(path)))
+    except (ValueError, OSError, IndexError):
+        return False
+
+
+def fingerprint(path: Path):
+    return Path(path).read_bytes() if Path(path).exists() else None
+
+
+def unchanged(path: Path, before) -> tuple:
+    return (f"{Path(path).name} unchanged", fingerprint(path) == before)
+
+
+def still_valid(path: Path, n_trials: int) -> tuple:
+    """(what, ok): the dataset still reads, with its ``n_trials`` first trials as they were."""
+    ok = attempt(lambda d: d.n_trials >= n_trials and bool(np.all(np.isfinite(d.calibration))), path)
+    return (f"{Path(path).name} keeps its {n_trials} trials", ok)
+
+
+def record(tmp: Path, board: FaultyBoard, out: Path, *extra, duration="0.5", timeout=30.0) -> Result:
+    with board:
+        return cli(tmp, "record", "--port", board.url, "--label", "class0", "--trials", "1", "--duration",
+                   duration, "--auto", "--quiet", "--out", out, *extra, timeout=timeout)
+
+
+def record_case(tmp: Path, line, message: str, kind="tcp", expect_rc=1, **board) -> Verdict:
+    """Record one trial from a board playing ``line`` onto a file that has 2 trials."""
+    out = good_dataset(tmp / "rec.h5")
+    res = record(tmp, FaultyBoard(line, kind=kind, **board), out)
+    return Verdict(res, expect_rc, message, [still_valid(out, 2), no_temporaries(tmp)])
+
+
+# --------------------------------------------------------------------------- board faults
+@case("board", "one reading of 1e39 (overflows float32) in the trial")
+def overflow_value(tmp):
+    def line(k):
+        if k == 60:
+            v = reading(k)
+            v[2] = 1e39
+            return sample_line(k, values=v)
+        return sample_line(k)
+    v = record_case(tmp, line, r"out of range", expect_rc=0)
+    v.intact.append(("the new trial holds only readings the board sent in range",
+                     attempt(lambda d: d.n_trials == 3 and float(np.abs(d.raw).max()) < 100, tmp / "rec.h5")))
+    return v
+
+
+@case("board", "the board clock resets to 0 in the middle of a trial")
+def clock_reset(tmp):
+    return record_case(tmp, lambda k: sample_line(k, timestamp_us=(k if k < 80 else k - 80) * 1e6 / RATE_HZ),
+                       r"clock went back")
+
+
+@case("board", "the board clock is stuck (every line has the same timestamp)")
+def stuck_clock(tmp):
+    return record_case(tmp, lambda k: sample_line(k, timestamp_us=123456), r"clock .*(stuck|does not advance)")
+
+
+@case("board", "the board clock counts milliseconds instead of microseconds")
+def millisecond_clock(tmp):
+    return record_case(tmp, lambda k: sample_line(k, timestamp_us=k * 1e3 / RATE_HZ),
+                       r"clock .*(millisecond|slow)")
+
+
+@case("board", "every other line is 100 kB of garbage")
+def long_garbage_lines(tmp):
+    rng = np.random.default_rng(0)
+    junk = rng.integers(33, 127, size=100_000).astype(np.uint8).tobytes().replace(b"$", b"#") + b"\r\n"
+    v = record_case(tmp, lambda k: junk + sample_line(k) if k % 2 == 0 else sample_line(k), r"garbage",
+                    expect_rc=0, rate_hz=RATE_HZ)
+    return v
+
+
+@case("board", "the board sends only lines longer than any valid line ('$' included)")
+def only_long_lines(tmp):
+    junk = b"$LP," + b"1," * 50_000 + b"*00\r\n"
+    return record_case(tmp, lambda k: junk, r"no valid sample")
+
+
+@case("board", "the board is unplugged in the middle of the trial")
+def disconnect_mid_trial(tmp):
+    return record_case(tmp, lambda k: sample_line(k) if k < 100 else None, r"disconnected")
+
+
+@case("board", "a pty holds 3 s of lines buffered before the trial starts")
+def stale_buffered_lines(tmp):
+    # Buffered lines read 10..30, live ones 60..80: the trial must hold only live ones.
+    backlog = b"".join(sample_line(k) for k in range(1050))
+    out = good_dataset(tmp / "rec.h5")
+    board = FaultyBoard(lambda k: sample_line(k, timestamp_us=(k + 5000) * 1e6 / RATE_HZ, values=reading(k) + 50),
+                        kind="pty", backlog=backlog)
+    res = record(tmp, board, out, duration="1.0")
+    fresh = attempt(lambda d: d.n_trials == 3 and float(d.trial(2).min()) > 40, out)
+    return Verdict(res, 0, r"saved trial", [still_valid(out, 2), ("no buffered (stale) line in the trial", fresh),
+                                            (f"the 1 s trial took 1 s or more ({res.seconds:.2f} s)",
+                                             res.seconds > 1.0)])
+
+
+@case("board", "2 of 3 lines have bad checksums (more filled samples than --max-fill)")
+def too_many_bad_checksums(tmp):
+    return record_case(tmp, lambda k: sample_line(k) if k % 3 == 0 else bad_checksum(sample_line(k)),
+                       r"max-fill")
+
+
+@case("board", "record --rate 0.001 (outside the supported sample rates)")
+def record_rate_too_low(tmp):
+    out = tmp / "new.h5"
+    res = record(tmp, FaultyBoard(sample_line), out, "--rate", "0.001")
+    return Verdict(res, 1, r"rate.*0\.001", [("no file created", not out.exists())])
+
+
+@case("output", "record --out in a folder that does not exist")
+def record_out_missing_folder(tmp):
+    res = record(tmp, FaultyBoard(sample_line), tmp / "nowhere" / "rec.h5", duration="2.0")
+    return Verdict(res, 1, r"nowhere.*(does not exist|No such)", [("failed before recording", res.seconds < 1.5)])
+
+
+@case("output", "record --out where a file is in the way of the folder")
+def record_out_not_writable(tmp):
+    (tmp / "afile").write_text("x")
+    res = record(tmp, FaultyBoard(sample_line), tmp / "afile" / "rec.h5", duration="2.0")
+    return Verdict(res, 1, r"afile.*not a (folder|directory)", [("failed before recording", res.seconds < 1.5)])
+
+
+@case("output", "record --out where writing is not permitted (/sys)")
+def record_out_permission_denied(tmp):
+    res = record(tmp, FaultyBoard(sample_line), "/sys/rec.h5", duration="2.0")
+    return Verdict(res, 1, r"/sys.*(ermission|not writable)", [("failed before recording", res.seconds < 1.5)])
