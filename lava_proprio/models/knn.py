@@ -23,8 +23,10 @@ from typing import Sequence
 import numpy as np
 import torch
 
-from lava_proprio.models.base import ClassifierInterface, check_labels
-from lava_proprio.models.timeline import samples_by, time_points
+from lava_proprio.models.base import ClassifierInterface
+from lava_proprio.models.utils import check_labels
+from lava_proprio.models.timeline import time_points
+from lava_proprio.timebase import duration_ms, samples_by
 
 K_GRID = (1, 3, 5, 7, 9, 11, 15, 21)
 
@@ -65,6 +67,9 @@ class _KNNBase(ClassifierInterface):
         self.k_ = None
         self.cv_scores_ = {}
         self.metadata = {}
+
+    def fit_record(self) -> dict:
+        return {"k": int(self.k_), "cv_scores": {str(a): b for a, b in self.cv_scores_.items()}}
 
     def _base_config(self) -> dict:
         return {"n_inputs": self.n_inputs, "n_classes": self.n_classes,
@@ -159,7 +164,13 @@ class _KNNBase(ClassifierInterface):
 class KNNRaw(_KNNBase):
     """k-NN on the raw readings along time (input raw (N, C, S))."""
 
+    key = "knn-raw"
     input_kind = "raw"
+
+    @classmethod
+    def from_data(cls, data, seed: int = 0, **_other_models_settings):
+        return cls(cls.n_inputs_of(data), data.n_classes, sample_rate_hz=float(data.sample_rate_hz),
+                   seed=int(seed))
 
     def __init__(self, n_inputs, n_classes, sample_rate_hz: float = 350.0, **kwargs):
         super().__init__(n_inputs, n_classes, **kwargs)
@@ -188,7 +199,7 @@ class KNNRaw(_KNNBase):
         return (x - self.mean_[:, None]) / self.std_[:, None]
 
     def _duration_ms(self, x) -> int:
-        return int(np.floor(x.shape[-1] * 1000.0 / self.sample_rate_hz + 1e-9))
+        return duration_ms(x.shape[-1], self.sample_rate_hz)
 
     def _length_by(self, t_ms) -> int:
         return int(samples_by(t_ms, self.sample_rate_hz))
@@ -204,7 +215,14 @@ class KNNRaw(_KNNBase):
 class KNNSpike(_KNNBase):
     """k-NN on spike counts in sliding windows (input spikes (N, 2C, T), 1 ms steps)."""
 
+    key = "knn-spike"
     input_kind = "spikes"
+
+    @classmethod
+    def from_data(cls, data, seed: int = 0, window_ms: int = 100, stride_ms: int | None = None,
+                  **_other_models_settings):
+        return cls(cls.n_inputs_of(data), data.n_classes, window_ms=int(window_ms),
+                   stride_ms=int(stride_ms or window_ms), seed=int(seed))
 
     def __init__(self, n_inputs, n_classes, window_ms: int = 100, stride_ms: int | None = None, **kwargs):
         super().__init__(n_inputs, n_classes, **kwargs)
