@@ -4,22 +4,144 @@ Every file (datasets, checkpoints, ``.net`` files, JSON, Markdown, figures) is
 made in a temporary file in the target's own folder, fsync'ed, given the mode a
 new file gets under the user's umask (or the mode of the file it replaces; not
 ``mkstemp``'s 0600), and renamed over the target; the folder is fsync'ed after
-the rename. On any exception (KeyboardInterrupt included) the temporary file is
-removed and what the user already had is untouched.
+the rename. On any exception the temporary file is removed and what the user
+already had is untouched. A Ctrl-C that arrives while a file is being written is
+held until the write is complete (the file renamed into place), then raised: a
+write that has begun ends with a whole file, never half of one. Temporary files
+are named ``.NAME.PID.XXXXXXXX.tmp``; the next write to NAME removes those left
+by a process that no longer runs (killed before it could clean up).
+
+:func:`check_output` tries a target's folder before a command starts its work.
 
 The lowest layer of the package: it imports nothing of it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
+import signal
 import tempfile
+import threading
+import time
 from pathlib import Path
 from typing import Callable
 
-__all__ = ["new_file_mode", "replace_file", "save_figure", "write_json", "write_text"]
+__all__ = ["check_output", "new_file_mode", "remove_stale_temporaries", "replace_file", "save_figure", "write_json", "write_text"]
+
+#: A temporary file without a process id (an older version's) is stale after this long.
+STALE_TEMP_S = 3600.0
+
+
+def check_output(path, option: str = "--out") -> Path:
+    """Raise an OSError naming ``path`` unless :func:`replace_file` can write it.
+
+    Called by every command before its work starts, so that a recorded trial, an
+    encoding or a simulation never ends in a failed write. It tries what the
+    writer will do: create a temporary file in the target's folder.
+
+    Parameters
+    ----------
+    path : path-like
+        The file a command will create or replace.
+    option : str
+        How the user named it, for the message (``--out``, ``FILE``).
+
+    Raises
+    ------
+    FileNotFoundError
+        Its folder does not exist.
+    NotADirectoryError
+        A file is in the way of its folder.
+    IsADirectoryError
+        ``path`` is a folder.
+    PermissionError
+        The folder does not let this user create files (a real try: a permission
+        check would be wrong for root and on read-only mounts).
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise IsADirectoryError(f"{option} {path}: is a folder, not a file")
+    for up in [folder, *folder.parents]:
+        if up.exists():
+            if not up.is_dir():
+                raise NotADirectoryError(f"{option} {path}: {up} is not a folder")
+            break
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{option} {path}: folder {folder} does not exist")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=folder)
+    except OSError as exc:
+        raise PermissionError(f"{option} {path}: cannot write in folder {folder} ({exc.strerror})") from None
+    os.close(fd)
+    os.unlink(probe)
+    return path
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def remove_stale_temporaries(path, suffix: str = ".tmp") -> list:
+    """Remove the temporary files of ``path`` that no running process is writing.
+
+    Returns the names removed.
+    """
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    removed = []
+    prefix = f".{path.name}."
+    try:
+        names = os.listdir(directory)
+    except OSError:
+        return removed
+    for name in names:
+        if not (name.startswith(prefix) and name.endswith(suffix)):
+            continue
+        middle = name[len(prefix): len(name) - len(suffix)]
+        pid, _, rest = middle.partition(".")
+        tmp = directory / name
+        try:
+            if pid.isdigit() and rest:
+                stale = not _alive(int(pid))
+            else:
+                stale = time.time() - tmp.stat().st_mtime > STALE_TEMP_S
+            if stale:
+                tmp.unlink()
+                removed.append(name)
+        except OSError:
+            pass
+    return removed
+
+
+@contextlib.contextmanager
+def _interrupts_held():
+    """Hold Ctrl-C (SIGINT) while the body runs, then raise KeyboardInterrupt if one came.
+
+    Only where Python's own handler is installed, in the main thread: a caller
+    that handles SIGINT itself (or ignores it) keeps its handling.
+    """
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+        yield
+        return
+    caught = []
+    signal.signal(signal.SIGINT, lambda *a: caught.append(a))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if caught:
+        raise KeyboardInterrupt
 
 
 def new_file_mode(path=None) -> int:
@@ -61,30 +183,32 @@ def replace_file(path, fill: Callable[[str], None], *, copy_of=None, make_parent
     elif not directory.is_dir():
         raise FileNotFoundError(f"{path}: directory {directory} does not exist")
     mode = new_file_mode(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=directory)
-    os.close(fd)
-    try:
-        if copy_of is not None:
-            shutil.copyfile(copy_of, tmp)
-        fill(tmp)
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.chmod(tmp, mode)
-        os.replace(tmp, path)
-    except BaseException:
+    remove_stale_temporaries(path, suffix)
+    with _interrupts_held():
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=suffix, dir=directory)
+        os.close(fd)
         try:
-            os.unlink(tmp)
-        except FileNotFoundError:
+            if copy_of is not None:
+                shutil.copyfile(copy_of, tmp)
+            fill(tmp)
+            with open(tmp, "rb+") as fh:
+                os.fsync(fh.fileno())
+            os.chmod(tmp, mode)
+            os.replace(tmp, path)
+        except BaseException:
+            try:
+                os.unlink(tmp)
+            except FileNotFoundError:
+                pass
+            raise
+        try:  # make the rename itself durable
+            dfd = os.open(directory, os.O_RDONLY)
+            try:
+                os.fsync(dfd)
+            finally:
+                os.close(dfd)
+        except OSError:
             pass
-        raise
-    try:  # make the rename itself durable
-        dfd = os.open(directory, os.O_RDONLY)
-        try:
-            os.fsync(dfd)
-        finally:
-            os.close(dfd)
-    except OSError:
-        pass
     return path
 
 

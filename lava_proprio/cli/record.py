@@ -133,7 +133,7 @@ def run(args) -> int:
     from lava_proprio import __version__
     from lava_proprio.data import append_trial
     from lava_proprio.data.format import MAX_TRIAL_S, check_sample_rate
-    from lava_proprio.outputs import check_output
+    from lava_proprio.atomic import check_output
     from lava_proprio.sensors import SensorError, SerialStream
     from lava_proprio.sensors.clock import BoardClock
 

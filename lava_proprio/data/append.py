@@ -16,7 +16,7 @@ import numpy as np
 
 from lava_proprio.atomic import replace_file
 from lava_proprio.data import format as F
-from lava_proprio.data.dataset import _data_calibration, _fail, _now
+from lava_proprio.data.dataset import _check_finite, _data_calibration, _fail, _now
 from lava_proprio.data.dataset_file import DatasetFile, read_dataset
 from lava_proprio.data.writer import _write_user_attrs, write_data, write_dataset
 
@@ -69,6 +69,7 @@ def append_trial(path, raw_trial, label_name, sample_rate_hz=None, channel_names
         raise ValueError(f"{path}: appended trial must be (channels, samples), got shape {trial.shape}")
     label_name = str(label_name)
     if not path.exists():
+        _check_finite(trial[None], [trial.shape[1]], path)
         if sample_rate_hz is None:
             raise ValueError(f"{path}: does not exist; sample_rate_hz is needed to create it")
         a = {F.ATTR_KIND: "recorded"}
@@ -93,10 +94,7 @@ def append_trial(path, raw_trial, label_name, sample_rate_hz=None, channel_names
                          f"{channels}")
     if calibration is not None and not np.allclose(np.asarray(calibration), cal):
         raise ValueError(f"{path}: appended trial's calibration differs from the file's")
-    bad = ~np.isfinite(trial)
-    if bad.any():
-        ch, k = np.argwhere(bad)[0]
-        raise ValueError(f"{path}: appended trial {n}, channel {ch}: non-finite reading at sample {k}")
+    _check_finite(trial[None], [trial.shape[1]], path, first=n)  # float32 overflow included
     attrs = dict(attrs or {})
     if F.ATTR_KIND in attrs and attrs[F.ATTR_KIND] not in F.KINDS:
         raise _fail(path, f"attribute '{F.ATTR_KIND}' must be one of {F.KINDS}, got {attrs[F.ATTR_KIND]!r}")

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lava_proprio.data import format as F
+from lava_proprio.errors import InputError
 
 __all__ = ["ProprioData", "pack_spikes", "unpack_spikes"]
 
@@ -102,8 +103,8 @@ def unpack_spikes(packed: np.ndarray, n_steps: int) -> np.ndarray:
     return np.unpackbits(packed, axis=-1, count=int(n_steps), bitorder="big").astype(bool)
 
 
-def _fail(path, what: str) -> ValueError:
-    return ValueError(f"{path}: {what}")
+def _fail(path, what: str) -> InputError:
+    return InputError(what, path=path)
 
 
 def _as_names(names, n: int, default_prefix: str, path, fieldname: str) -> list:
@@ -166,13 +167,14 @@ def _pad_hold(raw: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     return raw
 
 
-def _check_finite(raw, lengths, path):
+def _check_finite(raw, lengths, path, first: int = 0):
+    """Raise naming the first non-finite (or float32-overflowing) reading; trials count from ``first``."""
     for i, n in enumerate(lengths):
-        bad = ~np.isfinite(raw[i, :, : int(n)])
+        bad = ~(np.abs(raw[i, :, : int(n)]) <= np.finfo(np.float32).max)
         if bad.any():
             ch, k = np.argwhere(bad)[0]
-            raise _fail(path, f"field 'raw', trial {i}, channel {ch}: non-finite reading "
-                              f"({raw[i, ch, k]}) at sample {k}")
+            raise InputError(f"non-finite reading ({raw[i, ch, k]}) at sample {k}", path=path, field=F.RAW,
+                             trial=first + i, channel=int(ch))
 
 
 def _data_calibration(raw, lengths) -> np.ndarray:
@@ -194,8 +196,7 @@ def _validate(d: ProprioData, path, check_values: bool = True) -> None:
     n, c, s = raw.shape
     if n == 0 or c == 0 or s == 0:
         raise _fail(path, f"field 'raw' is empty, shape {raw.shape}")
-    if not (np.isfinite(d.sample_rate_hz) and d.sample_rate_hz > 0):
-        raise _fail(path, f"attribute '{F.ATTR_RATE}' must be a positive number, got {d.sample_rate_hz}")
+    F.check_sample_rate(d.sample_rate_hz, path)
     if d.labels.shape != (n,):
         raise _fail(path, f"field 'labels' has shape {d.labels.shape}, expected ({n},) (one per trial)")
     if d.lengths.shape != (n,):
@@ -204,6 +205,13 @@ def _validate(d: ProprioData, path, check_values: bool = True) -> None:
         raise _fail(path, f"field 'channel_names' has {len(d.channel_names)} names, 'raw' has {c} channels")
     if not d.label_names:
         raise _fail(path, "field 'label_names' is empty")
+    for fieldname, names in ((F.LABEL_NAMES, d.label_names), (F.CHANNEL_NAMES, d.channel_names)):
+        kinds = sorted({type(x).__name__ for x in names if not isinstance(x, str)})
+        if kinds:
+            raise _fail(path, f"field '{fieldname}' must hold strings, got {', '.join(kinds)}: {list(names)[:8]}")
+        if len(set(names)) != len(names):
+            twice = sorted({x for x in names if list(names).count(x) > 1})
+            raise _fail(path, f"field '{fieldname}' has duplicate names: {twice}")
     for i in range(n):
         if not 0 <= d.labels[i] < len(d.label_names):
             raise _fail(path, f"field 'labels', trial {i}: label {d.labels[i]} is outside the class list "
@@ -211,6 +219,9 @@ def _validate(d: ProprioData, path, check_values: bool = True) -> None:
         if not 1 <= d.lengths[i] <= s:
             raise _fail(path, f"field 'lengths', trial {i}: length {d.lengths[i]} outside 1..{s} "
                               f"(the padded sample axis of 'raw')")
+    if s / d.sample_rate_hz > F.MAX_TRIAL_S:
+        raise _fail(path, f"field 'raw': {s} samples at {d.sample_rate_hz:g} Hz last {s / d.sample_rate_hz:g} s, "
+                          f"longer than the longest supported trial ({F.MAX_TRIAL_S:g} s)")
     cal = d.calibration
     if cal.shape != (c, 2):
         raise _fail(path, f"field 'calibration' has shape {cal.shape}, expected ({c}, 2) (min, max per channel)")

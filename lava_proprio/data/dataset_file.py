@@ -8,7 +8,15 @@ import os
 import numpy as np
 
 from lava_proprio.data import format as F
-from lava_proprio.data.dataset import ProprioData, _check_finite, _decode, _fail, _validate, unpack_spikes
+from lava_proprio.data.dataset import (
+    ProprioData,
+    _as_integers,
+    _check_finite,
+    _decode,
+    _fail,
+    _validate,
+    unpack_spikes,
+)
 
 __all__ = ["DatasetFile", "read_dataset"]
 
@@ -70,12 +78,12 @@ class DatasetFile:
         if raw.ndim != 3:
             raise _fail(self.path, f"field 'raw' must be 3-D (trials, channels, samples), got shape {raw.shape}")
         self.raw_shape = tuple(raw.shape)
-        self.labels = np.asarray(self._need(F.LABELS)[()]).astype(np.int64)
-        self.lengths = np.asarray(self._need(F.LENGTHS)[()]).astype(np.int64)
+        self.labels = _as_integers(self._need(F.LABELS)[()], self.path, F.LABELS)
+        self.lengths = _as_integers(self._need(F.LENGTHS)[()], self.path, F.LENGTHS)
         self.label_names = [_decode(x) for x in self._need(F.LABEL_NAMES)[()]]
         self.channel_names = [_decode(x) for x in self._need(F.CHANNEL_NAMES)[()]]
         self.calibration = np.asarray(self._need(F.CALIBRATION)[()], dtype=np.float64)
-        self.sample_rate_hz = float(_decode(h.attrs[F.ATTR_RATE]))
+        self.sample_rate_hz = F.check_sample_rate(_decode(h.attrs[F.ATTR_RATE]), self.path)
         self.attrs = self._read_attrs()
         self.has_spikes = F.SPIKES in h
         self.spike_lengths = None
@@ -89,15 +97,25 @@ class DatasetFile:
             g = h[F.SPIKES]
             if F.ATTR_N_STEPS not in g.attrs:
                 raise _fail(self.path, f"missing attribute '{F.SPIKES}/{F.ATTR_N_STEPS}'")
-            self.n_steps = int(_decode(g.attrs[F.ATTR_N_STEPS]))
+            try:
+                self.n_steps = int(_decode(g.attrs[F.ATTR_N_STEPS]))
+            except (TypeError, ValueError):
+                raise _fail(self.path, f"attribute '{F.SPIKES}/{F.ATTR_N_STEPS}' must be an integer, got "
+                                       f"{_decode(g.attrs[F.ATTR_N_STEPS])!r}") from None
             n, c, _ = self.raw_shape
             expect = (n, 2 * c, (self.n_steps + 7) // 8)
             if tuple(g["packed"].shape) != expect:
                 raise _fail(self.path, f"field '{F.SPIKES_PACKED}' has shape {g['packed'].shape}, expected "
                                        f"{expect} ({n} trials, {2 * c} afferent channels, {self.n_steps} steps)")
-            self.spike_lengths = np.asarray(g["lengths"][()]).astype(np.int64)
-            self.encoder = json.loads(_decode(g.attrs.get(F.ATTR_ENCODER, "{}")))
-            self.encoder.setdefault("seed", int(_decode(g.attrs.get(F.ATTR_SEED, 0))))
+            self.spike_lengths = _as_integers(g["lengths"][()], self.path, F.SPIKES_LENGTHS)
+            try:
+                self.encoder = json.loads(_decode(g.attrs.get(F.ATTR_ENCODER, "{}")))
+                if not isinstance(self.encoder, dict):
+                    raise ValueError(f"a JSON object is needed, got {type(self.encoder).__name__}")
+                self.encoder.setdefault("seed", int(_decode(g.attrs.get(F.ATTR_SEED, 0))))
+            except (TypeError, ValueError) as exc:
+                raise _fail(self.path, f"attribute '{F.SPIKES}/{F.ATTR_ENCODER}' is not a valid JSON object "
+                                       f"({exc})") from None
         # Shapes and ranges (readings themselves are checked when read).
         probe = ProprioData(
             raw=np.empty(self.raw_shape, dtype=np.float32) if 0 in self.raw_shape else _Shape(self.raw_shape),
@@ -152,10 +170,7 @@ class DatasetFile:
         i = self._index(i)
         n = int(self.lengths[i])
         x = np.asarray(self._h[F.RAW][i, :, :] if padded else self._h[F.RAW][i, :, :n], dtype=np.float32)
-        bad = ~np.isfinite(x[:, :n])
-        if bad.any():
-            ch, k = np.argwhere(bad)[0]
-            raise _fail(self.path, f"field 'raw', trial {i}, channel {ch}: non-finite reading at sample {k}")
+        _check_finite(x[None], [n], self.path, first=i)
         return x
 
     def spike_trial(self, i, padded: bool = True) -> np.ndarray:

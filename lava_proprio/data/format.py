@@ -61,6 +61,7 @@ def check_sample_rate(value, path=None) -> float:
     except (TypeError, ValueError):
         rate = None
     if rate is None or not MIN_RATE_HZ <= rate <= MAX_RATE_HZ:
-        raise InputError(f"must be a number of Hz in {MIN_RATE_HZ:g}..{MAX_RATE_HZ:g}, got {value!r}",
+        shown = f"{value:g}" if isinstance(value, (int, float)) else repr(value)
+        raise InputError(f"must be a number of Hz in {MIN_RATE_HZ:g}..{MAX_RATE_HZ:g}, got {shown}",
                          path=path, field=ATTR_RATE)
     return rate

@@ -96,6 +96,8 @@ def summarize(path) -> dict:
     from lava_proprio.data.dataset_file import DatasetFile
 
     with DatasetFile(path) as f:
+        for i in range(f.n_trials):  # every reading checked: info is the command that validates a file
+            f.raw_trial(i)
         counts = np.bincount(f.labels, minlength=len(f.label_names))
         lengths = f.lengths
         info = {

@@ -279,3 +279,107 @@ def record_out_not_writable(tmp):
 def record_out_permission_denied(tmp):
     res = record(tmp, FaultyBoard(sample_line), "/sys/rec.h5", duration="2.0")
     return Verdict(res, 1, r"/sys.*(ermission|not writable)", [("failed before recording", res.seconds < 1.5)])
+
+
+# --------------------------------------------------------------------------- corrupt datasets
+def corrupt(path: Path, change) -> Path:
+    """Apply ``change(h5py.File)`` to a good dataset file, bypassing every writer check."""
+    with h5py.File(path, "r+") as h:
+        change(h)
+    return path
+
+
+def info_case(tmp, change, message: str, command="info") -> Verdict:
+    path = corrupt(good_dataset(tmp / "bad.h5"), change)
+    before = fingerprint(path)
+    res = cli(tmp, command, path, *(["--quiet"] if command == "encode" else []))
+    return Verdict(res, 1, message, [unchanged(path, before), no_temporaries(tmp)])
+
+
+def _attr(name, value):
+    def change(h):
+        h.attrs[name] = value
+    return change
+
+
+def _spikes_with_encoder(text):
+    def change(h):
+        n, c, _ = h["raw"].shape
+        g = h.create_group("spikes")
+        g.create_dataset("packed", data=np.zeros((n, 2 * c, 50), dtype=np.uint8))
+        g.create_dataset("lengths", data=np.full(n, 400, dtype=np.int64))
+        g.attrs["n_steps"] = 400
+        g.attrs["encoder"] = text
+    return change
+
+
+@case("dataset", "sample rate 0.001 Hz in the file (each trial would last 39 hours of 1 ms steps)")
+def rate_too_low_in_file(tmp):
+    return info_case(tmp, _attr("sample_rate_hz", 0.001), r"bad\.h5: field 'sample_rate_hz'.*1\.\.100000.*0\.001",
+                     command="encode")
+
+
+@case("dataset", "sample rate 1e9 Hz in the file")
+def rate_too_high_in_file(tmp):
+    return info_case(tmp, _attr("sample_rate_hz", 1e9), r"bad\.h5: field 'sample_rate_hz'.*1e\+09", command="encode")
+
+
+@case("dataset", "sample rate attribute is the string 'fast'")
+def rate_not_a_number(tmp):
+    return info_case(tmp, _attr("sample_rate_hz", "fast"), r"bad\.h5: field 'sample_rate_hz'.*'fast'")
+
+
+@case("dataset", "label names stored as integers")
+def label_names_integers(tmp):
+    def change(h):
+        del h["label_names"]
+        h.create_dataset("label_names", data=np.array([0, 1]))
+    return info_case(tmp, change, r"bad\.h5: field 'label_names' must hold strings")
+
+
+@case("dataset", "duplicate label names")
+def label_names_duplicate(tmp):
+    return info_case(tmp, lambda h: h["label_names"].__setitem__(1, "class0"),
+                     r"bad\.h5: field 'label_names' has duplicate names: \['class0'\]")
+
+
+@case("dataset", "a NaN reading in trial 1")
+def nan_reading(tmp):
+    def change(h):
+        raw = h["raw"][()]
+        raw[1, 2, 17] = np.nan
+        h["raw"][...] = raw
+    return info_case(tmp, change, r"bad\.h5: field 'raw', trial 1, channel 2: non-finite reading \(nan\) at sample 17")
+
+
+@case("dataset", "invalid JSON in the spikes' encoder attribute")
+def encoder_attribute_not_json(tmp):
+    return info_case(tmp, _spikes_with_encoder("{not json"), r"bad\.h5: attribute 'spikes/encoder' is not a valid JSON")
+
+
+@case("dataset", "write_dataset (Python API) at 0.001 Hz")
+def write_rate_too_low(tmp):
+    return python_case(tmp, """
+        import numpy as np
+        from lava_proprio.data import write_dataset
+        write_dataset("slow.h5", np.ones((2, 4, 7), np.float32), [0, 1], 0.001, ["a", "b"])
+    """, r"slow\.h5: field 'sample_rate_hz'.*0\.001", [("no file written", lambda: not (tmp / "slow.h5").exists())])
+
+
+def python_case(tmp, code: str, message: str, checks=()) -> Verdict:
+    """Run ``code`` as a user's script would: a ValueError/OSError becomes one line and exit 1."""
+    import textwrap
+
+    script = tmp / "user_script.py"
+    script.write_text("import sys\ntry:\n" + textwrap.indent(textwrap.dedent(code), "    ")
+                      + "\nexcept (ValueError, OSError) as exc:\n    print(f'error: {exc}', file=sys.stderr)\n"
+                        "    sys.exit(1)\n")
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    t0 = time.monotonic()
+    try:
+        p = subprocess.run([sys.executable, str(script)], cwd=tmp, env=env, capture_output=True, text=True,
+                           timeout=TIMEOUT_S)
+        res = Result(p.returncode, p.stdout, p.stderr, time.monotonic() - t0)
+    except subprocess.TimeoutExpired as exc:
+        res = Result(None, str(exc.stdout or ""), str(exc.stderr or ""), time.monotonic() - t0)
+    return Verdict(res, 1, message, [(what, check()) for what, check in checks] + [no_temporaries(tmp)])
