@@ -35,7 +35,7 @@ __all__ = ["check_output", "new_file_mode", "remove_stale_temporaries", "replace
 STALE_TEMP_S = 3600.0
 
 
-def check_output(path, option: str = "--out") -> Path:
+def check_output(path, option: str = "--out", make_parents: bool = False) -> Path:
     """Raise an OSError naming ``path`` unless :func:`replace_file` can write it.
 
     Called by every command before its work starts, so that a recorded trial, an
@@ -48,6 +48,9 @@ def check_output(path, option: str = "--out") -> Path:
         The file a command will create or replace.
     option : str
         How the user named it, for the message (``--out``, ``FILE``).
+    make_parents : bool
+        The writer will create missing folders (``replace_file``'s default): then
+        the nearest existing one must take them.
 
     Raises
     ------
@@ -65,17 +68,19 @@ def check_output(path, option: str = "--out") -> Path:
     folder = path.parent if str(path.parent) else Path(".")
     if path.is_dir():
         raise IsADirectoryError(f"{option} {path}: is a folder, not a file")
+    existing = folder
     for up in [folder, *folder.parents]:
         if up.exists():
             if not up.is_dir():
                 raise NotADirectoryError(f"{option} {path}: {up} is not a folder")
+            existing = up
             break
-    if not folder.is_dir():
+    if not folder.is_dir() and not make_parents:
         raise FileNotFoundError(f"{option} {path}: folder {folder} does not exist")
     try:
-        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=folder)
+        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=existing)
     except OSError as exc:
-        raise PermissionError(f"{option} {path}: cannot write in folder {folder} ({exc.strerror})") from None
+        raise PermissionError(f"{option} {path}: cannot write in folder {existing} ({exc.strerror})") from None
     os.close(fd)
     os.unlink(probe)
     return path

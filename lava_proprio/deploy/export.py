@@ -124,9 +124,11 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
     calibration and encoder settings from the dataset it names (when it is
     still there).
     """
+    from lava_proprio.atomic import check_output
     from lava_proprio.models import load_model
     from lava_proprio.training.run_dir import RunDir
 
+    check_output(out, make_parents=True)  # before the model is loaded and converted
     model_path, cfg = RunDir(run_dir).find_model(repeat, [model_key] if model_key else ("hybrid", "cuba"))
     model = load_model(model_path)
     if not hasattr(model, "blocks"):

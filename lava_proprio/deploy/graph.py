@@ -12,6 +12,7 @@ per-layer processes (``network='netx'``: the path to Loihi 2).
 
 from __future__ import annotations
 
+import os
 import re
 import time
 from dataclasses import dataclass, field
@@ -55,6 +56,9 @@ def parse_source(spec: str) -> SourceSpec:
         head, sep, tail = rest.rpartition(":")
         if sep and head and _TRIALS_RE.match(tail):
             rest, trials = head, parse_trials(tail)
+        elif sep and head and not os.path.exists(rest) and os.path.exists(head):
+            raise ValueError(f"source {spec!r}: {tail!r} is not a list of trials (expected e.g. 0-4,7,9; "
+                             f"trials are counted from 0)")
         if not rest:
             raise ValueError(f"source {spec!r}: no dataset path after 'file:'")
         return SourceSpec("file", rest, trials)
@@ -136,7 +140,16 @@ class DeployGraph:
             while done < n:
                 k = n - done if chunk is None else min(chunk, n - done)
                 self._started = True  # before run: a failed run must still be stopped
-                self.decision.run(condition=RunSteps(num_steps=int(k)), run_cfg=cfg)
+                try:
+                    self.decision.run(condition=RunSteps(num_steps=int(k)), run_cfg=cfg)
+                except RuntimeError:
+                    # Lava says only "1 Exception(s) occurred"; a failed sensor wrote what happened
+                    why = getattr(self.source, "error", None)
+                    if why:
+                        from lava_proprio.sensors import SensorError
+
+                        raise SensorError(why.strip()) from None
+                    raise
                 done += k
                 if bar is not None:
                     bar.update(int(k))

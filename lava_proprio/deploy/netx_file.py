@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from lava_proprio.atomic import replace_file
+from lava_proprio.errors import InputError
 from lava_proprio.deploy.fixed_point import LayerSpec
 
 META_GROUP = "lava_proprio"
@@ -146,7 +147,13 @@ def _open(path):
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no model file at {path}")
-    return h5py.File(path, "r")
+    if not h5py.is_hdf5(path):
+        raise InputError("is not an HDF5 netx model file (export one with lava-proprio export)", path=path)
+    try:
+        return h5py.File(path, "r")
+    except OSError as exc:  # a truncated or damaged file
+        raise InputError(f"cannot be opened as a netx model file: it is damaged or truncated ({exc})",
+                         path=path) from None
 
 
 def _layers(h, path: Path) -> list[LayerSpec]:
@@ -154,10 +161,17 @@ def _layers(h, path: Path) -> list[LayerSpec]:
 
     if "layer" not in h:
         raise ValueError(f"{path} is not a netx file (no 'layer' group)")
+    names = sorted(h["layer"].keys(), key=lambda k: int(k) if k.isdigit() else -1)
+    if names != [str(i) for i in range(len(names))]:
+        raise InputError(f"layers must be numbered 0..{len(names) - 1}, found {names}", path=path, field="layer")
     net = NetDict(f=h)["layer"]
     layers = []
     for i in range(len(net)):
-        g = net[i]
+        try:
+            g = net[i]
+            g["type"], g["neuron"]["type"]
+        except KeyError as exc:
+            raise InputError(f"misses {exc}", path=path, field=f"layer/{i}") from None
         typ = g["type"]
         if typ != "dense":
             raise ValueError(f"{path}: layer {i} is {typ!r}; only dense layers are supported")
@@ -190,10 +204,22 @@ def _layers(h, path: Path) -> list[LayerSpec]:
 def _info(h, path: Path) -> ModelInfo:
     if META_GROUP not in h or "info" not in h[META_GROUP].attrs:
         raise ValueError(f"{path} has no lava_proprio metadata (export it with lava-proprio export)")
-    d = json.loads(h[META_GROUP].attrs["info"])
+    try:
+        d = json.loads(h[META_GROUP].attrs["info"])
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"is not valid JSON ({exc})", path=path, field=f"{META_GROUP}/info") from None
     cal = h[META_GROUP]["calibration"][()] if "calibration" in h[META_GROUP] else None
-    if d.get("format") != META_FORMAT or int(d.get("version", 0)) > META_VERSION:
+    if not isinstance(d, dict) or d.get("format") != META_FORMAT or int(d.get("version", 0)) > META_VERSION:
         raise ValueError(f"{path}: unsupported metadata format {d.get('format')!r} v{d.get('version')}")
+    missing = [k for k in ("n_inputs", "n_classes", "class_names", "channel_names", "layer_kinds") if k not in d]
+    if missing:
+        raise InputError(f"misses {missing}", path=path, field=f"{META_GROUP}/info")
+    if len(d["class_names"]) != int(d["n_classes"]):
+        raise InputError(f"{len(d['class_names'])} class names for {d['n_classes']} outputs: {d['class_names']}",
+                         path=path, field=f"{META_GROUP}/info")
+    if 2 * len(d["channel_names"]) != int(d["n_inputs"]):
+        raise InputError(f"{len(d['channel_names'])} channel names for {d['n_inputs']} inputs (2 per sensor)",
+                         path=path, field=f"{META_GROUP}/info")
     return ModelInfo(
         n_inputs=int(d["n_inputs"]),
         n_classes=int(d["n_classes"]),
@@ -226,4 +252,23 @@ def read_netx(path) -> NetxFile:
     if isinstance(path, NetxFile):
         return path
     with _open(path) as h:
-        return NetxFile(Path(path), _info(h, Path(path)), _layers(h, Path(path)))
+        return _consistent(NetxFile(Path(path), _info(h, Path(path)), _layers(h, Path(path))))
+
+
+def _consistent(f: NetxFile) -> NetxFile:
+    """The layers must be those the metadata describes: a missing layer or a wrong size is named."""
+    kinds = [L.kind for L in f.layers]
+    if kinds != list(f.info.layer_kinds):
+        raise InputError(f"has layers {kinds}, its metadata says {list(f.info.layer_kinds)} (a layer is missing "
+                         f"or foreign)", path=f.path, field="layer")
+    if f.layers[-1].n_out != f.info.n_classes:
+        raise InputError(f"the last layer has {f.layers[-1].n_out} neurons for {f.info.n_classes} classes",
+                         path=f.path, field=f"layer/{len(f.layers) - 1}")
+    if f.layers[0].n_in != f.info.n_inputs:
+        raise InputError(f"the first layer takes {f.layers[0].n_in} inputs, the metadata says {f.info.n_inputs}",
+                         path=f.path, field="layer/0")
+    for k in range(1, len(f.layers)):
+        if f.layers[k].n_in != f.layers[k - 1].n_out:
+            raise InputError(f"takes {f.layers[k].n_in} inputs but layer {k - 1} has {f.layers[k - 1].n_out} "
+                             f"neurons", path=f.path, field=f"layer/{k}")
+    return f

@@ -96,6 +96,21 @@ def torch_outputs(model, spikes_list, progress=False, accel=True) -> list[np.nda
     return outs
 
 
+def _check_run_dataset(run, idx, data, info) -> None:
+    """The dataset must be the run's: its classes, and every test trial of the split in it."""
+    from lava_proprio.errors import InputError
+
+    used = run.read_split().get("dataset") or info.provenance.get("dataset")
+    hint = f" (the run was trained on {used})" if used else ""
+    if list(data.label_names) != list(info.class_names):
+        raise InputError(f"classes {list(data.label_names)} are not the run's {list(info.class_names)}: verify "
+                         f"needs the dataset the run was trained on{hint}", path=data.path)
+    bad = [i for i in idx if not 0 <= i < data.n_trials]
+    if bad:
+        raise InputError(f"test trial {bad[0]} is out of range: {data.path} has {data.n_trials} trials{hint}",
+                         path=run.split_path)
+
+
 def verify(model_path, run_dir, data_path, trials: int | None = None, network: str = "fused",
            repeat: int | None = None, progress: bool = False, pause_ms: int | None = None,
            merge_decision: bool | None = None) -> VerifyReport:
@@ -141,6 +156,7 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
     if data.n_channels * 2 != info.n_inputs:
         raise ValueError(f"{data_path}: {data.n_channels} channels, the model expects "
                          f"{info.n_inputs // 2}")
+    _check_run_dataset(run, idx, data, info)
     rep = int(info.provenance.get("repeat", 0)) if repeat is None else int(repeat)
     cls = model_class_named(info.model_class)
     pt, _ = run.find_model(rep, [cls.key] if cls is not None else ("hybrid", "cuba"))

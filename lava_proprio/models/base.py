@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from lava_proprio.errors import InputError
+
 from lava_proprio.models.timeline import time_points
 from lava_proprio.models.utils import atomic_torch_save, check_labels
 
@@ -102,7 +104,7 @@ def read_payload(path, map_location="cpu") -> dict:
     try:
         payload = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as exc:  # corrupt or not ours
-        raise ValueError(f"{path} is not a readable lava-proprio model file: {exc}") from exc
+        raise InputError(f"is not a readable lava-proprio model file ({exc})", path=path) from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise ValueError(f"{path} is not a lava-proprio model file")
     return payload
@@ -122,14 +124,32 @@ def model_class_named(name: str):
 def load_model(path, map_location="cpu"):
     """Load any model saved by ``.save`` (``torch.load(weights_only=True)``)."""
     payload = read_payload(path, map_location)
-    name = payload["class"]
+    name = payload.get("class")
     cls = model_class_named(name)
     if cls is None:
-        raise ValueError(f"{path}: unknown model class {name!r}")
-    model = cls(**payload["kwargs"])
-    model._restore(payload)
+        raise InputError(f"unknown model class {name!r}", path=path, field="class")
+    _check_finite_state(payload, path)
+    try:
+        model = cls(**payload["kwargs"])
+        model._restore(payload)
+    except (RuntimeError, KeyError, TypeError, ValueError) as exc:
+        # torch's load_state_dict lists every mismatch; the first line names the first one
+        first = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+        detail = first[1] if len(first) > 1 else (first[0] if first else type(exc).__name__)
+        raise InputError(f"does not hold a {name} of its own settings ({detail})", path=path) from None
     model.metadata = payload.get("metadata", {})
     return model
+
+
+def _check_finite_state(payload: dict, path) -> None:
+    """Refuse saved weights that are NaN or infinite, naming the tensor."""
+    state = payload.get("state_dict")
+    if not isinstance(state, dict):
+        return
+    for key, value in state.items():
+        if isinstance(value, torch.Tensor) and value.is_floating_point() and not bool(torch.isfinite(value).all()):
+            bad = int((~torch.isfinite(value)).sum())
+            raise InputError(f"{bad} of {value.numel()} values are NaN or infinite", path=path, field=key)
 
 
 class TorchClassifierMixin(ClassifierInterface):

@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from lava_proprio.errors import InputError
+
 from lava_proprio.models.utils import atomic_torch_save, check_labels
 
 
@@ -195,12 +197,17 @@ def train_torch(
     start_epoch = 0
     ckdir = Path(checkpoint_dir) if checkpoint_dir is not None else None
     if ckdir is not None and resume and (ckdir / "last.pt").is_file():
-        state = torch.load(ckdir / "last.pt", map_location=device, weights_only=True)
-        model.load_state_dict(state["state_dict"])
-        optimizer.load_state_dict(state["optimizer"])
-        history = list(state["history"])
-        best_acc = float(state["best_accuracy"])
-        start_epoch = int(state["epoch"]) + 1
+        try:
+            state = torch.load(ckdir / "last.pt", map_location=device, weights_only=True)
+            model.load_state_dict(state["state_dict"])
+            optimizer.load_state_dict(state["optimizer"])
+            history = list(state["history"])
+            best_acc = float(state["best_accuracy"])
+            start_epoch = int(state["epoch"]) + 1
+        except Exception as exc:  # noqa: BLE001 - any damage (truncated zip, wrong shapes, missing keys)
+            first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            raise InputError(f"is not a checkpoint this run can resume from ({first}); --no-resume "
+                             f"(resume=False) starts this repeat over", path=ckdir / "last.pt") from None
         if start_epoch > epochs:
             raise ValueError(
                 f"{ckdir / 'last.pt'} has already trained {start_epoch} epochs, more than the {epochs} "

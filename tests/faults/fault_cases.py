@@ -383,3 +383,181 @@ def python_case(tmp, code: str, message: str, checks=()) -> Verdict:
     except subprocess.TimeoutExpired as exc:
         res = Result(None, str(exc.stdout or ""), str(exc.stderr or ""), time.monotonic() - t0)
     return Verdict(res, 1, message, [(what, check()) for what, check in checks] + [no_temporaries(tmp)])
+
+
+# --------------------------------------------------------------------------- corrupt runs and models
+_TEMPLATE: dict = {}
+
+
+def trained(tmp: Path) -> tuple:
+    """A tiny trained hybrid run, its dataset and its exported model, copied into ``tmp``.
+
+    Trained once per process (about 10 s on 2 cores) by the project's own protocol.
+    Returns ``(data.h5, run_dir, model.net)`` in ``tmp``.
+    """
+    import shutil
+    import tempfile
+
+    if "dir" not in _TEMPLATE:
+        from lava_proprio.deploy.export import export_netx
+        from lava_proprio.training.protocol import run_protocol
+        from lava_proprio.training.synthetic import write_synthetic_dataset
+
+        base = Path(tempfile.mkdtemp(prefix="lava-proprio-faults-"))
+        data = write_synthetic_dataset(base / "data.h5", n_per_class=4, n_classes=3, n_sensors=4, steps=200,
+                                       seed=0)
+        run_protocol(data, base / "run", models="hybrid", epochs=1, repeats=1, hidden=(12, 12), progress=False,
+                     report=False, log=lambda *a, **k: None)
+        export_netx(base / "run", base / "model.net")
+        _TEMPLATE["dir"] = base
+    base = _TEMPLATE["dir"]
+    shutil.copy(base / "data.h5", tmp / "data.h5")
+    shutil.copytree(base / "run", tmp / "run")
+    shutil.copy(base / "model.net", tmp / "model.net")
+    return tmp / "data.h5", tmp / "run", tmp / "model.net"
+
+
+def _edit_model(path: Path, edit):
+    import torch
+
+    payload = torch.load(path, weights_only=True)
+    edit(payload["state_dict"])
+    torch.save(payload, path)
+
+
+def _first_weight(state: dict) -> str:
+    return next(k for k, v in state.items() if k.endswith("weight") and v.ndim >= 2)
+
+
+def export_case(tmp, edit_run, message: str) -> Verdict:
+    data, run, net = trained(tmp)
+    edit_run(run)
+    out = tmp / "out.net"
+    res = cli(tmp, "export", run, "--out", out)
+    return Verdict(res, 1, message, [("no model file written", not out.exists()), no_temporaries(tmp)])
+
+
+@case("model", "model.pt with a weight of the wrong shape")
+def model_wrong_shape(tmp):
+    import torch
+
+    def edit(run):
+        def wrong(state):
+            k = _first_weight(state)
+            state[k] = torch.zeros(tuple(s + 1 for s in state[k].shape))
+        _edit_model(run / "hybrid" / "repeat_0" / "model.pt", wrong)
+    return export_case(tmp, edit, r"model\.pt: .*(shape|size)")
+
+
+@case("model", "model.pt with NaN weights")
+def model_nan_weights(tmp):
+    def edit(run):
+        def nan(state):
+            state[_first_weight(state)].fill_(float("nan"))
+        _edit_model(run / "hybrid" / "repeat_0" / "model.pt", nan)
+    return export_case(tmp, edit, r"model\.pt: .*(NaN|non-finite)")
+
+
+@case("model", "config.json of the run is not valid JSON")
+def config_invalid_json(tmp):
+    return export_case(tmp, lambda run: (run / "hybrid" / "repeat_0" / "config.json").write_text("{oops"),
+                       r"config\.json.*(not valid JSON|JSON)")
+
+
+@case("output", "export --out where writing is not permitted (/sys)")
+def export_out_permission_denied(tmp):
+    data, run, net = trained(tmp)
+    res = cli(tmp, "export", run, "--out", "/sys/m.net")
+    return Verdict(res, 1, r"/sys/m\.net: cannot write", [no_temporaries(tmp)])
+
+
+@case("model", "a corrupt last.pt when training resumes")
+def corrupt_checkpoint(tmp):
+    data, run, net = trained(tmp)
+    ck = run / "hybrid" / "repeat_0" / "last.pt"
+    ck.write_bytes(ck.read_bytes()[:200])
+    before = fingerprint(run / "hybrid" / "repeat_0" / "model.pt")
+    res = cli(tmp, "train", data, "--out", run, "--model", "hybrid", "--epochs", "2", "--repeats", "1",
+              "--hidden", "12,12", "--quiet")
+    return Verdict(res, 1, r"last\.pt.*--no-resume", [unchanged(run / "hybrid" / "repeat_0" / "model.pt", before)])
+
+
+@case("model", "split.json names a test trial the dataset does not have")
+def split_out_of_range(tmp):
+    data, run, net = trained(tmp)
+    split = json.loads((run / "split.json").read_text())
+    split["test"] = list(split["test"]) + [999]
+    (run / "split.json").write_text(json.dumps(split))
+    res = cli(tmp, "verify", net, run, data)
+    return Verdict(res, 1, r"split\.json.*999.*(12 trials|out of range)")
+
+
+@case("model", "verify given another dataset than the run's")
+def verify_other_dataset(tmp):
+    data, run, net = trained(tmp)
+    from lava_proprio.training.synthetic import write_synthetic_dataset
+
+    other = write_synthetic_dataset(tmp / "other.h5", n_per_class=2, n_classes=2, n_sensors=4, steps=200, seed=5)
+    res = cli(tmp, "verify", net, run, other)
+    return Verdict(res, 1, r"other\.h5.*(not the run's|trained on|another dataset)")
+
+
+def _net_case(tmp, change, message: str) -> Verdict:
+    data, run, net = trained(tmp)
+    change(net)
+    res = cli(tmp, "run", net, "--source", f"file:{data}:0")
+    return Verdict(res, 1, message)
+
+
+@case("model", ".net file missing a layer")
+def netx_missing_layer(tmp):
+    def change(net):
+        with h5py.File(net, "r+") as h:
+            del h["layer"][str(len(h["layer"]) - 1)]
+    return _net_case(tmp, change, r"model\.net: .*layer")
+
+
+@case("model", ".net file cut off in the middle (truncated copy)")
+def netx_truncated(tmp):
+    return _net_case(tmp, lambda net: net.write_bytes(net.read_bytes()[: net.stat().st_size // 2]),
+                     r"model\.net: .*(truncated|not .*netx|cannot be (read|opened))")
+
+
+@case("model", ".net file with fewer class names than outputs")
+def netx_too_few_class_names(tmp):
+    def change(net):
+        with h5py.File(net, "r+") as h:
+            info = json.loads(h["lava_proprio"].attrs["info"])
+            info["class_names"] = info["class_names"][:1]
+            h["lava_proprio"].attrs["info"] = json.dumps(info)
+    return _net_case(tmp, change, r"model\.net: .*class names")
+
+
+@case("run", "run --source file:DATA.h5:-1")
+def run_source_negative_trial(tmp):
+    data, run, net = trained(tmp)
+    res = cli(tmp, "run", net, "--source", f"file:{data}:-1")
+    return Verdict(res, 1, r"-1.*(trial|TRIALS)")
+
+
+@case("run", "run --source file:DATA.h5:abc")
+def run_source_not_trials(tmp):
+    data, run, net = trained(tmp)
+    res = cli(tmp, "run", net, "--source", f"file:{data}:abc")
+    return Verdict(res, 1, r"abc.*(trial|TRIALS)")
+
+
+@case("run", "run on a serial board that is unplugged after 0.3 s")
+def run_serial_disconnect(tmp):
+    data, run, net = trained(tmp)
+    with FaultyBoard(lambda k: sample_line(k) if k < 100 else None) as board:
+        res = cli(tmp, "run", net, "--source", f"serial:{board.url}", "--seconds", "5")
+    return Verdict(res, 1, r"disconnected")
+
+
+@case("run", "run on a serial board that sends only bad-checksum lines")
+def run_serial_only_bad_lines(tmp):
+    data, run, net = trained(tmp)
+    with FaultyBoard(lambda k: bad_checksum(sample_line(k))) as board:
+        res = cli(tmp, "run", net, "--source", f"serial:{board.url}", "--seconds", "5")
+    return Verdict(res, 1, r"no valid sample.*bad-checksum")
