@@ -78,7 +78,7 @@ def check_output(path, option: str = "--out", make_parents: bool = False) -> Pat
     if not folder.is_dir() and not make_parents:
         raise FileNotFoundError(f"{option} {path}: folder {folder} does not exist")
     try:
-        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=existing)
+        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".probe", dir=existing)
     except OSError as exc:
         raise PermissionError(f"{option} {path}: cannot write in folder {existing} ({exc.strerror})") from None
     os.close(fd)

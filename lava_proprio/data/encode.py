@@ -49,9 +49,12 @@ def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, g
     from tqdm import tqdm
 
     from lava_proprio import __version__
+    from lava_proprio.atomic import check_output
     from lava_proprio.encoding import SpindleParams, encode
 
     params = params if params is not None else SpindleParams()
+    target = path if out is None else out
+    check_output(target, "--out" if out is not None else "FILE")  # before the encoding, not after
     data = read_dataset(path, spikes=False)
     n = data.n_trials
     steps = grid_steps(data.lengths, data.sample_rate_hz)
@@ -85,5 +88,4 @@ def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, g
         "lava_proprio_version": __version__,
     }
     encoded = replace(data, spikes=spikes, spike_lengths=steps, encoder=encoder)
-    target = path if out is None else out
     return write_data(target, encoded)

@@ -45,28 +45,32 @@ class Result:
 def cli(tmp: Path, *args, timeout: float = TIMEOUT_S, interrupt_when=None) -> Result:
     """Run ``python -m lava_proprio ARGS`` in ``tmp``.
 
-    ``interrupt_when``: a callable polled while it runs; once it returns true the
-    process gets SIGINT (a Ctrl-C).
+    ``interrupt_when(stderr_so_far) -> bool`` is polled while it runs; once it is
+    true the process gets SIGINT, as from Ctrl-C.
     """
     env = dict(os.environ, PYTHONPATH=str(REPO), PYTHONUNBUFFERED="1")
+    out_path, err_path = tmp / "_stdout.txt", tmp / "_stderr.txt"
     t0 = time.monotonic()
-    p = subprocess.Popen([sys.executable, "-m", "lava_proprio", *map(str, args)], cwd=tmp, env=env,
-                         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         start_new_session=True)
-    if interrupt_when is not None:
-        while p.poll() is None and time.monotonic() - t0 < timeout:
-            if interrupt_when():
-                p.send_signal(signal.SIGINT)
-                break
-            time.sleep(0.01)
-    try:
-        out, err = p.communicate(timeout=max(0.1, timeout - (time.monotonic() - t0)))
-        rc = p.returncode
-    except subprocess.TimeoutExpired:
-        os.killpg(p.pid, signal.SIGKILL)
-        out, err = p.communicate()
-        rc = None
-    return Result(rc, out, err, time.monotonic() - t0)
+    with open(out_path, "w") as fo, open(err_path, "w") as fe:
+        p = subprocess.Popen([sys.executable, "-m", "lava_proprio", *map(str, args)], cwd=tmp, env=env,
+                             stdin=subprocess.DEVNULL, stdout=fo, stderr=fe, start_new_session=True)
+        if interrupt_when is not None:
+            while p.poll() is None and time.monotonic() - t0 < timeout:
+                if interrupt_when(err_path.read_text(errors="replace")):
+                    p.send_signal(signal.SIGINT)
+                    break
+                time.sleep(0.005)
+        try:
+            rc = p.wait(timeout=max(0.1, timeout - (time.monotonic() - t0)))
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+            rc = None
+    res = Result(rc, out_path.read_text(errors="replace"), err_path.read_text(errors="replace"),
+                 time.monotonic() - t0)
+    out_path.unlink()
+    err_path.unlink()
+    return res
 
 
 @dataclass
@@ -561,3 +565,85 @@ def run_serial_only_bad_lines(tmp):
     with FaultyBoard(lambda k: bad_checksum(sample_line(k))) as board:
         res = cli(tmp, "run", net, "--source", f"serial:{board.url}", "--seconds", "5")
     return Verdict(res, 1, r"no valid sample.*bad-checksum")
+
+
+# --------------------------------------------------------------------------- Ctrl-C and outputs
+def _temporaries(folder: Path) -> list:
+    return [p for p in Path(folder).iterdir() if p.name.startswith(".") and p.name.endswith(".tmp")]
+
+
+def big_dataset(path: Path) -> Path:
+    """A dataset whose encoding takes a few seconds (120 trials of 6 s)."""
+    from lava_proprio.training.synthetic import write_synthetic_dataset
+
+    return Path(write_synthetic_dataset(path, n_per_class=40, n_classes=3, n_sensors=4, steps=6000,
+                                        with_spikes=False, seed=1))
+
+
+@case("interrupt", "Ctrl-C while encode is encoding")
+def interrupt_encoding(tmp):
+    path = big_dataset(tmp / "data.h5")
+    before = fingerprint(path)
+    res = cli(tmp, "encode", path, interrupt_when=lambda err: "encode " in err)
+    return Verdict(res, 130, r"(?m)^lava-proprio encode: interrupted$", [unchanged(path, before), no_temporaries(tmp)])
+
+
+@case("interrupt", "Ctrl-C while encode writes the file")
+def interrupt_writing(tmp):
+    path = big_dataset(tmp / "data.h5")
+    res = cli(tmp, "encode", path, "--quiet", interrupt_when=lambda err: bool(_temporaries(tmp)))
+    # The write had begun: it is finished (the file is the encoded one), then the command stops.
+    whole = attempt(lambda d: d.n_trials == 120 and d.spikes is not None, path)
+    return Verdict(res, 130, r"(?m)^lava-proprio encode: interrupted$",
+                   [("data.h5 is whole: the write that had begun finished", whole), no_temporaries(tmp)])
+
+
+@case("interrupt", "Ctrl-C while record records its second trial")
+def interrupt_recording(tmp):
+    out = good_dataset(tmp / "rec.h5")
+    with FaultyBoard(sample_line) as board:
+        res = cli(tmp, "record", "--port", board.url, "--label", "class0", "--trials", "3", "--duration", "1.0",
+                  "--auto", "--pause", "0", "--quiet", "--out", out,
+                  interrupt_when=lambda err: "saved trial 1/3" in err)
+    return Verdict(res, 130, r"interrupted: trial 2 discarded; .*keeps 3 trials",
+                   [still_valid(out, 3), no_temporaries(tmp)])
+
+
+@case("interrupt", "temporary files left by a killed writer")
+def stale_temporaries(tmp):
+    path = good_dataset(tmp / "data.h5")
+    dead = tmp / ".data.h5.999999999.k3j4h5g6.tmp"   # no such process
+    old = tmp / ".data.h5.a8f3k2m1.tmp"              # an older version's name, a day old
+    live = tmp / f".data.h5.{os.getpid()}.q1w2e3r4.tmp"  # a writer that is still running
+    for p in (dead, old, live):
+        p.write_bytes(b"half a file")
+    os.utime(old, (time.time() - 86400, time.time() - 86400))
+    res = cli(tmp, "encode", path, "--quiet")
+    checks = [("the dead writer's temporary file removed", not dead.exists()),
+              ("the old temporary file removed", not old.exists()),
+              ("a running writer's temporary file kept", live.exists())]
+    live.unlink()
+    return Verdict(res, 0, r"encoded", checks + [no_temporaries(tmp)])
+
+
+@case("output", "encode --out in a folder that does not exist")
+def encode_out_missing_folder(tmp):
+    path = big_dataset(tmp / "data.h5")
+    before = fingerprint(path)
+    res = cli(tmp, "encode", path, "--out", tmp / "nowhere" / "enc.h5")
+    return Verdict(res, 1, r"--out .*nowhere.*does not exist",
+                   [unchanged(path, before), ("failed before encoding", "encode " not in res.err)])
+
+
+@case("output", "simulate --out where writing is not permitted (/sys)")
+def simulate_out_permission_denied(tmp):
+    res = cli(tmp, "simulate", "--out", "/sys/sim.h5", "--trials-per-object", "50", timeout=30)
+    return Verdict(res, 1, r"/sys/sim\.h5: cannot write")
+
+
+@case("output", "simulate_dataset (Python quick start) into a folder that does not exist")
+def simulate_dataset_missing_folder(tmp):
+    return python_case(tmp, """
+        from lava_proprio.sim import simulate_dataset
+        simulate_dataset("nowhere/sim.h5", trials_per_object=50, progress=False)
+    """, r"nowhere/sim\.h5: folder nowhere does not exist")
