@@ -269,20 +269,20 @@ def record_rate_too_low(tmp):
 @case("output", "record --out in a folder that does not exist")
 def record_out_missing_folder(tmp):
     res = record(tmp, FaultyBoard(sample_line), tmp / "nowhere" / "rec.h5", duration="2.0")
-    return Verdict(res, 1, r"nowhere.*(does not exist|No such)", [("failed before recording", res.seconds < 1.5)])
+    return Verdict(res, 1, r"nowhere.*(does not exist|No such)", [("failed before recording", "recording from" not in res.err)])
 
 
 @case("output", "record --out where a file is in the way of the folder")
 def record_out_not_writable(tmp):
     (tmp / "afile").write_text("x")
     res = record(tmp, FaultyBoard(sample_line), tmp / "afile" / "rec.h5", duration="2.0")
-    return Verdict(res, 1, r"afile.*not a (folder|directory)", [("failed before recording", res.seconds < 1.5)])
+    return Verdict(res, 1, r"afile.*not a (folder|directory)", [("failed before recording", "recording from" not in res.err)])
 
 
 @case("output", "record --out where writing is not permitted (/sys)")
 def record_out_permission_denied(tmp):
     res = record(tmp, FaultyBoard(sample_line), "/sys/rec.h5", duration="2.0")
-    return Verdict(res, 1, r"/sys.*(ermission|not writable)", [("failed before recording", res.seconds < 1.5)])
+    return Verdict(res, 1, r"/sys.*(ermission|not writable)", [("failed before recording", "recording from" not in res.err)])
 
 
 # --------------------------------------------------------------------------- corrupt datasets

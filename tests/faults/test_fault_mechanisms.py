@@ -1,0 +1,110 @@
+"""The shared mechanisms behind the fault cases, one by one: the board-clock check, the
+reading range, the output check, stale temporary files, the held Ctrl-C, InputError."""
+
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from lava_proprio.atomic import check_output, remove_stale_temporaries, replace_file
+from lava_proprio.errors import InputError
+from lava_proprio.sensors import LineParser, format_line
+from lava_proprio.sensors.clock import BoardClock, BoardClockError
+from lava_proprio.sensors.protocol import MAX_READING
+from lava_proprio.sensors.stream import Sample
+
+
+def _samples(timestamps_us, period_s=1 / 350):
+    return [Sample(int(t), np.zeros(4), k * period_s, k) for k, t in enumerate(timestamps_us)]
+
+
+def _feed(clock, samples):
+    for s in samples:
+        clock.check(s)
+
+
+def test_board_clock_accepts_a_good_clock_and_names_each_fault():
+    k = np.arange(400)
+    _feed(BoardClock("b"), _samples(k * 1e6 / 350))                      # 1.1 s, true microseconds
+    with pytest.raises(BoardClockError, match="went back from .* at sample 200"):
+        _feed(BoardClock("b"), _samples(np.where(k < 200, k, k - 200) * 1e6 / 350))
+    with pytest.raises(BoardClockError, match="stuck at 5 us"):
+        _feed(BoardClock("b"), _samples(np.full(400, 5)))
+    with pytest.raises(BoardClockError, match="milliseconds"):
+        _feed(BoardClock("b"), _samples(k * 1e3 / 350))
+    # A burst of buffered lines (board time runs ahead of the host's) is not a clock fault.
+    burst = [Sample(int(t), np.zeros(4), 0.001 * j / 400, j) for j, t in enumerate(k * 1e6 / 350)]
+    _feed(BoardClock("b"), burst)
+
+
+def test_readings_beyond_the_range_are_refused_at_the_line():
+    p = LineParser(2)
+    lines = format_line(1, [1.0, 2.0]) + format_line(2, [1e39, 2.0]) + format_line(3, [-MAX_READING, 2.0])
+    got = p.feed(lines)
+    assert [t for t, _ in got] == [1, 3]
+    assert p.counts.malformed == 1 and "reading 1e+39 of channel 0 out of range" in p.last_error
+
+
+def test_long_runs_of_bytes_are_parsed_in_linear_time():
+    p = LineParser(4)
+    line = format_line(7, [1, 2, 3, 4])
+    data = (b"x" * 100_000 + b"\n" + line) * 20 + line * 5000
+    t0 = time.perf_counter()
+    assert len(p.feed(data)) == 5020
+    assert time.perf_counter() - t0 < 2.0     # was a quadratic delete per line
+
+
+def test_check_output_names_each_problem(tmp_path):
+    assert check_output(tmp_path / "x.h5") == tmp_path / "x.h5"
+    with pytest.raises(FileNotFoundError, match="folder .*nope does not exist"):
+        check_output(tmp_path / "nope" / "x.h5")
+    check_output(tmp_path / "nope" / "x.h5", make_parents=True)       # the writer would make it
+    (tmp_path / "f").write_text("")
+    with pytest.raises(NotADirectoryError, match="f is not a folder"):
+        check_output(tmp_path / "f" / "x.h5", make_parents=True)
+    with pytest.raises(IsADirectoryError):
+        check_output(tmp_path)
+    with pytest.raises(PermissionError, match="cannot write in folder /sys"):
+        check_output("/sys/x.h5")
+    assert sorted(os.listdir(tmp_path)) == ["f"]                        # the probe is gone
+
+
+def test_stale_temporaries_of_dead_writers_go_on_the_next_write(tmp_path):
+    target = tmp_path / "d.json"
+    dead = tmp_path / ".d.json.999999999.abcdefgh.tmp"
+    mine = tmp_path / f".d.json.{os.getpid()}.abcdefgh.tmp"
+    other = tmp_path / ".e.json.999999999.abcdefgh.tmp"
+    for p in (dead, mine, other):
+        p.write_text("x")
+    assert remove_stale_temporaries(target) == [dead.name]
+    assert mine.exists() and other.exists()
+
+
+def test_ctrl_c_during_a_write_is_held_until_the_file_is_whole(tmp_path):
+    target = tmp_path / "x.txt"
+    target.write_text("old")
+
+    def fill(tmp):
+        with open(tmp, "w") as fh:
+            fh.write("new, ")
+            os.kill(os.getpid(), signal.SIGINT)   # arrives half-way
+            time.sleep(0.05)
+            fh.write("complete")
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            replace_file(target, fill)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert target.read_text() == "new, complete"
+    assert os.listdir(tmp_path) == ["x.txt"]
+
+
+def test_input_error_names_file_field_trial_channel_line():
+    e = InputError("non-finite reading", path="d.h5", field="raw", trial=3, channel=1)
+    assert str(e) == "d.h5: field 'raw', trial 3, channel 1: non-finite reading"
+    assert isinstance(e, ValueError) and (e.path, e.trial, e.reason) == ("d.h5", 3, "non-finite reading")
+    assert str(InputError("bad line", line=7)) == "line 7: bad line"

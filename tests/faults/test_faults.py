@@ -1,0 +1,23 @@
+"""Every fault case of docs/reliability.md, survived: a real misbehaving board (TCP or pty) or a
+corrupt file, given to the real command line in a subprocess with a timeout.
+
+A case fails when the command hung, printed a traceback, exited with another code, did
+not name the cause, or harmed what the user already had (fault_cases.Verdict).
+``benchmarks/faults.py`` runs the same cases and prints the table.
+"""
+
+import pytest
+
+from fault_cases import CASES
+
+
+def test_there_are_at_least_30_cases_in_every_group():
+    groups = {c.group for c in CASES}
+    assert len(CASES) >= 30 and {"board", "dataset", "model", "run", "interrupt", "output"} <= groups
+    assert len({c.name for c in CASES}) == len(CASES)
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+def test_fault_is_survived(case, tmp_path):
+    verdict = case.run(tmp_path)
+    assert verdict.survived, f"{case.fault}: {verdict.explain()}"
