@@ -35,7 +35,7 @@ __all__ = ["check_output", "new_file_mode", "remove_stale_temporaries", "replace
 STALE_TEMP_S = 3600.0
 
 
-def check_output(path, option: str = "--out", make_parents: bool = False) -> Path:
+def check_output(path, option: str | None = None, make_parents: bool = False) -> Path:
     """Raise an OSError naming ``path`` unless :func:`replace_file` can write it.
 
     Called by every command before its work starts, so that a recorded trial, an
@@ -46,8 +46,8 @@ def check_output(path, option: str = "--out", make_parents: bool = False) -> Pat
     ----------
     path : path-like
         The file a command will create or replace.
-    option : str
-        How the user named it, for the message (``--out``, ``FILE``).
+    option : str, optional
+        The command-line option that named it, for the message (``--out``).
     make_parents : bool
         The writer will create missing folders (``replace_file``'s default): then
         the nearest existing one must take them.
@@ -65,22 +65,23 @@ def check_output(path, option: str = "--out", make_parents: bool = False) -> Pat
         check would be wrong for root and on read-only mounts).
     """
     path = Path(path)
+    name = f"{option} {path}" if option else str(path)
     folder = path.parent if str(path.parent) else Path(".")
     if path.is_dir():
-        raise IsADirectoryError(f"{option} {path}: is a folder, not a file")
+        raise IsADirectoryError(f"{name}: is a folder, not a file")
     existing = folder
     for up in [folder, *folder.parents]:
         if up.exists():
             if not up.is_dir():
-                raise NotADirectoryError(f"{option} {path}: {up} is not a folder")
+                raise NotADirectoryError(f"{name}: {up} is not a folder")
             existing = up
             break
     if not folder.is_dir() and not make_parents:
-        raise FileNotFoundError(f"{option} {path}: folder {folder} does not exist")
+        raise FileNotFoundError(f"{name}: folder {folder} does not exist")
     try:
         fd, probe = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".probe", dir=existing)
     except OSError as exc:
-        raise PermissionError(f"{option} {path}: cannot write in folder {existing} ({exc.strerror})") from None
+        raise PermissionError(f"{name}: cannot write in folder {existing} ({exc.strerror})") from None
     os.close(fd)
     os.unlink(probe)
     return path

@@ -144,7 +144,7 @@ def run(args) -> int:
     if not 0 <= args.max_fill < 1:
         raise ValueError(f"--max-fill must be a fraction in [0, 1), got {args.max_fill}")
     out = args.out
-    check_output(out)  # before the board is touched: a recorded trial must have somewhere to go
+    check_output(out, "--out")  # before the board is touched: a recorded trial must have somewhere to go
     have = _existing(out)
     if have is not None:
         if args.channels is not None and args.channels != have["n_channels"]:

@@ -54,7 +54,7 @@ def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, g
 
     params = params if params is not None else SpindleParams()
     target = path if out is None else out
-    check_output(target, "--out" if out is not None else "FILE")  # before the encoding, not after
+    check_output(target)  # before the encoding, not after
     data = read_dataset(path, spikes=False)
     n = data.n_trials
     steps = grid_steps(data.lengths, data.sample_rate_hz)

@@ -42,6 +42,12 @@ class Result:
     seconds: float
 
 
+def _ctrl_c_as_in_a_terminal():
+    # A job started in the background (``cmd &``) inherits SIGINT ignored, and Python keeps it
+    # ignored; a user's command in a terminal has it at its default.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def cli(tmp: Path, *args, timeout: float = TIMEOUT_S, interrupt_when=None) -> Result:
     """Run ``python -m lava_proprio ARGS`` in ``tmp``.
 
@@ -53,7 +59,8 @@ def cli(tmp: Path, *args, timeout: float = TIMEOUT_S, interrupt_when=None) -> Re
     t0 = time.monotonic()
     with open(out_path, "w") as fo, open(err_path, "w") as fe:
         p = subprocess.Popen([sys.executable, "-m", "lava_proprio", *map(str, args)], cwd=tmp, env=env,
-                             stdin=subprocess.DEVNULL, stdout=fo, stderr=fe, start_new_session=True)
+                             stdin=subprocess.DEVNULL, stdout=fo, stderr=fe, start_new_session=True,
+                             preexec_fn=_ctrl_c_as_in_a_terminal)
         if interrupt_when is not None:
             while p.poll() is None and time.monotonic() - t0 < timeout:
                 if interrupt_when(err_path.read_text(errors="replace")):
@@ -631,7 +638,7 @@ def encode_out_missing_folder(tmp):
     path = big_dataset(tmp / "data.h5")
     before = fingerprint(path)
     res = cli(tmp, "encode", path, "--out", tmp / "nowhere" / "enc.h5")
-    return Verdict(res, 1, r"--out .*nowhere.*does not exist",
+    return Verdict(res, 1, r"nowhere/enc\.h5: folder .*nowhere does not exist",
                    [unchanged(path, before), ("failed before encoding", "encode " not in res.err)])
 
 
