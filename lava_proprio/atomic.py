@@ -7,9 +7,11 @@ new file gets under the user's umask (or the mode of the file it replaces; not
 the rename. On any exception the temporary file is removed and what the user
 already had is untouched. A Ctrl-C that arrives while a file is being written is
 held until the write is complete (the file renamed into place), then raised: a
-write that has begun ends with a whole file, never half of one. Temporary files
-are named ``.NAME.PID.XXXXXXXX.tmp``; the next write to NAME removes those left
-by a process that no longer runs (killed before it could clean up).
+write that has begun ends with a whole file, never half of one. A writer killed
+outright (SIGKILL, power loss) cannot remove its temporary file; the name carries
+the writer's process id, and the next write of the same target removes those
+whose process is gone (and those of older versions, without a process id, once
+they are an hour old).
 
 :func:`check_output` tries a target's folder before a command starts its work.
 
@@ -29,9 +31,10 @@ import time
 from pathlib import Path
 from typing import Callable
 
-__all__ = ["check_output", "new_file_mode", "remove_stale_temporaries", "replace_file", "save_figure", "write_json", "write_text"]
+__all__ = ["check_output", "new_file_mode", "remove_stale_temporaries", "replace_file", "save_figure",
+           "write_json", "write_text"]
 
-#: A temporary file without a process id (an older version's) is stale after this long.
+#: A temporary file without a process id in its name (an older version's) is stale after this long.
 STALE_TEMP_S = 3600.0
 
 
@@ -85,48 +88,6 @@ def check_output(path, option: str | None = None, make_parents: bool = False) ->
     os.close(fd)
     os.unlink(probe)
     return path
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # another user's process
-        return True
-    return True
-
-
-def remove_stale_temporaries(path, suffix: str = ".tmp") -> list:
-    """Remove the temporary files of ``path`` that no running process is writing.
-
-    Returns the names removed.
-    """
-    path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    removed = []
-    prefix = f".{path.name}."
-    try:
-        names = os.listdir(directory)
-    except OSError:
-        return removed
-    for name in names:
-        if not (name.startswith(prefix) and name.endswith(suffix)):
-            continue
-        middle = name[len(prefix): len(name) - len(suffix)]
-        pid, _, rest = middle.partition(".")
-        tmp = directory / name
-        try:
-            if pid.isdigit() and rest:
-                stale = not _alive(int(pid))
-            else:
-                stale = time.time() - tmp.stat().st_mtime > STALE_TEMP_S
-            if stale:
-                tmp.unlink()
-                removed.append(name)
-        except OSError:
-            pass
-    return removed
 
 
 @contextlib.contextmanager
@@ -216,6 +177,53 @@ def replace_file(path, fill: Callable[[str], None], *, copy_of=None, make_parent
         except OSError:
             pass
     return path
+
+
+def _process_gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:  # alive, someone else's
+        return False
+    return False
+
+
+def remove_stale_temporaries(path, suffix: str = ".tmp") -> list[Path]:
+    """Remove the temporary files of ``path`` left by writers that were killed.
+
+    A temporary file is ``.<name>.<pid>.<random><suffix>`` beside ``path``; it is
+    stale once process ``pid`` no longer runs (a live writer's file is kept). One
+    without a process id (``.<name>.<random><suffix>``, older versions) is stale
+    after ``STALE_TEMP_S``.
+    """
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    head = f".{path.name}."
+    removed = []
+    try:
+        names = os.listdir(directory)
+    except FileNotFoundError:
+        return removed
+    for name in names:
+        if not (name.startswith(head) and name.endswith(suffix)):
+            continue
+        pid, _, rest = name[len(head): len(name) - len(suffix)].partition(".")
+        if pid.isdigit() and rest:
+            if int(pid) == os.getpid() or not _process_gone(int(pid)):
+                continue
+        else:
+            try:
+                if time.time() - os.stat(directory / name).st_mtime <= STALE_TEMP_S:
+                    continue
+            except FileNotFoundError:
+                continue
+        try:
+            os.unlink(directory / name)
+            removed.append(directory / name)
+        except FileNotFoundError:
+            pass
+    return removed
 
 
 def write_text(path, text: str, encoding: str = "utf-8") -> Path:

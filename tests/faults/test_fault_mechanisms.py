@@ -78,7 +78,7 @@ def test_stale_temporaries_of_dead_writers_go_on_the_next_write(tmp_path):
     other = tmp_path / ".e.json.999999999.abcdefgh.tmp"
     for p in (dead, mine, other):
         p.write_text("x")
-    assert remove_stale_temporaries(target) == [dead.name]
+    assert remove_stale_temporaries(target) == [dead]
     assert mine.exists() and other.exists()
 
 
