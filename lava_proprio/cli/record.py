@@ -62,9 +62,6 @@ def register(subparsers) -> None:
 _DEFAULT_NAMES = {4: ["thumb", "index", "middle", "ring"]}
 #: Default --max-fill: a link that loses more than 1 line in 10 is broken, not noisy.
 MAX_FILL = 0.1
-#: A trial starts at its first sample that arrived no later (against its board time)
-#: than this after the freshest one: earlier samples were buffered before it started.
-STALE_S = 0.1
 
 
 @contextlib.contextmanager
@@ -117,22 +114,6 @@ def _on_board_grid(samples, rate, n_samples):
     return values[:, idx], filled, measured
 
 
-def _live_start(samples, start: int) -> int:
-    """Index of the trial's first live sample, given the current one ``start``.
-
-    A sample's lateness is its arrival on the host minus its board time. Lines
-    the board or the link buffered before the trial arrive in a burst, each one
-    period less late than the one before; live lines arrive equally late. So the
-    trial starts at the newest sample once it is ``STALE_S`` less late than the
-    current start: ahead of that, everything was stale.
-    """
-    s = samples[-1]
-    first = samples[start]
-    if (first.arrival - first.timestamp_us / 1e6) - (s.arrival - s.timestamp_us / 1e6) > STALE_S:
-        return len(samples) - 1
-    return start
-
-
 class TrialRefused(Exception):
     """A complete trial too damaged to keep."""
 
@@ -183,6 +164,7 @@ def run(args) -> int:
     from lava_proprio.data.format import MAX_TRIAL_S, check_sample_rate
     from lava_proprio.sensors import SensorError, SerialStream
     from lava_proprio.sensors.clock import BoardClock
+    from lava_proprio.sensors.stream import live_start
 
     if args.trials < 1:
         raise ValueError(f"--trials must be at least 1, got {args.trials}")
@@ -271,7 +253,7 @@ def run(args) -> int:
                 while samples[-1].timestamp_us - samples[start].timestamp_us < last_slot_us - period_us / 2:
                     samples.append(stream.next_sample(args.stall_timeout))
                     clock.check(samples[-1])
-                    start = _live_start(samples, start)
+                    start = live_start(samples, start, since=len(samples) - 1)  # buffered lines: stale
                     done = min(n_samples, int((samples[-1].timestamp_us - samples[start].timestamp_us)
                                               / period_us + 0.5) + 1)
                     bar.update(done - bar.n)

@@ -26,7 +26,7 @@ import numpy as np
 from lava_proprio.sensors.protocol import SPIKE_TAG, TAG, LineParser
 
 __all__ = ["Sample", "SpikeStep", "SerialStream", "SensorError", "SensorDisconnected", "SensorStalled",
-           "WrongStreamKind", "LinkTooSlow", "DEFAULT_BAUD", "ENCODINGS", "required_baud"]
+           "WrongStreamKind", "LinkTooSlow", "DEFAULT_BAUD", "ENCODINGS", "STALE_S", "live_start", "required_baud"]
 
 #: Default UART baud rate: 4 sensors of readings need >= 230400, with device spikes >= 460800
 #: (docs/hardware.md); 921600 leaves room for both and for 16 sensors of readings.
@@ -314,6 +314,7 @@ class SerialStream:
             self.check()
         with self._lock:
             samples = list(self._capture)
+        samples = samples[live_start(samples):] if samples else samples  # not a backlog read in a burst
         self.stop_capture()
         self.check_kind()
         c = self.parser.counts
@@ -412,3 +413,29 @@ def _drain_socket(port) -> bytes:
     if not data:
         raise serial.SerialException("socket disconnected")
     return data
+
+
+#: A sample that arrived this much later (against its board time) than a newer one was
+#: buffered (by the board, the port or the kernel) before the reader looked.
+STALE_S = 0.1
+
+
+def live_start(samples, start: int = 0, since: int | None = None) -> int:
+    """Index of the first live sample: the ones before it were buffered, stale.
+
+    A sample's lateness is its arrival on the host minus its board time. Lines
+    buffered while nobody read arrive in a burst, each one period less late than
+    the one before; live lines arrive equally late. So the live part starts at a
+    sample once the current start is ``STALE_S`` later than it. ``start`` is the
+    start found so far and ``since`` the first sample not yet looked at (default
+    ``start + 1``), so a recorder can apply it sample by sample.
+    """
+    def late(x):
+        return x.arrival - x.timestamp_us / 1e6
+
+    ref = late(samples[start])
+    for j in range(start + 1 if since is None else since, len(samples)):
+        now = late(samples[j])
+        if ref - now > STALE_S:
+            start, ref = j, now
+    return start

@@ -187,10 +187,11 @@ def record(tmp: Path, board: FaultyBoard, out: Path, *extra, duration="0.5", tim
                    duration, "--auto", "--quiet", "--out", out, *extra, timeout=timeout)
 
 
-def record_case(tmp: Path, line, message: str, kind="tcp", expect_rc=1, **board) -> Verdict:
+def record_case(tmp: Path, line, message: str, kind="tcp", expect_rc=1, duration="0.5", extra=(),
+                **board) -> Verdict:
     """Record one trial from a board playing ``line`` onto a file that has 2 trials."""
     out = good_dataset(tmp / "rec.h5")
-    res = record(tmp, FaultyBoard(line, kind=kind, **board), out)
+    res = record(tmp, FaultyBoard(line, kind=kind, **board), out, *extra, duration=duration)
     return Verdict(res, expect_rc, message, [still_valid(out, 2), no_temporaries(tmp)])
 
 
@@ -211,8 +212,9 @@ def overflow_value(tmp):
 
 @case("board", "the board clock resets to 0 in the middle of a trial")
 def clock_reset(tmp):
-    return record_case(tmp, lambda k: sample_line(k, timestamp_us=(k if k < 80 else k - 80) * 1e6 / RATE_HZ),
-                       r"clock went back")
+    # At 1 s: after the link check (0.5 s), inside the 2 s trial.
+    return record_case(tmp, lambda k: sample_line(k, timestamp_us=(k if k < 350 else k - 350) * 1e6 / RATE_HZ),
+                       r"clock went back", duration="2.0")
 
 
 @case("board", "the board clock is stuck (every line has the same timestamp)")
@@ -246,24 +248,40 @@ def disconnect_mid_trial(tmp):
     return record_case(tmp, lambda k: sample_line(k) if k < 100 else None, r"disconnected")
 
 
-@case("board", "a pty holds 3 s of lines buffered before the trial starts")
-def stale_buffered_lines(tmp):
-    # Buffered lines read 10..30, live ones 60..80: the trial must hold only live ones.
+def _stale_case(tmp, *extra) -> Verdict:
+    # 3 s of lines (readings 10..30) wait in the pty; the board's clock ran on while nobody read,
+    # and its live lines (readings 60..80) carry the current time. The trial must hold live ones only.
     backlog = b"".join(sample_line(k) for k in range(1050))
     out = good_dataset(tmp / "rec.h5")
-    board = FaultyBoard(lambda k: sample_line(k, timestamp_us=(k + 5000) * 1e6 / RATE_HZ, values=reading(k) + 50),
-                        kind="pty", backlog=backlog)
-    res = record(tmp, board, out, duration="1.0")
+    board = FaultyBoard(lambda k: sample_line(k + 5000, values=reading(k) + 50), kind="pty", backlog=backlog)
+    res = record(tmp, board, out, *extra, duration="1.0")
     fresh = attempt(lambda d: d.n_trials == 3 and float(d.trial(2).min()) > 40, out)
     return Verdict(res, 0, r"saved trial", [still_valid(out, 2), ("no buffered (stale) line in the trial", fresh),
                                             (f"the 1 s trial took 1 s or more ({res.seconds:.2f} s)",
                                              res.seconds > 1.0)])
 
 
-@case("board", "2 of 3 lines have bad checksums (more filled samples than --max-fill)")
+@case("board", "a pty holds 3 s of lines buffered before the trial starts")
+def stale_buffered_lines(tmp):
+    return _stale_case(tmp)
+
+
+@case("board", "the same, without the link check before the first trial (--check-seconds 0)")
+def stale_buffered_lines_unchecked(tmp):
+    return _stale_case(tmp, "--check-seconds", "0")
+
+
+@case("board", "the link degrades mid-trial: 2 of 3 lines with bad checksums (over --max-fill)")
 def too_many_bad_checksums(tmp):
+    # Good through the link check (0.5 s), bad from 1 s on, inside the 1 s trial.
+    return record_case(tmp, lambda k: sample_line(k) if k < 350 or k % 3 == 0 else bad_checksum(sample_line(k)),
+                       r"refused: .* more than --max-fill 0\.1", duration="1.0")
+
+
+@case("board", "2 of 3 lines have bad checksums from the start (the link check refuses it)")
+def bad_link_from_the_start(tmp):
     return record_case(tmp, lambda k: sample_line(k) if k % 3 == 0 else bad_checksum(sample_line(k)),
-                       r"max-fill")
+                       r"lines arrive slower than the board makes them.*bad-checksum")
 
 
 @case("board", "record --rate 0.001 (outside the supported sample rates)")
