@@ -17,6 +17,7 @@ import sys
 import threading
 import time
 
+from lava_proprio.data.format import SENSOR_CHANNELS
 from lava_proprio.sensors.stream import DEFAULT_BAUD, ENCODINGS
 from lava_proprio.timebase import duration_ms
 
@@ -59,7 +60,7 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-_DEFAULT_NAMES = {4: ["thumb", "index", "middle", "ring"]}
+_DEFAULT_NAMES = {len(SENSOR_CHANNELS): list(SENSOR_CHANNELS)}
 #: Default --max-fill: a link that loses more than 1 line in 10 is broken, not noisy.
 MAX_FILL = 0.1
 

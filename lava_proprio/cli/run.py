@@ -14,28 +14,30 @@ def register(subparsers) -> None:
                     "running accuracy.")
     p.add_argument("model", help="model file from `lava-proprio export`")
     p.add_argument("--source", required=True,
-                   help="file:DATA.h5[:TRIALS] (e.g. file:data.h5:0-9,15) or serial:URL "
+                   help="file:DATA.h5[:TRIALS] (e.g. file:data.h5:0-9,15; file:data.h5:test plays the "
+                        "test trials of the run the model was exported from) or serial:URL "
                         "(any pyserial URL: /dev/ttyUSB0, socket://host:port, ...)")
     p.add_argument("--realtime", action="store_true",
-                   help="pace steps at 1 kHz wall clock and report overruns (always on for serial)")
+                   help="pace steps at 1 kHz wall clock and report overruns (default: off; always on for serial)")
     p.add_argument("--network", choices=["fused", "netx"], default="fused",
-                   help="fused: one process for all layers (default, real-time on a CPU); "
-                        "netx: netx's per-layer processes (the path to Loihi 2)")
+                   help="fused: one process for all layers (real-time on a CPU); "
+                        "netx: netx's per-layer processes (the path to Loihi 2) (default: fused)")
     p.add_argument("--margin", type=int, default=8,
-                   help="early decision when the leader is this many spikes ahead (default 8)")
+                   help="early decision when the leader is this many spikes ahead (default: 8)")
     p.add_argument("--every", type=int, default=250,
-                   help="print the current decision every N ms of a trial (0: only events)")
-    p.add_argument("--pause-ms", type=int, default=100, help="pause between file trials")
+                   help="print the current decision every N ms of a trial, 0: only events (default: 250)")
+    p.add_argument("--pause-ms", type=int, default=100,
+                   help="pause between file trials, in ms (default: 100)")
     p.add_argument("--seconds", type=float, default=None,
                    help="how long to run (required for serial sources; default for files: all trials)")
     p.add_argument("--window-ms", type=int, default=None,
                    help="decision window for serial sources (default: the trained trial length)")
     p.add_argument("--encoding", choices=["pc", "device"], default="pc",
-                   help="serial sources: pc: encode the board's readings with the SpindleEncoder "
-                        "(default); device: the board encodes, its spikes ($LS lines) go straight "
-                        "into the network (docs/hardware.md)")
+                   help="serial sources: pc: encode the board's readings with the SpindleEncoder; "
+                        "device: the board encodes, its spikes ($LS lines) go straight into the network "
+                        "(docs/hardware.md) (default: pc)")
     p.add_argument("--baudrate", type=int, default=None,
-                   help="serial sources: UART baud rate (default 921600: docs/hardware.md)")
+                   help="serial sources: UART baud rate (default: 921600, docs/hardware.md)")
     p.add_argument("--rate", type=float, default=None,
                    help="serial sources: the board's sample rate in Hz, checked at start-up "
                         "(default: the model's, else 350)")
@@ -45,6 +47,21 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def _plays_test_trials(source: str) -> bool:
+    return source.startswith("file:") and source.endswith(":test")
+
+
+def with_test_trials(source: str, info, model) -> str:
+    """``file:DATA.h5:test`` with the test trials of the model's training run (its split.json) listed."""
+    from lava_proprio.training.run_dir import RunDir
+
+    run_dir = (info.provenance or {}).get("run_dir")
+    if not run_dir:
+        raise ValueError(f"{model} records no training run (exported with export_blocks?): "
+                         "list the trials instead of 'test'")
+    return source[: -len("test")] + ",".join(str(i) for i in RunDir(run_dir).test_indices())
+
+
 def run(args) -> int:
     import numpy as np
 
@@ -52,14 +69,18 @@ def run(args) -> int:
     from lava_proprio.deploy.graph import build_graph, parse_source
     from lava_proprio.deploy.report import ConsoleReporter
 
-    spec = parse_source(args.source)
+    netx = None
+    if _plays_test_trials(args.source):
+        netx = read_netx(args.model)
+        args.source = with_test_trials(args.source, netx.info, args.model)
+    spec = parse_source(args.source)  # a bad source fails before the model file is read
     if spec.kind == "serial" and args.seconds is None:
         raise ValueError("a serial source runs until stopped: give --seconds")
     if args.seconds is not None and args.seconds <= 0:
         raise ValueError(f"--seconds must be positive, got {args.seconds}")
     if spec.kind != "serial" and (args.encoding != "pc" or args.baudrate or args.rate):
         raise ValueError("--encoding, --baudrate and --rate are for serial:URL sources")
-    netx = read_netx(args.model)
+    netx = netx or read_netx(args.model)
     info = netx.info
     realtime = args.realtime or spec.kind == "serial"  # a live stream is read at 1 ms steps
     serial_kwargs = {}
