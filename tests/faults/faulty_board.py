@@ -13,6 +13,7 @@ A board plays a *script*: ``line(k) -> bytes`` gives what the board sends as its
 
 from __future__ import annotations
 
+import contextlib
 import os
 import socket
 import threading
@@ -128,20 +129,15 @@ class FaultyBoard:
             self._hang_up()
 
     def _hang_up(self):
-        if self.kind == "tcp":
-            for s in (self._conn, self._server):
-                if s is not None:
-                    try:
-                        s.shutdown(socket.SHUT_RDWR)
-                    except OSError:
-                        pass
-                    s.close()
-        else:
-            for fd in (self.master, self._slave):
-                try:
-                    os.close(fd)
-                except OSError:
-                    pass
+        """Close the link: the reader sees the board unplugged (EOF on TCP, EIO on the pty)."""
+        closers = ([s.close for s in (self._conn, self._server) if s is not None] if self.kind == "tcp"
+                   else [lambda fd=fd: os.close(fd) for fd in (self.master, self._slave)])
+        if self.kind == "tcp" and self._conn is not None:
+            with contextlib.suppress(OSError):
+                self._conn.shutdown(socket.SHUT_RDWR)
+        for close in closers:
+            with contextlib.suppress(OSError):
+                close()
 
     def close(self):
         self._stop.set()
