@@ -16,7 +16,7 @@ import numpy as np
 
 from lava_proprio.atomic import replace_file
 from lava_proprio.data import format as F
-from lava_proprio.data.dataset import data_calibration, dataset_error, utc_now
+from lava_proprio.data.dataset import check_readings_finite, data_calibration, dataset_error, utc_now
 from lava_proprio.data.dataset_file import DatasetFile, read_dataset
 from lava_proprio.data.writer import write_user_attrs, write_data, write_dataset
 
@@ -84,6 +84,7 @@ def append_trial(path, raw_trial, label_name, sample_rate_hz=None, channel_names
             raise ValueError(f"{path}: the trial's spikes must be (2 x {trial.shape[0]} channels, steps), "
                              f"got shape {spikes.shape}")
     if not path.exists():
+        check_readings_finite(trial[None], [trial.shape[1]], path)
         if sample_rate_hz is None:
             raise ValueError(f"{path}: does not exist; sample_rate_hz is needed to create it")
         a = {F.ATTR_KIND: "recorded"}
@@ -110,10 +111,7 @@ def append_trial(path, raw_trial, label_name, sample_rate_hz=None, channel_names
                          f"{channels}")
     if calibration is not None and not np.allclose(np.asarray(calibration), cal):
         raise ValueError(f"{path}: appended trial's calibration differs from the file's")
-    bad = ~np.isfinite(trial)
-    if bad.any():
-        ch, k = np.argwhere(bad)[0]
-        raise ValueError(f"{path}: appended trial {n}, channel {ch}: non-finite reading at sample {k}")
+    check_readings_finite(trial[None], [trial.shape[1]], path, first=n)  # float32 overflow included
     if spikes is not None and not device_file:
         raise ValueError(f"{path}: its {n} trials have no device-encoded spikes; record device-encoded "
                          f"trials into another file")
