@@ -32,17 +32,28 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    try:
+        parser = build_parser()
+    except KeyboardInterrupt:
+        print("lava-proprio: interrupted", file=sys.stderr)
+        return 130
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
         parser.print_help()
         return 2
+    from lava_proprio.training.executor import TaskError
+
     try:
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError, OSError) as exc:
-        # Bad input is the user's to fix: one clear line, no traceback.
+    except (ValueError, FileNotFoundError, OSError, TaskError) as exc:
+        # Bad input is the user's to fix (and a task that failed on a cluster
+        # says which and why): one clear line, no traceback.
         print(f"lava-proprio {args.command}: error: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        # Writers finish a file they have begun (lava_proprio.atomic), so nothing is half-written.
+        print(f"lava-proprio {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -48,28 +48,13 @@ def _snn_param(text: str) -> tuple:
     return name.replace("-", "_"), parts[0] if len(parts) == 1 else parts
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser(
-        "train",
-        help="train and compare the classifiers (the paper's Table III protocol)",
-        description=(
-            "Train the hybrid SNN, its CUBA ablation and the LSTM/kNN baselines on one stratified "
-            "80/20 split of DATA, repeated with different seeds; writes checkpoints, results.json, "
-            "results.md and figures to RUN_DIR. An interrupted run resumes when started again "
-            "with the same arguments."
-        ),
-    )
-    p.add_argument("data", metavar="DATA.h5", help="dataset file (the SNNs and knn-spike need its encoded spikes)")
-    p.add_argument("--model", default="all",
-                   help="hybrid, cuba, lstm, knn-raw, knn-spike, all, or a comma list (default: all)")
+def add_training_options(p) -> None:
+    """The protocol's training settings (shared by ``train`` and ``sweep``)."""
     p.add_argument("--preset", choices=PRESET_CHOICES, default="cpu",
                    help="cpu: the library's default network, trained in minutes on a 2-core CPU (what "
                         "make demo runs); paper: the seed paper's network, loss and schedule (400-400, 1000 "
                         "epochs x 5 repeats). The options below override the preset's (default: cpu)")
     p.add_argument("--epochs", type=int, default=None, help="training epochs (cpu: 30, paper: 1000)")
-    p.add_argument("--repeats", type=int, default=None,
-                   help="trainings per model with seeds S..S+R-1 (cpu: 1, paper: 5)")
-    p.add_argument("--out", required=True, metavar="RUN_DIR", help="run directory")
     p.add_argument("--seed", type=int, default=0, help="seed of the split; repeat k uses seed+k (default: 0)")
     p.add_argument("--limit-per-class", type=int, default=None, metavar="K",
                    help="use only the first K trials of each class")
@@ -101,6 +86,57 @@ def register(subparsers) -> None:
                    help="retrain every repeat instead of continuing from RUN_DIR's checkpoints")
     p.add_argument("--no-accel", action="store_true", help="do not enable lava_proprio.accel's CPU kernels")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def add_executor_options(p) -> None:
+    """Where the trainings run: this process or Ray (shared by ``train`` and ``sweep``)."""
+    p.add_argument("--executor", choices=("local", "ray"), default="local",
+                   help="local: one training after another in this process; ray: every training a Ray task, "
+                        "on an embedded Ray or the cluster of --ray-address (default: local; docs/scale.md)")
+    p.add_argument("--ray-address", default=None, metavar="ADDR",
+                   help="Ray cluster to join: HOST:PORT of its head, or auto for the cluster of this node "
+                        "(default: $RAY_ADDRESS, else an embedded Ray)")
+    p.add_argument("--cpus-per-task", type=float, default=None, metavar="C",
+                   help="CPUs and torch threads of each training (default: 1 on Ray, torch's own count "
+                        "locally); runs with the same count give the same results bit for bit")
+    p.add_argument("--gpus-per-task", type=float, default=0, metavar="G",
+                   help="GPUs of each Ray task, e.g. 1 or 0.5 (default: 0)")
+
+
+def training_kwargs(args) -> dict:
+    """run_protocol's keyword arguments of the options :func:`add_training_options` and
+    :func:`add_executor_options` added."""
+    return dict(
+        preset=args.preset, snn=dict(args.snn), epochs=args.epochs, seed=args.seed, limit_per_class=args.limit_per_class, batch_size=args.batch_size,
+        lr=args.lr, lstm_lr=args.lstm_lr, hidden=args.hidden, lstm_hidden=args.lstm_hidden,
+        window_ms=args.window_ms, stride_ms=args.stride_ms, step_ms=args.step_ms, device=args.device,
+        resume=not args.no_resume, progress=not args.quiet, accel=not args.no_accel,
+        eval_every=args.eval_every, weight_norm=args.weight_norm, lr_schedule=args.lr_schedule,
+        hold_balance=args.hold_balance if args.hold_balance in (None, "default") else args.hold_balance == "on",
+        input_gain=args.input_gain, executor=args.executor, ray_address=args.ray_address,
+        cpus_per_task=args.cpus_per_task, gpus_per_task=args.gpus_per_task,
+    )
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "train",
+        help="train and compare the classifiers (the paper's Table III protocol)",
+        description=(
+            "Train the hybrid SNN, its CUBA ablation and the LSTM/kNN baselines on one stratified "
+            "80/20 split of DATA, repeated with different seeds; writes checkpoints, results.json, "
+            "results.md and figures to RUN_DIR. An interrupted run resumes when started again "
+            "with the same arguments."
+        ),
+    )
+    p.add_argument("data", metavar="DATA.h5", help="dataset file (the SNNs and knn-spike need its encoded spikes)")
+    p.add_argument("--model", default="all",
+                   help="hybrid, cuba, lstm, knn-raw, knn-spike, all, or a comma list (default: all)")
+    p.add_argument("--repeats", type=int, default=None,
+                   help="trainings per model with seeds S..S+R-1 (cpu: 1, paper: 5)")
+    p.add_argument("--out", required=True, metavar="RUN_DIR", help="run directory")
+    add_training_options(p)
+    add_executor_options(p)
     p.set_defaults(func=run)
 
 
@@ -109,16 +145,7 @@ def run(args) -> int:
     from lava_proprio.training.protocol import resolve_models
 
     keys = resolve_models(args.model)  # fails early, before the data are read
-    results = run_protocol(
-        args.data, args.out, models=keys, preset=args.preset, epochs=args.epochs, repeats=args.repeats, seed=args.seed,
-        limit_per_class=args.limit_per_class, batch_size=args.batch_size, lr=args.lr,
-        lstm_lr=args.lstm_lr, hidden=args.hidden, lstm_hidden=args.lstm_hidden,
-        window_ms=args.window_ms, stride_ms=args.stride_ms, step_ms=args.step_ms, device=args.device,
-        resume=not args.no_resume, progress=not args.quiet, accel=not args.no_accel,
-        eval_every=args.eval_every, weight_norm=args.weight_norm, lr_schedule=args.lr_schedule,
-        hold_balance=args.hold_balance if args.hold_balance in (None, "default") else args.hold_balance == "on",
-        input_gain=args.input_gain, snn=dict(args.snn),
-    )
+    results = run_protocol(args.data, args.out, models=keys, repeats=args.repeats, **training_kwargs(args))
     for key in keys:
         r = results[key]
         print(f"{key:10s} accuracy {100 * r['accuracy_mean']:.1f}% (std {r['accuracy_std']:.3f}, "

@@ -27,6 +27,8 @@ import numpy as np
 import torch
 
 from lava_proprio.models.base import TorchClassifierMixin
+from lava_proprio.models.decision import decisions_at
+from lava_proprio.models.loss import SpikeRateLoss, valid_mask
 from lava_proprio.models.utils import json_like
 
 #: The seed paper's network (Table II, labels un-swapped, see docs/training.md) on
@@ -69,7 +71,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
     Parameters
     ----------
     n_inputs : int
-        Input channels (2 per sensor and afferent pair: Ia and II).
+        Input channels: the dataset's spike channels, any width (Ia and II of
+        each of N spindles per sensor; see lava_proprio.encoding.Population).
     n_classes : int
         Output neurons, one per class.
     hidden : sequence of two ints
@@ -234,11 +237,12 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         return json_like({name: getattr(self, name) for name in self._param_names()})
 
     # -- data-dependent start --------------------------------------------------
-    def balance_weights(self, x, layers: dict | None = None) -> dict:
+    def balance_weights(self, x, layers: dict | None = None, lengths=None) -> dict:
         """Make the chosen layers' mean drive zero on the data ``x``, then scale.
 
         For layer ``l`` with input mean rates ``r`` (per input neuron, over
-        the first ``BALANCE_TRIALS`` trials of ``x`` and all steps), every
+        the first ``BALANCE_TRIALS`` trials of ``x`` and their valid steps,
+        all of them without ``lengths``), every
         neuron's weight row ``w`` becomes ``gain * (w - (w.r / r.r) r)``: an
         excitation/inhibition balance against the resting rates, so the
         neuron's drive follows how the input departs from them. Only the
@@ -251,7 +255,9 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         layers = self.balance_gains if layers is None else {int(k): float(v) for k, v in layers.items()}
         if not layers:
             return {}
-        xb = self._to_tensor(np.asarray(x[: min(len(x), BALANCE_TRIALS)]), self.device)
+        n = min(len(x), BALANCE_TRIALS)
+        xb = self._to_tensor(np.asarray(x[:n]), self.device)
+        mask = valid_mask(None if lengths is None else np.asarray(lengths)[:n], xb.shape[-1], n, self.device)
         report = {}
         was_training = self.training
         self.eval()
@@ -260,7 +266,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
                 h = xb
                 for i, block in enumerate(self.blocks):
                     if i in layers:
-                        rate = h.mean(dim=(0, 2))
+                        rate = (h * mask).sum(dim=(0, 2)) / mask.sum()
                         before = float(block(h).mean())
                         self._project_out(block, rate)
                         for p in self._balanced_weights(block):
@@ -324,7 +330,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         self._check_input(x)
         if kwargs.get("accel", True):
             enable_accel()  # the balancing forward pass is a full-length one too
-        self.balance_weights(x)
+        self.balance_weights(x, lengths=kwargs.get("lengths"))
         return super().fit(x, y, **kwargs)
 
     # -- hooks for the shared torch training loop ----------------------------
@@ -339,26 +345,28 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         return torch.as_tensor(np.asarray(x), dtype=torch.float32, device=device)
 
     def make_loss(self, true_rate: float | None = None, false_rate: float | None = None):
-        """SLAYER's spike-rate loss (summed) with the model's ``true_rate``/``false_rate``."""
-        import lava.lib.dl.slayer as slayer
-
-        return slayer.loss.SpikeRate(true_rate=float(self.true_rate if true_rate is None else true_rate),
-                                     false_rate=float(self.false_rate if false_rate is None else false_rate),
-                                     reduction="sum")
+        """SLAYER's spike-rate loss (summed) with the model's ``true_rate``/``false_rate``,
+        on each trial's valid steps (:class:`~lava_proprio.models.loss.SpikeRateLoss`)."""
+        return SpikeRateLoss(true_rate=float(self.true_rate if true_rate is None else true_rate),
+                             false_rate=float(self.false_rate if false_rate is None else false_rate),
+                             reduction="sum")
 
     @staticmethod
-    def decide(output: torch.Tensor) -> torch.Tensor:
-        """The output neuron with the most spikes (``slayer.classifier.Rate``)."""
-        import lava.lib.dl.slayer as slayer
+    def decide(output: torch.Tensor, lengths=None) -> torch.Tensor:
+        """The class with the most output spikes over each trial's valid steps.
 
-        return slayer.classifier.Rate.predict(output)
+        :func:`lava_proprio.models.decision.leading`: the lowest index on
+        ties, -1 (never right) for a silent output, as the Lava Decision does.
+        """
+        final = decisions_at(output, [output.shape[-1]], lengths)[0]
+        return torch.as_tensor(final, device=output.device)
 
     def _scores_over_time(self, output: torch.Tensor, t_ms: np.ndarray, lengths=None) -> np.ndarray:
-        """Decisions from output spike counts accumulated up to each t (ms)."""
-        counts = torch.cumsum(output, dim=-1)
-        idx = torch.as_tensor(np.minimum(t_ms, output.shape[-1]) - 1, device=output.device)
-        # argmax of counts == argmax of the rate slayer.classifier.Rate uses
-        return counts[..., idx].argmax(dim=1).cpu().numpy().T  # (times, N)
+        """Decisions from output spike counts accumulated up to each t (ms), (times, N).
+
+        A trial shorter than t keeps the decision of its last valid step.
+        """
+        return decisions_at(output, t_ms, lengths)
 
     def _duration_ms(self, x: np.ndarray) -> int:
         return int(x.shape[-1])

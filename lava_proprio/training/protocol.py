@@ -5,12 +5,23 @@ One stratified 80/20 split per run, shared by every model (``split.json``);
 accuracy on the test split, its mean and standard deviation over repeats,
 and accuracy over time every 100 ms.
 
+Each (model, repeat) is one :func:`train_repeat` call on a
+:class:`RepeatSpec`: one after another in this process, or as Ray tasks
+(``executor="ray"``, :mod:`lava_proprio.training.executor`), with the same
+results. The sweep (:mod:`lava_proprio.training.sweep`) trains its points
+with it too.
+
 The run directory's layout is :class:`~lava_proprio.training.run_dir.RunDir`'s.
 """
 
 from __future__ import annotations
 
+import math
+import os
+import socket
+import tempfile
 import time
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
@@ -148,6 +159,39 @@ def resolve_preset(preset: str = "cpu", **overrides) -> dict:
     return {"preset": preset, **settings}
 
 
+def check_settings(epochs=1, repeats=1, batch_size=1, lr=1.0, lr_schedule="constant", eval_every=1, **_) -> None:
+    """A ValueError for a training setting out of range (before any work starts)."""
+    from lava_proprio.models.fitting import check_training_settings
+
+    check_training_settings(epochs, batch_size, lr, lr_schedule, eval_every)  # the fit's own checks
+    if int(repeats) < 1:
+        raise ValueError(f"repeats must be at least 1, got {repeats}")
+
+
+def format_duration(seconds: float) -> str:
+    """``45 s``, ``12 min``, ``3.4 h``, ``2.1 days``."""
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 90 * 60:
+        return f"{seconds / 60:.0f} min"
+    if seconds < 48 * 3600:
+        return f"{seconds / 3600:.1f} h"
+    return f"{seconds / 86400:.1f} days"
+
+
+def estimate_fit_seconds(batch_seconds: float, n_train: int, n_test: int, batch_size: int, epochs: int,
+                         eval_every: int = 1) -> float:
+    """One training's seconds from one timed batch: the epochs' batches plus the evaluations.
+
+    An evaluation batch runs the forward pass only, about a third of a
+    training step (the backward pass costs about twice the forward).
+    """
+    train_batches = math.ceil(n_train / batch_size)
+    eval_batches = math.ceil(n_test / batch_size)
+    evaluations = math.ceil(epochs / eval_every) + 1  # the periodic ones and the final one
+    return batch_seconds * (epochs * train_batches + evaluations * eval_batches / 3.0)
+
+
 def run_protocol(
     data_path,
     out,
@@ -177,6 +221,12 @@ def run_protocol(
     hold_balance: bool | str | None = None,
     input_gain: float | str | None = None,
     snn: dict | None = None,
+    executor: str = "local",
+    ray_address: str | None = None,
+    cpus_per_task: float | None = None,
+    gpus_per_task: float = 0,
+    ray_cpus: int | None = None,
+    estimate: bool = True,
     log=print,
 ) -> dict:
     """Run the protocol on a dataset file and write RUN_DIR; returns results.json's dict.
@@ -207,15 +257,27 @@ def run_protocol(
     step_ms : spacing of accuracy over time
     eval_every : evaluate the test split during training every this many epochs
         (for the curves and best.pt; the final evaluation always runs)
+    executor : ``"local"`` (one repeat after another in this process) or
+        ``"ray"`` (every (model, repeat) a Ray task; see
+        :mod:`lava_proprio.training.executor`): the same results either way
+    ray_address : Ray cluster to join (default ``RAY_ADDRESS``, else an
+        embedded Ray on this machine with ``ray_cpus`` CPUs, default all)
+    cpus_per_task : CPUs and torch threads of each training (Ray's default 1;
+        locally torch's own count unless given). Torch's CPU sums depend on
+        the thread count, so two runs give the same results bit for bit when
+        their trainings use the same count (eval.json records it)
+    gpus_per_task : GPUs of each Ray task
+    estimate : before training, time one batch of each torch model still to
+        train and log the estimated duration (:func:`estimate_training`)
+    log : where the protocol's lines go (``print``)
 
     ``results.json`` records the preset and every resolved setting; each
     model's ``config.json`` all of its constructor parameters.
     """
-    import torch
-
     from lava_proprio.data import read_dataset
     from lava_proprio.models import MODEL_CLASSES
-    from lava_proprio.models.fitting import check_lr_schedule, enable_accel, pick_device
+    from lava_proprio.models.fitting import enable_accel, pick_device
+    from lava_proprio.training.executor import Task, check_executor, run_tasks
 
     keys = resolve_models(models)
     resolved = resolve_preset(preset, epochs=epochs, repeats=repeats, batch_size=batch_size, lr=lr,
@@ -223,15 +285,9 @@ def run_protocol(
                               hold_balance=hold_balance, input_gain=input_gain, snn=snn)
     epochs, repeats, batch_size = int(resolved["epochs"]), int(resolved["repeats"]), int(resolved["batch_size"])
     lr, lr_schedule, snn = float(resolved["lr"]), resolved["lr_schedule"], resolved["snn"]
-    if epochs < 1:
-        raise ValueError(f"epochs must be at least 1, got {epochs}")
-    if repeats < 1:
-        raise ValueError(f"repeats must be at least 1, got {repeats}")
-    if batch_size < 1:
-        raise ValueError(f"batch size must be at least 1, got {batch_size}")
-    if not lr > 0:
-        raise ValueError(f"learning rate must be positive, got {lr}")
-    check_lr_schedule(lr_schedule)
+    check_settings(epochs=epochs, repeats=repeats, batch_size=batch_size, lr=lr, lr_schedule=lr_schedule,
+                   eval_every=eval_every)
+    check_executor(executor, cpus_per_task, gpus_per_task)
     data_path = str(data_path)
     needs_spikes = [k for k in keys if MODEL_CLASSES[k].input_kind == "spikes"]
     data = read_dataset(data_path, spikes=bool(needs_spikes))
@@ -249,7 +305,6 @@ def run_protocol(
     train, test = np.asarray(split["train"]), np.asarray(split["test"])
     if len(test) == 0:
         raise ValueError(f"{data_path}: too few trials per class for a test split")
-    y_train, y_test = data.labels[train], data.labels[test]
     dev = pick_device(device)
     accel_on = enable_accel() if accel else False
     snn_params = snn_parameters(snn)
@@ -264,8 +319,8 @@ def run_protocol(
         # every SNN parameter this run's SNNs were built with (the given ones and the defaults)
         "snn": snn_params,
         "loss": {"snn": f"slayer.loss.SpikeRate(true_rate={snn_params['true_rate']}, "
-                        f"false_rate={snn_params['false_rate']}, reduction='sum')",
-                 "lstm": "cross-entropy at every time step"},
+                        f"false_rate={snn_params['false_rate']}, reduction='sum') on each trial's valid steps",
+                 "lstm": "cross-entropy at every valid time step"},
     }
     results = {
         "dataset": data_path, "split_seed": int(seed), "settings": settings,
@@ -279,70 +334,232 @@ def run_protocol(
         for k in results["model_keys"]:
             results[k] = old[k]
 
-    # each model takes its own from these (from_data)
-    model_settings = {"snn": snn, "lstm_hidden": settings["lstm_hidden"], "window_ms": int(window_ms),
-                      "stride_ms": int(stride_ms or window_ms)}
-    learning_rates = {"lr": float(lr), "lstm_lr": settings["lstm_lr"]}
+    # what a task needs: the requested device (a worker picks its own GPU) and accel
+    task_settings = {**settings, "device": device, "accel": bool(accel)}
+    evals, pending = {}, []
     for key in keys:
-        cls = MODEL_CLASSES[key]
-        x = data.spikes if cls.input_kind == "spikes" else data.raw
-        lengths_test = None if cls.input_kind == "spikes" else data.lengths[test]
-        repeat_evals = []
         for k in range(repeats):
-            rdir = run.repeat_dir(key, k)
-            rseed = int(seed) + k
-            done = run.eval_path(key, k)
-            # what eval.json records (None for the kNNs, which have no epochs or schedule)
-            trained_epochs, schedule = (epochs, lr_schedule) if cls.trains_by_epochs else (None, None)
-            # a finished repeat is kept only if it was trained the same way (files from
-            # before lr_schedule was recorded were constant-rate runs)
-            kept = read_json(done) if resume and done.is_file() else None
-            other_schedule = kept is not None and kept.get("lr_schedule", "constant" if schedule else None) != schedule
-            if kept is not None and not other_schedule and kept.get("epochs") == trained_epochs:
-                log(f"{key} repeat {k}: already done, kept")
-                repeat_evals.append(kept)
-                continue
-            torch.manual_seed(rseed)
-            np.random.seed(rseed % (2**32))
-            model = cls.from_data(data, seed=rseed, **model_settings)
-            t0 = time.perf_counter()
-            if cls.trains_by_epochs:
-                model.fit(
-                    x[train], y_train, epochs=epochs, lr=learning_rates[cls.lr_setting],
-                    batch_size=batch_size, eval_data=(x[test], y_test), device=dev, seed=rseed,
-                    checkpoint_dir=rdir, resume=resume and not other_schedule, progress=progress,
-                    desc=f"{key} #{k}", accel=accel, eval_every=eval_every, lr_schedule=lr_schedule,
-                )
-                history = model.history_
+            spec = RepeatSpec(run_dir=str(run.path), key=key, repeat=k, seed=int(seed) + k,
+                              train=tuple(int(i) for i in train), test=tuple(int(i) for i in test),
+                              dataset=data_path, settings=task_settings, resume=resume,
+                              progress=progress and executor == "local")
+            kept = finished_eval(spec)
+            if kept is None:
+                pending.append(spec)
             else:
-                model.fit(x[train], y_train)
-                history = []
-            fit_s = time.perf_counter() - t0
-            config = {
-                "model_key": key, "model_class": cls.__name__, "kwargs": model.config(),
-                "input_kind": cls.input_kind, "channel_names": list(data.channel_names),
-                "label_names": list(data.label_names), "dataset": data_path,
-                "sample_rate_hz": float(data.sample_rate_hz), "repeat": k, "seed": rseed,
-                "n_steps": int(x.shape[-1]),
-            }
-            model.save(run.model_path(key, k), metadata=config)
-            write_json(run.config_path(key, k), config)
-            write_json(run.history_path(key, k), history)
-            ev = evaluate_model(model, x[test], y_test, step_ms=step_ms, lengths=lengths_test,
-                                n_classes=data.n_classes)
-            ev.update({"epochs": trained_epochs, "lr_schedule": schedule, "fit_seconds": fit_s,
-                       "seed": rseed, "test_indices": [int(i) for i in test]})
-            ev.update(model.fit_record())
-            write_json(done, ev)
-            log(f"{key} repeat {k}: test accuracy {ev['accuracy']:.3f} ({fit_s:.1f} s)")
-            repeat_evals.append(ev)
-        results[key] = summarize(repeat_evals)
-        if key not in results["model_keys"]:
-            results["model_keys"].append(key)
+                log(f"{key} repeat {k}: already done, kept")
+                evals[key, k] = kept
+    kept_keys = list(results["model_keys"])
+
+    def write_finished():
+        # every model whose repeats are all in, in the order asked for
+        done = [key for key in keys if all((key, k) in evals for k in range(repeats))]
+        for key in done:
+            results[key] = summarize([evals[key, k] for k in range(repeats)])
+        results["model_keys"] = kept_keys + done
         run.write_results(results)
+
+    def landed(task, ev):
+        spec = task.args[0]
+        evals[spec.key, spec.repeat] = ev
+        if all((spec.key, k) in evals for k in range(repeats)):
+            write_finished()
+        return f"{spec.label}: test accuracy {ev['accuracy']:.3f} ({ev['fit_seconds']:.1f} s)"
+
+    if estimate:
+        estimate_training(data, pending, log=log)
+    write_finished()
+    run_tasks(train_repeat, [Task(spec.label, (spec,)) for spec in pending], shared=data, executor=executor,
+              address=ray_address, cpus_per_task=cpus_per_task, gpus_per_task=gpus_per_task, num_cpus=ray_cpus,
+              progress=progress, desc="repeats", on_result=landed, log=log)
+    write_finished()
     if report:
         write_report(run.path)
     return results
+
+
+@dataclass(frozen=True)
+class RepeatSpec:
+    """One (model, repeat) training, all but the data.
+
+    ``train``/``test`` are trial indices into the dataset (the protocol's test
+    split, or a sweep's validation trials); the repeat's files go to
+    ``RunDir(run_dir).repeat_dir(key, repeat)``. ``settings`` holds
+    run_protocol's settings (``epochs``, ``lr``, ``lstm_lr``, ``batch_size``,
+    ``snn`` (the SNNs' constructor parameters), ``lstm_hidden``, ``window_ms``,
+    ``stride_ms``, ``step_ms``, ``eval_every``, ``lr_schedule``; ``device`` as
+    requested, None for the worker's choice; ``accel``).
+    """
+
+    run_dir: str
+    key: str
+    repeat: int
+    seed: int
+    train: tuple
+    test: tuple
+    dataset: str
+    settings: dict = field(hash=False)
+    resume: bool = True
+    progress: bool = False
+
+    @property
+    def label(self) -> str:
+        return f"{self.key} repeat {self.repeat}"
+
+    def recorded(self) -> tuple:
+        """The (epochs, lr_schedule) eval.json records: None, None for models that don't train by epochs."""
+        from lava_proprio.models import MODEL_CLASSES
+
+        if MODEL_CLASSES[self.key].trains_by_epochs:
+            return int(self.settings["epochs"]), self.settings["lr_schedule"]
+        return None, None
+
+
+def _recorded_schedule(ev: dict, schedule):
+    # files from before lr_schedule was recorded were constant-rate runs
+    return ev.get("lr_schedule", "constant" if schedule else None)
+
+
+def finished_eval(spec: RepeatSpec) -> dict | None:
+    """The repeat's eval.json when resuming and it was trained as ``spec`` asks; else None."""
+    done = RunDir(spec.run_dir).eval_path(spec.key, spec.repeat)
+    if not (spec.resume and done.is_file()):
+        return None
+    kept = read_json(done)
+    epochs, schedule = spec.recorded()
+    if _recorded_schedule(kept, schedule) != schedule or kept.get("epochs") != epochs:
+        return None
+    return kept
+
+
+def check_writable(directory) -> None:
+    """An OSError naming ``directory`` and this host when this process cannot write there."""
+    try:
+        os.makedirs(directory, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write-probe.", dir=directory)
+        os.close(fd)
+        os.remove(probe)
+    except OSError as exc:
+        raise OSError(
+            f"cannot write the run directory {directory} on host {socket.gethostname()}: "
+            f"{exc.strerror or exc}; every worker must reach RUN_DIR at the same path "
+            f"(a shared filesystem on a cluster, see docs/scale.md)"
+        ) from None
+
+
+def _model_settings(s: dict) -> tuple[dict, dict]:
+    """From run_protocol's settings: what each model's from_data takes, and the learning rates by setting."""
+    # the SNNs' constructor parameters: ``snn``, and the ones a sweep may set by name
+    snn = {**(s.get("snn") or {}),
+           **{k: s[k] for k in ("hidden", "weight_norm", "hold_balance", "input_gain") if s.get(k) is not None}}
+    model_settings = {"snn": snn, "lstm_hidden": s["lstm_hidden"] or LSTM_HIDDEN,
+                      "window_ms": int(s["window_ms"]), "stride_ms": int(s["stride_ms"] or s["window_ms"])}
+    learning_rates = {"lr": float(s["lr"]), "lstm_lr": float(s["lstm_lr"] or LSTM_LR)}
+    return model_settings, learning_rates
+
+
+def estimate_training(data, specs, log=print) -> float:
+    """Time one batch of each torch model among ``specs`` and log how long training them all will take.
+
+    Returns the estimate in seconds. A model built for this only is thrown
+    away after its step (each repeat seeds torch and numpy afresh). Over an
+    hour on a CPU, the line points at the CPU preset.
+    """
+    from lava_proprio.models import MODEL_CLASSES
+    from lava_proprio.models.fitting import pick_device, time_one_batch
+
+    parts, total, device, batch_size = [], 0.0, None, None
+    for key in dict.fromkeys(spec.key for spec in specs):
+        cls = MODEL_CLASSES[key]
+        todo = [spec for spec in specs if spec.key == key]
+        if not cls.trains_by_epochs:
+            continue
+        spec, s = todo[0], todo[0].settings
+        model_settings, learning_rates = _model_settings(s)
+        device, batch_size = pick_device(s["device"]), int(s["batch_size"])
+        x = data.spikes if cls.input_kind == "spikes" else data.raw
+        train = np.asarray(spec.train, dtype=int)
+        probe = cls.from_data(data, seed=spec.seed, **model_settings)
+        seconds = time_one_batch(probe, x[train], data.labels[train], batch_size=batch_size,
+                                 lr=learning_rates[cls.lr_setting], device=device, accel=s["accel"])
+        fit = len(todo) * estimate_fit_seconds(seconds, len(spec.train), len(spec.test), batch_size,
+                                               int(s["epochs"]), int(s["eval_every"]))
+        parts.append(f"{key} {format_duration(fit)}")
+        total += fit
+    if parts:
+        line = (f"estimated training time: {format_duration(total)} ({', '.join(parts)}; from one timed batch "
+                f"of {batch_size} on {device}, one repeat after another)")
+        if device.type == "cpu" and total > 3600:
+            line += ("; on a CPU, `lava-proprio train --preset cpu` trains smaller networks for fewer "
+                     "epochs (docs/training.md)")
+        log(line)
+    return total
+
+
+def train_repeat(data, spec: RepeatSpec) -> dict:
+    """Train, save and evaluate one (model, repeat); returns what its eval.json holds.
+
+    ``data`` is the dataset (:class:`lava_proprio.data.ProprioData`, with its
+    spikes when the model reads them). Writes the repeat's model.pt,
+    config.json, history.json and eval.json (and the torch models'
+    checkpoints, from which an interrupted repeat resumes).
+    """
+    import torch
+
+    from lava_proprio.models import MODEL_CLASSES
+    from lava_proprio.models.fitting import pick_device
+
+    run, key, k, rseed, s = RunDir(spec.run_dir), spec.key, int(spec.repeat), int(spec.seed), spec.settings
+    rdir = run.repeat_dir(key, k)
+    check_writable(rdir)
+    train, test = np.asarray(spec.train, dtype=int), np.asarray(spec.test, dtype=int)
+    cls = MODEL_CLASSES[key]
+    x = data.spikes if cls.input_kind == "spikes" else data.raw
+    # valid steps (spikes) or samples (raw) per trial: losses and decisions skip the padding
+    lengths = data.spike_lengths if cls.input_kind == "spikes" else data.lengths
+    y_train, y_test = data.labels[train], data.labels[test]
+    trained_epochs, schedule = spec.recorded()
+    done = run.eval_path(key, k)
+    # a repeat trained with another schedule is retrained, not resumed
+    other_schedule = (spec.resume and done.is_file()
+                      and _recorded_schedule(read_json(done), schedule) != schedule)
+    model_settings, learning_rates = _model_settings(s)
+    device = pick_device(s["device"])
+    torch.manual_seed(rseed)
+    np.random.seed(rseed % (2**32))
+    model = cls.from_data(data, seed=rseed, **model_settings)
+    t0 = time.perf_counter()
+    if cls.trains_by_epochs:
+        model.fit(
+            x[train], y_train, epochs=int(s["epochs"]), lr=learning_rates[cls.lr_setting],
+            batch_size=int(s["batch_size"]), eval_data=(x[test], y_test, lengths[test]), device=device, seed=rseed,
+            checkpoint_dir=rdir, resume=spec.resume and not other_schedule, progress=spec.progress,
+            desc=f"{key} #{k}", accel=s["accel"], eval_every=int(s["eval_every"]), lr_schedule=s["lr_schedule"],
+            lengths=lengths[train],
+        )
+        history = model.history_
+    else:
+        model.fit(x[train], y_train)
+        history = []
+    fit_s = time.perf_counter() - t0
+    config = {
+        "model_key": key, "model_class": cls.__name__, "kwargs": model.config(),
+        "input_kind": cls.input_kind, "channel_names": list(data.channel_names),
+        "label_names": list(data.label_names), "dataset": spec.dataset,
+        "sample_rate_hz": float(data.sample_rate_hz), "repeat": k, "seed": rseed,
+        "n_steps": int(x.shape[-1]),
+    }
+    model.save(run.model_path(key, k), metadata=config)
+    write_json(run.config_path(key, k), config)
+    write_json(run.history_path(key, k), history)
+    ev = evaluate_model(model, x[test], y_test, step_ms=int(s["step_ms"]), lengths=lengths[test],
+                        n_classes=data.n_classes)
+    ev.update({"epochs": trained_epochs, "lr_schedule": schedule, "fit_seconds": fit_s,
+               "seed": rseed, "device": str(device), "torch_threads": torch.get_num_threads(),
+               "test_indices": [int(i) for i in test]})
+    ev.update(model.fit_record())
+    write_json(done, ev)
+    return ev
 
 
 def evaluate_model(model, x, y, step_ms=100, lengths=None, n_classes=None) -> dict:
@@ -356,7 +573,7 @@ def evaluate_model(model, x, y, step_ms=100, lengths=None, n_classes=None) -> di
         "accuracy": float((final == y).mean()),
         "t_ms": [int(t) for t in t_ms],
         "accuracy_over_time": [float(a) for a in (preds == y[None, :]).mean(axis=1)],
-        "predictions": [int(p) for p in final],
+        "predictions": [int(p) for p in final],  # -1: no class (an SNN whose output stayed silent)
         "labels": [int(v) for v in y],
         "confusion": confusion_matrix(y, final, labels=list(range(n_classes))).tolist(),
     }
