@@ -107,22 +107,22 @@ def test_killed_train_resumes_to_the_uninterrupted_result(data, tmp_path, capsys
     # not four) ...
     from lava_proprio.models import fitting
 
-    batches = []
-    original = fitting.Trainer.train
+    epochs = []
+    original = fitting.epoch_learning_rate
 
-    def counted(self, *a, **k):
-        batches[-1] += 1
-        return original(self, *a, **k)
+    def counted(*a, **k):  # called once at the start of every training epoch
+        epochs[-1] += 1
+        return original(*a, **k)
 
-    monkeypatch.setattr(fitting.Trainer, "train", counted)
-    batches.append(0)
+    monkeypatch.setattr(fitting, "epoch_learning_rate", counted)
+    epochs.append(0)
     assert main(_args(data, killed, 4)) == 0
     longer = _outcome(killed)
     for key in longer:
         hist = longer[key][1]
         assert len(hist) == 4 and hist[:3] == _outcome(straight)[key][1]
     # ... and end where a 4-epoch run from the start ends
-    batches.append(0)
+    epochs.append(0)
     assert main(_args(data, tmp_path / "four", 4)) == 0
     _same(longer, _outcome(tmp_path / "four"))
-    assert batches[0] > 0 and 4 * batches[0] == batches[1]
+    assert epochs == [len(MODELS) * REPEATS, 4 * len(MODELS) * REPEATS]
