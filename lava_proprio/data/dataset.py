@@ -14,6 +14,7 @@ import numpy as np
 
 from lava_proprio.data import format as F
 from lava_proprio.data.channels import spike_layout
+from lava_proprio.errors import InputError
 
 # the rest is the data package's own: the validation and helpers its writer, reader and appender share
 __all__ = ["ProprioData", "pack_spikes", "unpack_spikes"]
@@ -113,9 +114,12 @@ def unpack_spikes(packed: np.ndarray, n_steps: int) -> np.ndarray:
     return np.unpackbits(packed, axis=-1, count=int(n_steps), bitorder="big").astype(bool)
 
 
-def dataset_error(path, what: str) -> ValueError:
-    """The ValueError every dataset check raises: ``"<file>: <what is wrong, naming field/trial/channel>"``."""
-    return ValueError(f"{path}: {what}")
+def dataset_error(path, what: str) -> InputError:
+    """The error every dataset check raises: ``"<file>: <what is wrong, naming field/trial/channel>"``.
+
+    An :class:`~lava_proprio.errors.InputError` (a ValueError) carrying ``path``.
+    """
+    return InputError(what, path=path)
 
 
 def as_names(names, n: int, default_prefix: str, path, fieldname: str) -> list:
@@ -180,14 +184,18 @@ def pad_hold(raw: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     return raw
 
 
-def check_readings_finite(raw, lengths, path):
-    """Raise a dataset_error naming the trial, channel and sample of the first NaN/inf reading."""
+def check_readings_finite(raw, lengths, path, first: int = 0):
+    """Raise an InputError naming the trial, channel and sample of the first NaN/inf reading.
+
+    A reading beyond float32's range counts too (a file stores float32: it would become inf).
+    Trials are numbered from ``first``.
+    """
     for i, n in enumerate(lengths):
-        bad = ~np.isfinite(raw[i, :, : int(n)])
+        bad = ~(np.abs(raw[i, :, : int(n)]) <= np.finfo(np.float32).max)
         if bad.any():
             ch, k = np.argwhere(bad)[0]
-            raise dataset_error(path, f"field 'raw', trial {i}, channel {ch}: non-finite reading "
-                              f"({raw[i, ch, k]}) at sample {k}")
+            raise InputError(f"non-finite reading ({raw[i, ch, k]}) at sample {k}", path=path, field=F.RAW,
+                             trial=first + i, channel=int(ch))
 
 
 def data_calibration(raw, lengths) -> np.ndarray:
@@ -210,8 +218,7 @@ def validate_data(d: ProprioData, path, check_values: bool = True) -> None:
     n, c, s = raw.shape
     if n == 0 or c == 0 or s == 0:
         raise dataset_error(path, f"field 'raw' is empty, shape {raw.shape}")
-    if not (np.isfinite(d.sample_rate_hz) and d.sample_rate_hz > 0):
-        raise dataset_error(path, f"attribute '{F.ATTR_RATE}' must be a positive number, got {d.sample_rate_hz}")
+    F.check_sample_rate(d.sample_rate_hz, path)
     if d.labels.shape != (n,):
         raise dataset_error(path, f"field 'labels' has shape {d.labels.shape}, expected ({n},) (one per trial)")
     if d.lengths.shape != (n,):
@@ -220,6 +227,14 @@ def validate_data(d: ProprioData, path, check_values: bool = True) -> None:
         raise dataset_error(path, f"field 'channel_names' has {len(d.channel_names)} names, 'raw' has {c} channels")
     if not d.label_names:
         raise dataset_error(path, "field 'label_names' is empty")
+    for fieldname, names in ((F.LABEL_NAMES, d.label_names), (F.CHANNEL_NAMES, d.channel_names)):
+        kinds = sorted({type(x).__name__ for x in names if not isinstance(x, str)})
+        if kinds:
+            raise dataset_error(path, f"field '{fieldname}' must hold strings, got {', '.join(kinds)}: "
+                                      f"{list(names)[:8]}")
+        if len(set(names)) != len(names):
+            twice = sorted({x for x in names if list(names).count(x) > 1})
+            raise dataset_error(path, f"field '{fieldname}' has duplicate names: {twice}")
     for i in range(n):
         if not 0 <= d.labels[i] < len(d.label_names):
             raise dataset_error(path, f"field 'labels', trial {i}: label {d.labels[i]} is outside the class list "
@@ -227,6 +242,10 @@ def validate_data(d: ProprioData, path, check_values: bool = True) -> None:
         if not 1 <= d.lengths[i] <= s:
             raise dataset_error(path, f"field 'lengths', trial {i}: length {d.lengths[i]} outside 1..{s} "
                               f"(the padded sample axis of 'raw')")
+    if s / d.sample_rate_hz > F.MAX_TRIAL_S:
+        raise dataset_error(path, f"field 'raw': {s} samples at {d.sample_rate_hz:g} Hz last "
+                                  f"{s / d.sample_rate_hz:g} s, longer than the longest supported trial "
+                                  f"({F.MAX_TRIAL_S:g} s)")
     cal = d.calibration
     if cal.shape != (c, 2):
         raise dataset_error(path, f"field 'calibration' has shape {cal.shape}, expected ({c}, 2) (min, max per channel)")

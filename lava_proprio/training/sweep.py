@@ -31,7 +31,8 @@ import numpy as np
 
 from lava_proprio.atomic import save_figure, write_json, write_text
 from lava_proprio.training.executor import Task, TaskError, check_executor, prepare_worker, ray_task_cpus, run_tasks
-from lava_proprio.training.protocol import RepeatSpec, check_settings, finished_eval, limit_indices, train_repeat
+from lava_proprio.training.protocol import (RepeatSpec, check_settings, finished_eval, limit_indices, resolve_preset,
+                                            train_repeat)
 from lava_proprio.training.run_dir import read_json
 
 
@@ -144,8 +145,8 @@ def protocol_defaults() -> dict:
     """run_protocol's training settings and their defaults (one source for train and sweep)."""
     from lava_proprio.training.protocol import run_protocol
 
-    skip = {"data_path", "out", "models", "repeats", "resume", "progress", "report", "log", "executor",
-            "ray_address", "cpus_per_task", "gpus_per_task", "ray_cpus"}
+    skip = {"data_path", "out", "models", "repeats", "resume", "progress", "report", "estimate", "log",
+            "executor", "ray_address", "cpus_per_task", "gpus_per_task", "ray_cpus"}
     return {name: p.default for name, p in inspect.signature(run_protocol).parameters.items()
             if name not in skip}
 
@@ -220,7 +221,8 @@ def _score_on_tune(data, specs, labels, out, address, cpus_per_task, gpus_per_ta
                 tune_config=tune.TuneConfig(metric="val_accuracy", mode="max", reuse_actors=True),
                 run_config=tune.RunConfig(
                     name="tune", storage_path=str(Path(out).resolve()), verbose=0, callbacks=[Landed()],
-                    # a trial whose worker died is retried; one that raised stops the sweep
+                    # Tune cannot tell a dead worker from a trial that raised: any failed trial stops
+                    # the sweep (with its reason), and running it again keeps the finished points
                     failure_config=tune.FailureConfig(max_failures=0, fail_fast=True),
                 ),
             )
@@ -308,6 +310,11 @@ def run_sweep(
     if unknown:
         raise ValueError(f"unknown setting(s) {', '.join(unknown)}")
     base = {**defaults, **settings}
+    # the preset's schedule and SNN parameters for what neither the settings nor the grid set
+    preset = resolve_preset(base.get("preset") or "cpu",
+                            **{k: base.get(k) for k in ("epochs", "batch_size", "lr", "lr_schedule")})
+    base.update({k: preset[k] for k in ("epochs", "batch_size", "lr", "lr_schedule")},
+                snn={**preset["snn"], **(base.get("snn") or {})})
     points = grid_points(grid)
     for point in points:
         check_settings(**{**base, **point, "repeats": repeats})
