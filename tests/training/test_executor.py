@@ -81,8 +81,6 @@ def test_protocol_on_ray_equals_local(dataset, local_run, embedded_ray, tmp_path
     out = tmp_path / "RUN"
     lines = []
     res = run_protocol(dataset, out, executor="ray", log=lines.append, **TINY)
-    assert lines[0].startswith("estimated training time: ")  # from one timed batch, before any task
-    lines = lines[1:]
     _same_results(local_dir, local, out, res)
     assert res["model_keys"] == ["hybrid", "lstm"]
     on_disk = json.loads((out / "results.json").read_text())
@@ -97,7 +95,6 @@ def test_protocol_on_ray_equals_local(dataset, local_run, embedded_ray, tmp_path
     kept_mtime = (out / "hybrid" / "repeat_0" / "model.pt").stat().st_mtime_ns
     lines = []
     res = run_protocol(dataset, out, executor="ray", log=lines.append, **TINY)
-    lines = [line for line in lines if not line.startswith("estimated training time: ")]
     assert [line for line in lines if "already done" not in line] == [
         line for line in lines if line.startswith("lstm repeat 1: test accuracy")]
     assert len(lines) == 4 and sum("already done" in line for line in lines) == 3
