@@ -53,11 +53,16 @@ def register(subparsers) -> None:
     p.add_argument("--pause", type=float, default=2.0, help="seconds between trials with --auto (default 2)")
     p.add_argument("--stall-timeout", type=float, default=1.0,
                    help="seconds without a valid sample that abort the trial (default 1)")
+    p.add_argument("--max-fill", type=float, default=MAX_FILL,
+                   help="largest fraction of a trial's samples that may be missing (bad lines, filled with "
+                        f"the previous reading); a trial with more is refused (default {MAX_FILL:g})")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
 
 _DEFAULT_NAMES = {len(SENSOR_CHANNELS): list(SENSOR_CHANNELS)}
+#: Default --max-fill: a link that loses more than 1 line in 10 is broken, not noisy.
+MAX_FILL = 0.1
 
 
 @contextlib.contextmanager
@@ -110,6 +115,10 @@ def _on_board_grid(samples, rate, n_samples):
     return values[:, idx], filled, measured
 
 
+class TrialRefused(Exception):
+    """A complete trial too damaged to keep."""
+
+
 def _spikes_on_grid(steps, t_first_us, n_steps):
     """Device spikes (2C, n_steps) of the trial starting at ``t_first_us``, placed by board timestamps.
 
@@ -151,14 +160,21 @@ def run(args) -> int:
     from tqdm import tqdm
 
     from lava_proprio import __version__
+    from lava_proprio.atomic import check_output
     from lava_proprio.data import append_trial
+    from lava_proprio.data.format import MAX_TRIAL_S, check_sample_rate
     from lava_proprio.sensors import SensorError, SerialStream
+    from lava_proprio.sensors.clock import BoardClock
+    from lava_proprio.sensors.stream import live_start
 
     if args.trials < 1:
         raise ValueError(f"--trials must be at least 1, got {args.trials}")
-    if not args.duration > 0:
-        raise ValueError(f"--duration must be positive, got {args.duration}")
+    if not 0 < args.duration <= MAX_TRIAL_S:
+        raise ValueError(f"--duration must be in (0, {MAX_TRIAL_S:g}] s, got {args.duration}")
+    if not 0 <= args.max_fill < 1:
+        raise ValueError(f"--max-fill must be a fraction in [0, 1), got {args.max_fill}")
     out = args.out
+    check_output(out, "--out")  # before the board is touched: a recorded trial must have somewhere to go
     have = _existing(out)
     if have is not None:
         if args.channels is not None and args.channels != have["n_channels"]:
@@ -181,8 +197,10 @@ def run(args) -> int:
             names = _DEFAULT_NAMES.get(n_channels, [f"ch{i}" for i in range(n_channels)])
         settings = {"recorder": "lava-proprio record"}
         saved = 0
-    if not rate > 0:
-        raise ValueError(f"--rate must be positive, got {rate}")
+    try:
+        rate = check_sample_rate(rate)
+    except ValueError as exc:
+        raise ValueError(f"--rate: {exc.reason}") from None
     n_samples = int(round(args.duration * rate))
     if have is not None:
         stored = have["encoding"]
@@ -223,29 +241,40 @@ def run(args) -> int:
                                      "without a keyboard") from None
             in_progress = True
             stream.start_capture()
+            clock = BoardClock(args.port)
             samples = [stream.next_sample(args.stall_timeout)]
+            clock.check(samples[0])
+            start = 0
             period_us = 1e6 / rate
             last_slot_us = (n_samples - 1) * period_us
             with tqdm(total=n_samples, desc=title, unit="sample", disable=args.quiet, leave=False,
                       file=sys.stderr) as bar:
                 bar.update(1)
                 # The trial lasts `duration` on the board's clock (not the host's).
-                while samples[-1].timestamp_us - samples[0].timestamp_us < last_slot_us - period_us / 2:
+                while samples[-1].timestamp_us - samples[start].timestamp_us < last_slot_us - period_us / 2:
                     samples.append(stream.next_sample(args.stall_timeout))
-                    done = min(n_samples, int((samples[-1].timestamp_us - samples[0].timestamp_us)
+                    clock.check(samples[-1])
+                    start = live_start(samples, start, since=len(samples) - 1)  # buffered lines: stale
+                    done = min(n_samples, int((samples[-1].timestamp_us - samples[start].timestamp_us)
                                               / period_us + 0.5) + 1)
                     bar.update(done - bar.n)
             spikes = missing_steps = None
+            t_first = samples[start].timestamp_us
             if args.encoding == "device":
                 n_steps = duration_ms(n_samples, rate)
                 # the trial's last steps come just after its last sample
-                stream.wait_spikes_until(samples[0].timestamp_us + (n_steps - 1) * 1000, args.stall_timeout)
+                stream.wait_spikes_until(t_first + (n_steps - 1) * 1000, args.stall_timeout)
             steps = stream.stop_capture()
-            raw, filled, measured = _on_board_grid(samples, rate, n_samples)
+            raw, filled, measured = _on_board_grid(samples[start:], rate, n_samples)
+            if filled > args.max_fill * n_samples:
+                raise TrialRefused(
+                    f"{title} refused: {filled} of {n_samples} samples ({100 * filled / n_samples:.0f} %) were "
+                    f"missing (bad lines) and would be filled with the previous reading, more than --max-fill "
+                    f"{args.max_fill:g}")
             entry = {"index": saved, "measured_rate_hz": round(float(measured), 3),
                      "filled_samples": filled, "counts": stream.counts}
             if args.encoding == "device":
-                spikes, missing_steps = _spikes_on_grid(steps, samples[0].timestamp_us, n_steps)
+                spikes, missing_steps = _spikes_on_grid(steps, t_first, n_steps)
                 entry["missing_spike_steps"] = missing_steps
             session["trials"].append(entry)
             with _sigint_deferred():  # a Ctrl-C now is delivered once the trial is saved
@@ -265,7 +294,7 @@ def run(args) -> int:
         what = f"trial {k + 1} discarded" if in_progress else "stopped"
         say(f"interrupted: {what}; {out} keeps {saved} trials")
         return 130
-    except SensorError as exc:
+    except (SensorError, TrialRefused) as exc:
         what = "the trial in progress was discarded, " if in_progress else ""
         say(f"lava-proprio record: error: {exc}; {what}{out} keeps {saved} trials")
         return 1
@@ -276,6 +305,7 @@ def run(args) -> int:
             if skipped or c["garbage_bytes"]:
                 say(f"stream: {c['samples']} samples, skipped {c['bad_checksum']} bad-checksum, "
                     f"{c['malformed']} malformed, {c['wrong_channels']} wrong-channel-count and "
-                    f"{c['partial']} partial lines, {c['garbage_bytes']} garbage bytes")
+                    f"{c['partial']} partial lines, {c['garbage_bytes']} garbage bytes"
+                    + (f"; last bad line: {stream.parser.last_error}" if stream.parser.last_error else ""))
             stream.close()
     return 0

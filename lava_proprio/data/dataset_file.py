@@ -9,8 +9,8 @@ import numpy as np
 
 from lava_proprio.data import format as F
 from lava_proprio.data.channels import spike_layout
-from lava_proprio.data.dataset import (ProprioData, check_readings_finite, dataset_error, decode_text, unpack_spikes,
-                                       validate_data)
+from lava_proprio.data.dataset import (ProprioData, as_integers, check_readings_finite, dataset_error, decode_text,
+                                       unpack_spikes, validate_data)
 
 __all__ = ["DatasetFile", "read_dataset"]
 
@@ -72,12 +72,12 @@ class DatasetFile:
         if raw.ndim != 3:
             raise dataset_error(self.path, f"field 'raw' must be 3-D (trials, channels, samples), got shape {raw.shape}")
         self.raw_shape = tuple(raw.shape)
-        self.labels = np.asarray(self._need(F.LABELS)[()]).astype(np.int64)
-        self.lengths = np.asarray(self._need(F.LENGTHS)[()]).astype(np.int64)
+        self.labels = as_integers(self._need(F.LABELS)[()], self.path, F.LABELS)
+        self.lengths = as_integers(self._need(F.LENGTHS)[()], self.path, F.LENGTHS)
         self.label_names = [decode_text(x) for x in self._need(F.LABEL_NAMES)[()]]
         self.channel_names = [F.channel_name(decode_text(x)) for x in self._need(F.CHANNEL_NAMES)[()]]
         self.calibration = np.asarray(self._need(F.CALIBRATION)[()], dtype=np.float64)
-        self.sample_rate_hz = float(decode_text(h.attrs[F.ATTR_RATE]))
+        self.sample_rate_hz = F.check_sample_rate(decode_text(h.attrs[F.ATTR_RATE]), self.path)
         self.attrs = self._read_attrs()
         self.has_spikes = F.SPIKES in h
         self.spike_lengths = None
@@ -93,9 +93,19 @@ class DatasetFile:
             g = h[F.SPIKES]
             if F.ATTR_N_STEPS not in g.attrs:
                 raise dataset_error(self.path, f"missing attribute '{F.SPIKES}/{F.ATTR_N_STEPS}'")
-            self.n_steps = int(decode_text(g.attrs[F.ATTR_N_STEPS]))
-            self.encoder = json.loads(decode_text(g.attrs.get(F.ATTR_ENCODER, "{}")))
-            self.encoder.setdefault("seed", int(decode_text(g.attrs.get(F.ATTR_SEED, 0))))
+            try:
+                self.n_steps = int(decode_text(g.attrs[F.ATTR_N_STEPS]))
+            except (TypeError, ValueError):
+                raise dataset_error(self.path, f"attribute '{F.SPIKES}/{F.ATTR_N_STEPS}' must be an integer, got "
+                                               f"{decode_text(g.attrs[F.ATTR_N_STEPS])!r}") from None
+            try:
+                self.encoder = json.loads(decode_text(g.attrs.get(F.ATTR_ENCODER, "{}")))
+                if not isinstance(self.encoder, dict):
+                    raise ValueError(f"a JSON object is needed, got {type(self.encoder).__name__}")
+                self.encoder.setdefault("seed", int(decode_text(g.attrs.get(F.ATTR_SEED, 0))))
+            except (TypeError, ValueError) as exc:
+                raise dataset_error(self.path, f"attribute '{F.SPIKES}/{F.ATTR_ENCODER}' is not a valid JSON "
+                                               f"object ({exc})") from None
             n, c, _ = self.raw_shape
             layout = spike_layout(self.encoder, c, path=self.path)
             width = layout["channels"]
@@ -105,7 +115,7 @@ class DatasetFile:
                                        f"{expect} ({n} trials, {width} afferent channels = {c} sensors x "
                                        f"{layout['afferents_per_sensor']} spindles x 2, {self.n_steps} steps)")
             self.spike_layout = layout
-            self.spike_lengths = np.asarray(g["lengths"][()]).astype(np.int64)
+            self.spike_lengths = as_integers(g["lengths"][()], self.path, F.SPIKES_LENGTHS)
         # Shapes and ranges (readings themselves are checked when read).
         probe = ProprioData(
             raw=np.empty(self.raw_shape, dtype=np.float32) if 0 in self.raw_shape else _Shape(self.raw_shape),
@@ -161,10 +171,7 @@ class DatasetFile:
         i = self._index(i)
         n = int(self.lengths[i])
         x = np.asarray(self._h[F.RAW][i, :, :] if padded else self._h[F.RAW][i, :, :n], dtype=np.float32)
-        bad = ~np.isfinite(x[:, :n])
-        if bad.any():
-            ch, k = np.argwhere(bad)[0]
-            raise dataset_error(self.path, f"field 'raw', trial {i}, channel {ch}: non-finite reading at sample {k}")
+        check_readings_finite(x[None], [n], self.path, first=i)
         return x
 
     @property

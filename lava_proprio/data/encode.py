@@ -56,15 +56,18 @@ def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, g
     from tqdm import tqdm
 
     from lava_proprio import __version__
+    from lava_proprio.atomic import check_output
     from lava_proprio.encoding import Population, SpindleParams, encode
 
     params = params if params is not None else SpindleParams()
     population = Population(afferents_per_sensor, gamma_spread)  # bad values: error before reading
+    target = path if out is None else out
     with DatasetFile(path) as f:
         device = f.has_spikes and (f.encoder or {}).get(F.ENCODED_ON) == "device"
     if out is None and device:
         raise ValueError(f"{path}: holds the spikes its board encoded (record --encoding device), which "
                          f"cannot be made again; encode into another file (--out)")
+    check_output(target)  # before the encoding, not after
     data = read_dataset(path, spikes=False)
     try:  # a spread that makes a drive negative: error before any encoding
         layout = population.layout(data.n_channels, gamma_dynamic, gamma_static)
@@ -103,5 +106,4 @@ def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, g
         "lava_proprio_version": __version__,
     }
     encoded = replace(data, spikes=spikes, spike_lengths=steps, encoder=encoder)
-    target = path if out is None else out
     return write_data(target, encoded)

@@ -17,6 +17,7 @@ per-layer processes (``network='netx'``: the path to Loihi 2).
 
 from __future__ import annotations
 
+import os
 import re
 import time
 from dataclasses import dataclass, field
@@ -60,6 +61,9 @@ def parse_source(spec: str) -> SourceSpec:
         head, sep, tail = rest.rpartition(":")
         if sep and head and _TRIALS_RE.match(tail):
             rest, trials = head, parse_trials(tail)
+        elif sep and head and not os.path.exists(rest) and os.path.exists(head):
+            raise ValueError(f"source {spec!r}: {tail!r} is not a list of trials (expected e.g. 0-4,7,9; "
+                             f"trials are counted from 0)")
         if not rest:
             raise ValueError(f"source {spec!r}: no dataset path after 'file:'")
         return SourceSpec("file", rest, trials)
@@ -146,7 +150,16 @@ class DeployGraph:
             while done < n:
                 k = n - done if chunk is None else min(chunk, n - done)
                 self._started = True  # before run: a failed run must still be stopped
-                self.decision.run(condition=RunSteps(num_steps=int(k)), run_cfg=cfg)
+                try:
+                    self.decision.run(condition=RunSteps(num_steps=int(k)), run_cfg=cfg)
+                except RuntimeError:
+                    # Lava says only "1 Exception(s) occurred"; a failed sensor wrote what happened
+                    why = getattr(self.source, "error", None)
+                    if why:
+                        from lava_proprio.sensors import SensorError
+
+                        raise SensorError(why.strip()) from None
+                    raise
                 done += k
                 if bar is not None:
                     bar.update(int(k))
@@ -173,7 +186,7 @@ class DeployGraph:
             self._started = False
 
 
-def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8,
+def build_graph(model_path, source_spec, network: str = "fused", margin: int | str | None = "calibrated",
                 pause_ms: int = 100, realtime: bool = False, reporter=None,
                 window_ms: int | None = None, limits: str = "slayer",
                 n_channels: int | None = None, serial_kwargs: dict | None = None,
@@ -189,8 +202,11 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
         ``file:DATA.h5[:TRIALS]`` (trial list like ``0-9,12``) or ``serial:URL``.
     network : {'fused', 'netx'}
         One fused process, or netx's per-layer processes (RF-IZ decays fixed).
-    margin : int
-        Early-decision margin in spikes.
+    margin : int, "calibrated" or None
+        Early-decision margin in spikes; "calibrated" (default): the margin
+        calibrated on the training trials at export
+        (:attr:`~lava_proprio.deploy.netx_file.ModelInfo.early_margin`; a
+        file without one takes no early decisions); None: no early decisions.
     pause_ms : int
         FileSource's pause between trials.
     realtime : bool
@@ -267,6 +283,10 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int = 8
     window = None
     if trial_port is None:
         window = int(window_ms or info.trial_ms or 1000)
+    if isinstance(margin, str):
+        if margin != "calibrated":
+            raise ValueError(f"margin must be a number of spikes, 'calibrated' or None, got {margin!r}")
+        margin = info.early_margin
     decision_kwargs = dict(margin=margin, window=window, labels=labels,
                            max_trials=max(16, len(trials) + 1) if trials else 1024,
                            reporter=reporter, realtime_hz=1000.0 if realtime else None)

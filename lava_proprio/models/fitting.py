@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from lava_proprio.errors import InputError
+
 from lava_proprio.models.utils import atomic_torch_save, check_labels
 
 
@@ -80,6 +82,19 @@ def epoch_learning_rate(lr: float, epoch: int, epochs: int, schedule: str = "con
     return float(lr)
 
 
+def check_lengths(lengths, n_trials: int, n_steps: int, what: str = "training"):
+    """``lengths`` as int64 (one per trial, each in 1..n_steps), or None; a ValueError naming the trial."""
+    if lengths is None:
+        return None
+    lengths = np.asarray(lengths).reshape(-1)
+    if lengths.shape != (n_trials,):
+        raise ValueError(f"{what} lengths: need one per trial ({n_trials}), got {lengths.shape[0]}")
+    bad = np.flatnonzero((lengths < 1) | (lengths > n_steps))
+    if bad.size:
+        raise ValueError(f"{what} lengths: trial {bad[0]} has length {lengths[bad[0]]}, outside 1..{n_steps}")
+    return lengths.astype(np.int64)
+
+
 class Trainer:
     """One optimiser step per batch for a network, handed its parts as lava-dl's ``Assistant`` is.
 
@@ -88,10 +103,11 @@ class Trainer:
     net : torch.nn.Module
         The network; ``net(x)`` gives its output.
     error : callable
-        ``error(output, labels)`` -> scalar loss.
+        ``error(output, labels, lengths)`` -> scalar loss (``lengths``: valid
+        steps per trial, or None).
     optimizer : torch optimiser
     classifier : callable
-        ``classifier(output)`` -> predicted labels.
+        ``classifier(output, lengths)`` -> predicted labels.
     grad_clip : float, optional
         Clip the gradient norm to this before each step.
     after_step : callable, optional
@@ -106,11 +122,11 @@ class Trainer:
         self.grad_clip = grad_clip
         self.after_step = after_step
 
-    def train(self, input, target):
+    def train(self, input, target, lengths=None):
         """One step on a batch; returns ``(loss, correct)`` as floats/ints, detached."""
         self.net.train()
         output = self.net(input)
-        loss = self.error(output, target)
+        loss = self.error(output, target, lengths)
         self.optimizer.zero_grad()
         loss.backward()
         if self.grad_clip is not None:
@@ -118,11 +134,12 @@ class Trainer:
         self.optimizer.step()
         if self.after_step is not None:
             self.after_step()
-        return float(loss.detach()), int((self.classifier(output.detach()) == target).sum())
+        return float(loss.detach()), int((self.classifier(output.detach(), lengths) == target).sum())
 
-    def test(self, output, target):
+    def test(self, output, target, lengths=None):
         """``(loss, correct)`` of an output computed without gradients."""
-        return float(self.error(output, target)), int((self.classifier(output) == target).sum())
+        return (float(self.error(output, target, lengths)),
+                int((self.classifier(output, lengths) == target).sum()))
 
 
 def _trainer_for(model, device, lr, loss_kwargs=None, grad_clip=None) -> Trainer:
@@ -182,6 +199,7 @@ def train_torch(
     eval_every: int = 1,
     grad_clip: float | None = None,
     lr_schedule: str = "constant",
+    lengths=None,
 ):
     """Train ``model`` in place with Adam.
 
@@ -190,8 +208,9 @@ def train_torch(
     model : a torch classifier from :mod:`lava_proprio.models`
     x, y : input array (trials first) and int labels
     epochs, lr, batch_size : the optimiser's schedule
-    eval_data : optional ``(x_eval, y_eval)`` evaluated after every epoch
-        (the protocol passes the test split, as lava-dl's tutorials do)
+    eval_data : optional ``(x_eval, y_eval)`` or ``(x_eval, y_eval, lengths_eval)``
+        evaluated after every epoch (the protocol passes the test split, as
+        lava-dl's tutorials do)
     device : torch device; default cuda when available, else CPU
     seed : seeds the weight-independent parts (batch order)
     checkpoint_dir : where ``last.pt`` / ``best.pt`` go; None keeps nothing
@@ -206,6 +225,9 @@ def train_torch(
         small steps instead of wherever the last noisy step left them; the
         rate is a function of the epoch only, so a resumed run gets the same
         rates as an uninterrupted one
+    lengths : valid steps (samples, for raw input) of each trial of ``x``;
+        the loss and the decisions see only those (the rest is padding).
+        None: every trial fills the array
 
     After every optimiser step the model's ``after_optimizer_step()`` is
     called (the SNNs hold their balanced start with it; the LSTM's does nothing).
@@ -220,6 +242,10 @@ def train_torch(
     y = check_labels(y, model.n_classes)
     if len(x) != len(y) or len(y) == 0:
         raise ValueError(f"need as many trials as labels (and at least one): {len(x)} vs {len(y)}")
+    lengths = check_lengths(lengths, len(y), x.shape[-1])
+    if eval_data is not None:
+        xe, ye, le = (*eval_data, None) if len(eval_data) == 2 else eval_data
+        eval_data = (xe, check_labels(ye, model.n_classes), check_lengths(le, len(ye), xe.shape[-1], "eval"))
     if accel:
         enable_accel()
     device = pick_device(device)
@@ -231,22 +257,28 @@ def train_torch(
     start_epoch = 0
     ckdir = Path(checkpoint_dir) if checkpoint_dir is not None else None
     if ckdir is not None and resume and (ckdir / "last.pt").is_file():
-        state = torch.load(ckdir / "last.pt", map_location=device, weights_only=True)
-        model.load_state_dict(state["state_dict"])
-        optimizer.load_state_dict(state["optimizer"])
-        history = list(state["history"])
-        best_acc = float(state["best_accuracy"])
-        start_epoch = int(state["epoch"]) + 1
+        try:
+            state = torch.load(ckdir / "last.pt", map_location=device, weights_only=True)
+            model.load_state_dict(state["state_dict"])
+            optimizer.load_state_dict(state["optimizer"])
+            history = list(state["history"])
+            best_acc = float(state["best_accuracy"])
+            start_epoch = int(state["epoch"]) + 1
+        except Exception as exc:  # noqa: BLE001 - any damage (truncated zip, wrong shapes, missing keys)
+            first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            raise InputError(f"is not a checkpoint this run can resume from ({first}); --no-resume "
+                             f"(resume=False) starts this repeat over", path=ckdir / "last.pt") from None
         if start_epoch > epochs:
             raise ValueError(
                 f"{ckdir / 'last.pt'} has already trained {start_epoch} epochs, more than the {epochs} "
                 f"asked for; ask for at least {start_epoch}, or start afresh (resume=False / --no-resume)"
             )
 
-    def evaluate(xe, ye):
+    def evaluate(xe, ye, le):
         total_loss, correct = 0.0, 0
         for sl, out in model.outputs(xe, batch_size=batch_size):
-            loss, right = trainer.test(out, torch.as_tensor(ye[sl], device=device))
+            loss, right = trainer.test(out, torch.as_tensor(ye[sl], device=device),
+                                       None if le is None else le[sl])
             total_loss += loss
             correct += right
         return total_loss / len(ye), correct / len(ye)
@@ -268,7 +300,7 @@ def train_torch(
             idx = np.sort(order[start : start + batch_size])  # sorted: h5py-friendly
             xb = model._to_tensor(x[idx], device)
             yb = torch.as_tensor(y[idx], device=device)
-            loss, right = trainer.train(xb, yb)
+            loss, right = trainer.train(xb, yb, None if lengths is None else lengths[idx])
             total_loss += loss
             correct += right
             seen += len(idx)
@@ -283,8 +315,7 @@ def train_torch(
         }
         evaluated = eval_data is not None and ((epoch + 1) % int(eval_every) == 0 or epoch == epochs - 1)
         if evaluated:
-            xe, ye = eval_data
-            record["eval_loss"], record["eval_accuracy"] = evaluate(xe, check_labels(ye, model.n_classes))
+            record["eval_loss"], record["eval_accuracy"] = evaluate(*eval_data)
         history.append(record)
         acc = record.get("eval_accuracy", record["train_accuracy"] if eval_data is None else -math.inf)
         bar.set_postfix(

@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from lava_proprio.models.base import TorchClassifierMixin
+from lava_proprio.models.loss import StepCrossEntropy
 from lava_proprio.timebase import duration_ms, samples_by
 
 
@@ -86,11 +87,15 @@ class LSTMClassifier(TorchClassifierMixin, torch.nn.Module):
         return self.readout(h).transpose(1, 2)
 
     def fit(self, x, y, **kwargs):
-        """Set the input standardisation from ``x``, then train (see base)."""
+        """Set the input standardisation from ``x`` (its valid samples), then train (see base)."""
         self._check_input(x)
         xs = np.asarray(x, dtype=np.float64)
-        mean = xs.mean(axis=(0, 2))
-        std = xs.std(axis=(0, 2))
+        lengths = kwargs.get("lengths")
+        valid = np.ones(xs.shape[::2], bool) if lengths is None else \
+            np.arange(xs.shape[-1])[None, :] < np.asarray(lengths).reshape(-1, 1)
+        per_channel = xs.transpose(1, 0, 2)[:, valid]  # (C, valid samples of all trials)
+        mean = per_channel.mean(axis=1)
+        std = per_channel.std(axis=1)
         std[std < 1e-12] = 1.0
         self.input_mean.copy_(torch.as_tensor(mean, dtype=torch.float32))
         self.input_std.copy_(torch.as_tensor(std, dtype=torch.float32))
@@ -108,22 +113,20 @@ class LSTMClassifier(TorchClassifierMixin, torch.nn.Module):
         return torch.as_tensor(np.asarray(x), dtype=torch.float32, device=device)
 
     def make_loss(self):
-        """Cross-entropy against the trial's label at every time step.
+        """Cross-entropy against the trial's label at every valid time step.
 
         Averaged over steps and summed over trials (like the SNNs' summed
         spike-rate loss, so per-trial losses add up across batches).
         """
-
-        def loss(output, labels):
-            n, _, s = output.shape
-            ce = torch.nn.functional.cross_entropy(output, labels[:, None].expand(n, s), reduction="none")
-            return ce.mean(dim=1).sum()
-
-        return loss
+        return StepCrossEntropy()
 
     @staticmethod
-    def decide(output: torch.Tensor) -> torch.Tensor:
-        return output[..., -1].argmax(dim=1)
+    def decide(output: torch.Tensor, lengths=None) -> torch.Tensor:
+        """The read-out's class at each trial's last valid sample."""
+        if lengths is None:
+            return output[..., -1].argmax(dim=1)
+        last = torch.as_tensor(lengths, device=output.device).reshape(-1).clamp(1, output.shape[-1]) - 1
+        return output[torch.arange(output.shape[0], device=output.device), :, last].argmax(dim=1)
 
     def _duration_ms(self, x) -> int:
         return duration_ms(x.shape[-1], self.sample_rate_hz)
