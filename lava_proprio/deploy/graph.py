@@ -335,10 +335,6 @@ def _spindle_encoder(info, spec, source, model_path, n_sensors, trial_port):
         raise ValueError(f"{model_path}: a calibration of shape {calibration.shape} for {n_sensors} sensors; "
                          f"expected ({n_sensors}, 2)")
     encoder = SpindleEncoder(calibration=calibration, **encoder_settings(info))
-    if encoder.n_outputs != info.n_inputs:
-        raise ValueError(f"{model_path}: the encoder gives {encoder.n_outputs} channels "
-                         f"({n_sensors} sensors x {encoder.population.n} spindles x 2), the network takes "
-                         f"{info.n_inputs}")
     source.s_out.connect(encoder.a_in)
     if trial_port is not None:
         trial_port.connect(encoder.trial_in)
