@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1] / "lava_proprio"
 
 #: Layers, lowest first (docs/architecture.md). A top-level module or subpackage per entry.
 LAYERS = [
-    {"lava_proprio", "timebase", "atomic", "run_config", "lava_types", "errors"},
+    {"lava_proprio", "timebase", "atomic", "run_config", "lava_types", "errors", "time_cells"},
     {"encoding", "accel"},
     {"data"},
     {"sensors", "sim"},

@@ -196,6 +196,7 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
         provenance={"run_dir": str(Path(run_dir).resolve()), "repeat": int(repeat),
                     "model_path": str(model_path), "dataset": None if dataset is None else str(dataset)},
         decision=decision,
+        time_cells={} if getattr(model, "clock", None) is None else model.clock.to_dict(),
     )
     if not info.channel_names:
         info.channel_names = [f"sensor_{c}" for c in range(info.n_sensors)]

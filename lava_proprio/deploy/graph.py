@@ -92,6 +92,8 @@ def encoder_settings(info: ModelInfo) -> dict:
 
         p = enc["params"]
         out["params"] = SpindleParams.from_dict(p) if isinstance(p, dict) else p
+    if info.time_cells:
+        out["time_cells"] = dict(info.time_cells)  # the network's clock: the encoder appends it
     return out
 
 
@@ -244,6 +246,9 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int | s
     if encoding == "device" and spec.kind != "serial":
         raise ValueError("encoding='device' takes the spikes of a board that encodes them: it needs a "
                          "serial:URL source")
+    if encoding == "device" and info.time_cells:
+        raise ValueError(f"{model_path}: the network reads {info.n_inputs - info.n_afferents} time cells, which "
+                         f"the PC's SpindleEncoder appends; run it with encoding='pc'")
     if encoding == "device" and info.n_inputs != 2 * n_sensors:
         raise ValueError(f"{model_path}: the network takes {info.n_inputs} spike channels, but a board encodes "
                          f"one spindle per sensor ({2 * n_sensors} channels); run it with encoding='pc'")
@@ -275,14 +280,13 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int | s
                               **(serial_kwargs or {}))
         trial_port = None
 
-    if encoding == "device":
-        encoder = None  # the board's spikes feed the network (its calibration is in its firmware)
-    else:
-        encoder = _spindle_encoder(info, spec, source, model_path, n_sensors, trial_port)
-
     window = None
     if trial_port is None:
         window = int(window_ms or info.trial_ms or 1000)
+    if encoding == "device":
+        encoder = None  # the board's spikes feed the network (its calibration is in its firmware)
+    else:
+        encoder = _spindle_encoder(info, spec, source, model_path, n_sensors, trial_port, window)
     if isinstance(margin, str):
         if margin != "calibrated":
             raise ValueError(f"margin must be a number of spikes, 'calibrated' or None, got {margin!r}")
@@ -318,7 +322,7 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int | s
                        labels=labels, network_kind=network)
 
 
-def _spindle_encoder(info, spec, source, model_path, n_sensors, trial_port):
+def _spindle_encoder(info, spec, source, model_path, n_sensors, trial_port, window=None):
     """The PC's SpindleEncoder, fed by the source, with the model's calibration and settings."""
     from lava_proprio.encoding import SpindleEncoder
 
@@ -334,7 +338,10 @@ def _spindle_encoder(info, spec, source, model_path, n_sensors, trial_port):
     if calibration.shape != (n_sensors, 2):
         raise ValueError(f"{model_path}: a calibration of shape {calibration.shape} for {n_sensors} sensors; "
                          f"expected ({n_sensors}, 2)")
-    encoder = SpindleEncoder(calibration=calibration, **encoder_settings(info))
+    settings = encoder_settings(info)
+    if "time_cells" in settings and trial_port is None:
+        settings["clock_window"] = window  # a live stream: the clock restarts with each Decision window
+    encoder = SpindleEncoder(calibration=calibration, **settings)
     source.s_out.connect(encoder.a_in)
     if trial_port is not None:
         trial_port.connect(encoder.trial_in)

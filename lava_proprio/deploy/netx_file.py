@@ -63,6 +63,21 @@ class ModelInfo:
     #: The early-decision calibration (:func:`lava_proprio.models.decision.calibrate_margin`'s
     #: dict: ``margin`` and the training figures it was chosen on); empty if none was made.
     decision: dict = field(default_factory=dict)
+    #: The network's elapsed-time afferents (:meth:`TimeCells.to_dict`), appended after the
+    #: spindle channels by the encoder; empty if the network has none.
+    time_cells: dict = field(default_factory=dict)
+
+    @property
+    def clock(self):
+        """The :class:`~lava_proprio.time_cells.TimeCells` the network reads, or None."""
+        from lava_proprio.time_cells import TimeCells
+
+        return TimeCells.from_dict(self.time_cells)
+
+    @property
+    def n_afferents(self) -> int:
+        """Spindle channels of the input (``n_inputs`` less the time cells)."""
+        return self.n_inputs - (int(self.time_cells["n_cells"]) if self.time_cells else 0)
 
     @property
     def layout(self) -> dict:
@@ -72,7 +87,7 @@ class ModelInfo:
         from lava_proprio.encoding.population import Population
 
         recorded = (self.encoder or {}).get("layout")
-        return dict(recorded) if recorded else Population(1).layout(self.n_inputs // 2)
+        return dict(recorded) if recorded else Population(1).layout(self.n_afferents // 2)
 
     @property
     def n_sensors(self) -> int:
@@ -80,12 +95,17 @@ class ModelInfo:
         return int(self.layout["n_sensors"])
 
     def check_layout(self, path=None) -> None:
-        """ValueError unless the layout has ``n_inputs`` channels."""
+        """ValueError unless the layout and the time cells make ``n_inputs`` channels."""
+        try:
+            self.clock
+        except (ValueError, TypeError) as e:
+            raise ValueError(f"{path or 'model'}: bad time_cells {self.time_cells!r}: {e}") from None
         lay = self.layout
-        if int(lay["channels"]) != self.n_inputs:
+        if int(lay["channels"]) != self.n_afferents:
+            clock = f" and {self.n_inputs - self.n_afferents} time cells" if self.time_cells else ""
             raise ValueError(f"{path or 'model'}: the network has {self.n_inputs} inputs, but the channel layout "
                              f"({lay['n_sensors']} sensors x {lay['afferents_per_sensor']} spindles x 2 "
-                             f"afferents) has {lay['channels']}")
+                             f"afferents) has {lay['channels']}{clock}")
 
     @property
     def early_margin(self) -> int | None:
@@ -110,6 +130,7 @@ class ModelInfo:
                 "model_class": self.model_class,
                 "provenance": self.provenance,
                 "decision": self.decision,
+                "time_cells": self.time_cells,
             }
         )
 
@@ -267,6 +288,7 @@ def _info(h, path: Path) -> ModelInfo:
         model_class=d.get("model_class", ""),
         provenance=d.get("provenance") or {},
         decision=d.get("decision") or {},
+        time_cells=d.get("time_cells") or {},
     )
     info.check_layout(path)
     return info

@@ -30,6 +30,7 @@ from lava_proprio.models.base import TorchClassifierMixin
 from lava_proprio.models.decision import decisions_at
 from lava_proprio.models.loss import SpikeRateLoss, valid_mask
 from lava_proprio.models.utils import json_like
+from lava_proprio.time_cells import TimeCells
 
 #: The seed paper's network (Table II, labels un-swapped, see docs/training.md) on
 #: lava-dl's plain initialisation: what ``preset="paper"`` builds.
@@ -114,6 +115,24 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
     input_gain : float or "default"
         Factor applied to the first layer's initial weights; ``"default"``: 3
         for the hybrid's resonators, 1 (lava-dl's init) for CUBA.
+    time_cells : int
+        Elapsed-time afferents (:class:`~lava_proprio.time_cells.TimeCells`)
+        appended to the input spikes inside :meth:`forward` (the Lava
+        ``SpindleEncoder`` of an exported model appends the same ones); 0: none.
+        The first layer then has ``n_inputs + time_cells`` inputs.
+    time_cell_span : int, optional
+        Steps the time cells tile; None (default): the training trials' length
+        (``from_data``: the dataset's; else the first ``fit``'s input), kept
+        in the state dict so a saved model keeps it.
+    time_cell_interval : int
+        Steps between two spikes of an active time cell.
+    time_cell_relay : float
+        First-layer weight of the relays: neuron ``j < time_cells`` of the
+        first hidden layer is wired to time cell ``j`` alone with this weight
+        and kept so during training, so that the second layer reads the clock
+        beside the first layer's features, whatever the first layer's neuron
+        type (a resonator does not pass a steady input through learned
+        weights). 0: no relays (the clock's weights learn like any other).
     """
 
     input_kind = "spikes"
@@ -122,7 +141,10 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
     @classmethod
     def from_data(cls, data, seed: int = 0, snn=None, **_other_models_settings):
         """A network for ``data``'s channels and classes; ``snn``: constructor parameters."""
-        return cls(cls.n_inputs_of(data), data.n_classes, **dict(snn or {}))
+        snn = dict(snn or {})
+        if snn.get("time_cells") and snn.get("time_cell_span") is None and data.spikes is not None:
+            snn["time_cell_span"] = int(np.asarray(data.spikes).shape[-1])  # the trials' length
+        return cls(cls.n_inputs_of(data), data.n_classes, **snn)
 
     @classmethod
     def saved_kwargs(cls, kwargs: dict) -> dict:
@@ -153,6 +175,10 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         balance: dict | str = "default",
         hold_balance: bool | str = "default",
         input_gain: float | str = "default",
+        time_cells: int = 0,
+        time_cell_span: int | None = None,
+        time_cell_interval: int = 10,
+        time_cell_relay: float = 1.0,
     ):
         super().__init__()
         import lava.lib.dl.slayer as slayer
@@ -168,6 +194,17 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         if int(n_inputs) < 1 or int(n_classes) < 2:
             raise ValueError(f"need n_inputs >= 1 and n_classes >= 2, got {n_inputs} and {n_classes}")
         self.n_inputs, self.n_classes, self.hidden = int(n_inputs), int(n_classes), sizes
+        self.n_clock = int(time_cells)
+        if self.n_clock < 0:
+            raise ValueError(f"time_cells must be >= 0, got {time_cells}")
+        if self.n_clock:
+            TimeCells(self.n_clock, int(time_cell_span or self.n_clock), int(time_cell_interval))  # validate
+            # the span the clock tiles (0: not known before the first fit); a buffer, so saved with the weights
+            self.register_buffer("time_cell_span_", torch.tensor(int(time_cell_span or 0)))
+        self.relay_weight = float(time_cell_relay) if self.n_clock else 0.0
+        if self.relay_weight and (self.n_clock > sizes[0] or weight_norm):
+            raise ValueError(f"time_cell_relay needs at least time_cells ({self.n_clock}) neurons in the first "
+                             f"hidden layer (got {sizes[0]}) and weight_norm=False")
         if isinstance(balance, str) and balance == "default":
             balance = {0: 3.0} if self.first_layer == "cuba" else {1: 3.0}
         self.balance_gains = {int(k): float(v) for k, v in (balance or {}).items()}
@@ -195,7 +232,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
                     "voltage_decay": voltage[i], "tau_grad": float(cuba_tau_grad),
                     "scale_grad": float(cuba_scale_grad)}
 
-        widths = (self.n_inputs, *sizes, self.n_classes)
+        widths = (self.n_inputs + self.n_clock, *sizes, self.n_classes)
         if self.first_layer == "rf_iz":
             rf = {"threshold": float(rf_threshold), "period": float(rf_period), "decay": float(rf_decay),
                   "tau_grad": float(rf_tau_grad), "scale_grad": float(rf_scale_grad)}
@@ -209,6 +246,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             with torch.no_grad():
                 for p in self.blocks[0].synapse.parameters():  # RF-IZ: real and imaginary parts
                     p *= self.first_layer_gain
+        self._set_relays()
+        self._clock_cache = {}
         # The input mean rates each balanced layer was balanced against (zero
         # until balance_weights runs): buffers, so checkpoints and saved
         # models carry them and a resumed run holds the same balance.
@@ -222,11 +261,49 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
 
     # -- the network ---------------------------------------------------------
     def forward(self, spikes: torch.Tensor) -> torch.Tensor:
-        """Output spikes (N, n_classes, T) for input spikes (N, n_inputs, T)."""
-        x = spikes
+        """Output spikes (N, n_classes, T) for input spikes (N, n_inputs, T).
+
+        With time cells, their spikes (step 0 = the trial's start) are appended
+        to the input channels first.
+        """
+        x = self.with_clock(spikes)
         for block in self.blocks:
             x = block(x)
         return x
+
+    @property
+    def clock(self) -> TimeCells | None:
+        """The network's :class:`~lava_proprio.time_cells.TimeCells`; None without time cells or
+        before the span is known (``time_cell_span=None`` and no ``fit`` yet)."""
+        span = int(self.time_cell_span_) if self.n_clock else 0
+        return TimeCells(self.n_clock, span, int(self.time_cell_interval)) if span else None
+
+    def with_clock(self, spikes: torch.Tensor) -> torch.Tensor:
+        """The first layer's input: the spikes, then the time cells' (if any)."""
+        if not self.n_clock:
+            return spikes
+        clock = self.clock_spikes(spikes.shape[-1], spikes.device, spikes.dtype)
+        return torch.cat([spikes, clock.expand(spikes.shape[0], -1, -1)], 1)
+
+    def clock_spikes(self, n_steps: int, device=None, dtype=torch.float32) -> torch.Tensor:
+        """The time cells' spikes (1, time_cells, n_steps) as a tensor (cached per length)."""
+        clock = self.clock or TimeCells(self.n_clock, max(int(n_steps), self.n_clock),
+                                        int(self.time_cell_interval))  # span unknown yet: this input's
+        key = (clock, int(n_steps), str(device), dtype)
+        if key not in self._clock_cache:
+            self._clock_cache = {key: torch.as_tensor(clock.spikes(int(n_steps))[None], dtype=dtype,
+                                                      device=device)}
+        return self._clock_cache[key]
+
+    def _set_relays(self) -> None:
+        """Wire first-layer neuron j < time_cells to time cell j alone (see ``time_cell_relay``)."""
+        if not self.relay_weight:
+            return
+        k, cols = self.n_clock, self.n_inputs + torch.arange(self.n_clock)
+        with torch.no_grad():
+            for p in self._balanced_weights(self.blocks[0]):
+                p[:k] = 0
+                p[torch.arange(k), cols] = self.relay_weight
 
     @classmethod
     def _param_names(cls) -> list[str]:
@@ -263,7 +340,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         self.eval()
         try:
             with torch.no_grad():
-                h = xb
+                h = self.with_clock(xb)
                 for i, block in enumerate(self.blocks):
                     if i in layers:
                         rate = (h * mask).sum(dim=(0, 2)) / mask.sum()
@@ -281,6 +358,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
                         break
         finally:
             self.train(was_training)
+        self._set_relays()
         return report
 
     @staticmethod
@@ -305,17 +383,19 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         balanced layers' weights again (a projected-gradient step: the
         optimiser moves only within the balanced subspace).
         """
+        self._set_relays()  # the optimiser moved them: the relays stay fixed
         if not self.holds_balance:
             return
         with torch.no_grad():
             for i in self.balance_gains:
                 self._project_out(self.blocks[i], getattr(self, f"balance_rate_{i}"))
+        self._set_relays()
 
     def _restore(self, payload: dict) -> None:
         # models saved before the balance rates were buffers: keep zeros (no hold)
         state = dict(payload["state_dict"])
         for name, buf in self.named_buffers():
-            if name.startswith("balance_rate_"):
+            if name.startswith("balance_rate_") or name == "time_cell_span_":
                 state.setdefault(name, buf)
         self.load_state_dict(state)
 
@@ -328,6 +408,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         from lava_proprio.models.fitting import enable_accel
 
         self._check_input(x)
+        if self.n_clock and not int(self.time_cell_span_):
+            self.time_cell_span_.fill_(int(np.asarray(x).shape[-1]))  # the training trials' length
         if kwargs.get("accel", True):
             enable_accel()  # the balancing forward pass is a full-length one too
         self.balance_weights(x, lengths=kwargs.get("lengths"))

@@ -43,7 +43,9 @@ def test_netx_loads_the_file_as_complex_dense_then_dense(hybrid_net):
 
 def test_netx_rf_decay_round_trip_truncates_and_the_nudge_undoes_it(hybrid_net, tmp_path):
     # the cause of the RF-IZ discrepancy: period/decay floats -> np.int32 truncation
-    assert rf_decay_roundtrip(2359, 3247) == (2359, 3246)
+    # (2359, 3247) comes back as (2359, 3246) where the platform's sin/cos land just below the
+    # integer (seen on one x86_64 machine, not on another): truncation, never rounding up
+    assert rf_decay_roundtrip(2359, 3247) in ((2359, 3246), (2359, 3247))
     assert rf_decay_roundtrip(2167, 2982) == (2167, 2982)
     assert rf_decay_roundtrip(2359 + 1e-6, 3247 + 1e-6) == (2359, 3247)
     blocks, nudged = hybrid_net
@@ -51,7 +53,9 @@ def test_netx_rf_decay_round_trip_truncates_and_the_nudge_undoes_it(hybrid_net, 
     with h5py.File(nudged) as a, h5py.File(plain) as b:
         n_a, n_b = a["layer/0/neuron"], b["layer/0/neuron"]
         assert n_b["cosDecay"][()] == 3247 and n_b["cosDecay"].dtype.kind == "i"
-        assert n_a["cosDecay"][()] == pytest.approx(3247 + 1e-6, abs=1e-9)
+        truncates = rf_decay_roundtrip(2359, 3247) != (2359, 3247)
+        # nudged exactly where this platform's round trip would truncate
+        assert n_a["cosDecay"][()] == pytest.approx(3247 + (1e-6 if truncates else 0.0), abs=1e-9)
         assert "sinDecay" in n_a and "iDecay" in a["layer/1/neuron"]
     assert [L.cos_decay for L in load_layers(nudged)] == [L.cos_decay for L in load_layers(plain)]
 

@@ -21,6 +21,7 @@ from lava_proprio.encoding.params import SpindleParams
 from lava_proprio.encoding.population import Population
 from lava_proprio.encoding.spindle_encoder.process import SpindleEncoder
 from lava_proprio.encoding.stream import SpindleStream
+from lava_proprio.time_cells import TimeCells
 
 
 @implements(proc=SpindleEncoder, protocol=LoihiProtocol)
@@ -47,7 +48,11 @@ class PySpindleEncoderModel(PyLoihiProcessModel):
                                       tuple(proc_params["gamma_spread"]))
         self._stream = None
         self._playing = None  # trial index being encoded; -1 idle; None before the first step
-        self._silent = np.zeros(self._population.n_outputs(self._n_channels), dtype=bool)
+        self._clock = TimeCells.from_dict(proc_params["time_cells"])
+        self._clock_window = proc_params["clock_window"]
+        self._t = 0  # steps since the trial's start (the time cells' clock)
+        n_clock = 0 if self._clock is None else self._clock.n_cells
+        self._silent = np.zeros(self._population.n_outputs(self._n_channels) + n_clock, dtype=bool)
 
     def _make_stream(self) -> SpindleStream:
         # The stream keeps references to the Var arrays, so Var.set() (in place)
@@ -87,4 +92,11 @@ class PySpindleEncoderModel(PyLoihiProcessModel):
             self._stream.reset(reading, index)
             self._playing = index
             self.trial[0] = index
-        self.s_out.send(self._stream.step(reading))
+            self._t = 0
+        spikes = self._stream.step(reading)
+        if self._clock is not None:
+            if self._clock_window and self._t >= self._clock_window and not self.trial_in.csp_ports:
+                self._t = 0  # a live stream: the Decision's next window starts
+            spikes = np.concatenate([spikes, self._clock.at(self._t)])
+        self._t += 1
+        self.s_out.send(spikes)

@@ -17,6 +17,7 @@ from lava_proprio.encoding.conditioning import check_calibration
 from lava_proprio.encoding.params import SpindleParams
 from lava_proprio.encoding.population import Population
 from lava_proprio.encoding.stream import check_index, check_gamma
+from lava_proprio.time_cells import TimeCells
 
 
 class SpindleEncoder(AbstractProcess):
@@ -42,6 +43,14 @@ class SpindleEncoder(AbstractProcess):
         Spindles per sensor, N (population coding), as in ``encode``.
     gamma_spread : float or (float, float)
         Half-width (pps) of the population's drive grid, as in ``encode``.
+    time_cells : TimeCells or dict, optional
+        Elapsed-time afferents (:mod:`lava_proprio.time_cells`) appended after
+        the spindle channels, counted from each trial's first step: what a
+        network trained with ``time_cells`` reads (its exported file records
+        them).
+    clock_window : int, optional
+        With ``trial_in`` unconnected (a live stream), restart the time cells
+        every ``clock_window`` steps, the Decision's window; default never.
 
     Ports
     -----
@@ -51,9 +60,10 @@ class SpindleEncoder(AbstractProcess):
         Index of the trial being played, -1 between trials. When it changes
         the encoder restarts from the steady state of the current reading and
         re-seeds for (seed, index); while it is -1 no spikes are sent.
-    s_out : OutPort (2CN,)
+    s_out : OutPort (2CN + K,)
         Spikes (bool): ``2 * (c * N + j)`` = Ia of spindle ``j`` of sensor ``c``,
-        the next channel its II (N = 1: ``2c`` Ia, ``2c + 1`` II).
+        the next channel its II (N = 1: ``2c`` Ia, ``2c + 1`` II); then the
+        K time cells, if any.
 
     Vars
     ----
@@ -65,6 +75,7 @@ class SpindleEncoder(AbstractProcess):
     def __init__(self, *, calibration, gamma_dynamic=70.0, gamma_static=70.0, seed: int = 0,
                  trial: int = 0, params: Optional[SpindleParams] = None,
                  afferents_per_sensor: int = 1, gamma_spread=0.0,
+                 time_cells=None, clock_window: Optional[int] = None,
                  name: Optional[str] = None) -> None:
         # Set before validating, so that a rejected process can still be
         # garbage-collected (AbstractProcess.__del__ looks at the runtime).
@@ -81,11 +92,18 @@ class SpindleEncoder(AbstractProcess):
             raise ValueError(f"params must be a SpindleParams, got {type(params).__name__}")
         population = Population(afferents_per_sensor, gamma_spread)
         population.drive_levels(gd, gs)  # a spread that makes a drive negative: error now
+        clock = TimeCells.from_dict(time_cells) if isinstance(time_cells, dict) else time_cells
+        if clock is not None and not isinstance(clock, TimeCells):
+            raise ValueError(f"time_cells must be a TimeCells or its dict, got {type(time_cells).__name__}")
+        if clock_window is not None:
+            clock_window = check_index(clock_window, "clock_window")
         super().__init__(n_channels=n_ch, params=params.to_dict(), name=name,
-                         afferents_per_sensor=population.n, gamma_spread=population.gamma_spread)
+                         afferents_per_sensor=population.n, gamma_spread=population.gamma_spread,
+                         time_cells=None if clock is None else clock.to_dict(), clock_window=clock_window)
         self.n_channels = n_ch
         self.population = population
-        self.n_outputs = population.n_outputs(n_ch)
+        self.time_cells = clock
+        self.n_outputs = population.n_outputs(n_ch) + (0 if clock is None else clock.n_cells)
         self.a_in = InPort(shape=(n_ch,))
         self.trial_in = InPort(shape=(1,))
         self.s_out = OutPort(shape=(self.n_outputs,))
