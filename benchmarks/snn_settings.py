@@ -85,7 +85,7 @@ def probe(cls, x, y, a, params) -> int:
     from sklearn.preprocessing import StandardScaler
 
     from lava_proprio.data import stratified_split
-    from lava_proprio.training.loop import enable_accel
+    from lava_proprio.models.fitting import enable_accel
 
     enable_accel()
     train = np.asarray(stratified_split(y, train_fraction=0.8, seed=0)[0])

@@ -39,9 +39,19 @@ PAPER_NETWORK = {
     "rf_threshold": 1.0, "rf_period": 10.0, "rf_decay": 0.02,
     "cuba_threshold": 1.25, "cuba_current_decay": 0.25, "cuba_voltage_decay": 0.03,
     "true_rate": 0.5, "false_rate": 0.1,
-    "balance": {}, "hold_balance": False, "input_gain": 1.0,
+    "balance": {}, "hold_balance": False, "input_gain": 1.0, "time_cells": 0,
 }
-#: The default network's first layer and memory (docs/training.md, "The default network").
+#: The ``cpu`` preset's network, the library's default for training (docs/training.md, "The
+#: default network"): 24 time cells give the network the time since the trial's start; both
+#: networks get the same CUBA layers and the same data-dependent start, so the ablation
+#: differs from the hybrid only in its first layer's neuron type.
+CPU_NETWORK = {
+    "time_cells": 24,
+    "cuba_voltage_decay": 0.03,
+    "rf_period": 1000.0, "rf_decay": 0.03,
+    "balance": {0: 3.0}, "hold_balance": False, "input_gain": 1.0,
+}
+#: The constructor's first layer and memory without time cells (docs/training.md, "The default network").
 DEFAULT_RF_PERIOD = 100.0
 DEFAULT_RF_DECAY = 0.005
 DEFAULT_CUBA_VOLTAGE_DECAY = (0.03, 0.002, 0.002)
@@ -131,8 +141,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         first hidden layer is wired to time cell ``j`` alone with this weight
         and kept so during training, so that the second layer reads the clock
         beside the first layer's features, whatever the first layer's neuron
-        type (a resonator does not pass a steady input through learned
-        weights). 0: no relays (the clock's weights learn like any other).
+        type. 0 (default): no relays, the clock's weights learn like any
+        other's.
     """
 
     input_kind = "spikes"
@@ -178,7 +188,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         time_cells: int = 0,
         time_cell_span: int | None = None,
         time_cell_interval: int = 10,
-        time_cell_relay: float = 1.0,
+        time_cell_relay: float = 0.0,
     ):
         super().__init__()
         import lava.lib.dl.slayer as slayer

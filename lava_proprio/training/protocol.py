@@ -27,7 +27,7 @@ from typing import Sequence
 import numpy as np
 
 from lava_proprio.atomic import write_json
-from lava_proprio.models.snn import PAPER_NETWORK
+from lava_proprio.models.snn import CPU_NETWORK, PAPER_NETWORK
 from lava_proprio.models.utils import json_like
 from lava_proprio.training.report import summarize, write_report
 from lava_proprio.training.run_dir import RunDir, read_json
@@ -107,9 +107,9 @@ PRESETS = {
     # the seed paper: its network (Table II), loss and schedule, on lava-dl's plain init
     "paper": {"epochs": 1000, "repeats": 5, "batch_size": 32, "lr": 1e-3, "lr_schedule": "constant",
               "snn": dict(PAPER_NETWORK)},
-    # the library's default network, trained in minutes on a 2-core CPU (docs/training.md)
+    # the library's default network (time cells; docs/training.md), trained in minutes on a 2-core CPU
     "cpu": {"epochs": CPU_EPOCHS, "repeats": 1, "batch_size": 8, "lr": 0.01, "lr_schedule": "cosine",
-            "snn": {}},
+            "snn": dict(CPU_NETWORK)},
 }
 
 

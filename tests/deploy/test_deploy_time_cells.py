@@ -8,7 +8,7 @@ import pytest
 
 @pytest.fixture(scope="module")
 def clock_run(tmp_path_factory):
-    """`lava-proprio train --snn time_cells=6` on a small dataset: (data, run_dir)."""
+    """`lava-proprio train --snn time_cells=6 --snn time_cell_relay=1` on a small dataset: (data, run_dir)."""
     from lava_proprio.cli import main
     from lava_proprio.training.synthetic import write_synthetic_dataset
 
@@ -18,7 +18,7 @@ def clock_run(tmp_path_factory):
     assert main(["encode", str(data), "--quiet"]) == 0
     run_dir = tmp / "run"
     assert main(["train", str(data), "--model", "hybrid", "--epochs", "2", "--repeats", "1",
-                 "--hidden", "24,24", "--snn", "time_cells=6", "--out", str(run_dir), "--quiet"]) == 0
+                 "--hidden", "24,24", "--snn", "time_cells=6", "--snn", "time_cell_relay=1", "--out", str(run_dir), "--quiet"]) == 0
     return data, run_dir
 
 

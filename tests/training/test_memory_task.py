@@ -57,12 +57,11 @@ def _default_hybrid_accuracy(phase_ms, n_train, n_test, seed=0):
     from lava_proprio.models import HybridSNN
     from lava_proprio.training.protocol import resolve_preset
 
-    preset = resolve_preset("cpu")
-    assert preset["snn"] == {}  # the cpu preset trains the default network
+    preset = resolve_preset("cpu")  # what `lava-proprio train` and `make demo` train
     x, y = order_spikes(n_train, phase_ms=phase_ms, seed=2 * seed)
     xt, yt = order_spikes(n_test, phase_ms=phase_ms, seed=2 * seed + 1)
     torch.manual_seed(seed)
-    model = HybridSNN(x.shape[1], 2)
+    model = HybridSNN(x.shape[1], 2, **preset["snn"])
     model.fit(x, y, epochs=preset["epochs"], lr=preset["lr"], batch_size=preset["batch_size"],
               lr_schedule=preset["lr_schedule"], progress=False, seed=seed)
     return model.score(xt, yt)

@@ -10,7 +10,7 @@ from lava_proprio.cli import main
 from lava_proprio.data import read_dataset
 from lava_proprio.models import CubaSNN, load_model
 from lava_proprio.cli.train import PRESET_CHOICES
-from lava_proprio.models.snn import PAPER_NETWORK
+from lava_proprio.models.snn import CPU_NETWORK, PAPER_NETWORK
 from lava_proprio.training import run_protocol, train_torch
 from lava_proprio.training.protocol import PRESETS, resolve_preset
 from lava_proprio.training.synthetic import timing_spikes, write_synthetic_dataset
@@ -289,8 +289,9 @@ def test_presets_and_neuron_parameters_reach_the_saved_models(dataset, tmp_path)
     with pytest.raises(ValueError, match="unknown preset"):
         resolve_preset("gpu")
     assert set(PRESETS) == set(PRESET_CHOICES)
-    # the cpu preset leaves the SNNs at the library's defaults
-    assert resolve_preset("cpu")["snn"] == {} and resolve_preset("cpu", hidden=(8, 8))["snn"] == {"hidden": [8, 8]}
+    # the cpu preset trains the library's default network (CPU_NETWORK), explicit options on top
+    assert resolve_preset("cpu")["snn"] == CPU_NETWORK
+    assert resolve_preset("cpu", hidden=(8, 8))["snn"] == {**CPU_NETWORK, "hidden": [8, 8]}
 
 
 def test_progress_bar_shows_the_loss_per_trial_mid_epoch_and_at_its_end(capsys):
