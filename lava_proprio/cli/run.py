@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 
 def register(subparsers) -> None:
@@ -90,7 +89,12 @@ def with_test_trials(source: str, info, model) -> str:
     if not run_dir:
         raise ValueError(f"{model} records no training run (exported with export_blocks?): "
                          "list the trials instead of 'test'")
-    return source[: -len("test")] + ",".join(str(i) for i in RunDir(run_dir).test_indices())
+    from lava_proprio.data import read_dataset
+
+    run = RunDir(run_dir)
+    # the run's trial indices mean nothing in another dataset
+    run.check_dataset(read_dataset(source[len("file:"): -len(":test")], spikes=False))
+    return source[: -len("test")] + ",".join(str(i) for i in run.test_indices())
 
 
 def run(args) -> int:
@@ -129,17 +133,12 @@ def run(args) -> int:
           + (" paced at 1 kHz" if realtime else ""), flush=True)
     print(_margin_line(args.margin, info.decision), flush=True)
     try:
+        # a live source that fails (wrong kind of stream, slow link, disconnect) raises a SensorError
+        # naming why (one line from the command line); Ctrl-C raises KeyboardInterrupt (exit 130)
         elapsed = graph.run(num_steps=n)
         res = graph.results()
-    except RuntimeError:
-        # a live source that failed (wrong kind of stream, slow link, disconnect) says why
-        why = getattr(graph.source, "error", None)
-        if not why:
-            raise
-        print(f"lava-proprio run: error: {why}", file=sys.stderr, flush=True)
-        return 1
     finally:
-        graph.stop()
+        graph.stop()  # also after a failure or a Ctrl-C: no process of the graph is left behind
     hist = res["history"]
     rate = n / elapsed if elapsed > 0 else float("inf")
     print(f"{n} steps in {elapsed:.2f} s: {rate:.0f} steps/s (real-time factor {rate / 1000:.2f}, "

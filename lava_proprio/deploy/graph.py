@@ -129,9 +129,8 @@ class DeployGraph:
         float
             Wall-clock seconds, including Lava's compilation and start-up.
         """
-        from lava.magma.core.run_conditions import RunSteps
-
         from lava_proprio.run_config import SimConfig
+        from lava_proprio.sensors.graph import run_steps
 
         n = num_steps if num_steps is not None else self.n_steps
         if n is None:
@@ -151,7 +150,7 @@ class DeployGraph:
                 k = n - done if chunk is None else min(chunk, n - done)
                 self._started = True  # before run: a failed run must still be stopped
                 try:
-                    self.decision.run(condition=RunSteps(num_steps=int(k)), run_cfg=cfg)
+                    run_steps(self.decision, int(k), cfg)  # Ctrl-C: KeyboardInterrupt here only
                 except RuntimeError:
                     # Lava says only "1 Exception(s) occurred"; a failed sensor wrote what happened
                     why = getattr(self.source, "error", None)
@@ -271,8 +270,9 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int | s
     else:
         from lava_proprio.sensors import SensorSource
 
+        # DeployGraph.run raises the source's failure as a SensorError: printed once, by the caller
         source = SensorSource(spec.target, n_channels=n_channels or n_sensors, encoding=encoding,
-                              **(serial_kwargs or {}))
+                              print_error=False, **(serial_kwargs or {}))
         trial_port = None
 
     if encoding == "device":

@@ -153,6 +153,7 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
     if not idx:
         raise ValueError(f"{run_dir}/split.json: empty test split")
     data = read_dataset(data_path)
+    run.check_dataset(data)  # the fingerprint training recorded (runs from before it: the checks below)
     layout = info.layout
     if data.n_channels != info.n_sensors:
         raise ValueError(f"{data_path}: {data.n_channels} sensor channels, the model expects "

@@ -8,7 +8,7 @@
   ``lava-proprio record`` use.
 - :mod:`~lava_proprio.sensors.emulator`: an ESP32 emulator for tests and demos.
 - :func:`stop_graph`: stops a graph also after a source failed (lava-nc 0.10's
-  ``stop()`` hangs then).
+  ``stop()`` hangs then); :func:`run_steps` runs one so that Ctrl-C stops it cleanly.
 
 docs/sources.md describes them; docs/serial-protocol.md the wire protocol.
 
@@ -16,7 +16,7 @@ The Lava Processes are imported on first use so that the protocol and the
 reader load without Lava.
 """
 
-from lava_proprio.sensors.graph import stop_graph
+from lava_proprio.sensors.graph import run_steps, stop_graph
 from lava_proprio.sensors.protocol import (
     LineParser,
     ProtocolError,
@@ -57,6 +57,7 @@ __all__ = [
     "format_spike_line",
     "parse_line",
     "parse_spike_line",
+    "run_steps",
     "stop_graph",
 ]
 

@@ -1,12 +1,83 @@
-"""Stopping a Lava graph safely, also after a process in it has failed."""
+"""Running and stopping a Lava graph safely: after a process in it has failed, and on Ctrl-C."""
 
 from __future__ import annotations
 
-__all__ = ["stop_graph"]
+import contextlib
+import os
+import signal
+import threading
+
+__all__ = ["run_steps", "stop_graph", "STOP_TIMEOUT_S"]
+
+#: Longest :func:`stop_graph` waits for Lava's runtime to stop before it kills its processes.
+STOP_TIMEOUT_S = 15.0
 
 
-def stop_graph(proc) -> None:
-    """Stop the runtime of the graph ``proc`` belongs to, even after a failed run.
+@contextlib.contextmanager
+def _interrupts_held():
+    """Hold Ctrl-C (SIGINT) in this process while the body runs, then raise KeyboardInterrupt.
+
+    Only in the main thread with Python's own handler installed (a caller that
+    handles SIGINT itself keeps its handling). Processes forked in the body
+    inherit a handler that does nothing: Lava's processes leave Ctrl-C to the
+    process that runs the graph, which stops them all.
+    """
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+        yield
+        return
+    owner, caught = os.getpid(), []
+
+    def held(signum, frame):
+        # A terminal sends Ctrl-C to the whole process group: Lava's forked processes get it
+        # too, and one that ended on it would leave the others waiting for its messages.
+        if os.getpid() == owner:
+            caught.append(signum)
+
+    signal.signal(signal.SIGINT, held)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if caught:
+        raise KeyboardInterrupt
+
+
+def run_steps(proc, num_steps: int, run_cfg) -> None:
+    """Run the graph of ``proc`` for ``num_steps`` steps; Ctrl-C stops it cleanly.
+
+    Lava compiles the graph and forks its processes in the first ``run``; here
+    that happens with Ctrl-C held, so the forked processes ignore it and a
+    Ctrl-C (even one sent to the whole process group, as a terminal does)
+    raises KeyboardInterrupt in this process only, while it waits for the
+    steps. The caller then stops the graph with :func:`stop_graph` (in a
+    ``finally``), which ends every process of it.
+
+    Parameters
+    ----------
+    proc : lava Process
+        Any process of the graph.
+    num_steps : int
+        Steps to run.
+    run_cfg : RunConfig
+        The run configuration (used when the graph is compiled).
+
+    Raises
+    ------
+    KeyboardInterrupt
+        On Ctrl-C, also one that came while the graph was being compiled and started.
+    RuntimeError
+        Lava's, when a process of the graph failed.
+    """
+    from lava.magma.core.run_conditions import RunSteps
+
+    with _interrupts_held():
+        proc.run(condition=RunSteps(num_steps=int(num_steps), blocking=False), run_cfg=run_cfg)
+    proc.wait()
+
+
+def stop_graph(proc, timeout_s: float = STOP_TIMEOUT_S) -> None:
+    """Stop the runtime of the graph ``proc`` belongs to, even after a failed or interrupted run.
 
     In lava-nc 0.10.0, after a ProcessModel raised (Lava's ``run`` then raises
     "RuntimeError: 1 Exception(s) occurred"), the runtime service and all models
@@ -15,6 +86,10 @@ def stop_graph(proc) -> None:
     runtime actor is alive any more), marks the runtime as not started, and lets
     ``stop()`` release the shared memory and the watchdogs. Use it in the
     ``finally`` of any graph with a :class:`~lava_proprio.sensors.SensorSource`.
+
+    A Ctrl-C while it stops is held until the graph has stopped (then raised),
+    so that no process of the graph is left behind; and should the runtime not
+    answer within ``timeout_s``, its processes are killed.
     """
     runtime = getattr(proc, "runtime", None)
     if runtime is None:
@@ -23,7 +98,36 @@ def stop_graph(proc) -> None:
     actors = list(getattr(infra, "actors", []) or [])
     if getattr(runtime, "_is_started", False) and actors and not any(_alive(a) for a in actors):
         runtime._is_started = False
-    proc.stop()
+    with _interrupts_held():
+        failed = []
+
+        def stop():
+            try:
+                proc.stop()
+            except BaseException as exc:  # noqa: BLE001 - raised again in the caller's thread
+                failed.append(exc)
+
+        # In a thread, so that a runtime that never answers cannot hang the caller.
+        worker = threading.Thread(target=stop, name="lava-proprio-stop", daemon=True)
+        worker.start()
+        worker.join(timeout_s)
+        if worker.is_alive():
+            _kill(actors)
+            worker.join(1.0)
+            failed = failed or [RuntimeError(f"the Lava runtime did not stop within {timeout_s:g} s; "
+                                             "its processes were killed")]
+    if failed:
+        raise failed[0]
+
+
+def _kill(actors) -> None:
+    for actor in actors:
+        if _alive(actor):
+            try:
+                actor.kill()
+                actor.join(1.0)
+            except (OSError, ValueError, AssertionError):
+                pass
 
 
 def _alive(actor) -> bool:

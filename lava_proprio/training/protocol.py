@@ -75,19 +75,24 @@ def limit_indices(labels: np.ndarray, limit_per_class: int | None) -> np.ndarray
     return np.sort(np.concatenate(keep))
 
 
-def _prepare_split(run: RunDir, data_path: str, labels, subset, seed, train_fraction, resume) -> dict:
+def _prepare_split(run: RunDir, data_path: str, data, subset, seed, train_fraction, resume) -> dict:
     from lava_proprio.data import stratified_split
+    from lava_proprio.data.fingerprint import dataset_fingerprint
 
-    tr, te = stratified_split(labels[subset], train_fraction=train_fraction, seed=seed)
+    tr, te = stratified_split(data.labels[subset], train_fraction=train_fraction, seed=seed)
     split = {
         "seed": int(seed),
         "train": [int(i) for i in subset[tr]],
         "test": [int(i) for i in subset[te]],
         "train_fraction": float(train_fraction),
         "dataset": str(data_path),
+        # verify, run --source file:DATA.h5:test and a resumed run know the dataset again by it
+        "dataset_fingerprint": dataset_fingerprint(data),
     }
     path = run.split_path
     if path.is_file():
+        # the run's models and kept results were trained on the recorded dataset: never mix in another
+        run.check_dataset(data, hint="; use a new --out for another dataset")
         old = read_json(path)
         if old.get("train") != split["train"] or old.get("test") != split["test"]:
             if not resume:
@@ -301,7 +306,7 @@ def run_protocol(
     run = RunDir(out)
     run.path.mkdir(parents=True, exist_ok=True)
     subset = limit_indices(data.labels, limit_per_class)
-    split = _prepare_split(run, data_path, data.labels, subset, seed, train_fraction, resume)
+    split = _prepare_split(run, data_path, data, subset, seed, train_fraction, resume)
     train, test = np.asarray(split["train"]), np.asarray(split["test"])
     if len(test) == 0:
         raise ValueError(f"{data_path}: too few trials per class for a test split")

@@ -120,6 +120,42 @@ class RunDir:
             raise ValueError(f"{self.split_path}: no {part!r} index list")
         return [int(i) for i in split[part]]
 
+    def check_dataset(self, data, hint: str = "") -> bool:
+        """Refuse a dataset other than the one the run was trained on (split.json's fingerprint).
+
+        Parameters
+        ----------
+        data : ProprioData
+            The dataset given with this run (to verify, to play its test trials, to resume).
+        hint : str
+            What to do instead, appended to the message.
+
+        Returns
+        -------
+        bool
+            True when the run records a fingerprint and ``data`` matches it;
+            False when the run has none (written before fingerprints were
+            recorded): the caller falls back to its own checks.
+
+        Raises
+        ------
+        InputError
+            ``data`` differs: one line naming both files and what differs.
+        """
+        from lava_proprio.data.fingerprint import fingerprint_differences
+        from lava_proprio.errors import InputError
+
+        split = self.read_split()
+        recorded = split.get("dataset_fingerprint")
+        if not isinstance(recorded, dict):
+            return False
+        differ = fingerprint_differences(recorded, data)
+        if differ:
+            used = split.get("dataset") or recorded.get("file")
+            raise InputError(f"not the dataset the run was trained on ({self.split_path} records {used}): "
+                             f"{'; '.join(differ)}{hint}", path=data.path)
+        return True
+
     def read_results(self) -> dict:
         if not self.results_path.is_file():
             raise FileNotFoundError(f"{self.path} has no results.json (is it a lava-proprio train RUN_DIR?)")

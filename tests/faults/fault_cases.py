@@ -40,6 +40,43 @@ class Result:
     out: str
     err: str
     seconds: float
+    left: list = field(default_factory=list)   # processes of the command still running after it ended
+
+
+#: How long the processes a command started (Lava's) may outlive it.
+LEFT_TIMEOUT_S = 10.0
+
+
+def _group_members(pgid: int) -> list:
+    """Pids of the live (not zombie) processes in process group ``pgid``."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            stat = Path(f"/proc/{entry}/stat").read_text()
+        except OSError:
+            continue
+        fields = stat[stat.rfind(")") + 2:].split()   # after "pid (comm) "
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            found.append(int(entry))
+    return found
+
+
+def _left_behind(pgid: int, timeout_s: float = LEFT_TIMEOUT_S) -> list:
+    """The command's processes still alive ``timeout_s`` after it ended (then killed)."""
+    deadline = time.monotonic() + timeout_s
+    while (left := _group_members(pgid)) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    if left:
+        cmdlines = [Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")[:120]
+                    if Path(f"/proc/{pid}/cmdline").exists() else "?" for pid in left]
+        try:
+            os.killpg(pgid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        return [f"{pid} {cmd}" for pid, cmd in zip(left, cmdlines)]
+    return []
 
 
 def _ctrl_c_as_in_a_terminal():
@@ -48,11 +85,15 @@ def _ctrl_c_as_in_a_terminal():
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def cli(tmp: Path, *args, timeout: float = TIMEOUT_S, interrupt_when=None) -> Result:
-    """Run ``python -m lava_proprio ARGS`` in ``tmp``.
+def cli(tmp: Path, *args, timeout: float = TIMEOUT_S, interrupt_when=None, watch: str = "err",
+        to_group: bool = False) -> Result:
+    """Run ``python -m lava_proprio ARGS`` in ``tmp``, in a process group of its own.
 
-    ``interrupt_when(stderr_so_far) -> bool`` is polled while it runs; once it is
-    true the process gets SIGINT, as from Ctrl-C.
+    ``interrupt_when(output_so_far) -> bool`` is polled while it runs (``watch``:
+    its stderr, or ``"all"``: stdout and stderr); once it is true the process
+    gets SIGINT, as from Ctrl-C; ``to_group``: the whole process group gets it,
+    as a terminal sends Ctrl-C (Lava's processes included). After it ended,
+    :attr:`Result.left` lists its processes still running.
     """
     env = dict(os.environ, PYTHONPATH=str(REPO), PYTHONUNBUFFERED="1")
     out_path, err_path = tmp / "_stdout.txt", tmp / "_stderr.txt"
@@ -63,8 +104,14 @@ def cli(tmp: Path, *args, timeout: float = TIMEOUT_S, interrupt_when=None) -> Re
                              preexec_fn=_ctrl_c_as_in_a_terminal)
         if interrupt_when is not None:
             while p.poll() is None and time.monotonic() - t0 < timeout:
-                if interrupt_when(err_path.read_text(errors="replace")):
-                    p.send_signal(signal.SIGINT)
+                seen = err_path.read_text(errors="replace")
+                if watch == "all":
+                    seen = out_path.read_text(errors="replace") + seen
+                if interrupt_when(seen):
+                    if to_group:
+                        os.killpg(p.pid, signal.SIGINT)
+                    else:
+                        p.send_signal(signal.SIGINT)
                     break
                 time.sleep(0.005)
         try:
@@ -73,8 +120,9 @@ def cli(tmp: Path, *args, timeout: float = TIMEOUT_S, interrupt_when=None) -> Re
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
             rc = None
-    res = Result(rc, out_path.read_text(errors="replace"), err_path.read_text(errors="replace"),
-                 time.monotonic() - t0)
+        seconds = time.monotonic() - t0
+        left = _left_behind(p.pid)
+    res = Result(rc, out_path.read_text(errors="replace"), err_path.read_text(errors="replace"), seconds, left)
     out_path.unlink()
     err_path.unlink()
     return res
@@ -109,14 +157,20 @@ class Verdict:
         return all(ok for _, ok in self.intact)
 
     @property
+    def nothing_left(self) -> bool:
+        return not self.result.left
+
+    @property
     def survived(self) -> bool:
-        return not self.hung and not self.traceback and self.rc_ok and self.message_ok and self.intact_ok
+        return (not self.hung and not self.traceback and self.rc_ok and self.message_ok and self.intact_ok
+                and self.nothing_left)
 
     def explain(self) -> str:
         r = self.result
         bad = [k for k, ok in (("hung", not self.hung), ("traceback", not self.traceback),
                                (f"rc {r.rc} != {self.expect_rc}", self.rc_ok),
-                               (f"no message /{self.message}/", self.message_ok)) if not ok]
+                               (f"no message /{self.message}/", self.message_ok),
+                               (f"processes left running: {r.left}", self.nothing_left)) if not ok]
         bad += [f"lost: {what}" for what, ok in self.intact if not ok]
         return f"{'; '.join(bad) or 'ok'}\n--- stdout\n{r.out[-3000:]}\n--- stderr\n{r.err[-3000:]}"
 
@@ -144,6 +198,30 @@ def no_temporaries(folder: Path):
     """('no temporary files', ok): nothing like ``.NAME.XXXX.tmp`` left in ``folder``."""
     left = sorted(p.name for p in Path(folder).iterdir() if p.name.startswith(".") and p.name.endswith(".tmp"))
     return (f"no temporary files (found {left})", not left)
+
+
+def no_temporaries_under(folder: Path):
+    """('no temporary files under FOLDER', ok), in every folder below it too."""
+    left = sorted(str(p.relative_to(folder)) for p in Path(folder).rglob(".*.tmp"))
+    return (f"no temporary files under {Path(folder).name} (found {left})", not left)
+
+
+def tree(folder: Path) -> dict:
+    """Every file below ``folder``: relative path -> bytes."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(Path(folder).rglob("*")) if p.is_file()}
+
+
+def tree_kept(folder: Path, before: dict, only=None) -> tuple:
+    """(what, ok): the files of ``before`` (those under ``only``, if given) are still there, unchanged."""
+    now = tree(folder)
+    keys = [k for k in before if only is None or k.startswith(only)]
+    changed = [k for k in keys if now.get(k) != before[k]]
+    return (f"{Path(folder).name}/{only or ''} unchanged (changed or lost: {changed})", bool(keys) and not changed)
+
+
+def printed_once(res: Result, text: str) -> tuple:
+    n = sum(text in line for line in (res.out + res.err).splitlines())
+    return (f"the message printed once (on {n} lines)", n == 1)
 
 
 def good_dataset(path: Path, n_trials: int = 2, samples: int = 140, n_classes: int = 2) -> Path:
@@ -521,14 +599,73 @@ def split_out_of_range(tmp):
     return Verdict(res, 1, r"split\.json.*999.*(12 trials|out of range)")
 
 
-@case("model", "verify given another dataset than the run's")
-def verify_other_dataset(tmp):
-    data, run, net = trained(tmp)
+def other_dataset(tmp: Path, like_the_run: bool = False) -> Path:
+    """Another synthetic dataset: of other classes and trial counts, or (``like_the_run``) of the
+    run's classes, trial counts and lengths, with other readings (another seed)."""
     from lava_proprio.training.synthetic import write_synthetic_dataset
 
-    other = write_synthetic_dataset(tmp / "other.h5", n_per_class=2, n_classes=2, n_sensors=4, steps=200, seed=5)
-    res = cli(tmp, "verify", net, run, other)
-    return Verdict(res, 1, r"other\.h5.*(not the run's|trained on|another dataset)")
+    if like_the_run:
+        return Path(write_synthetic_dataset(tmp / "other.h5", n_per_class=4, n_classes=3, n_sensors=4, steps=200,
+                                            seed=5))
+    return Path(write_synthetic_dataset(tmp / "other.h5", n_per_class=2, n_classes=2, n_sensors=4, steps=200,
+                                        seed=5))
+
+
+#: The one line that refuses a dataset other than the run's: both files and what differs.
+OTHER_DATASET = r"other\.h5: not the dataset the run was trained on \(\S*split\.json records \S*data\.h5\): "
+
+
+@case("model", "verify given another dataset than the run's (other classes and trial counts)")
+def verify_other_dataset(tmp):
+    data, run, net = trained(tmp)
+    res = cli(tmp, "verify", net, run, other_dataset(tmp))
+    return Verdict(res, 1, OTHER_DATASET + r"4 trials, not 12; .*classes \['object0', 'object1'\], not ")
+
+
+@case("model", "verify given another dataset with the run's classes, trial counts and lengths")
+def verify_other_readings(tmp):
+    data, run, net = trained(tmp)
+    res = cli(tmp, "verify", net, run, other_dataset(tmp, like_the_run=True))
+    return Verdict(res, 1, OTHER_DATASET + r"other labels, lengths or readings \(.*sha256 [0-9a-f]{12}, not [0-9a-f]{12}\)")
+
+
+def _without_fingerprint(run: Path):
+    # a run directory written before training recorded the dataset's fingerprint
+    split = json.loads((run / "split.json").read_text())
+    del split["dataset_fingerprint"]
+    (run / "split.json").write_text(json.dumps(split))
+
+
+@case("model", "verify of a run from before fingerprints (split.json without one), its own dataset")
+def old_run_verifies(tmp):
+    data, run, net = trained(tmp)
+    _without_fingerprint(run)
+    res = cli(tmp, "verify", net, run, data)
+    return Verdict(res, 0, r"(?m)^agreement: 1\.0000$")
+
+
+@case("model", "verify of a run from before fingerprints, given another dataset (the class check)")
+def old_run_other_dataset(tmp):
+    data, run, net = trained(tmp)
+    _without_fingerprint(run)
+    res = cli(tmp, "verify", net, run, other_dataset(tmp))
+    return Verdict(res, 1, r"other\.h5: classes \['object0', 'object1'\] are not the run's")
+
+
+@case("model", "train resuming a run directory with another dataset (same classes and split)")
+def train_resume_other_dataset(tmp):
+    data, run, net = trained(tmp)
+    before = tree(run)
+    res = cli(tmp, "train", other_dataset(tmp, like_the_run=True), "--out", run, "--model", "hybrid", "--epochs",
+              "1", "--hidden", "12,12", "--quiet")
+    return Verdict(res, 1, OTHER_DATASET + r"other labels, .*; use a new --out", [tree_kept(run, before)])
+
+
+@case("run", "run --source file:OTHER.h5:test (the test trials of the run, from another dataset)")
+def run_test_trials_other_dataset(tmp):
+    data, run, net = trained(tmp)
+    res = cli(tmp, "run", net, "--source", f"file:{other_dataset(tmp)}:test")
+    return Verdict(res, 1, OTHER_DATASET + r"4 trials, not 12")
 
 
 def _net_case(tmp, change, message: str) -> Verdict:
@@ -581,7 +718,7 @@ def run_serial_disconnect(tmp):
     data, run, net = trained(tmp)
     with FaultyBoard(lambda k: sample_line(k) if k < 100 else None) as board:
         res = cli(tmp, "run", net, "--source", f"serial:{board.url}", "--seconds", "5")
-    return Verdict(res, 1, r"disconnected")
+    return Verdict(res, 1, r"(?m)^lava-proprio run: error: SensorSource\(.*disconnected", [printed_once(res, "disconnected")])
 
 
 @case("run", "run on a serial board that sends only bad-checksum lines")
@@ -589,7 +726,8 @@ def run_serial_only_bad_lines(tmp):
     data, run, net = trained(tmp)
     with FaultyBoard(lambda k: bad_checksum(sample_line(k))) as board:
         res = cli(tmp, "run", net, "--source", f"serial:{board.url}", "--seconds", "5")
-    return Verdict(res, 1, r"no valid sample.*bad-checksum")
+    return Verdict(res, 1, r"(?m)^lava-proprio run: error: .*no valid sample.*bad-checksum",
+                   [printed_once(res, "no valid sample")])
 
 
 # --------------------------------------------------------------------------- Ctrl-C and outputs
@@ -632,6 +770,73 @@ def interrupt_recording(tmp):
                   interrupt_when=lambda err: "saved trial 1/3" in err)
     return Verdict(res, 130, r"interrupted: trial 2 discarded; .*keeps 3 trials",
                    [still_valid(out, 3), no_temporaries(tmp)])
+
+
+@case("interrupt", "Ctrl-C (to the process group, as a terminal sends it) while run plays a file in the Lava graph")
+def interrupt_run(tmp):
+    data, run, net = trained(tmp)
+    before = {p: fingerprint(p) for p in (data, net)}
+    # 10 s between trials: the graph is still running when the first trial's decision is printed
+    # (all 12 trials would take 2 minutes, past the timeout: a lost Ctrl-C counts as hung)
+    res = cli(tmp, "run", net, "--source", f"file:{data}", "--pause-ms", "10000", watch="all", to_group=True,
+              interrupt_when=lambda out: re.search(r"trial +0 +done", out) is not None)
+    return Verdict(res, 130, r"(?m)^lava-proprio run: interrupted$",
+                   [unchanged(p, b) for p, b in before.items()]
+                   + [printed_once(res, "interrupted"), ("stopped within the second trial",
+                                                          re.search(r"trial +2 ", res.out) is None),
+                      no_temporaries(tmp)])
+
+
+@case("interrupt", "Ctrl-C (to the process group) while run decides live on a serial board")
+def interrupt_run_serial(tmp):
+    data, run, net = trained(tmp)
+    with FaultyBoard(sample_line) as board:
+        # a live source runs until stopped: Ctrl-C is how a user ends it
+        res = cli(tmp, "run", net, "--source", f"serial:{board.url}", "--seconds", "120", watch="all",
+                  to_group=True, interrupt_when=lambda out: re.search(r"t= +\d+ ms", out) is not None)
+    return Verdict(res, 130, r"(?m)^lava-proprio run: interrupted$", [printed_once(res, "interrupted")])
+
+
+@case("interrupt", "Ctrl-C (to the process group) while verify runs the Lava graph")
+def interrupt_verify(tmp):
+    data, run, net = trained(tmp)
+    before, data_before = tree(run), fingerprint(data)
+    # --pause-ms 10000: about 20 s of graph steps; interrupted once its progress bar has moved
+    res = cli(tmp, "verify", net, run, data, "--pause-ms", "10000", "--plot", tmp / "verify.png", to_group=True,
+              interrupt_when=lambda err: re.search(r"lava: .*\| [1-9]\d*/\d+", err) is not None)
+    return Verdict(res, 130, r"(?m)^lava-proprio verify: interrupted$",
+                   [tree_kept(run, before), unchanged(data, data_before), printed_once(res, "interrupted"),
+                    ("no plot written", not (tmp / "verify.png").exists()), no_temporaries(tmp)])
+
+
+@case("interrupt", "Ctrl-C (to the process group) mid-epoch while train adds a model to a run, then resumed")
+def interrupt_training(tmp):
+    import torch
+
+    data, run, net = trained(tmp)
+    before = tree(run)
+    ck = run / "cuba" / "repeat_0" / "last.pt"
+    args = ("train", data, "--out", run, "--model", "cuba", "--epochs", "8", "--hidden", "12,12",
+            "--batch-size", "1", "--quiet")
+    # last.pt is renamed into place as epoch 0's last act: the Ctrl-C lands in epoch 1's 9 batches
+    res = cli(tmp, *args, to_group=True, interrupt_when=lambda _: ck.exists())
+    checks = [tree_kept(run, before, only="hybrid"), printed_once(res, "interrupted"), no_temporaries_under(run)]
+    try:
+        state = torch.load(ck, weights_only=True)
+        checks.append((f"last.pt holds a finished epoch before the last ({state['epoch']})",
+                       0 <= int(state["epoch"]) < 7))
+        kept = json.loads((run / "results.json").read_text())
+        checks.append(("results.json is whole and keeps the hybrid's results",
+                       kept["model_keys"] == ["hybrid"] and kept["hybrid"] == json.loads(before["results.json"])["hybrid"]))
+    except Exception as exc:  # noqa: BLE001 - a checkpoint or results file that does not read
+        checks.append((f"last.pt and results.json read ({type(exc).__name__}: {exc})", False))
+    # the same command again goes on from last.pt and finishes
+    again = cli(tmp, *args)
+    history = run / "cuba" / "repeat_0" / "history.json"
+    checks.append((f"the resumed run finished (rc {again.rc}: {again.err.strip()[-300:]})",
+                   again.rc == 0 and history.exists() and len(json.loads(history.read_text())) == 8))
+    checks.append(tree_kept(run, before, only="hybrid"))
+    return Verdict(res, 130, r"(?m)^lava-proprio train: interrupted$", checks)
 
 
 @case("interrupt", "temporary files left by a killed writer")

@@ -1,8 +1,10 @@
 """The shared mechanisms behind the fault cases, one by one: the board-clock check, the
-reading range, the output check, stale temporary files, the held Ctrl-C, InputError."""
+reading range, the output check, stale temporary files, the held Ctrl-C, InputError, the
+dataset fingerprint, and the suite's own check for processes left behind."""
 
 import os
 import signal
+import subprocess
 import time
 
 import numpy as np
@@ -108,3 +110,41 @@ def test_input_error_names_file_field_trial_channel_line():
     assert str(e) == "d.h5: field 'raw', trial 3, channel 1: non-finite reading"
     assert isinstance(e, ValueError) and (e.path, e.trial, e.reason) == ("d.h5", 3, "non-finite reading")
     assert str(InputError("bad line", line=7)) == "line 7: bad line"
+
+
+def test_dataset_fingerprint_tells_datasets_apart_and_survives_a_move_and_re_encoding(tmp_path):
+    import h5py
+
+    from fault_cases import good_dataset
+    from lava_proprio.data import encode_dataset, read_dataset
+    from lava_proprio.data.fingerprint import dataset_fingerprint, fingerprint_differences
+
+    path = good_dataset(tmp_path / "d.h5", n_trials=4)
+    fp = dataset_fingerprint(read_dataset(path))
+    assert fp["file"] == "d.h5" and fp["n_trials"] == 4 and fp["n_channels"] == 4 and len(fp["sha256"]) == 64
+    assert dataset_fingerprint(read_dataset(path)) == fp                       # deterministic
+    os.rename(path, tmp_path / "moved.h5")
+    assert fingerprint_differences(fp, read_dataset(tmp_path / "moved.h5")) == []
+    encode_dataset(tmp_path / "moved.h5", progress=False)                    # spikes rewritten in place
+    assert fingerprint_differences(fp, read_dataset(tmp_path / "moved.h5")) == []
+    with h5py.File(tmp_path / "moved.h5", "r+") as h:                          # one reading of trial 1
+        h["raw"][1, 2, 5] += 1.0
+    assert fingerprint_differences(fp, read_dataset(tmp_path / "moved.h5"))[0].startswith(
+        "other labels, lengths or readings")
+    other = read_dataset(good_dataset(tmp_path / "o.h5", n_trials=3, n_classes=3))
+    assert fingerprint_differences(fp, other) == [
+        "3 trials, not 4", "classes ['class0', 'class1', 'class2'], not ['class0', 'class1']"]
+
+
+def test_processes_left_behind_are_found_and_killed():
+    from fault_cases import _left_behind
+
+    # a command that exits and leaves a child running in its process group
+    p = subprocess.Popen(["sh", "-c", "sleep 30 & echo $!"], stdout=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    orphan = int(p.stdout.readline())
+    p.wait()
+    left = _left_behind(p.pid, timeout_s=0.5)
+    assert [int(x.split()[0]) for x in left] == [orphan] and "sleep 30" in left[0]
+    time.sleep(0.2)
+    assert _left_behind(p.pid, timeout_s=0.0) == []                             # killed

@@ -57,7 +57,8 @@ class PySensorSourceModel(PyLoihiProcessModel):
                 fh.write(msg + "\n")
         except OSError:
             pass
-        print(msg, file=sys.stderr, flush=True)
+        if self.proc_params["print_error"]:
+            print(msg, file=sys.stderr, flush=True)
         if self._stream is not None:
             self._stream.close()
         self._pending_error = exc

@@ -65,6 +65,11 @@ class SensorSource(AbstractProcess):
         Device encoding: spike steps the source may fall behind the board
         before it drops the oldest (counted in ``spike_steps[1]``), so that the
         network's input stays within this many ms of the hand.
+    print_error : bool
+        Print the message of a failure that stops the graph to stderr (Lava's
+        own error says only "1 Exception(s) occurred"). False where the caller
+        reports :attr:`error` itself, as :class:`~lava_proprio.deploy.graph.DeployGraph`
+        does (it raises it as a SensorError): the message is then printed once.
 
     Ports
     -----
@@ -94,19 +99,20 @@ class SensorSource(AbstractProcess):
     -----
     A failure (disconnect, stall with ``'raise'``) stops the graph: Lava raises a
     RuntimeError in the caller of ``run``; the source's own message (for example
-    "serial port /dev/pts/3 disconnected: ...") is printed to stderr by the model
-    and is available afterwards as :attr:`error`.
+    "serial port /dev/pts/3 disconnected: ...") is available afterwards as
+    :attr:`error`, and printed to stderr by the model unless ``print_error`` is False.
     """
 
     def __init__(self, url: str, n_channels: int = 4, baudrate: int = DEFAULT_BAUD, stall_timeout_s: float = 0.5,
                  on_stall: str = "hold", startup_timeout_s: float = 5.0, encoding: str = "pc",
                  rate_hz: float | None = None, check_s: float = 0.5, max_lag_steps: int = 100,
-                 name=None, log_config=None):
+                 print_error: bool = True, name=None, log_config=None):
         super().__init__(url=str(url), n_channels=int(n_channels), baudrate=int(baudrate),
                          stall_timeout_s=float(stall_timeout_s), on_stall=on_stall,
                          startup_timeout_s=float(startup_timeout_s), encoding=encoding,
                          rate_hz=None if rate_hz is None else float(rate_hz), check_s=float(check_s),
-                         max_lag_steps=int(max_lag_steps), name=name, log_config=log_config)
+                         max_lag_steps=int(max_lag_steps), print_error=bool(print_error), name=name,
+                         log_config=log_config)
         if encoding not in ENCODINGS:
             raise ValueError(f"SensorSource: encoding must be one of {ENCODINGS}, got {encoding!r}")
         if rate_hz is not None and not rate_hz > 0:
