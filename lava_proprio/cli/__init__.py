@@ -41,13 +41,16 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "func", None) is None:
         parser.print_help()
         return 2
-    from lava_proprio.training.executor import TaskError
-
     try:
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError, OSError, TaskError) as exc:
+    except Exception as exc:
         # Bad input is the user's to fix (and a task that failed on a cluster
-        # says which and why): one clear line, no traceback.
+        # says which and why): one clear line, no traceback. TaskError is looked
+        # up only once raised: importing the executor loads torch (2 s a command).
+        executor = sys.modules.get("lava_proprio.training.executor")
+        if not (isinstance(exc, (ValueError, OSError))
+                or (executor is not None and isinstance(exc, executor.TaskError))):
+            raise
         print(f"lava-proprio {args.command}: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -181,14 +181,15 @@ class Case:
     group: str        # board, dataset, model, run, interrupt, output
     fault: str        # what is wrong, in words
     run: object       # callable(tmp: Path) -> Verdict
+    slow: bool = False  # left out of the default test run (the benchmark runs every case)
 
 
 CASES: list = []
 
 
-def case(group: str, fault: str):
+def case(group: str, fault: str, slow: bool = False):
     def register(fn):
-        CASES.append(Case(fn.__name__, group, fault, fn))
+        CASES.append(Case(fn.__name__, group, fault, fn, slow))
         return fn
     return register
 
