@@ -600,16 +600,14 @@ def split_out_of_range(tmp):
     return Verdict(res, 1, r"split\.json.*999.*(12 trials|out of range)")
 
 
-def other_dataset(tmp: Path, like_the_run: bool = False) -> Path:
+def other_dataset(tmp: Path, like_the_run: bool = False, spikes: bool = False) -> Path:
     """Another synthetic dataset: of other classes and trial counts, or (``like_the_run``) of the
     run's classes, trial counts and lengths, with other readings (another seed)."""
     from lava_proprio.training.synthetic import write_synthetic_dataset
 
-    if like_the_run:
-        return Path(write_synthetic_dataset(tmp / "other.h5", n_per_class=4, n_classes=3, n_sensors=4, steps=200,
-                                            seed=5))
-    return Path(write_synthetic_dataset(tmp / "other.h5", n_per_class=2, n_classes=2, n_sensors=4, steps=200,
-                                        seed=5))
+    shape = dict(n_per_class=4, n_classes=3) if like_the_run else dict(n_per_class=2, n_classes=2)
+    return Path(write_synthetic_dataset(tmp / "other.h5", n_sensors=4, steps=200, with_spikes=spikes, seed=5,
+                                        **shape))
 
 
 #: The one line that refuses a dataset other than the run's: both files and what differs.
@@ -637,7 +635,7 @@ def _without_fingerprint(run: Path):
     (run / "split.json").write_text(json.dumps(split))
 
 
-@case("model", "verify of a run from before fingerprints (split.json without one), its own dataset")
+@case("model", "verify of a run from before fingerprints (split.json without one), its own dataset", slow=True)
 def old_run_verifies(tmp):
     data, run, net = trained(tmp)
     _without_fingerprint(run)
@@ -657,7 +655,7 @@ def old_run_other_dataset(tmp):
 def train_resume_other_dataset(tmp):
     data, run, net = trained(tmp)
     before = tree(run)
-    res = cli(tmp, "train", other_dataset(tmp, like_the_run=True), "--out", run, "--model", "hybrid", "--epochs",
+    res = cli(tmp, "train", other_dataset(tmp, like_the_run=True, spikes=True), "--out", run, "--model", "hybrid", "--epochs",
               "1", "--hidden", "12,12", "--quiet")
     return Verdict(res, 1, OTHER_DATASET + r"other labels, .*; use a new --out", [tree_kept(run, before)])
 
@@ -722,7 +720,7 @@ def run_serial_disconnect(tmp):
     return Verdict(res, 1, r"(?m)^lava-proprio run: error: SensorSource\(.*disconnected", [printed_once(res, "disconnected")])
 
 
-@case("run", "run on a serial board that sends only bad-checksum lines")
+@case("run", "run on a serial board that sends only bad-checksum lines", slow=True)
 def run_serial_only_bad_lines(tmp):
     data, run, net = trained(tmp)
     with FaultyBoard(lambda k: bad_checksum(sample_line(k))) as board:
@@ -788,7 +786,7 @@ def interrupt_run(tmp):
                       no_temporaries(tmp)])
 
 
-@case("interrupt", "Ctrl-C (to the process group) while run decides live on a serial board")
+@case("interrupt", "Ctrl-C (to the process group) while run decides live on a serial board", slow=True)
 def interrupt_run_serial(tmp):
     data, run, net = trained(tmp)
     with FaultyBoard(sample_line) as board:
@@ -810,8 +808,7 @@ def interrupt_verify(tmp):
                     ("no plot written", not (tmp / "verify.png").exists()), no_temporaries(tmp)])
 
 
-@case("interrupt", "Ctrl-C (to the process group) mid-epoch while train adds a model to a run, then resumed")
-def interrupt_training(tmp):
+def _interrupted_training(tmp, resume: bool) -> Verdict:
     import torch
 
     data, run, net = trained(tmp)
@@ -825,19 +822,30 @@ def interrupt_training(tmp):
     try:
         state = torch.load(ck, weights_only=True)
         checks.append((f"last.pt holds a finished epoch before the last ({state['epoch']})",
-                       0 <= int(state["epoch"]) < 7))
+                       0 <= int(state["epoch"]) < 7 and len(state["history"]) == int(state["epoch"]) + 1))
         kept = json.loads((run / "results.json").read_text())
         checks.append(("results.json is whole and keeps the hybrid's results",
                        kept["model_keys"] == ["hybrid"] and kept["hybrid"] == json.loads(before["results.json"])["hybrid"]))
     except Exception as exc:  # noqa: BLE001 - a checkpoint or results file that does not read
         checks.append((f"last.pt and results.json read ({type(exc).__name__}: {exc})", False))
-    # the same command again goes on from last.pt and finishes
-    again = cli(tmp, *args)
-    history = run / "cuba" / "repeat_0" / "history.json"
-    checks.append((f"the resumed run finished (rc {again.rc}: {again.err.strip()[-300:]})",
-                   again.rc == 0 and history.exists() and len(json.loads(history.read_text())) == 8))
-    checks.append(tree_kept(run, before, only="hybrid"))
+    if resume:
+        # the same command again goes on from last.pt and finishes
+        again = cli(tmp, *args)
+        history = run / "cuba" / "repeat_0" / "history.json"
+        checks.append((f"the resumed run finished (rc {again.rc}: {again.err.strip()[-300:]})",
+                       again.rc == 0 and history.exists() and len(json.loads(history.read_text())) == 8))
+        checks.append(tree_kept(run, before, only="hybrid"))
     return Verdict(res, 130, r"(?m)^lava-proprio train: interrupted$", checks)
+
+
+@case("interrupt", "Ctrl-C (to the process group) mid-epoch while train adds a model to a run")
+def interrupt_training(tmp):
+    return _interrupted_training(tmp, resume=False)
+
+
+@case("interrupt", "the same, then the same command again: it resumes from last.pt and finishes", slow=True)
+def interrupted_training_resumes(tmp):
+    return _interrupted_training(tmp, resume=True)
 
 
 @case("interrupt", "temporary files left by a killed writer")
