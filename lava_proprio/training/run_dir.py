@@ -2,7 +2,7 @@
 
 ::
 
-    split.json                          {"seed", "train", "test", ...}
+    split.json                          {"seed", "train", "test", "dataset", "dataset_fingerprint", ...}
     <model_key>/repeat_<k>/model.pt     last-epoch model (load_model)
     <model_key>/repeat_<k>/config.json  class, kwargs, names, dataset path
     <model_key>/repeat_<k>/last.pt      resumable checkpoint (torch models)
