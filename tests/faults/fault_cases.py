@@ -41,6 +41,7 @@ class Result:
     err: str
     seconds: float
     left: list = field(default_factory=list)   # processes of the command still running after it ended
+    tmp_files: list = field(default_factory=list)  # files it left in its temporary folder ($TMPDIR)
 
 
 #: How long the processes a command started (Lava's) may outlive it.
@@ -95,7 +96,9 @@ def cli(tmp: Path, *args, timeout: float = TIMEOUT_S, interrupt_when=None, watch
     as a terminal sends Ctrl-C (Lava's processes included). After it ended,
     :attr:`Result.left` lists its processes still running.
     """
-    env = dict(os.environ, PYTHONPATH=str(REPO), PYTHONUNBUFFERED="1")
+    tmpdir = tmp / "_tmpdir"   # its own $TMPDIR: what it leaves there is seen
+    tmpdir.mkdir(exist_ok=True)
+    env = dict(os.environ, PYTHONPATH=str(REPO), PYTHONUNBUFFERED="1", TMPDIR=str(tmpdir))
     out_path, err_path = tmp / "_stdout.txt", tmp / "_stderr.txt"
     t0 = time.monotonic()
     with open(out_path, "w") as fo, open(err_path, "w") as fe:
@@ -122,9 +125,13 @@ def cli(tmp: Path, *args, timeout: float = TIMEOUT_S, interrupt_when=None, watch
             rc = None
         seconds = time.monotonic() - t0
         left = _left_behind(p.pid)
-    res = Result(rc, out_path.read_text(errors="replace"), err_path.read_text(errors="replace"), seconds, left)
+    res = Result(rc, out_path.read_text(errors="replace"), err_path.read_text(errors="replace"), seconds, left,
+                 sorted(str(p.relative_to(tmpdir)) for p in tmpdir.rglob("*")))
     out_path.unlink()
     err_path.unlink()
+    import shutil
+
+    shutil.rmtree(tmpdir, ignore_errors=True)
     return res
 
 
@@ -218,6 +225,11 @@ def tree_kept(folder: Path, before: dict, only=None) -> tuple:
     keys = [k for k in before if only is None or k.startswith(only)]
     changed = [k for k in keys if now.get(k) != before[k]]
     return (f"{Path(folder).name}/{only or ''} unchanged (changed or lost: {changed})", bool(keys) and not changed)
+
+
+def nothing_in_tmpdir(res: Result) -> tuple:
+    """(what, ok): the command left no file in its temporary folder (the SensorSource's error file)."""
+    return (f"no file left in $TMPDIR (found {res.tmp_files})", not res.tmp_files)
 
 
 def printed_once(res: Result, text: str) -> tuple:
@@ -511,7 +523,10 @@ def trained(tmp: Path) -> tuple:
         from lava_proprio.training.protocol import run_protocol
         from lava_proprio.training.synthetic import write_synthetic_dataset
 
+        import atexit
+
         base = Path(tempfile.mkdtemp(prefix="lava-proprio-faults-"))
+        atexit.register(shutil.rmtree, base, True)  # the template goes with the process that made it
         data = write_synthetic_dataset(base / "data.h5", n_per_class=4, n_classes=3, n_sensors=4, steps=200,
                                        seed=0)
         run_protocol(data, base / "run", models="hybrid", epochs=1, repeats=1, hidden=(12, 12), progress=False,
@@ -717,7 +732,8 @@ def run_serial_disconnect(tmp):
     data, run, net = trained(tmp)
     with FaultyBoard(lambda k: sample_line(k) if k < 100 else None) as board:
         res = cli(tmp, "run", net, "--source", f"serial:{board.url}", "--seconds", "5")
-    return Verdict(res, 1, r"(?m)^lava-proprio run: error: SensorSource\(.*disconnected", [printed_once(res, "disconnected")])
+    return Verdict(res, 1, r"(?m)^lava-proprio run: error: SensorSource\(.*disconnected",
+                   [printed_once(res, "disconnected"), nothing_in_tmpdir(res)])
 
 
 @case("run", "run on a serial board that sends only bad-checksum lines", slow=True)
@@ -726,7 +742,7 @@ def run_serial_only_bad_lines(tmp):
     with FaultyBoard(lambda k: bad_checksum(sample_line(k))) as board:
         res = cli(tmp, "run", net, "--source", f"serial:{board.url}", "--seconds", "5")
     return Verdict(res, 1, r"(?m)^lava-proprio run: error: .*no valid sample.*bad-checksum",
-                   [printed_once(res, "no valid sample")])
+                   [printed_once(res, "no valid sample"), nothing_in_tmpdir(res)])
 
 
 # --------------------------------------------------------------------------- Ctrl-C and outputs
@@ -793,7 +809,8 @@ def interrupt_run_serial(tmp):
         # a live source runs until stopped: Ctrl-C is how a user ends it
         res = cli(tmp, "run", net, "--source", f"serial:{board.url}", "--seconds", "120", watch="all",
                   to_group=True, interrupt_when=lambda out: re.search(r"t= +\d+ ms", out) is not None)
-    return Verdict(res, 130, r"(?m)^lava-proprio run: interrupted$", [printed_once(res, "interrupted")])
+    return Verdict(res, 130, r"(?m)^lava-proprio run: interrupted$", [printed_once(res, "interrupted"),
+                                                                       nothing_in_tmpdir(res)])
 
 
 @case("interrupt", "Ctrl-C (to the process group) while verify runs the Lava graph")

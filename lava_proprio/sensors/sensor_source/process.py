@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+import weakref
 
 import numpy as np
 from lava.magma.core.process.ports.ports import OutPort
@@ -127,6 +128,9 @@ class SensorSource(AbstractProcess):
             raise ValueError("SensorSource: stall_timeout_s and startup_timeout_s must be positive")
         fd, self._error_path = tempfile.mkstemp(prefix="lava-proprio-sensor-", suffix=".err")
         os.close(fd)
+        # removed when the process object goes, or at the latest when Python exits (also after a
+        # Ctrl-C, where __del__ never ran); only by this process, not by Lava's forked copies of it
+        weakref.finalize(self, _remove_own_file, self._error_path, os.getpid())
         self.proc_params["error_path"] = self._error_path
         self.url = str(url)
         self.s_out = OutPort(shape=(int(n_channels),))
@@ -152,8 +156,10 @@ class SensorSource(AbstractProcess):
         """``counts`` as a dict keyed by :data:`COUNT_NAMES` (reads the Var)."""
         return dict(zip(COUNT_NAMES, (int(x) for x in self.counts.get())))
 
-    def __del__(self):
+
+def _remove_own_file(path: str, owner: int) -> None:
+    if os.getpid() == owner:
         try:
-            os.unlink(self._error_path)
-        except (OSError, AttributeError):
+            os.unlink(path)
+        except OSError:
             pass
