@@ -1,13 +1,14 @@
 """Fault survival: every fault case of docs/reliability.md against the real command line.
 
-    .venv/bin/python benchmarks/faults.py [CASE ...]
+    PYTHONPATH=$PWD .venv/bin/python benchmarks/faults.py [CASE ...]
 
 Each case (tests/faults/fault_cases.py: a misbehaving TCP/pty board, a corrupt
 dataset, model, run or netx file, a Ctrl-C, an output that cannot be written) runs
-one ``lava-proprio`` command in a subprocess with a timeout. It is survived when
-the command did not hang, printed no traceback, exited with the expected code,
-named the cause in its message, and left earlier data intact. The table shows each
-case; the last line is ``faults_survived: K/N``.
+one ``lava-proprio`` command in a subprocess (its own process group) with a
+timeout. It is survived when the command did not hang, printed no traceback,
+exited with the expected code, named the cause in its message, left earlier data
+intact, and left no process running. Every case runs, also those the test suite
+marks slow. The table shows each case; the last line is ``faults_survived: K/N``.
 """
 
 import sys
