@@ -89,7 +89,8 @@ def stop_graph(proc, timeout_s: float = STOP_TIMEOUT_S) -> None:
 
     A Ctrl-C while it stops is held until the graph has stopped (then raised),
     so that no process of the graph is left behind; and should the runtime not
-    answer within ``timeout_s``, its processes are killed.
+    answer within ``timeout_s``, its processes are killed and ChildProcessError
+    says so.
     """
     runtime = getattr(proc, "runtime", None)
     if runtime is None:
@@ -113,21 +114,34 @@ def stop_graph(proc, timeout_s: float = STOP_TIMEOUT_S) -> None:
         worker.join(timeout_s)
         if worker.is_alive():
             _kill(actors)
-            worker.join(1.0)
-            failed = failed or [RuntimeError(f"the Lava runtime did not stop within {timeout_s:g} s; "
-                                             "its processes were killed")]
+            # The stuck stop() never returns; a second one (and Lava's own on garbage collection)
+            # must not wait for an answer again, only release the shared memory and watchdogs.
+            runtime._is_started = False
+            cleanup = threading.Thread(target=stop, name="lava-proprio-cleanup", daemon=True)
+            cleanup.start()
+            cleanup.join(timeout_s)
+            # an OSError, so that the command line prints it as one line
+            failed = [ChildProcessError(f"the Lava runtime did not stop within {timeout_s:g} s; "
+                                        "its processes were killed")]
     if failed:
         raise failed[0]
 
 
 def _kill(actors) -> None:
+    import multiprocessing
+
     for actor in actors:
         if _alive(actor):
             try:
-                actor.kill()
-                actor.join(1.0)
-            except (OSError, ValueError, AssertionError):
+                actor.kill()   # SIGKILL: ends a stopped or stuck process too
+            except (OSError, ValueError):
                 pass
+    for actor in actors:
+        try:
+            # multiprocessing's join: Lava's SystemProcess.join takes no timeout
+            multiprocessing.Process.join(actor, 1.0)
+        except (OSError, ValueError, AssertionError):
+            pass
 
 
 def _alive(actor) -> bool:

@@ -148,3 +148,22 @@ def test_processes_left_behind_are_found_and_killed():
     assert [int(x.split()[0]) for x in left] == [orphan] and "sleep 30" in left[0]
     time.sleep(0.2)
     assert _left_behind(p.pid, timeout_s=0.0) == []                             # killed
+
+
+def test_a_runtime_that_does_not_answer_is_killed_after_the_stop_timeout():
+    from lava.magma.core.run_configs import Loihi1SimCfg
+    from lava.proc.lif.process import LIF
+
+    from lava_proprio.sensors.graph import run_steps, stop_graph
+
+    lif = LIF(shape=(1,))
+    run_steps(lif, 5, Loihi1SimCfg())
+    pids = [a.pid for a in lif.runtime._messaging_infrastructure.actors]
+    for pid in pids:                   # frozen: STOP is never answered (a hung runtime)
+        os.kill(pid, signal.SIGSTOP)
+    t0 = time.monotonic()
+    with pytest.raises(ChildProcessError, match="did not stop within 1 s; its processes were killed"):
+        stop_graph(lif, timeout_s=1.0)
+    assert time.monotonic() - t0 < 10
+    assert len(pids) >= 2 and not any(os.path.exists(f"/proc/{pid}") for pid in pids)   # killed and reaped
+    stop_graph(lif)                    # again (and Lava's own stop when lif goes): returns at once
