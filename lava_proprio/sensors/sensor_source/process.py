@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+import weakref
 
 import numpy as np
 from lava.magma.core.process.ports.ports import OutPort
@@ -65,6 +66,11 @@ class SensorSource(AbstractProcess):
         Device encoding: spike steps the source may fall behind the board
         before it drops the oldest (counted in ``spike_steps[1]``), so that the
         network's input stays within this many ms of the hand.
+    print_error : bool
+        Print the message of a failure that stops the graph to stderr (Lava's
+        own error says only "1 Exception(s) occurred"). False where the caller
+        reports :attr:`error` itself, as :class:`~lava_proprio.deploy.graph.DeployGraph`
+        does (it raises it as a SensorError): the message is then printed once.
 
     Ports
     -----
@@ -94,19 +100,20 @@ class SensorSource(AbstractProcess):
     -----
     A failure (disconnect, stall with ``'raise'``) stops the graph: Lava raises a
     RuntimeError in the caller of ``run``; the source's own message (for example
-    "serial port /dev/pts/3 disconnected: ...") is printed to stderr by the model
-    and is available afterwards as :attr:`error`.
+    "serial port /dev/pts/3 disconnected: ...") is available afterwards as
+    :attr:`error`, and printed to stderr by the model unless ``print_error`` is False.
     """
 
     def __init__(self, url: str, n_channels: int = 4, baudrate: int = DEFAULT_BAUD, stall_timeout_s: float = 0.5,
                  on_stall: str = "hold", startup_timeout_s: float = 5.0, encoding: str = "pc",
                  rate_hz: float | None = None, check_s: float = 0.5, max_lag_steps: int = 100,
-                 name=None, log_config=None):
+                 print_error: bool = True, name=None, log_config=None):
         super().__init__(url=str(url), n_channels=int(n_channels), baudrate=int(baudrate),
                          stall_timeout_s=float(stall_timeout_s), on_stall=on_stall,
                          startup_timeout_s=float(startup_timeout_s), encoding=encoding,
                          rate_hz=None if rate_hz is None else float(rate_hz), check_s=float(check_s),
-                         max_lag_steps=int(max_lag_steps), name=name, log_config=log_config)
+                         max_lag_steps=int(max_lag_steps), print_error=bool(print_error), name=name,
+                         log_config=log_config)
         if encoding not in ENCODINGS:
             raise ValueError(f"SensorSource: encoding must be one of {ENCODINGS}, got {encoding!r}")
         if rate_hz is not None and not rate_hz > 0:
@@ -121,6 +128,9 @@ class SensorSource(AbstractProcess):
             raise ValueError("SensorSource: stall_timeout_s and startup_timeout_s must be positive")
         fd, self._error_path = tempfile.mkstemp(prefix="lava-proprio-sensor-", suffix=".err")
         os.close(fd)
+        # removed when the process object goes, or at the latest when Python exits (also after a
+        # Ctrl-C, where __del__ never ran); only by this process, not by Lava's forked copies of it
+        weakref.finalize(self, _remove_own_file, self._error_path, os.getpid())
         self.proc_params["error_path"] = self._error_path
         self.url = str(url)
         self.s_out = OutPort(shape=(int(n_channels),))
@@ -146,8 +156,10 @@ class SensorSource(AbstractProcess):
         """``counts`` as a dict keyed by :data:`COUNT_NAMES` (reads the Var)."""
         return dict(zip(COUNT_NAMES, (int(x) for x in self.counts.get())))
 
-    def __del__(self):
+
+def _remove_own_file(path: str, owner: int) -> None:
+    if os.getpid() == owner:
         try:
-            os.unlink(self._error_path)
-        except (OSError, AttributeError):
+            os.unlink(path)
+        except OSError:
             pass
