@@ -46,9 +46,9 @@ PAPER_NETWORK = {
 #: networks get the same CUBA layers and the same data-dependent start, so the ablation
 #: differs from the hybrid only in its first layer's neuron type.
 CPU_NETWORK = {
-    "time_cells": 24,
+    "time_cells": 24, "time_cell_relay": 1.0,
     "cuba_voltage_decay": 0.03,
-    "rf_period": 1000.0, "rf_decay": 0.03,
+    "rf_period": 1000.0, "rf_decay": 0.03, "rf_tau_grad": 0.03, "rf_scale_grad": 3.0,
     "balance": {0: 3.0}, "hold_balance": False, "input_gain": 1.0,
 }
 #: The constructor's first layer and memory without time cells (docs/training.md, "The default network").
@@ -137,12 +137,13 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
     time_cell_interval : int
         Steps between two spikes of an active time cell.
     time_cell_relay : float
-        First-layer weight of the relays: neuron ``j < time_cells`` of the
-        first hidden layer is wired to time cell ``j`` alone with this weight
-        and kept so during training, so that the second layer reads the clock
-        beside the first layer's features, whatever the first layer's neuron
-        type. 0 (default): no relays, the clock's weights learn like any
-        other's.
+        First-layer weight of the relays: neuron ``j < R`` of the first hidden
+        layer is wired to time cell ``j`` alone with this weight and kept so
+        during training (``R = min(time_cells, hidden[0] // 2)``: at least half
+        the layer stays free for features), so that the second layer reads the
+        clock beside the first layer's features whatever the first layer's
+        neuron type. 0 (default): no relays, the clock's weights learn like
+        any other's.
     """
 
     input_kind = "spikes"
@@ -212,9 +213,9 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             # the span the clock tiles (0: not known before the first fit); a buffer, so saved with the weights
             self.register_buffer("time_cell_span_", torch.tensor(int(time_cell_span or 0)))
         self.relay_weight = float(time_cell_relay) if self.n_clock else 0.0
-        if self.relay_weight and (self.n_clock > sizes[0] or weight_norm):
-            raise ValueError(f"time_cell_relay needs at least time_cells ({self.n_clock}) neurons in the first "
-                             f"hidden layer (got {sizes[0]}) and weight_norm=False")
+        self.n_relays = min(self.n_clock, sizes[0] // 2) if self.relay_weight else 0
+        if self.n_relays and weight_norm:
+            raise ValueError("time_cell_relay needs weight_norm=False (a relay's weight is set, not learned)")
         if isinstance(balance, str) and balance == "default":
             balance = {0: 3.0} if self.first_layer == "cuba" else {1: 3.0}
         self.balance_gains = {int(k): float(v) for k, v in (balance or {}).items()}
@@ -307,9 +308,10 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
 
     def _set_relays(self) -> None:
         """Wire first-layer neuron j < time_cells to time cell j alone (see ``time_cell_relay``)."""
-        if not self.relay_weight:
+        if not self.n_relays:
             return
-        k, cols = self.n_clock, self.n_inputs + torch.arange(self.n_clock)
+        k = self.n_relays
+        cols = self.n_inputs + torch.arange(k)
         with torch.no_grad():
             for p in self._balanced_weights(self.blocks[0]):
                 p[:k] = 0

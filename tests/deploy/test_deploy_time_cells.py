@@ -99,8 +99,9 @@ def test_time_cells_reject_bad_settings():
         TimeCells(4, 3)
     with pytest.raises(ValueError, match="interval"):
         TimeCells(4, 100, 0)
-    with pytest.raises(ValueError, match="at least time_cells"):
-        HybridSNN(4, 2, hidden=(8, 8), time_cells=12)
+    with pytest.raises(ValueError, match="weight_norm=False"):
+        HybridSNN(4, 2, hidden=(8, 8), time_cells=12, time_cell_relay=1.0, weight_norm=True)
+    assert HybridSNN(4, 2, hidden=(8, 8), time_cells=12, time_cell_relay=1.0).n_relays == 4  # half the layer
     clock = TimeCells(3, 30, 4)
     assert np.array_equal(np.stack([clock.at(t) for t in range(40)], 1), clock.spikes(40))
     assert clock.spikes(40).sum(1).tolist() == [3, 3, 3]  # steps 0,4,8 / 10,14,18 / 20,24,28

@@ -192,10 +192,11 @@ def test_cli_lr_schedule_reaches_the_run(dataset, tmp_path):
 
 
 def test_cli_snn_options_reach_the_saved_models(run, dataset, tmp_path, capsys):
-    # the shared run used the defaults: each SNN its own
+    # the shared run used the cpu preset: the same start for both SNNs (a fair ablation)
     defaults = {k: load_model(run / k / "repeat_0" / "model.pt") for k in ("hybrid", "cuba")}
-    assert (defaults["hybrid"].holds_balance, defaults["hybrid"].first_layer_gain) == (True, 3.0)
-    assert (defaults["cuba"].holds_balance, defaults["cuba"].first_layer_gain) == (False, 1.0)
+    for model in defaults.values():
+        assert (model.holds_balance, model.first_layer_gain, model.balance_gains) == (False, 1.0, {0: 3.0})
+        assert model.n_clock == 24 and model.n_relays == min(24, model.hidden[0] // 2)
     out = tmp_path / "opts"
     assert main(["train", dataset, "--model", "hybrid,cuba", "--epochs", "1", "--repeats", "1", "--out", str(out),
                  "--hidden", "4,4", "--hold-balance", "off", "--input-gain", "2", "--limit-per-class", "4",
