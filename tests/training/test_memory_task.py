@@ -74,20 +74,13 @@ def quarter_second_accuracy():
 
 
 def test_default_hybrid_remembers_the_order_of_quarter_second_phases(quarter_second_accuracy):
-    # 40 test trials, chance 0.5: P(>= 0.75 by luck) < 0.1 %. Measured on the 2-core CPU: 0.85
-    # (seed 0; 0.875 with 120 training trials); the paper's neurons (10 ms resonators, 33 ms
-    # voltage decays; 64-64, 15 epochs) stay at chance (0.43)
-    assert quarter_second_accuracy >= 0.75
-
-
-@pytest.mark.xfail(reason="the issue's target; the default hybrid with the cpu preset measured 0.85 (seed 0)",
-                   strict=False)
-def test_default_hybrid_reaches_the_target_on_quarter_second_phases(quarter_second_accuracy):
+    # 40 test trials, chance 0.5: P(>= 0.9 by luck) < 1e-6. Measured on the 2-core CPU with the
+    # cpu preset's time cells: 1.0 (seed 0); without time cells 0.85; the paper's neurons (10 ms
+    # resonators, 33 ms voltage decays; 64-64, 15 epochs) stay at chance (0.43)
     assert quarter_second_accuracy >= 0.9
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="the issue's target on 1 s phases; measured 0.70 (train 0.83) with the cpu preset, "
-                          "60 training trials, seed 0", strict=False)
 def test_default_hybrid_remembers_the_order_of_one_second_phases():
+    # measured on the 2-core CPU with the cpu preset's time cells: 1.0 (train 1.0), seed 0
     assert _default_hybrid_accuracy(1000, n_train=30, n_test=20) >= 0.9
