@@ -127,9 +127,11 @@ def test_export_netx_from_a_training_run(trained_run, tmp_path):
     assert info.provenance["repeat"] == 0
     # the exported integers reproduce the trained torch model on its own training inputs
     model = load_model(run_dir / "hybrid" / "repeat_0" / "model.pt")
-    x = data.spikes[:6]
+    x = torch.as_tensor(data.spikes[:6].astype(np.float32))
     with torch.no_grad():
-        want = model(torch.as_tensor(x.astype(np.float32))).numpy() > 0
-    np.testing.assert_array_equal(FixedPointNetwork(load_layers(out)).run(x), want)
+        want = model(x).numpy() > 0
+    # the integer network's input is the model's first layer's: the spikes, then the time cells
+    assert info.time_cells == ({} if model.clock is None else model.clock.to_dict())
+    np.testing.assert_array_equal(FixedPointNetwork(load_layers(out)).run(model.with_clock(x).numpy() > 0), want)
     with pytest.raises(FileNotFoundError, match="no hybrid or cuba model for repeat 3"):
         export_netx(run_dir, tmp_path / "x.net", repeat=3)
