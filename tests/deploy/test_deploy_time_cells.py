@@ -22,8 +22,10 @@ def clock_run(tmp_path_factory):
     return data, run_dir
 
 
-def test_the_encoder_appends_the_models_time_cells_bit_for_bit():
-    """SpindleEncoder(time_cells=...) in a Lava graph emits TimeCells.spikes after the spindles."""
+@pytest.mark.parametrize("clock_window", [None, 100])
+def test_the_encoder_appends_the_models_time_cells_bit_for_bit(clock_window):
+    """SpindleEncoder(time_cells=...) in a Lava graph emits TimeCells.spikes after the spindles
+    (restarted every ``clock_window`` steps on a stream without trial input)."""
     from lava.magma.core.run_conditions import RunSteps
     from lava.proc.io.sink import RingBuffer
     from lava.proc.io.source import RingBuffer as Source
@@ -37,15 +39,18 @@ def test_the_encoder_appends_the_models_time_cells_bit_for_bit():
     readings = np.round(500 + np.cumsum(rng.normal(0, 3, (2, 260)), axis=1))  # on the 1 ms grid
     cal = np.array([[readings.min() - 10, readings.max() + 10]] * 2)
     src = Source(data=readings.astype(np.int32))
-    enc = SpindleEncoder(calibration=cal, seed=3, trial=0, time_cells=clock)
+    enc = SpindleEncoder(calibration=cal, seed=3, trial=0, time_cells=clock, clock_window=clock_window)
     sink = RingBuffer(shape=(4 + 5,), buffer=260)
     src.s_out.connect(enc.a_in)
     enc.s_out.connect(sink.a_in)
     sink.run(condition=RunSteps(num_steps=260), run_cfg=SimConfig(select_tag="fixed_pt"))
     got = sink.data.get().astype(bool)
     sink.stop()
-    assert np.array_equal(got[4:], clock.spikes(260))
-    assert got[4:].sum() > 0 and not got[4:, 200:].any()  # the clock tiles its span, then is silent
+    if clock_window is None:
+        assert np.array_equal(got[4:], clock.spikes(260))
+        assert got[4:].sum() > 0 and not got[4:, 200:].any()  # the clock tiles its span, then is silent
+    else:
+        assert np.array_equal(got[4:], np.tile(clock.spikes(100), 3)[:, :260])
     stream = SpindleStream(cal, seed=3)  # the spindle channels: the encoder's own stream, unchanged
     stream.reset(readings[:, 0], 0)
     assert np.array_equal(got[:4], np.stack([stream.step(readings[:, t]) for t in range(260)], 1))
@@ -105,3 +110,28 @@ def test_time_cells_reject_bad_settings():
     clock = TimeCells(3, 30, 4)
     assert np.array_equal(np.stack([clock.at(t) for t in range(40)], 1), clock.spikes(40))
     assert clock.spikes(40).sum(1).tolist() == [3, 3, 3]  # steps 0,4,8 / 10,14,18 / 20,24,28
+
+
+def test_a_live_stream_restarts_the_time_cells_with_each_decision_window(clock_run, tmp_path, capfd):
+    """serial source (a pty board): the encoder's clock restarts every --window-ms steps."""
+    from lava_proprio.cli import main
+    from lava_proprio.deploy.graph import build_graph
+    from lava_proprio.sensors.emulator import PtyEmulator
+
+    _, run_dir = clock_run
+    out = tmp_path / "model.net"
+    assert main(["export", str(run_dir), "--out", str(out)]) == 0
+    with PtyEmulator(n_channels=2) as emu:
+        emu.start()
+        graph = build_graph(out, f"serial:{emu.url}", window_ms=200)
+        try:
+            assert graph.encoder.proc_params["clock_window"] == 200
+            assert graph.encoder.proc_params["time_cells"] == graph.info.time_cells
+        finally:
+            graph.stop()
+        capfd.readouterr()
+        rc = main(["run", str(out), "--source", f"serial:{emu.url}", "--seconds", "0.5",
+                   "--window-ms", "200", "--every", "0"])
+    assert rc == 0
+    windows = re.findall(r"trial +(\d+) +done after (\d+) ms", capfd.readouterr().out)
+    assert [(int(k), int(ms)) for k, ms in windows][:2] == [(0, 200), (1, 200)]
