@@ -73,6 +73,15 @@ def encode_trials(data, trials, info) -> list[np.ndarray]:
     return out
 
 
+def network_input(spikes: np.ndarray, info) -> np.ndarray:
+    """The exported network's input for one trial's spindle spikes (channels, T): the spikes,
+    then the network's time cells if it has any (what the Lava SpindleEncoder sends)."""
+    clock = info.clock
+    if clock is None:
+        return np.asarray(spikes)
+    return np.concatenate([np.asarray(spikes, bool), clock.spikes(np.asarray(spikes).shape[-1])], axis=0)
+
+
 def torch_outputs(model, spikes_list, progress=False, accel=True) -> list[np.ndarray]:
     """Output spikes of the torch model per trial (lava_proprio.accel's kernels when on:
     bit-equal to SLAYER's, tests/deploy/test_deploy_fixed_point.py)."""

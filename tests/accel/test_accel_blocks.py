@@ -311,7 +311,10 @@ def test_benchmark_quick_run_reports_identical_results():
     assert len(totals) == 2 and min(totals) > 0
     assert lines[-1].startswith('speedup: ')
     speedup = float(lines[-1].split()[-1])
-    assert abs(speedup - totals[0] / totals[1]) <= 0.05 + 0.02 * speedup
+    # the totals are printed to 0.01 s: the exact totals' ratio lies within that rounding
+    lo = (totals[0] - 0.005) / (totals[1] + 0.005)
+    hi = (totals[0] + 0.005) / max(totals[1] - 0.005, 1e-9)
+    assert lo - 0.05 <= speedup <= hi + 0.05
     # and "identical" is true, checked here on the script's own network and input
     spec = importlib.util.spec_from_file_location('slayer_cpu', script)
     bench = importlib.util.module_from_spec(spec)

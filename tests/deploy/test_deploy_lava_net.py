@@ -73,7 +73,8 @@ def test_plain_netx_on_plain_integers_drifts(hybrid_net, lava_outputs):
     from lava_proprio.deploy.netx_file import rf_decay_roundtrip
 
     L = load_layers(hybrid_net[1])[0]
-    assert rf_decay_roundtrip(L.sin_decay, L.cos_decay) != (L.sin_decay, L.cos_decay)
+    if rf_decay_roundtrip(L.sin_decay, L.cos_decay) == (L.sin_decay, L.cos_decay):
+        pytest.skip("this platform's sin/cos do not truncate these decays, so plain netx cannot drift here")
     x, out = lava_outputs
     want = slayer_forward(hybrid_net[0], x)
     assert (out["netx_plain"] != want).sum() > 0

@@ -29,7 +29,8 @@ def test_train_export_run_and_verify_with_four_spindles_per_sensor(population_ru
     model = tmp_path / "model.net"
     assert main(["export", str(run_dir), "--out", str(model)]) == 0
     info = read_model_info(model)
-    assert info.n_inputs == 32 and info.n_sensors == 4
+    assert info.n_afferents == 32 and info.n_sensors == 4
+    assert info.n_inputs == 32 + info.time_cells["n_cells"]  # the cpu preset's time cells follow the spindles
     assert info.layout["afferents_per_sensor"] == 4 and info.layout["gamma_spread"] == [20.0, 20.0]
     capfd.readouterr()
 

@@ -63,14 +63,24 @@ def test_the_lava_decision_uses_the_stored_margin(calibrated, merge):
     from lava_proprio.data import read_dataset
     from lava_proprio.deploy import FixedPointNetwork, load_layers, read_model_info
     from lava_proprio.deploy.graph import build_graph
-    from lava_proprio.deploy.verify import encode_trials
+    from lava_proprio.deploy.verify import encode_trials, network_input
     from lava_proprio.models.decision import early_decisions
 
     data_path, _, model = calibrated
     info = read_model_info(model)
-    trials = [0, 11, 25]
-    spikes = encode_trials(read_dataset(data_path), trials, info)
-    outputs = np.stack([FixedPointNetwork(load_layers(model)).run(s) for s in spikes])
+    data = read_dataset(data_path)
+    net = FixedPointNetwork(load_layers(model))
+
+    def integer_outputs(trials):
+        return np.stack([net.run(network_input(s, info)) for s in encode_trials(data, trials, info)])
+
+    # three trials of which at least one decides early (which ones do depends on the trained net)
+    candidates = list(range(data.n_trials))
+    early_step = early_decisions(integer_outputs(candidates), info.early_margin)["early_step"]
+    early, late = [t for t, e in zip(candidates, early_step) if e > 0], [t for t, e in zip(candidates, early_step) if e <= 0]
+    assert early, "no trial decides early with the calibrated margin"
+    trials = sorted((early[:2] + late[:1] + early[2:])[:3])
+    outputs = integer_outputs(trials)
     results = {}
     for margin in ("calibrated", None):
         g = build_graph(model, f"file:{data_path}:" + ",".join(map(str, trials)), margin=margin, pause_ms=20,
