@@ -658,7 +658,7 @@ def old_run_verifies(tmp):
     return Verdict(res, 0, r"(?m)^agreement: 1\.0000$")
 
 
-@case("model", "verify of a run from before fingerprints, given another dataset (the class check)")
+@case("model", "verify of a run from before fingerprints, given another dataset (the class check)", slow=True)
 def old_run_other_dataset(tmp):
     data, run, net = trained(tmp)
     _without_fingerprint(run)
@@ -675,7 +675,7 @@ def train_resume_other_dataset(tmp):
     return Verdict(res, 1, OTHER_DATASET + r"other labels, .*; use a new --out", [tree_kept(run, before)])
 
 
-@case("run", "run --source file:OTHER.h5:test (the test trials of the run, from another dataset)")
+@case("run", "run --source file:OTHER.h5:test (the test trials of the run, from another dataset)", slow=True)
 def run_test_trials_other_dataset(tmp):
     data, run, net = trained(tmp)
     res = cli(tmp, "run", net, "--source", f"file:{other_dataset(tmp)}:test")
