@@ -91,18 +91,26 @@ def check_output(path, option: str | None = None, make_parents: bool = False) ->
 
 
 @contextlib.contextmanager
-def _interrupts_held():
+def interrupts_held():
     """Hold Ctrl-C (SIGINT) while the body runs, then raise KeyboardInterrupt if one came.
 
     Only where Python's own handler is installed, in the main thread: a caller
-    that handles SIGINT itself (or ignores it) keeps its handling.
+    that handles SIGINT itself (or ignores it) keeps its handling. Processes
+    forked in the body inherit a handler that does nothing (Lava's processes
+    leave Ctrl-C to the process that runs the graph, which stops them all).
     """
     if (threading.current_thread() is not threading.main_thread()
             or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
         yield
         return
-    caught = []
-    signal.signal(signal.SIGINT, lambda *a: caught.append(a))
+    owner, caught = os.getpid(), []
+
+    def held(signum, frame):
+        # A terminal sends Ctrl-C to the whole process group: a forked child gets it too
+        if os.getpid() == owner:
+            caught.append(signum)
+
+    signal.signal(signal.SIGINT, held)
     try:
         yield
     finally:
@@ -151,7 +159,7 @@ def replace_file(path, fill: Callable[[str], None], *, copy_of=None, make_parent
         raise FileNotFoundError(f"{path}: directory {directory} does not exist")
     mode = new_file_mode(path)
     remove_stale_temporaries(path, suffix)
-    with _interrupts_held():
+    with interrupts_held():
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=suffix, dir=directory)
         os.close(fd)
         try:

@@ -19,6 +19,7 @@ index and give the same spikes bit for bit.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -55,7 +56,7 @@ class TimeCells:
         object.__setattr__(self, "span", span)
         object.__setattr__(self, "interval", int(self.interval))
 
-    @property
+    @cached_property  # the encoder asks every step
     def starts(self) -> np.ndarray:
         """First step of each cell's window (int64, ``n_cells + 1`` entries, the last = ``span``)."""
         return (np.arange(self.n_cells + 1, dtype=np.int64) * self.span) // self.n_cells

@@ -393,14 +393,13 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
 
         With ``hold_balance``, projects the stored start rates out of the
         balanced layers' weights again (a projected-gradient step: the
-        optimiser moves only within the balanced subspace).
+        optimiser moves only within the balanced subspace). The relays of the
+        time cells are set back to their fixed weights last.
         """
-        self._set_relays()  # the optimiser moved them: the relays stay fixed
-        if not self.holds_balance:
-            return
-        with torch.no_grad():
-            for i in self.balance_gains:
-                self._project_out(self.blocks[i], getattr(self, f"balance_rate_{i}"))
+        if self.holds_balance:
+            with torch.no_grad():
+                for i in self.balance_gains:
+                    self._project_out(self.blocks[i], getattr(self, f"balance_rate_{i}"))
         self._set_relays()
 
     def _restore(self, payload: dict) -> None:

@@ -2,45 +2,14 @@
 
 from __future__ import annotations
 
-import contextlib
-import os
-import signal
 import threading
+
+from lava_proprio.atomic import interrupts_held
 
 __all__ = ["run_steps", "stop_graph", "STOP_TIMEOUT_S"]
 
 #: Longest :func:`stop_graph` waits for Lava's runtime to stop before it kills its processes.
 STOP_TIMEOUT_S = 15.0
-
-
-@contextlib.contextmanager
-def _interrupts_held():
-    """Hold Ctrl-C (SIGINT) in this process while the body runs, then raise KeyboardInterrupt.
-
-    Only in the main thread with Python's own handler installed (a caller that
-    handles SIGINT itself keeps its handling). Processes forked in the body
-    inherit a handler that does nothing: Lava's processes leave Ctrl-C to the
-    process that runs the graph, which stops them all.
-    """
-    if (threading.current_thread() is not threading.main_thread()
-            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
-        yield
-        return
-    owner, caught = os.getpid(), []
-
-    def held(signum, frame):
-        # A terminal sends Ctrl-C to the whole process group: Lava's forked processes get it
-        # too, and one that ended on it would leave the others waiting for its messages.
-        if os.getpid() == owner:
-            caught.append(signum)
-
-    signal.signal(signal.SIGINT, held)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-    if caught:
-        raise KeyboardInterrupt
 
 
 def run_steps(proc, num_steps: int, run_cfg) -> None:
@@ -71,7 +40,7 @@ def run_steps(proc, num_steps: int, run_cfg) -> None:
     """
     from lava.magma.core.run_conditions import RunSteps
 
-    with _interrupts_held():
+    with interrupts_held():
         proc.run(condition=RunSteps(num_steps=int(num_steps), blocking=False), run_cfg=run_cfg)
     proc.wait()
 
@@ -99,7 +68,7 @@ def stop_graph(proc, timeout_s: float = STOP_TIMEOUT_S) -> None:
     actors = list(getattr(infra, "actors", []) or [])
     if getattr(runtime, "_is_started", False) and actors and not any(_alive(a) for a in actors):
         runtime._is_started = False
-    with _interrupts_held():
+    with interrupts_held():
         failed = []
 
         def stop():
