@@ -92,8 +92,6 @@ def encoder_settings(info: ModelInfo) -> dict:
 
         p = enc["params"]
         out["params"] = SpindleParams.from_dict(p) if isinstance(p, dict) else p
-    if info.time_cells:
-        out["time_cells"] = dict(info.time_cells)  # the network's clock: the encoder appends it
     return out
 
 
@@ -339,8 +337,10 @@ def _spindle_encoder(info, spec, source, model_path, n_sensors, trial_port, wind
         raise ValueError(f"{model_path}: a calibration of shape {calibration.shape} for {n_sensors} sensors; "
                          f"expected ({n_sensors}, 2)")
     settings = encoder_settings(info)
-    if "time_cells" in settings and trial_port is None:
-        settings["clock_window"] = window  # a live stream: the clock restarts with each Decision window
+    if info.time_cells:  # the network's clock: the Lava encoder appends it after the spindles
+        settings["time_cells"] = dict(info.time_cells)
+        if trial_port is None:
+            settings["clock_window"] = window  # a live stream: the clock restarts with each Decision window
     encoder = SpindleEncoder(calibration=calibration, **settings)
     source.s_out.connect(encoder.a_in)
     if trial_port is not None:

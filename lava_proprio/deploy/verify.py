@@ -62,7 +62,6 @@ def encode_trials(data, trials, info) -> list[np.ndarray]:
     from lava_proprio.encoding import encode
 
     kw = encoder_settings(info)
-    kw.pop("time_cells", None)  # the torch model appends its own (the same) time cells
     cal = info.calibration if info.calibration is not None else data.calibration
     out = []
     for i in trials:
