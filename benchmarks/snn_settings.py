@@ -110,6 +110,25 @@ def probe(cls, x, y, a, params) -> int:
     return 0
 
 
+def extra_draws(path, k: int) -> list:
+    """The file's trials encoded again with ``k - 1`` other Poisson seeds (float32)."""
+    if k <= 1:
+        return []
+    from lava_proprio.data import read_dataset
+    from lava_proprio.encoding import encode
+
+    data = read_dataset(path)
+    settings = data.encoder
+    out = []
+    for r in range(1, k):
+        s = encode(np.asarray(data.raw), data.sample_rate_hz, calibration=np.asarray(settings["calibration"]),
+                   seed=int(settings["seed"]) + 7919 * r, lengths=data.lengths,
+                   afferents_per_sensor=settings["afferents_per_sensor"], gamma_spread=settings["gamma_spread"],
+                   gamma_dynamic=settings["gamma_dynamic"], gamma_static=settings["gamma_static"])
+        out.append(s.astype(np.float32))
+    return out
+
+
 def main(argv) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("dataset", nargs="?", default="datasets/ycb10-demo.h5",
@@ -122,6 +141,10 @@ def main(argv) -> int:
     p.add_argument("--batch-size", type=int, default=8)
     p.add_argument("--hidden", default="128,128")
     p.add_argument("--set", action="append", default=[], help="model parameter NAME=VALUE")
+    p.add_argument("--preset", choices=("none", "cpu"), default="none",
+                   help="start from the cpu preset's network (--set overrides it)")
+    p.add_argument("--draws", type=int, default=1,
+                   help="encoder draws of the training trials: epoch e trains on draw e %% K (draw 0: the file's)")
     p.add_argument("--seed", type=int, default=0, help="torch seed of the weights (fold k: seed + k)")
     p.add_argument("--probe", action="store_true",
                    help="no training: 5-fold logistic regression on the first layer's whole-trial spike "
@@ -130,6 +153,7 @@ def main(argv) -> int:
 
     from lava_proprio.data import read_dataset
     from lava_proprio.models import CubaSNN, HybridSNN
+    from lava_proprio.models.snn import CPU_NETWORK
 
     from pathlib import Path
 
@@ -139,17 +163,20 @@ def main(argv) -> int:
     data = read_dataset(a.dataset)
     x = np.asarray(data.spikes, dtype=np.float32)
     y = np.asarray(data.labels)
-    cls = with_rf_bank(HybridSNN if a.model == "hybrid" else CubaSNN)
-    params = parse_sets(a.set)
+    params = {**(CPU_NETWORK if a.preset == "cpu" else {}), **parse_sets(a.set)}
+    cls = HybridSNN if a.model == "hybrid" else CubaSNN
+    if not all(np.isscalar(params.get(k, 0)) for k in ("rf_period", "rf_decay")):
+        cls = with_rf_bank(cls)
     if a.probe:
         return probe(cls, x, y, a, params)
+    draws = extra_draws(a.dataset, a.draws)
     vals, trains, secs = [], [], []
     for k, (tr, va) in enumerate(folds(y, a.folds)):
         torch.manual_seed(a.seed + k)
         model = cls(x.shape[1], int(y.max()) + 1, hidden=tuple(int(h) for h in a.hidden.split(",")), **params)
         t0 = time.perf_counter()
         model.fit(x[tr], y[tr], epochs=a.epochs, lr=a.lr, batch_size=a.batch_size, progress=False,
-                  lr_schedule=a.lr_schedule, seed=a.seed + k)
+                  lr_schedule=a.lr_schedule, seed=a.seed + k, x_draws=[d[tr] for d in draws])
         secs.append(time.perf_counter() - t0)
         trains.append(model.score(x[tr], y[tr]))
         vals.append(model.score(x[va], y[va]))

@@ -54,7 +54,7 @@ def add_training_options(p) -> None:
                    help="cpu: the library's default network, trained in minutes on a 2-core CPU (what "
                         "make demo runs); paper: the seed paper's network, loss and schedule (400-400, 1000 "
                         "epochs x 5 repeats). The options below override the preset's (default: cpu)")
-    p.add_argument("--epochs", type=int, default=None, help="training epochs (cpu: 30, paper: 1000)")
+    p.add_argument("--epochs", type=int, default=None, help="training epochs (cpu: 40, paper: 1000)")
     p.add_argument("--seed", type=int, default=0, help="seed of the split; repeat k uses seed+k (default: 0)")
     p.add_argument("--limit-per-class", type=int, default=None, metavar="K",
                    help="use only the first K trials of each class")
@@ -75,6 +75,9 @@ def add_training_options(p) -> None:
                         "off for cuba; docs/training.md)")
     p.add_argument("--input-gain", type=_gain, default=None, metavar="G",
                    help="scale of the SNNs' first-layer initial weights (default: 3 for the hybrid, 1 for cuba)")
+    p.add_argument("--spike-draws", type=int, default=None, metavar="K",
+                   help="the SNNs train on K Poisson draws of the training spikes, a fresh one each epoch: the "
+                        "stored ones and the readings encoded again with other seeds (cpu: 10, paper: 1)")
     p.add_argument("--lstm-hidden", type=_sizes, default=None, help="LSTM sizes (default: 64,64)")
     p.add_argument("--window-ms", type=int, default=100, help="knn-spike count window (default: 100)")
     p.add_argument("--stride-ms", type=int, default=None, help="knn-spike window stride (default: window)")
@@ -113,7 +116,7 @@ def training_kwargs(args) -> dict:
         resume=not args.no_resume, progress=not args.quiet, accel=not args.no_accel,
         eval_every=args.eval_every, weight_norm=args.weight_norm, lr_schedule=args.lr_schedule,
         hold_balance=args.hold_balance if args.hold_balance in (None, "default") else args.hold_balance == "on",
-        input_gain=args.input_gain, executor=args.executor, ray_address=args.ray_address,
+        input_gain=args.input_gain, spike_draws=args.spike_draws, executor=args.executor, ray_address=args.ray_address,
         cpus_per_task=args.cpus_per_task, gpus_per_task=args.gpus_per_task,
     )
 

@@ -4,7 +4,8 @@
   :func:`write_data` (``writer.py``); :class:`DatasetFile` and :func:`read_dataset`,
   the open file (``dataset_file.py``); :func:`append_trial` (``append.py``): the file
   format (docs/dataset-format.md, field names in ``format.py``).
-- :func:`encode_dataset`: add spikes from :func:`lava_proprio.encoding.encode`.
+- :func:`encode_dataset`: add spikes from :func:`lava_proprio.encoding.encode`;
+  :func:`encoder_draws`: other Poisson draws of them (training on a fresh draw per epoch).
 - :class:`ProprioDataset`: a torch Dataset over a file.
 - :func:`stratified_split`: the shared, seeded train/test split.
 """
@@ -23,6 +24,7 @@ __all__ = [
     "ProprioDataset",
     "append_trial",
     "encode_dataset",
+    "encoder_draws",
     "pack_spikes",
     "read_dataset",
     "stratified_split",
@@ -38,8 +40,8 @@ def __getattr__(name):
         from lava_proprio.data.torch_dataset import ProprioDataset
 
         return ProprioDataset
-    if name == "encode_dataset":
-        from lava_proprio.data.encode import encode_dataset
+    if name in ("encode_dataset", "encoder_draws"):
+        from lava_proprio.data import encode
 
-        return encode_dataset
+        return getattr(encode, name)
     raise AttributeError(f"module 'lava_proprio.data' has no attribute {name!r}")

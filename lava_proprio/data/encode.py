@@ -1,4 +1,4 @@
-"""Adding encoded spikes to a dataset file."""
+"""Adding encoded spikes to a dataset file, and drawing them again with other seeds."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from lava_proprio.data.dataset_file import DatasetFile, read_dataset
 from lava_proprio.data.writer import write_data
 from lava_proprio.timebase import grid_steps
 
-__all__ = ["encode_dataset"]
+__all__ = ["encode_dataset", "encoder_draws"]
 
 
 def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, gamma_static: float = 70.0,
@@ -53,11 +53,9 @@ def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, g
     str
         The path written.
     """
-    from tqdm import tqdm
-
     from lava_proprio import __version__
     from lava_proprio.atomic import check_output
-    from lava_proprio.encoding import Population, SpindleParams, encode
+    from lava_proprio.encoding import Population, SpindleParams
 
     params = params if params is not None else SpindleParams()
     population = Population(afferents_per_sensor, gamma_spread)  # bad values: error before reading
@@ -73,25 +71,9 @@ def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, g
         layout = population.layout(data.n_channels, gamma_dynamic, gamma_static)
     except ValueError as err:
         raise ValueError(f"{path}: {err}") from None
-    n = data.n_trials
     steps = grid_steps(data.lengths, data.sample_rate_hz)
-    n_steps = int(grid_steps(data.raw.shape[2], data.sample_rate_hz))
-    width = population.n_outputs(data.n_channels)
-    spikes = np.zeros((n, width, n_steps), dtype=bool)
-    batch_trials = max(1, int(batch_trials))
-    with tqdm(total=n, desc=f"encode {path}", unit="trial", disable=not progress, leave=False) as bar:
-        for start in range(0, n, batch_trials):
-            stop = min(start + batch_trials, n)
-            kwargs = dict(calibration=data.calibration, seed=seed, gamma_dynamic=gamma_dynamic,
-                          gamma_static=gamma_static, params=params, lengths=data.lengths[start:stop],
-                          afferents_per_sensor=population.n, gamma_spread=population.gamma_spread,
-                          trial_offset=start)
-            s = np.asarray(encode(data.raw[start:stop], data.sample_rate_hz, **kwargs), dtype=bool)
-            if s.shape != (stop - start, width, n_steps):
-                raise ValueError(f"{path}: encoder returned spikes of shape {s.shape}, expected "
-                                 f"{(stop - start, width, n_steps)}")
-            spikes[start:stop] = s
-            bar.update(stop - start)
+    spikes = _encode_trials(data, path, seed, params, gamma_dynamic, gamma_static, population,
+                            batch_trials=batch_trials, progress=progress, desc=f"encode {path}")
     encoder = {
         "function": "lava_proprio.encoding.encode",
         "seed": int(seed),
@@ -107,3 +89,98 @@ def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, g
     }
     encoded = replace(data, spikes=spikes, spike_lengths=steps, encoder=encoder)
     return write_data(target, encoded)
+
+
+def _encode_trials(data, path, seed, params, gamma_dynamic, gamma_static, population, rows=None,
+                   batch_trials: int = 32, progress: bool = False, desc: str = "encode") -> np.ndarray:
+    """Spikes (len(rows), 2CN, steps) of ``data``'s trials ``rows`` (default all), as
+    :func:`encode_dataset` stores them: trial ``k`` draws from ``(seed, k)`` whichever rows are asked for."""
+    from tqdm import tqdm
+
+    from lava_proprio.encoding import encode
+
+    rows = np.arange(data.n_trials) if rows is None else np.asarray(rows, dtype=np.int64).reshape(-1)
+    n_steps = int(grid_steps(data.raw.shape[2], data.sample_rate_hz))
+    width = population.n_outputs(data.n_channels)
+    spikes = np.zeros((len(rows), width, n_steps), dtype=bool)
+    wanted = np.zeros(data.n_trials, dtype=bool)
+    wanted[rows] = True
+    where = {int(k): i for i, k in enumerate(rows)}
+    batch_trials = max(1, int(batch_trials))
+    with tqdm(total=len(rows), desc=desc, unit="trial", disable=not progress, leave=False) as bar:
+        for start in range(0, data.n_trials, batch_trials):
+            stop = min(start + batch_trials, data.n_trials)
+            if not wanted[start:stop].any():
+                continue
+            kwargs = dict(calibration=data.calibration, seed=seed, gamma_dynamic=gamma_dynamic,
+                          gamma_static=gamma_static, params=params, lengths=data.lengths[start:stop],
+                          afferents_per_sensor=population.n, gamma_spread=population.gamma_spread,
+                          trial_offset=start)
+            s = np.asarray(encode(data.raw[start:stop], data.sample_rate_hz, **kwargs), dtype=bool)
+            if s.shape != (stop - start, width, n_steps):
+                raise ValueError(f"{path}: encoder returned spikes of shape {s.shape}, expected "
+                                 f"{(stop - start, width, n_steps)}")
+            for k in np.flatnonzero(wanted[start:stop]) + start:
+                spikes[where[int(k)]] = s[k - start]
+            bar.update(int(wanted[start:stop].sum()))
+    return spikes
+
+
+def check_redrawable(data, what: str = "other draws") -> None:
+    """A ValueError naming the file when its spikes cannot be drawn again (:func:`encoder_draws`)."""
+    enc = data.encoder or {}
+    if data.spikes is None or enc.get("function") != "lava_proprio.encoding.encode" or enc.get(F.ENCODED_ON) == "device":
+        name = getattr(data, "path", None) or "the dataset"
+        raise ValueError(f"{name}: {what} need spikes that lava_proprio.encoding.encode made from the file's "
+                         f"readings (encode_dataset records its settings), and these were not; train on the "
+                         f"stored spikes alone (spike_draws=1, --spike-draws 1)")
+
+
+def encoder_draws(data, n_draws: int, rows=None, progress: bool = False) -> list:
+    """Other draws of a dataset's encoded spikes: its trials encoded again with other seeds.
+
+    The encoder is stochastic (Poisson spikes): a trial's stored spikes are one
+    draw of many equally likely ones. Training on a fresh draw every epoch
+    (``train_torch(x_draws=...)``, the protocol's ``spike_draws``) keeps a
+    network from learning one draw's noise.
+
+    Parameters
+    ----------
+    data : ProprioData
+        A dataset read with its raw readings and its spikes, encoded by
+        :func:`encode_dataset` (the settings it recorded are reused).
+    n_draws : int
+        Draws in all, counting the stored one; ``n_draws - 1`` are made.
+    rows : array of int, optional
+        The trials to encode (default all).
+    progress : bool
+        A tqdm bar over the trials.
+
+    Returns
+    -------
+    list of ndarray of bool (len(rows), channels, steps)
+        Draw ``r`` (1 .. n_draws - 1) is what ``encode_dataset(seed=S + r)``
+        would store for those trials, ``S`` being the file's encoder seed.
+    """
+    from lava_proprio.encoding import Population, SpindleParams
+
+    n_draws = int(n_draws)
+    if n_draws < 1:
+        raise ValueError(f"n_draws must be at least 1, got {n_draws}")
+    if n_draws == 1:
+        return []
+    check_redrawable(data)
+    name = getattr(data, "path", None) or "the dataset"
+    enc = data.encoder
+    params = SpindleParams.from_dict(enc["params"]) if isinstance(enc.get("params"), dict) else SpindleParams()
+    population = Population(int(enc.get("afferents_per_sensor", 1)), enc.get("gamma_spread", 0.0))
+    draws = []
+    for r in range(1, n_draws):
+        spikes = _encode_trials(data, name, int(enc["seed"]) + r, params, float(enc["gamma_dynamic"]),
+                                float(enc["gamma_static"]), population, rows=rows, progress=progress,
+                                desc=f"encoder draw {r}/{n_draws - 1}")
+        if spikes.shape[1:] != np.asarray(data.spikes).shape[1:]:
+            raise ValueError(f"{name}: a new draw has shape {spikes.shape[1:]} per trial, the stored spikes "
+                             f"{np.asarray(data.spikes).shape[1:]}; encode the file again")
+        draws.append(spikes)
+    return draws

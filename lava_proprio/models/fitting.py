@@ -200,6 +200,7 @@ def train_torch(
     grad_clip: float | None = None,
     lr_schedule: str = "constant",
     lengths=None,
+    x_draws=None,
 ):
     """Train ``model`` in place with Adam.
 
@@ -228,6 +229,11 @@ def train_torch(
     lengths : valid steps (samples, for raw input) of each trial of ``x``;
         the loss and the decisions see only those (the rest is padding).
         None: every trial fills the array
+    x_draws : sequence of arrays shaped like ``x``, optional
+        Other draws of the same trials' input (the stochastic encoder run with
+        other seeds): epoch ``e`` trains on draw ``e % (1 + len(x_draws))``,
+        draw 0 being ``x``, so the network cannot learn one draw's noise.
+        The balanced start and ``lengths`` come from ``x``.
 
     After every optimiser step the model's ``after_optimizer_step()`` is
     called (the SNNs hold their balanced start with it; the LSTM's does nothing).
@@ -243,6 +249,11 @@ def train_torch(
     if len(x) != len(y) or len(y) == 0:
         raise ValueError(f"need as many trials as labels (and at least one): {len(x)} vs {len(y)}")
     lengths = check_lengths(lengths, len(y), x.shape[-1])
+    draws = [x, *(x_draws or ())]
+    for k, d in enumerate(draws[1:], 1):
+        if tuple(d.shape) != tuple(x.shape):
+            raise ValueError(f"x_draws[{k - 1}] has shape {tuple(d.shape)}, not the training input's "
+                             f"{tuple(x.shape)}")
     if eval_data is not None:
         xe, ye, le = (*eval_data, None) if len(eval_data) == 2 else eval_data
         eval_data = (xe, check_labels(ye, model.n_classes), check_lengths(le, len(ye), xe.shape[-1], "eval"))
@@ -295,10 +306,11 @@ def train_torch(
             group["lr"] = epoch_lr
         model.train()
         order = _epoch_order(len(y), seed, epoch)
+        x_epoch = draws[epoch % len(draws)]
         total_loss, correct, seen = 0.0, 0, 0
         for start in range(0, len(order), batch_size):
             idx = np.sort(order[start : start + batch_size])  # sorted: h5py-friendly
-            xb = model._to_tensor(x[idx], device)
+            xb = model._to_tensor(x_epoch[idx], device)
             yb = torch.as_tensor(y[idx], device=device)
             loss, right = trainer.train(xb, yb, None if lengths is None else lengths[idx])
             total_loss += loss

@@ -33,7 +33,9 @@ from lava_proprio.training.report import summarize, write_report
 from lava_proprio.training.run_dir import RunDir, read_json
 
 #: Epochs of the ``cpu`` preset (docs/training.md, "The default network").
-CPU_EPOCHS = 30
+CPU_EPOCHS = 40
+#: Encoder draws the ``cpu`` preset's SNNs train on: epoch e on draw e % 10 (docs/training.md).
+CPU_SPIKE_DRAWS = 10
 
 # LSTM defaults (docs/training.md): 64-64 runs 2100 samples x 160 trials an
 # epoch in ~3 s on 2 cores and learns at lr 0.01 (with gradient clipping);
@@ -111,10 +113,10 @@ def _prepare_split(run: RunDir, data_path: str, data, subset, seed, train_fracti
 PRESETS = {
     # the seed paper: its network (Table II), loss and schedule, on lava-dl's plain init
     "paper": {"epochs": 1000, "repeats": 5, "batch_size": 32, "lr": 1e-3, "lr_schedule": "constant",
-              "snn": dict(PAPER_NETWORK)},
+              "spike_draws": 1, "snn": dict(PAPER_NETWORK)},
     # the library's default network (time cells; docs/training.md), trained in minutes on a 2-core CPU
     "cpu": {"epochs": CPU_EPOCHS, "repeats": 1, "batch_size": 8, "lr": 0.01, "lr_schedule": "cosine",
-            "snn": dict(CPU_NETWORK)},
+            "spike_draws": CPU_SPIKE_DRAWS, "snn": dict(CPU_NETWORK)},
 }
 
 
@@ -164,13 +166,16 @@ def resolve_preset(preset: str = "cpu", **overrides) -> dict:
     return {"preset": preset, **settings}
 
 
-def check_settings(epochs=1, repeats=1, batch_size=1, lr=1.0, lr_schedule="constant", eval_every=1, **_) -> None:
+def check_settings(epochs=1, repeats=1, batch_size=1, lr=1.0, lr_schedule="constant", eval_every=1,
+                   spike_draws=1, **_) -> None:
     """A ValueError for a training setting out of range (before any work starts)."""
     from lava_proprio.models.fitting import check_training_settings
 
     check_training_settings(epochs, batch_size, lr, lr_schedule, eval_every)  # the fit's own checks
     if int(repeats) < 1:
         raise ValueError(f"repeats must be at least 1, got {repeats}")
+    if int(spike_draws) < 1:
+        raise ValueError(f"spike_draws must be at least 1, got {spike_draws}")
 
 
 def format_duration(seconds: float) -> str:
@@ -226,6 +231,7 @@ def run_protocol(
     hold_balance: bool | str | None = None,
     input_gain: float | str | None = None,
     snn: dict | None = None,
+    spike_draws: int | None = None,
     executor: str = "local",
     ray_address: str | None = None,
     cpus_per_task: float | None = None,
@@ -257,6 +263,13 @@ def run_protocol(
     hidden, weight_norm, hold_balance, input_gain : the SNNs' parameters of
         those names; ``snn`` : any other SNN constructor parameters
         (:class:`lava_proprio.models.HybridSNN`), e.g. ``{"rf_period": 50}``
+    spike_draws : the SNNs train on this many draws of the training trials'
+        spikes, epoch e on draw e % spike_draws: the stored ones and the file's
+        readings encoded again with its encoder's seed + 1, + 2, ...
+        (:func:`lava_proprio.data.encoder_draws`); 1: the stored spikes only.
+        Spikes the encoder did not make (a board's, a synthetic file's) cannot
+        be drawn again: asking for draws then is an error, the preset's draws
+        fall back to 1 with a logged line
     lstm_hidden : the LSTM's sizes
     window_ms, stride_ms : knn-spike's count windows
     step_ms : spacing of accuracy over time
@@ -285,13 +298,16 @@ def run_protocol(
     from lava_proprio.training.executor import Task, check_executor, run_tasks
 
     keys = resolve_models(models)
+    asked_draws = spike_draws
     resolved = resolve_preset(preset, epochs=epochs, repeats=repeats, batch_size=batch_size, lr=lr,
                               lr_schedule=lr_schedule, hidden=hidden, weight_norm=weight_norm,
-                              hold_balance=hold_balance, input_gain=input_gain, snn=snn)
+                              hold_balance=hold_balance, input_gain=input_gain, snn=snn,
+                              spike_draws=spike_draws)
     epochs, repeats, batch_size = int(resolved["epochs"]), int(resolved["repeats"]), int(resolved["batch_size"])
     lr, lr_schedule, snn = float(resolved["lr"]), resolved["lr_schedule"], resolved["snn"]
+    spike_draws = int(resolved["spike_draws"])
     check_settings(epochs=epochs, repeats=repeats, batch_size=batch_size, lr=lr, lr_schedule=lr_schedule,
-                   eval_every=eval_every)
+                   eval_every=eval_every, spike_draws=spike_draws)
     check_executor(executor, cpus_per_task, gpus_per_task)
     data_path = str(data_path)
     needs_spikes = [k for k in keys if MODEL_CLASSES[k].input_kind == "spikes"]
@@ -303,6 +319,19 @@ def run_protocol(
         )
     if data.n_classes < 2:
         raise ValueError(f"{data_path} has {data.n_classes} class(es); classification needs at least 2")
+    redraws = [k for k in needs_spikes if MODEL_CLASSES[k].trains_by_epochs] if spike_draws > 1 else []
+    if redraws:
+        from lava_proprio.data.encode import check_redrawable
+
+        try:  # before any training
+            check_redrawable(data, f"spike_draws={spike_draws} ({', '.join(redraws)})")
+        except ValueError as err:
+            if asked_draws is not None:
+                raise
+            # the preset's draws on spikes made elsewhere: the stored ones, said once
+            log(f"{data_path}: its spikes were not made from its readings by lava_proprio.encoding.encode, so "
+                f"the SNNs train on the stored spikes alone (the preset's spike_draws={spike_draws} falls back to 1)")
+            spike_draws = 1
     run = RunDir(out)
     run.path.mkdir(parents=True, exist_ok=True)
     subset = limit_indices(data.labels, limit_per_class)
@@ -320,7 +349,7 @@ def run_protocol(
         "lstm_hidden": [int(h) for h in (lstm_hidden or LSTM_HIDDEN)], "window_ms": int(window_ms),
         "stride_ms": int(stride_ms or window_ms), "step_ms": int(step_ms),
         "train_fraction": float(train_fraction), "device": str(dev), "accel": bool(accel_on),
-        "eval_every": int(eval_every),
+        "eval_every": int(eval_every), "spike_draws": spike_draws,
         # every SNN parameter this run's SNNs were built with (the given ones and the defaults)
         "snn": snn_params,
         "loss": {"snn": f"slayer.loss.SpikeRate(true_rate={snn_params['true_rate']}, "
@@ -533,6 +562,11 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     torch.manual_seed(rseed)
     np.random.seed(rseed % (2**32))
     model = cls.from_data(data, seed=rseed, **model_settings)
+    x_draws = None
+    if cls.trains_by_epochs and cls.input_kind == "spikes" and int(s.get("spike_draws", 1)) > 1:
+        from lava_proprio.data import encoder_draws
+
+        x_draws = encoder_draws(data, int(s["spike_draws"]), rows=train)
     t0 = time.perf_counter()
     if cls.trains_by_epochs:
         model.fit(
@@ -540,7 +574,7 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
             batch_size=int(s["batch_size"]), eval_data=(x[test], y_test, lengths[test]), device=device, seed=rseed,
             checkpoint_dir=rdir, resume=spec.resume and not other_schedule, progress=spec.progress,
             desc=f"{key} #{k}", accel=s["accel"], eval_every=int(s["eval_every"]), lr_schedule=s["lr_schedule"],
-            lengths=lengths[train],
+            lengths=lengths[train], **({"x_draws": x_draws} if x_draws else {}),
         )
         history = model.history_
     else:

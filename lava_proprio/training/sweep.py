@@ -92,6 +92,7 @@ SWEEP_PARAMS = {
     "weight_norm": (_on_off, False),
     "window_ms": (_positive_int, False),
     "stride_ms": (_positive_int, False),
+    "spike_draws": (_positive_int, False),
 }
 
 #: ``lava-proprio train`` options of run_protocol's keywords (the best point's command line).
@@ -101,6 +102,7 @@ TRAIN_FLAGS = {
     "hidden": "--hidden", "weight_norm": "--weight-norm", "hold_balance": "--hold-balance",
     "input_gain": "--input-gain", "lstm_hidden": "--lstm-hidden", "window_ms": "--window-ms",
     "stride_ms": "--stride-ms", "step_ms": "--step-ms", "eval_every": "--eval-every",
+    "spike_draws": "--spike-draws",
     "train_fraction": None, "device": "--device", "accel": "--no-accel",
 }
 
@@ -312,8 +314,8 @@ def run_sweep(
     base = {**defaults, **settings}
     # the preset's schedule and SNN parameters for what neither the settings nor the grid set
     preset = resolve_preset(base.get("preset") or "cpu",
-                            **{k: base.get(k) for k in ("epochs", "batch_size", "lr", "lr_schedule")})
-    base.update({k: preset[k] for k in ("epochs", "batch_size", "lr", "lr_schedule")},
+                            **{k: base.get(k) for k in ("epochs", "batch_size", "lr", "lr_schedule", "spike_draws")})
+    base.update({k: preset[k] for k in ("epochs", "batch_size", "lr", "lr_schedule", "spike_draws")},
                 snn={**preset["snn"], **(base.get("snn") or {})})
     points = grid_points(grid)
     for point in points:

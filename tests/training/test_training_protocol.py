@@ -112,7 +112,7 @@ def test_rerun_resumes_instead_of_retraining(run, dataset):
     run_protocol(dataset, run, models="knn-raw,cuba", epochs=2, repeats=2, hidden=(8, 8), batch_size=8,
                  lr=0.01, limit_per_class=8, progress=False, log=logs.append)
     assert [p.stat().st_mtime_ns for p in kept] == before
-    assert sorted(logs) == sorted(f"{key} repeat {k}: already done, kept"
+    assert sorted(line for line in logs if "spike_draws" not in line) == sorted(f"{key} repeat {k}: already done, kept"
                                   for key in ("knn-raw", "cuba") for k in (0, 1))
     with pytest.raises(ValueError, match="different split"):
         run_protocol(dataset, run, models="knn-raw", epochs=1, repeats=1, seed=5, limit_per_class=8,
@@ -319,7 +319,7 @@ def test_train_logs_an_estimated_time_from_one_timed_batch_first(dataset, tmp_pa
 
     logs = []
     run_protocol(dataset, tmp_path / "r", models="cuba,knn-raw,lstm", epochs=1, repeats=1, hidden=(8, 8),
-                 batch_size=8, limit_per_class=8, progress=False, log=logs.append)
+                 batch_size=8, limit_per_class=8, progress=False, log=logs.append, spike_draws=1)
     assert logs[0].startswith("estimated training time: ")
     assert "cuba " in logs[0] and "lstm " in logs[0] and "knn" not in logs[0]
     assert "--preset cpu" not in logs[0]                    # a short run needs no pointer
