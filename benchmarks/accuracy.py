@@ -12,7 +12,7 @@ Prints, for a dataset (default: the demo's, simulated first when it is missing):
 
 Usage::
 
-    python benchmarks/accuracy.py [DATA.h5] [--seeds 3] [--out RUN_DIR]
+    python benchmarks/accuracy.py [DATA.h5] [--seeds 3] [--out RUN_DIR] [--models all] [--executor local]
 
 RUN_DIR (default: a temporary directory) holds the protocol run; an existing one resumes.
 """
@@ -83,11 +83,21 @@ def main(argv=None) -> int:
     p.add_argument("dataset", nargs="?", default=None, help=f"dataset file (default: {DEMO}, simulated if missing)")
     p.add_argument("--seeds", type=int, default=3, help="training seeds per model (the protocol's repeats)")
     p.add_argument("--out", default=None, help="run directory (default: temporary)")
+    p.add_argument("--executor", choices=("local", "ray"), default="local",
+                   help="local: one training after another (the timings reported); ray: single-threaded "
+                        "trainings side by side on an embedded Ray (faster on 2 cores, other timings)")
+    p.add_argument("--models", default="all",
+                   help="comma list of models (default: all; the SNNs and one non-spiking model at least)")
     a = p.parse_args(argv)
 
     from lava_proprio.data import read_dataset
     from lava_proprio.training import run_protocol
 
+    from lava_proprio.training.protocol import resolve_models
+
+    keys = resolve_models(a.models)
+    if "hybrid" not in keys or all(k in SPIKING for k in keys):
+        raise SystemExit(f"--models {a.models}: hybrid_gap needs the hybrid and a non-spiking model")
     path = Path(a.dataset) if a.dataset else DEMO
     if a.dataset is None and not path.is_file():
         simulate_demo(path)
@@ -102,7 +112,8 @@ def main(argv=None) -> int:
 
     with tempfile.TemporaryDirectory(prefix="accuracy-") as tmp:
         run_dir = Path(a.out) if a.out else Path(tmp)
-        results = run_protocol(path, run_dir, models="all", preset="cpu", repeats=a.seeds,
+        results = run_protocol(path, run_dir, models=a.models, executor=a.executor,
+                               cpus_per_task=1 if a.executor == "ray" else None, preset="cpu", repeats=a.seeds,
                                progress=False, report=False, log=lambda *_: None)
         import json
 

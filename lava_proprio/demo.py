@@ -24,13 +24,16 @@ from typing import Callable
 from lava_proprio.atomic import write_json, write_text
 
 #: The demo's dataset and deployment sizes. It trains with the ``cpu`` preset (the library's
-#: default network, 30 epochs; docs/training.md), so that the whole demo ends within 15 minutes
+#: default network, 40 epochs; docs/training.md), so that the whole demo ends within 15 minutes
 #: on a 2-core CPU machine (the paper: 100 trials per object, 1000 epochs, 5 repeats, on a GPU).
 #: Stage times: docs/benchmarks.md.
 DEMO_DEFAULTS = dict(
     trials_per_object=20,
     verify_trials=8,
     run_trials=3,
+    # two single-threaded trainings at once on an embedded Ray (docs/scale.md): the two SNNs
+    # train side by side, in about 60 % of the time one after another with two threads each
+    executor="ray",
 )
 #: ``lava-proprio train`` options the demo passes only when given (otherwise the preset's).
 TRAIN_OVERRIDES = {"epochs": int, "repeats": int, "hidden": str}
@@ -96,10 +99,12 @@ def _complete_run(run_dir: Path) -> bool:
 
 def demo_stages(data: Path, out: Path, trials_per_object: int, verify_trials: int, run_trials: int,
                 seed: int = 0, epochs: int | None = None, repeats: int | None = None,
-                hidden: str | None = None) -> list[Stage]:
+                hidden: str | None = None, executor: str = "local") -> list[Stage]:
     """The demo as a list of ``lava-proprio`` commands (what the README shows)."""
     overrides = [a for name, value in (("--epochs", epochs), ("--repeats", repeats), ("--hidden", hidden))
                  if value is not None for a in (name, str(value))]
+    if executor != "local":
+        overrides += ["--executor", executor, "--cpus-per-task", "1"]
     model = out / "hybrid.net"
     return [
         Stage("simulate", ["simulate", "--out", str(data), "--trials-per-object", str(trials_per_object),

@@ -319,19 +319,7 @@ def run_protocol(
         )
     if data.n_classes < 2:
         raise ValueError(f"{data_path} has {data.n_classes} class(es); classification needs at least 2")
-    redraws = [k for k in needs_spikes if MODEL_CLASSES[k].trains_by_epochs] if spike_draws > 1 else []
-    if redraws:
-        from lava_proprio.data.encode import check_redrawable
-
-        try:  # before any training
-            check_redrawable(data, f"spike_draws={spike_draws} ({', '.join(redraws)})")
-        except ValueError as err:
-            if asked_draws is not None:
-                raise
-            # the preset's draws on spikes made elsewhere: the stored ones, said once
-            log(f"{data_path}: its spikes were not made from its readings by lava_proprio.encoding.encode, so "
-                f"the SNNs train on the stored spikes alone (the preset's spike_draws={spike_draws} falls back to 1)")
-            spike_draws = 1
+    spike_draws = usable_spike_draws(data, data_path, keys, spike_draws, asked=asked_draws is not None, log=log)
     run = RunDir(out)
     run.path.mkdir(parents=True, exist_ok=True)
     subset = limit_indices(data.labels, limit_per_class)
@@ -530,6 +518,45 @@ def estimate_training(data, specs, log=print) -> float:
     return total
 
 
+def usable_spike_draws(data, data_path, keys, spike_draws: int, asked: bool, log=print) -> int:
+    """``spike_draws`` if the SNNs among ``keys`` can train on that many draws of ``data``'s spikes.
+
+    Spikes the encoder did not make from the file's readings cannot be drawn
+    again: draws that were ``asked`` for are then a ValueError naming the file
+    (before any training), the preset's fall back to 1 with one logged line.
+    """
+    from lava_proprio.data.encode import check_redrawable
+    from lava_proprio.models import MODEL_CLASSES
+
+    spike_draws = int(spike_draws)
+    redraws = [k for k in keys if MODEL_CLASSES[k].trains_by_epochs and MODEL_CLASSES[k].input_kind == "spikes"]
+    if spike_draws <= 1 or not redraws:
+        return spike_draws
+    try:
+        check_redrawable(data, f"spike_draws={spike_draws} ({', '.join(redraws)})")
+    except ValueError:
+        if asked:
+            raise
+        log(f"{data_path}: its spikes were not made from its readings by lava_proprio.encoding.encode, so "
+            f"the SNNs train on the stored spikes alone (the preset's spike_draws={spike_draws} falls back to 1)")
+        return 1
+    return spike_draws
+
+
+_DRAWS: list = []  # [(data, n_draws, rows, draws)]: the last training split's draws
+
+
+def _training_draws(data, n_draws: int, rows: np.ndarray) -> list:
+    """:func:`lava_proprio.data.encoder_draws` of the training trials, kept for the next model and
+    repeat of the same split (both SNNs and every repeat train on the same draws)."""
+    from lava_proprio.data import encoder_draws
+
+    key = (n_draws, tuple(int(r) for r in rows))
+    if not (_DRAWS and _DRAWS[0][0] is data and _DRAWS[0][1] == key):
+        _DRAWS[:] = [(data, key, encoder_draws(data, n_draws, rows=rows))]
+    return _DRAWS[0][2]
+
+
 def train_repeat(data, spec: RepeatSpec) -> dict:
     """Train, save and evaluate one (model, repeat); returns what its eval.json holds.
 
@@ -564,9 +591,7 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     model = cls.from_data(data, seed=rseed, **model_settings)
     x_draws = None
     if cls.trains_by_epochs and cls.input_kind == "spikes" and int(s.get("spike_draws", 1)) > 1:
-        from lava_proprio.data import encoder_draws
-
-        x_draws = encoder_draws(data, int(s["spike_draws"]), rows=train)
+        x_draws = _training_draws(data, int(s["spike_draws"]), train)
     t0 = time.perf_counter()
     if cls.trains_by_epochs:
         model.fit(

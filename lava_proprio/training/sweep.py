@@ -32,7 +32,7 @@ import numpy as np
 from lava_proprio.atomic import save_figure, write_json, write_text
 from lava_proprio.training.executor import Task, TaskError, check_executor, prepare_worker, ray_task_cpus, run_tasks
 from lava_proprio.training.protocol import (RepeatSpec, check_settings, finished_eval, limit_indices, resolve_preset,
-                                            train_repeat)
+                                            train_repeat, usable_spike_draws)
 from lava_proprio.training.run_dir import read_json
 
 
@@ -328,6 +328,12 @@ def run_sweep(
     data = read_dataset(data_path, spikes=spikes)
     if spikes and data.spikes is None:
         raise ValueError(f"{data_path} has no encoded spikes, which {key} needs; encode it first")
+    asked = settings.get("spike_draws") is not None or "spike_draws" in grid
+    for point in points or [{}]:
+        draws = int(point.get("spike_draws", base["spike_draws"]))
+        if usable_spike_draws(data, data_path, [key], draws, asked=asked, log=log) != draws:
+            base["spike_draws"] = 1  # the preset's draws on spikes that cannot be drawn again
+            break
 
     seed = int(base["seed"])
     subset = limit_indices(data.labels, base["limit_per_class"])

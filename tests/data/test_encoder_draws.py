@@ -58,7 +58,7 @@ def test_spikes_the_encoder_did_not_make_cannot_be_drawn_again(tmp_path):
     lines = []
     run_protocol(path, tmp_path / "preset", models="cuba", epochs=1, hidden=(4, 4), progress=False,
                  estimate=False, report=False, log=lines.append)
-    assert any("falls back to the stored spikes" in line for line in lines)
+    assert any("train on the stored spikes alone" in line for line in lines)
     assert json.loads((tmp_path / "preset" / "results.json").read_text())["settings"]["spike_draws"] == 1
 
 

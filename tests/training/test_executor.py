@@ -16,7 +16,7 @@ from lava_proprio.training.executor import TaskError, ray_session, run_tasks, Ta
 from lava_proprio.training.synthetic import write_synthetic_dataset  # noqa: E402
 
 TINY = dict(models="hybrid,lstm", epochs=2, repeats=2, hidden=(8, 8), batch_size=8, lr=0.01, limit_per_class=8,
-            progress=False, report=False, estimate=False)
+            progress=False, report=False, estimate=False, spike_draws=1)  # synthetic spikes: no other draws
 # torch's CPU sums depend on the thread count: same results need the same threads per training (Ray's default 1)
 ONE_THREAD = dict(cpus_per_task=1)
 
