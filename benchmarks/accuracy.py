@@ -33,9 +33,12 @@ SPIKING = ("hybrid", "cuba")
 
 
 def simulate_demo(path: Path) -> None:
-    """The demo's dataset (10 objects x 20 trials, seed 0), as ``make demo`` writes it."""
-    for argv in (["simulate", "--out", str(path), "--trials-per-object", "20", "--seed", "0",
-                  "--workers", "2"], ["encode", str(path)]):
+    """The demo's dataset (10 objects x 20 trials, seed 0), with the commands ``make demo`` runs."""
+    from lava_proprio.demo import DEMO_DEFAULTS, demo_stages
+
+    stages = demo_stages(path, path.parent / "unused-run", seed=0, **DEMO_DEFAULTS)
+    for stage in stages[:2]:  # simulate, encode
+        argv = stage.argv
         print("lava-proprio " + " ".join(argv), flush=True)
         subprocess.run([sys.executable, "-m", "lava_proprio", *argv], check=True)
 

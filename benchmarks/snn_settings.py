@@ -30,13 +30,14 @@ import numpy as np
 import torch
 
 
-def folds(labels: np.ndarray, n: int):
-    """``(train, validation)`` index pairs inside the protocol's training split."""
+def folds(labels: np.ndarray, n: int, first: int = 0):
+    """``(train, validation)`` index pairs inside the protocol's training split (folds
+    ``first`` .. ``first + n - 1``)."""
     from lava_proprio.data import stratified_split
 
     train, _ = stratified_split(labels, train_fraction=0.8, seed=0)
     train = np.asarray(train)
-    for k in range(n):
+    for k in range(first, first + n):
         tr, va = stratified_split(labels[train], train_fraction=0.75, seed=100 + k)
         yield train[np.asarray(tr)], train[np.asarray(va)]
 
@@ -110,23 +111,13 @@ def probe(cls, x, y, a, params) -> int:
     return 0
 
 
-def extra_draws(path, k: int) -> list:
-    """The file's trials encoded again with ``k - 1`` other Poisson seeds (float32)."""
-    if k <= 1:
-        return []
-    from lava_proprio.data import read_dataset
-    from lava_proprio.encoding import encode
+def training_draws(data, k: int) -> tuple[np.ndarray, list]:
+    """The protocol's training rows and ``k - 1`` other encoder draws of them
+    (:func:`lava_proprio.data.encoder_draws`: draw r is the file encoded with seed S + r)."""
+    from lava_proprio.data import encoder_draws, stratified_split
 
-    data = read_dataset(path)
-    settings = data.encoder
-    out = []
-    for r in range(1, k):
-        s = encode(np.asarray(data.raw), data.sample_rate_hz, calibration=np.asarray(settings["calibration"]),
-                   seed=int(settings["seed"]) + 7919 * r, lengths=data.lengths,
-                   afferents_per_sensor=settings["afferents_per_sensor"], gamma_spread=settings["gamma_spread"],
-                   gamma_dynamic=settings["gamma_dynamic"], gamma_static=settings["gamma_static"])
-        out.append(s.astype(np.float32))
-    return out
+    train = np.sort(np.asarray(stratified_split(np.asarray(data.labels), train_fraction=0.8, seed=0)[0]))
+    return train, [d.astype(np.float32) for d in encoder_draws(data, k, rows=train)]
 
 
 def main(argv) -> int:
@@ -145,6 +136,7 @@ def main(argv) -> int:
                    help="start from the cpu preset's network (--set overrides it)")
     p.add_argument("--draws", type=int, default=1,
                    help="encoder draws of the training trials: epoch e trains on draw e %% K (draw 0: the file's)")
+    p.add_argument("--first-fold", type=int, default=0, help="index of the first fold (fold k: seed 100 + k)")
     p.add_argument("--seed", type=int, default=0, help="torch seed of the weights (fold k: seed + k)")
     p.add_argument("--probe", action="store_true",
                    help="no training: 5-fold logistic regression on the first layer's whole-trial spike "
@@ -169,14 +161,16 @@ def main(argv) -> int:
         cls = with_rf_bank(cls)
     if a.probe:
         return probe(cls, x, y, a, params)
-    draws = extra_draws(a.dataset, a.draws)
+    train_rows, draws = training_draws(data, a.draws)
+    row_of = {int(r): i for i, r in enumerate(train_rows)}
     vals, trains, secs = [], [], []
-    for k, (tr, va) in enumerate(folds(y, a.folds)):
+    for k, (tr, va) in enumerate(folds(y, a.folds, a.first_fold), a.first_fold):
         torch.manual_seed(a.seed + k)
         model = cls(x.shape[1], int(y.max()) + 1, hidden=tuple(int(h) for h in a.hidden.split(",")), **params)
         t0 = time.perf_counter()
+        rows = [row_of[int(r)] for r in tr]
         model.fit(x[tr], y[tr], epochs=a.epochs, lr=a.lr, batch_size=a.batch_size, progress=False,
-                  lr_schedule=a.lr_schedule, seed=a.seed + k, x_draws=[d[tr] for d in draws])
+                  lr_schedule=a.lr_schedule, seed=a.seed + k, x_draws=[d[rows] for d in draws])
         secs.append(time.perf_counter() - t0)
         trains.append(model.score(x[tr], y[tr]))
         vals.append(model.score(x[va], y[va]))

@@ -2,7 +2,9 @@
 
 Each stage is one ``lava-proprio`` command, printed before it runs, so what the
 demo does is exactly what a user types (the README's command-line quick start is
-this list). Stages whose output already exists are reused unless ``--fresh``.
+this list). Stages whose output already exists are reused unless ``--fresh``; a
+stage that runs again (a dataset encoded with other settings) makes the later ones
+run again.
 
 Stages: simulate -> encode -> train (all five models) -> export (netx) ->
 verify (torch vs Lava) -> run (live decisions on test trials through the Lava
@@ -21,6 +23,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
+
 from lava_proprio.atomic import write_json, write_text
 
 #: The demo's dataset and deployment sizes. It trains with the ``cpu`` preset (the library's
@@ -29,6 +33,11 @@ from lava_proprio.atomic import write_json, write_text
 #: Stage times: docs/benchmarks.md.
 DEMO_DEFAULTS = dict(
     trials_per_object=20,
+    # population coding: four muscle spindles per sensor, their fusimotor drives spread over
+    # +-20 pps (docs/encoding.md); four independent afferent pairs carry more of a sensor's
+    # signal than one (docs/training.md, "The default network and why")
+    afferents_per_sensor=4,
+    gamma_spread=20.0,
     verify_trials=8,
     run_trials=3,
     # two single-threaded trainings at once on an embedded Ray (docs/scale.md): the two SNNs
@@ -85,6 +94,19 @@ def _dataset_state(path: Path) -> str:
         return "missing"
 
 
+def _encoded_as(path: Path, afferents_per_sensor: int, gamma_spread: float) -> bool:
+    """Whether the dataset holds spikes of this encoder population (an older demo's may not)."""
+    from lava_proprio.data import DatasetFile
+
+    try:
+        enc = DatasetFile(path).encoder or {}
+    except Exception:  # missing, broken or not encoded: not done
+        return False
+    spread = np.atleast_1d(np.asarray(enc.get("gamma_spread", 0.0), dtype=float))
+    return int(enc.get("afferents_per_sensor", 1)) == int(afferents_per_sensor) and bool(
+        np.allclose(spread, float(gamma_spread)))
+
+
 def _complete_run(run_dir: Path) -> bool:
     """Whether the run's results.json holds every model of the protocol."""
     from lava_proprio.models import MODEL_KEYS
@@ -99,18 +121,22 @@ def _complete_run(run_dir: Path) -> bool:
 
 def demo_stages(data: Path, out: Path, trials_per_object: int, verify_trials: int, run_trials: int,
                 seed: int = 0, epochs: int | None = None, repeats: int | None = None,
-                hidden: str | None = None, executor: str = "local") -> list[Stage]:
+                hidden: str | None = None, executor: str = "local", afferents_per_sensor: int = 1,
+                gamma_spread: float = 0.0) -> list[Stage]:
     """The demo as a list of ``lava-proprio`` commands (what the README shows)."""
     overrides = [a for name, value in (("--epochs", epochs), ("--repeats", repeats), ("--hidden", hidden))
                  if value is not None for a in (name, str(value))]
     if executor != "local":
         overrides += ["--executor", executor, "--cpus-per-task", "1"]
     model = out / "hybrid.net"
+    population = [] if int(afferents_per_sensor) == 1 and not gamma_spread else [
+        "--afferents-per-sensor", str(int(afferents_per_sensor)), "--gamma-spread", f"{float(gamma_spread):g}"]
     return [
         Stage("simulate", ["simulate", "--out", str(data), "--trials-per-object", str(trials_per_object),
                            "--seed", str(seed), "--workers", "2"],
               done=lambda: _dataset_state(data) != "missing"),
-        Stage("encode", ["encode", str(data)], done=lambda: _dataset_state(data) == "encoded"),
+        Stage("encode", ["encode", str(data), *population],
+              done=lambda: _encoded_as(data, afferents_per_sensor, gamma_spread)),
         Stage("train", ["train", str(data), "--model", "all", "--preset", "cpu", *overrides, "--seed", str(seed),
                         "--out", str(out)],
               done=lambda: _complete_run(out)),
@@ -225,8 +251,17 @@ def main(argv: list[str] | None = None) -> int:
     times = {}
     total = time.perf_counter()
     try:
+        redo = args.fresh
         for stage in stages:
-            times[stage.name] = run_stage(stage, args.fresh)
+            if redo and not args.fresh and stage.name == "train" and args.out.exists() and any(args.out.iterdir()):
+                # the dataset changed under the run: keep the old run beside, train afresh
+                old = args.out.with_name(args.out.name + ".old")
+                shutil.rmtree(old, ignore_errors=True)
+                args.out.rename(old)
+                args.out.mkdir(parents=True)
+                print(f"\n[train] the dataset was made again: the earlier run was moved to {old}")
+            times[stage.name] = run_stage(stage, redo)
+            redo = redo or times[stage.name] is not None  # what a redone stage makes, later stages read
     except StageError as exc:
         print(f"\ndemo failed: {exc}", file=sys.stderr)
         return 1

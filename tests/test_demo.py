@@ -103,3 +103,36 @@ def test_whole_demo_at_a_tiny_size(tmp_path):
     assert (out / "hybrid.net").exists()
     times = json.loads((out / "demo_times.json").read_text())
     assert set(times) >= {"simulate", "encode", "train", "export", "verify", "run", "total"}
+
+
+def test_a_dataset_of_another_population_is_encoded_again_and_the_old_run_kept(tmp_path, monkeypatch):
+    # an older demo's dataset, one spindle per sensor: the demo's encode stage (four spindles) is
+    # not done there, and once it has run, the run trained on the old spikes is moved aside
+    from lava_proprio.data import encode_dataset
+    from lava_proprio.training.synthetic import write_synthetic_dataset
+
+    data, out = tmp_path / "d.h5", tmp_path / "run"
+    write_synthetic_dataset(data, n_per_class=2, n_classes=2, steps=200, with_spikes=False)
+    encode_dataset(data, progress=False)
+    stages = {s.name: s for s in demo.demo_stages(data, out, 2, 1, 1, afferents_per_sensor=4, gamma_spread=20.0)}
+    assert not stages["encode"].done()
+    assert "--afferents-per-sensor 4 --gamma-spread 20" in stages["encode"].command
+    out.mkdir()
+    (out / "results.json").write_text("{}")  # stands for the old run
+    ran = []
+
+    def fake_run_stage(stage, fresh, log=print):
+        if stage.name == "encode":
+            encode_dataset(data, afferents_per_sensor=4, gamma_spread=20.0, progress=False)
+        if stage.name in ("simulate",) and not fresh:
+            return None  # reused
+        ran.append((stage.name, fresh, sorted(p.name for p in out.iterdir())))
+        return 1.0
+
+    monkeypatch.setattr(demo, "run_stage", fake_run_stage)
+    assert demo.main(["--out", str(out), "--data", str(data), "--trials-per-object", "2"]) == 0
+    assert stages["encode"].done()
+    assert [name for name, *_ in ran] == ["encode", "train", "export", "verify", "run"]
+    train = next(r for r in ran if r[0] == "train")
+    assert train[1] is True and train[2] == []  # redone, in an empty run directory
+    assert json.loads((tmp_path / "run.old" / "results.json").read_text()) == {}

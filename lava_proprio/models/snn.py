@@ -44,12 +44,14 @@ PAPER_NETWORK = {
 #: The ``cpu`` preset's network, the library's default for training (docs/training.md, "The
 #: default network"): 24 time cells give the network the time since the trial's start; both
 #: networks get the same CUBA layers and the same data-dependent start, so the ablation
-#: differs from the hybrid only in its first layer's neuron type.
+#: differs from the hybrid only in its first layer's neuron type and the initial scale that
+#: type needs (``input_gain="default"``: 3 for the resonators, 1 for CUBA, each measured as
+#: its type's better one).
 CPU_NETWORK = {
     "time_cells": 24, "time_cell_relay": 1.0,
     "cuba_voltage_decay": 0.03,
     "rf_period": 1000.0, "rf_decay": 0.003, "rf_tau_grad": 0.03, "rf_scale_grad": 3.0,
-    "balance": {0: 3.0}, "hold_balance": False, "input_gain": 1.0,
+    "balance": {0: 3.0}, "hold_balance": False, "input_gain": "default",
 }
 #: The constructor's first layer and memory without time cells (docs/training.md, "The default network").
 DEFAULT_RF_PERIOD = 100.0

@@ -192,10 +192,12 @@ def test_cli_lr_schedule_reaches_the_run(dataset, tmp_path):
 
 
 def test_cli_snn_options_reach_the_saved_models(run, dataset, tmp_path, capsys):
-    # the shared run used the cpu preset: the same start for both SNNs (a fair ablation)
+    # the shared run used the cpu preset: the same start for both SNNs (a fair ablation), but
+    # for the first layer's initial scale, each neuron type's own (resonators 3, CUBA 1)
     defaults = {k: load_model(run / k / "repeat_0" / "model.pt") for k in ("hybrid", "cuba")}
-    for model in defaults.values():
-        assert (model.holds_balance, model.first_layer_gain, model.balance_gains) == (False, 1.0, {0: 3.0})
+    for key, model in defaults.items():
+        gain = 3.0 if key == "hybrid" else 1.0
+        assert (model.holds_balance, model.first_layer_gain, model.balance_gains) == (False, gain, {0: 3.0})
         assert model.n_clock == 24 and model.n_relays == min(24, model.hidden[0] // 2)
     out = tmp_path / "opts"
     assert main(["train", dataset, "--model", "hybrid,cuba", "--epochs", "1", "--repeats", "1", "--out", str(out),
