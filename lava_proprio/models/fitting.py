@@ -155,6 +155,9 @@ def _trainer_for(model, device, lr, loss_kwargs=None, grad_clip=None) -> Trainer
                    after_step=model.after_optimizer_step)
 
 
+WARMUP_STEPS = 32  # steps (samples) of the untimed warm-up step of time_one_batch
+
+
 def time_one_batch(model, x, y, *, batch_size: int = 32, lr: float = 1e-3, device=None,
                    accel: bool = True) -> float:
     """Seconds one training step of ``model`` takes on the first ``batch_size`` trials of ``x``.
@@ -172,6 +175,11 @@ def time_one_batch(model, x, y, *, batch_size: int = 32, lr: float = 1e-3, devic
     n = max(1, min(int(batch_size), len(x)))
     xb = model._to_tensor(np.asarray(x[:n]), device)
     yb = torch.as_tensor(check_labels(y[:n], model.n_classes), device=device)
+    # an untimed short step first: kernels that compile or load on their first call (a fresh
+    # install's) would otherwise be counted as training time
+    trainer.train(xb[:1, ..., :WARMUP_STEPS], yb[:1])
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
     t0 = time.perf_counter()
     trainer.train(xb, yb)
     if device.type == "cuda":

@@ -191,3 +191,27 @@ def test_weight_norm_option_round_trips_and_exports_quantised_weights(tmp_path):
                 b.export_hdf5(f.create_group(f"layer/{i}"))
             w = f["layer/1/weight"][()]
     assert w.shape == (5, 6) and np.array_equal(w, np.round(w))
+
+
+def test_the_timed_batch_of_an_estimate_leaves_out_a_slow_first_call():
+    # a fresh install compiles or loads kernels on their first call: the estimate's timed batch
+    # must not count that (a 1 s first call here), or the estimate says an hour for minutes
+    import time
+
+    from lava_proprio.models import CubaSNN
+    from lava_proprio.models.fitting import time_one_batch
+
+    class SlowFirstCall(CubaSNN):
+        calls = 0
+
+        def forward(self, spikes):
+            type(self).calls += 1
+            if type(self).calls == 2:  # the first call after the constructor's own silent step
+                time.sleep(1.0)
+            return super().forward(spikes)
+
+    rng = np.random.default_rng(0)
+    x = (rng.random((4, 6, 200)) < 0.1).astype(np.float32)
+    model = SlowFirstCall(6, 2, hidden=(8, 8))
+    seconds = time_one_batch(model, x, np.array([0, 1, 0, 1]), batch_size=4, lr=0.01)
+    assert SlowFirstCall.calls == 3 and seconds < 0.9
