@@ -389,7 +389,7 @@ def run_protocol(
         return f"{spec.label}: test accuracy {ev['accuracy']:.3f} ({ev['fit_seconds']:.1f} s)"
 
     if estimate:
-        estimate_training(data, pending, log=log)
+        estimate_training(data, pending, log=log, executor=executor)
     write_finished()
     run_tasks(train_repeat, [Task(spec.label, (spec,)) for spec in pending], shared=data, executor=executor,
               address=ray_address, cpus_per_task=cpus_per_task, gpus_per_task=gpus_per_task, num_cpus=ray_cpus,
@@ -480,12 +480,14 @@ def _model_settings(s: dict) -> tuple[dict, dict]:
     return model_settings, learning_rates
 
 
-def estimate_training(data, specs, log=print) -> float:
+def estimate_training(data, specs, log=print, executor: str = "local") -> float:
     """Time one batch of each torch model among ``specs`` and log how long training them all will take.
 
     Returns the estimate in seconds. A model built for this only is thrown
     away after its step (each repeat seeds torch and numpy afresh). Over an
-    hour on a CPU, the line points at the CPU preset.
+    hour on a CPU, the line points at the CPU preset. The estimate is for one
+    training after another; with ``executor="ray"`` the line says that the
+    tasks run side by side.
     """
     from lava_proprio.models import MODEL_CLASSES
     from lava_proprio.models.fitting import pick_device, time_one_batch
@@ -510,7 +512,8 @@ def estimate_training(data, specs, log=print) -> float:
         total += fit
     if parts:
         line = (f"estimated training time: {format_duration(total)} ({', '.join(parts)}; from one timed batch "
-                f"of {batch_size} on {device}, one repeat after another)")
+                f"of {batch_size} on {device}, one training after another"
+                + ("; Ray runs them side by side, each on fewer threads" if executor == "ray" else "") + ")")
         if device.type == "cpu" and total > 3600:
             line += ("; on a CPU, `lava-proprio train --preset cpu` trains smaller networks for fewer "
                      "epochs (docs/training.md)")

@@ -337,6 +337,9 @@ def test_train_logs_an_estimated_time_from_one_timed_batch_first(dataset, tmp_pa
     lines = []
     total = protocol.estimate_training(data, specs, log=lines.append)
     assert total > 3600 and "--preset cpu" in lines[0] and "cuba" in lines[0]
+    assert "one training after another)" in lines[0] and "side by side" not in lines[0]
+    protocol.estimate_training(data, specs[:1], log=lines.append, executor="ray")
+    assert "one training after another; Ray runs them side by side" in lines[1]
     assert protocol.estimate_fit_seconds(2.0, 80, 20, 32, 10, eval_every=5) == pytest.approx(
         2.0 * (10 * 3 + 3 * 1 / 3))
     assert protocol.format_duration(30) == "30 s" and protocol.format_duration(7200) == "2.0 h"
