@@ -60,6 +60,10 @@ def with_rf_bank(cls):
     export and the Lava graph take one period and decay per layer."""
 
     class WithBank(cls):
+        @classmethod
+        def _param_names(klass):  # the wrapped model's parameters, not this signature's
+            return cls._param_names()
+
         def __init__(self, n_inputs, n_classes, rf_period=None, rf_decay=None, **kwargs):
             bank = not (np.isscalar(rf_period) and np.isscalar(rf_decay))
             scalar = {k: (float(np.mean(v)) if not np.isscalar(v) else v)
