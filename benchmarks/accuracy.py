@@ -37,8 +37,7 @@ def simulate_demo(path: Path) -> None:
     from lava_proprio.demo import DEMO_DEFAULTS, demo_stages
 
     stages = demo_stages(path, path.parent / "unused-run", seed=0, **DEMO_DEFAULTS)
-    for stage in stages[:2]:  # simulate, encode
-        argv = stage.argv
+    for argv in (stage.argv for stage in stages if stage.name in ("simulate", "encode")):
         print("lava-proprio " + " ".join(argv), flush=True)
         subprocess.run([sys.executable, "-m", "lava_proprio", *argv], check=True)
 
@@ -95,7 +94,6 @@ def main(argv=None) -> int:
 
     from lava_proprio.data import read_dataset
     from lava_proprio.training import run_protocol
-
     from lava_proprio.training.protocol import resolve_models
 
     keys = resolve_models(a.models)

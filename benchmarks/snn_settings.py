@@ -30,13 +30,19 @@ import numpy as np
 import torch
 
 
+def protocol_train_rows(labels: np.ndarray) -> np.ndarray:
+    """The protocol's training trials (``lava-proprio train``'s split), sorted."""
+    from lava_proprio.data import stratified_split
+
+    return np.sort(np.asarray(stratified_split(labels, train_fraction=0.8, seed=0)[0]))
+
+
 def folds(labels: np.ndarray, n: int, first: int = 0):
     """``(train, validation)`` index pairs inside the protocol's training split (folds
     ``first`` .. ``first + n - 1``)."""
     from lava_proprio.data import stratified_split
 
-    train, _ = stratified_split(labels, train_fraction=0.8, seed=0)
-    train = np.asarray(train)
+    train = protocol_train_rows(labels)
     for k in range(first, first + n):
         tr, va = stratified_split(labels[train], train_fraction=0.75, seed=100 + k)
         yield train[np.asarray(tr)], train[np.asarray(va)]
@@ -118,9 +124,9 @@ def probe(cls, x, y, a, params) -> int:
 def training_draws(data, k: int) -> tuple[np.ndarray, list]:
     """The protocol's training rows and ``k - 1`` other encoder draws of them
     (:func:`lava_proprio.data.encoder_draws`: draw r is the file encoded with seed S + r)."""
-    from lava_proprio.data import encoder_draws, stratified_split
+    from lava_proprio.data import encoder_draws
 
-    train = np.sort(np.asarray(stratified_split(np.asarray(data.labels), train_fraction=0.8, seed=0)[0]))
+    train = protocol_train_rows(np.asarray(data.labels))
     return train, [d.astype(np.float32) for d in encoder_draws(data, k, rows=train)]
 
 

@@ -391,9 +391,12 @@ def run_protocol(
     if estimate:
         estimate_training(data, pending, log=log, executor=executor)
     write_finished()
-    run_tasks(train_repeat, [Task(spec.label, (spec,)) for spec in pending], shared=data, executor=executor,
-              address=ray_address, cpus_per_task=cpus_per_task, gpus_per_task=gpus_per_task, num_cpus=ray_cpus,
-              progress=progress, desc="repeats", on_result=landed, log=log)
+    try:
+        run_tasks(train_repeat, [Task(spec.label, (spec,)) for spec in pending], shared=data, executor=executor,
+                  address=ray_address, cpus_per_task=cpus_per_task, gpus_per_task=gpus_per_task,
+                  num_cpus=ray_cpus, progress=progress, desc="repeats", on_result=landed, log=log)
+    finally:
+        release_training_draws()
     write_finished()
     if report:
         write_report(run.path)
@@ -532,7 +535,7 @@ def usable_spike_draws(data, data_path, keys, spike_draws: int, asked: bool, log
     from lava_proprio.models import MODEL_CLASSES
 
     spike_draws = int(spike_draws)
-    redraws = [k for k in keys if MODEL_CLASSES[k].trains_by_epochs and MODEL_CLASSES[k].input_kind == "spikes"]
+    redraws = [k for k in keys if _trains_on_draws(MODEL_CLASSES[k])]
     if spike_draws <= 1 or not redraws:
         return spike_draws
     try:
@@ -546,7 +549,17 @@ def usable_spike_draws(data, data_path, keys, spike_draws: int, asked: bool, log
     return spike_draws
 
 
-_DRAWS: list = []  # [(data, n_draws, rows, draws)]: the last training split's draws
+def _trains_on_draws(cls) -> bool:
+    """Whether a model class trains epoch by epoch on spikes (so on fresh encoder draws)."""
+    return bool(cls.trains_by_epochs and cls.input_kind == "spikes")
+
+
+_DRAWS: list = []  # [(data, (n_draws, rows), draws)]: the last training split's draws
+
+
+def release_training_draws() -> None:
+    """Drop the cached draws (hundreds of MB at 4 spindles per sensor) once a run's trainings are done."""
+    _DRAWS.clear()
 
 
 def _training_draws(data, n_draws: int, rows: np.ndarray) -> list:
@@ -593,7 +606,7 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     np.random.seed(rseed % (2**32))
     model = cls.from_data(data, seed=rseed, **model_settings)
     x_draws = None
-    if cls.trains_by_epochs and cls.input_kind == "spikes" and int(s.get("spike_draws", 1)) > 1:
+    if _trains_on_draws(cls) and int(s.get("spike_draws", 1)) > 1:
         x_draws = _training_draws(data, int(s["spike_draws"]), train)
     t0 = time.perf_counter()
     if cls.trains_by_epochs:

@@ -31,8 +31,9 @@ import numpy as np
 
 from lava_proprio.atomic import save_figure, write_json, write_text
 from lava_proprio.training.executor import Task, TaskError, check_executor, prepare_worker, ray_task_cpus, run_tasks
-from lava_proprio.training.protocol import (RepeatSpec, check_settings, finished_eval, limit_indices, resolve_preset,
-                                            train_repeat, usable_spike_draws)
+from lava_proprio.training.protocol import (RepeatSpec, check_settings, finished_eval, limit_indices,
+                                            release_training_draws, resolve_preset, train_repeat,
+                                            usable_spike_draws)
 from lava_proprio.training.run_dir import read_json
 
 
@@ -363,17 +364,20 @@ def run_sweep(
 
     specs = [specs_of(i, p) for i, p in enumerate(points)]
     labels = [f"point {i} ({_point_label(p)})" for i, p in enumerate(points)]
-    if executor == "ray":
-        scores = _score_on_tune(data, specs, labels, out, ray_address, cpus_per_task, gpus_per_task, ray_cpus,
-                                progress, log)
-    else:
-        scores = run_tasks(
-            score_point, [Task(lbl, (sp,)) for lbl, sp in zip(labels, specs)], shared=data,
-            cpus_per_task=cpus_per_task, progress=progress, desc="sweep",
-            on_result=lambda t, r: f"{t.label}: validation accuracy {r['val_accuracy']:.3f} "
-                                   f"({r['fit_seconds']:.1f} s)",
-            log=log,
-        )
+    try:
+        if executor == "ray":
+            scores = _score_on_tune(data, specs, labels, out, ray_address, cpus_per_task, gpus_per_task,
+                                    ray_cpus, progress, log)
+        else:
+            scores = run_tasks(
+                score_point, [Task(lbl, (sp,)) for lbl, sp in zip(labels, specs)], shared=data,
+                cpus_per_task=cpus_per_task, progress=progress, desc="sweep",
+                on_result=lambda t, r: f"{t.label}: validation accuracy {r['val_accuracy']:.3f} "
+                                       f"({r['fit_seconds']:.1f} s)",
+                log=log,
+            )
+    finally:
+        release_training_draws()
     rows = [{"point": i, "params": p, **sc} for i, (p, sc) in enumerate(zip(points, scores))]
     best = max(rows, key=lambda r: (r["val_accuracy"], -r["point"]))
     result = {

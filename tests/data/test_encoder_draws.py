@@ -88,6 +88,9 @@ def test_the_protocol_trains_the_snns_on_the_draws(raw_file, tmp_path):
                  progress=False, estimate=False, report=False)
     settings = json.loads((tmp_path / "run" / "results.json").read_text())["settings"]
     assert settings["spike_draws"] == 2
+    from lava_proprio.training import protocol
+
+    assert protocol._DRAWS == []  # the run's draws are not kept once its trainings are done
     run_protocol(raw_file, tmp_path / "one", models="cuba", epochs=2, hidden=(4, 4), spike_draws=1,
                  progress=False, estimate=False, report=False)
     # the same seeds and start; only the second epoch's input differs

@@ -23,8 +23,8 @@ def calibrated(tmp_path_factory):
                                    with_spikes=False, raw_kind="grasp", seed=0)
     encode_dataset(data, progress=False)
     run_dir = tmp / "run"
-    run_protocol(data, run_dir, models="cuba", epochs=15, repeats=1, hidden=(32, 32), lr=0.01, batch_size=8, spike_draws=1,
-                 lr_schedule="cosine", progress=False, report=False, log=lambda *a, **k: None)
+    run_protocol(data, run_dir, models="cuba", epochs=15, repeats=1, hidden=(32, 32), lr=0.01, batch_size=8,
+                 spike_draws=1, lr_schedule="cosine", progress=False, report=False, log=lambda *a, **k: None)
     return data, run_dir, export_netx(run_dir, tmp / "cuba.net")
 
 
