@@ -149,7 +149,11 @@ def _trainer_for(model, device, lr, loss_kwargs=None, grad_clip=None) -> Trainer
     # gradient-norm clipping where the model asks for it (the LSTM: long
     # sequences, exploding gradients at a useful learning rate)
     clip = grad_clip if grad_clip is not None else model.grad_clip
-    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
+    # a model may ask for parameter groups with their own learning-rate factor ("lr_scale")
+    groups = model.optimizer_groups() if hasattr(model, "optimizer_groups") else model.parameters()
+    optimizer = torch.optim.Adam(groups, lr=lr)
+    for group in optimizer.param_groups:
+        group["lr"] = lr * group.get("lr_scale", 1.0)
     # a model may constrain its weights after each step (the SNNs' held balance)
     return Trainer(model, loss_fn, optimizer, model.decide, grad_clip=clip,
                    after_step=model.after_optimizer_step)
@@ -311,7 +315,7 @@ def train_torch(
     for epoch in bar:
         epoch_lr = epoch_learning_rate(lr, epoch, epochs, lr_schedule)
         for group in optimizer.param_groups:
-            group["lr"] = epoch_lr
+            group["lr"] = epoch_lr * group.get("lr_scale", 1.0)
         model.train()
         order = _epoch_order(len(y), seed, epoch)
         x_epoch = draws[epoch % len(draws)]

@@ -50,7 +50,7 @@ PAPER_NETWORK = {
 CPU_NETWORK = {
     "time_cells": 24, "time_cell_relay": 1.0,
     "cuba_voltage_decay": 0.03,
-    "rf_period": 1000.0, "rf_decay": 0.003, "rf_tau_grad": 0.03, "rf_scale_grad": 3.0,
+    "rf_period": 1000.0, "rf_decay": 0.003, "rf_tau_grad": 0.1, "rf_scale_grad": 3.0,
     "balance": {0: 3.0}, "hold_balance": False, "input_gain": "default",
 }
 #: The constructor's first layer and memory without time cells (docs/training.md, "The default network").
@@ -146,6 +146,14 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         clock beside the first layer's features whatever the first layer's
         neuron type. 0 (default): no relays, the clock's weights learn like
         any other's.
+    first_layer_lr_scale : float
+        Factor on the learning rate of the first layer's weights (Adam's
+        parameter groups, :meth:`optimizer_groups`); 1 (default): one rate
+        for the whole network.
+    dropout : float
+        Probability with which lava-dl's ``slayer.neuron.Dropout`` silences a
+        hidden neuron for a whole trial during training (both hidden layers);
+        0 (default): none. Evaluation, export and the Lava graph never drop.
     """
 
     input_kind = "spikes"
@@ -192,6 +200,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         time_cell_span: int | None = None,
         time_cell_interval: int = 10,
         time_cell_relay: float = 0.0,
+        first_layer_lr_scale: float = 1.0,
+        dropout: float = 0.0,
     ):
         super().__init__()
         import lava.lib.dl.slayer as slayer
@@ -229,6 +239,10 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         self.first_layer_gain = float(input_gain)
         if not self.first_layer_gain > 0:
             raise ValueError(f"input_gain must be positive, got {input_gain}")
+        if not 0.0 <= float(dropout) < 1.0:
+            raise ValueError(f"dropout must lie in [0, 1), got {dropout}")
+        if not float(first_layer_lr_scale) >= 0:
+            raise ValueError(f"first_layer_lr_scale must be >= 0, got {first_layer_lr_scale}")
         if not (0 <= float(false_rate) < float(true_rate) <= 1):
             raise ValueError(f"need 0 <= false_rate < true_rate <= 1, got {false_rate} and {true_rate}")
         voltage = _per_layer(cuba_voltage_decay, 3, "cuba_voltage_decay")
@@ -246,14 +260,20 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
                     "scale_grad": float(cuba_scale_grad)}
 
         widths = (self.n_inputs + self.n_clock, *sizes, self.n_classes)
+
+        def hidden_params(p: dict) -> dict:
+            if float(dropout) > 0:
+                p["dropout"] = slayer.neuron.Dropout(p=float(dropout))
+            return p
         if self.first_layer == "rf_iz":
             rf = {"threshold": float(rf_threshold), "period": float(rf_period), "decay": float(rf_decay),
                   "tau_grad": float(rf_tau_grad), "scale_grad": float(rf_scale_grad)}
-            blocks = [slayer.block.rf_iz.Dense(rf, widths[0], widths[1], **common)]
+            blocks = [slayer.block.rf_iz.Dense(hidden_params(rf), widths[0], widths[1], **common)]
         else:
-            blocks = [slayer.block.cuba.Dense(cuba(0), widths[0], widths[1], **common)]
+            blocks = [slayer.block.cuba.Dense(hidden_params(cuba(0)), widths[0], widths[1], **common)]
         for i in (1, 2):
-            blocks.append(slayer.block.cuba.Dense(cuba(i), widths[i], widths[i + 1], **common))
+            p = hidden_params(cuba(i)) if i == 1 else cuba(i)
+            blocks.append(slayer.block.cuba.Dense(p, widths[i], widths[i + 1], **common))
         self.blocks = torch.nn.ModuleList(blocks)
         if self.first_layer_gain != 1.0:
             with torch.no_grad():
@@ -326,6 +346,13 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
     def config(self) -> dict:
         """The constructor's parameters as given (scikit-learn's ``get_params``), JSON-like."""
         return json_like({name: getattr(self, name) for name in self._param_names()})
+
+    def optimizer_groups(self) -> list[dict]:
+        """Adam's parameter groups: the first layer's at ``first_layer_lr_scale`` times the rate."""
+        first = list(self.blocks[0].parameters())
+        ids = {id(p) for p in first}
+        rest = [p for p in self.parameters() if id(p) not in ids]
+        return [{"params": first, "lr_scale": float(self.first_layer_lr_scale)}, {"params": rest}]
 
     # -- data-dependent start --------------------------------------------------
     def balance_weights(self, x, layers: dict | None = None, lengths=None) -> dict:

@@ -643,12 +643,18 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
 
 
 def evaluate_model(model, x, y, step_ms=100, lengths=None, n_classes=None) -> dict:
-    """Test accuracy, accuracy over time and confusion matrix of a fitted model."""
+    """Test accuracy, accuracy over time and confusion matrix of a fitted model.
+
+    ``confusion[i][j]`` counts the trials of class i decided as j; ``undecided[i]``
+    those of class i left without a decision (-1: an SNN whose output stayed
+    silent), so that each row of the two together counts every test trial of its class.
+    """
     from sklearn.metrics import confusion_matrix
 
     t_ms, preds = model.predictions_over_time(x, step_ms=step_ms, lengths=lengths)
     final = preds[-1]
     n_classes = n_classes or model.n_classes
+    y = np.asarray(y)
     return {
         "accuracy": float((final == y).mean()),
         "t_ms": [int(t) for t in t_ms],
@@ -656,4 +662,5 @@ def evaluate_model(model, x, y, step_ms=100, lengths=None, n_classes=None) -> di
         "predictions": [int(p) for p in final],  # -1: no class (an SNN whose output stayed silent)
         "labels": [int(v) for v in y],
         "confusion": confusion_matrix(y, final, labels=list(range(n_classes))).tolist(),
+        "undecided": [int(((y == c) & (final < 0)).sum()) for c in range(n_classes)],
     }

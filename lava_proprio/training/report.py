@@ -146,11 +146,16 @@ def accuracy_over_time_figure(results: dict):
 def plot_confusion(results: dict, key: str, path) -> Path:
     plt = _plt()
     conf = np.asarray(results[key]["confusion"], dtype=float)
-    norm = conf / np.maximum(conf.sum(axis=1, keepdims=True), 1)
     names = results.get("label_names") or [str(i) for i in range(len(conf))]
-    fig, ax = plt.subplots(figsize=(1.2 + 0.5 * len(names), 1 + 0.5 * len(names)))
+    predicted = list(names)
+    undecided = np.asarray(results[key].get("undecided") or np.zeros(len(conf)), dtype=float)
+    if undecided.any():  # trials without a decision get a column of their own (rows stay whole)
+        conf = np.column_stack([conf, undecided])
+        predicted.append("no decision")
+    norm = conf / np.maximum(conf.sum(axis=1, keepdims=True), 1)
+    fig, ax = plt.subplots(figsize=(1.2 + 0.5 * len(predicted), 1 + 0.5 * len(names)))
     im = ax.imshow(norm, vmin=0, vmax=1, cmap="Blues")
-    ax.set_xticks(range(len(names)), names, rotation=60, ha="right", fontsize=7)
+    ax.set_xticks(range(len(predicted)), predicted, rotation=60, ha="right", fontsize=7)
     ax.set_yticks(range(len(names)), names, fontsize=7)
     ax.set_xlabel("predicted")
     ax.set_ylabel("true")
@@ -227,6 +232,8 @@ def summarize(evals: list[dict]) -> dict:
     acc = np.array([e["accuracy"] for e in evals], dtype=float)
     aot = np.array([e["accuracy_over_time"] for e in evals], dtype=float)
     conf = np.sum([np.asarray(e["confusion"]) for e in evals], axis=0)
+    # eval.json files written before "undecided" was recorded count as none undecided
+    undecided = np.sum([np.asarray(e.get("undecided") or np.zeros(len(conf), int)) for e in evals], axis=0)
     return {
         "accuracy_mean": float(acc.mean()),
         "accuracy_std": float(acc.std()),
@@ -237,5 +244,6 @@ def summarize(evals: list[dict]) -> dict:
             "std": [float(v) for v in aot.std(axis=0)],
         },
         "confusion": conf.tolist(),
+        "undecided": [int(v) for v in undecided],
         "repeats": len(evals),
     }

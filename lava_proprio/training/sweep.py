@@ -14,7 +14,7 @@ cluster); both train every point with
 
 SWEEP_DIR layout::
 
-    split.json                       protocol split + the fit/val carve-out
+    split.json                       protocol split + the fit/val carve-out, dataset fingerprint
     point_<i>/<model>/repeat_<k>/... a protocol RunDir's repeats (eval.json: validation)
     sweep.json, sweep.md, sweep.png
     tune/                            Ray Tune's own experiment state (ray only)
@@ -34,7 +34,7 @@ from lava_proprio.training.executor import Task, TaskError, check_executor, prep
 from lava_proprio.training.protocol import (RepeatSpec, check_settings, finished_eval, limit_indices,
                                             release_training_draws, resolve_preset, train_repeat,
                                             usable_spike_draws)
-from lava_proprio.training.run_dir import read_json
+from lava_proprio.training.run_dir import RunDir, read_json
 
 
 def _sizes(text: str) -> list[int]:
@@ -300,6 +300,7 @@ def run_sweep(
         does not set
     """
     from lava_proprio.data import read_dataset, stratified_split
+    from lava_proprio.data.fingerprint import dataset_fingerprint
     from lava_proprio.models import MODEL_CLASSES
     from lava_proprio.training.protocol import resolve_models
 
@@ -348,8 +349,11 @@ def run_sweep(
     out.mkdir(parents=True, exist_ok=True)
     split = {"seed": seed, "train_fraction": float(base["train_fraction"]), "val_fraction": float(val_fraction),
              "fit": [int(i) for i in fit], "val": [int(i) for i in val],
-             "test_not_used": [int(i) for i in test], "dataset": data_path}
+             "test_not_used": [int(i) for i in test], "dataset": data_path,
+             "dataset_fingerprint": dataset_fingerprint(data)}
     if (out / "split.json").is_file() and resume:
+        # the points already trained were trained on the recorded dataset: never mix in another
+        RunDir(out).check_dataset(data, hint="; use a new --out for another dataset")
         old = read_json(out / "split.json")
         if old.get("fit") != split["fit"] or old.get("val") != split["val"]:
             raise ValueError(f"{out / 'split.json'} holds another split; use the same data/--seed or a new --out")

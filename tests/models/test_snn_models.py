@@ -215,3 +215,55 @@ def test_the_timed_batch_of_an_estimate_leaves_out_a_slow_first_call():
     model = SlowFirstCall(6, 2, hidden=(8, 8))
     seconds = time_one_batch(model, x, np.array([0, 1, 0, 1]), batch_size=4, lr=0.01)
     assert SlowFirstCall.calls == 3 and seconds < 0.9
+
+
+@pytest.mark.parametrize("cls", [HybridSNN, CubaSNN])
+def test_dropout_acts_in_training_only_and_leaves_the_exported_network_alone(cls, tmp_path):
+    from lava_proprio.deploy.export import export_blocks
+
+    x = torch.as_tensor(timing_spikes(4, 2, 6, 120, spikes_per_channel=20)[0], dtype=torch.float32)
+    torch.manual_seed(0)
+    dropped = cls(6, 2, hidden=(16, 8), balance={}, input_gain=6.0, dropout=0.5)
+    torch.manual_seed(0)
+    plain = cls(6, 2, hidden=(16, 8), balance={}, input_gain=6.0)
+    plain.load_state_dict(dropped.state_dict())
+    with torch.no_grad():
+        first = lambda m: m.blocks[0](m.with_clock(x))  # noqa: E731
+        assert first(plain.eval()).sum() > 0
+        assert torch.equal(first(dropped.eval()), first(plain))  # evaluation never drops
+        assert torch.equal(dropped(x), plain(x))
+        dropped.train()
+        torch.manual_seed(1)
+        train_out = first(dropped)
+        silenced = train_out.sum(-1) == 0  # a dropped neuron is silent for the whole trial
+        assert 0.2 < float((silenced & (first(plain).sum(-1) > 0)).float().mean()) < 0.8
+    again = load_model(dropped.save(tmp_path / "d.pt"))
+    assert again.dropout == 0.5 and again.config()["dropout"] == 0.5
+    a = export_blocks(dropped.eval().blocks, tmp_path / "dropped.net")
+    b = export_blocks(plain.eval().blocks, tmp_path / "plain.net")
+    def layers(path):  # every dataset of the network's layers: weights and neuron parameters
+        with h5py.File(path) as f:
+            out = {}
+            f["layer"].visititems(lambda n, o: out.update({n: o[()]}) if isinstance(o, h5py.Dataset) else None)
+            return out
+
+    la, lb = layers(a), layers(b)
+    assert la.keys() == lb.keys() and all(np.array_equal(la[k], lb[k]) for k in la)
+    with pytest.raises(ValueError, match="dropout must lie in"):
+        cls(6, 2, dropout=1.0)
+
+
+def test_first_layer_lr_scale_sets_the_first_layers_own_rate(timing_task):
+    x, y, _, _ = timing_task
+    for scale in (0.0, 2.0):
+        torch.manual_seed(0)
+        model = HybridSNN(8, 3, hidden=(16, 16), balance={}, first_layer_lr_scale=scale)
+        weights = [[p for p in b.synapse.parameters()] for b in model.blocks]
+        start = [[p.detach().clone() for p in w] for w in weights]
+        model.fit(x[:16], y[:16], epochs=2, lr=0.01, batch_size=8, progress=False, seed=0)
+        moved = [[not torch.equal(a, b) for a, b in zip(s, w)] for s, w in zip(start, weights)]
+        assert all(moved[1]) and all(moved[2])  # the other layers learn at the full rate either way
+        assert all(m == (scale > 0) for m in moved[0])  # a zero scale freezes the first layer
+    assert [g.get("lr_scale", 1.0) for g in HybridSNN(8, 3, first_layer_lr_scale=0.5).optimizer_groups()] == [0.5, 1.0]
+    with pytest.raises(ValueError, match="first_layer_lr_scale"):
+        HybridSNN(8, 3, first_layer_lr_scale=-1)

@@ -360,3 +360,53 @@ def test_figures_show_the_chance_line_on_top_and_whole_epochs(run):
         fig.canvas.draw()
         ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
         assert ticks and all(float(t).is_integer() for t in ticks), ticks
+
+
+def test_trials_without_a_decision_are_counted_and_shown_in_the_confusion(run, dataset, tmp_path):
+    from PIL import Image
+
+    from lava_proprio.training.protocol import evaluate_model
+    from lava_proprio.training.report import plot_confusion, summarize
+
+    data = read_dataset(dataset)
+    x, y = np.asarray(data.spikes[:12], dtype=np.float32), np.asarray(data.labels[:12])
+    torch.manual_seed(0)
+    silent = CubaSNN(x.shape[1], data.n_classes, hidden=(8, 8), balance={}, cuba_threshold=1e6)
+    ev = evaluate_model(silent, x, y)
+    assert set(ev["predictions"]) == {-1}  # a threshold no input reaches: no output spike, no class
+    assert np.sum(ev["confusion"]) == 0
+    assert ev["undecided"] == [int((y == c).sum()) for c in range(data.n_classes)]
+    # the rows of confusion + undecided count every trial, summed over repeats too
+    both = summarize([ev, ev])
+    assert both["undecided"] == [2 * n for n in ev["undecided"]]
+    names = [f"c{i}" for i in range(data.n_classes)]
+    with_column = Image.open(plot_confusion({"cuba": both, "label_names": names}, "cuba", tmp_path / "a.png"))
+    decided = dict(ev, confusion=np.diag(ev["undecided"]).tolist(), undecided=[0] * data.n_classes)
+    without = Image.open(plot_confusion({"cuba": summarize([decided]), "label_names": names}, "cuba",
+                                        tmp_path / "b.png"))
+    assert with_column.size[0] > without.size[0]  # a "no decision" column of its own
+    # a run's results.json carries the counts for every model
+    res = json.loads((run / "results.json").read_text())
+    for key in KEYS:
+        r = res[key]
+        per_class = np.sum(r["confusion"], axis=1) + np.asarray(r["undecided"])
+        assert per_class.sum() == r["repeats"] * res["n_test"]
+
+
+def test_a_resumed_sweep_refuses_another_dataset_of_the_same_shape(dataset, tmp_path, capsys):
+    from lava_proprio.training.sweep import run_sweep
+
+    other = write_synthetic_dataset(tmp_path / "other.h5", n_per_class=10, n_classes=3, n_sensors=2, steps=200,
+                                    seed=1)  # same classes, trials and shape; other readings
+    out = tmp_path / "SWEEP"
+    tiny = dict(epochs=1, batch_size=8, limit_per_class=8, hidden=(8, 8), progress=False)
+    run_sweep(dataset, out, "lr=0.01", model="cuba", **tiny)
+    split = json.loads((out / "split.json").read_text())
+    assert split["dataset_fingerprint"]["file"].endswith("syn.h5")
+    before = (out / "sweep.json").read_bytes()
+    assert main(["sweep", other, "--grid", "lr=0.01", "--model", "cuba", "--out", str(out), "--epochs", "1",
+                 "--batch-size", "8", "--limit-per-class", "8", "--hidden", "8,8", "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "not the dataset the run was trained on" in err and "other.h5" in err and "new --out" in err
+    assert (out / "sweep.json").read_bytes() == before  # nothing of the first sweep was touched
+    assert json.loads((out / "split.json").read_text()) == split
