@@ -142,6 +142,12 @@ class Trainer:
                 int((self.classifier(output, lengths) == target).sum()))
 
 
+def _set_learning_rate(optimizer, lr: float) -> None:
+    """Give every parameter group ``lr`` times its ``lr_scale`` (1 where it has none)."""
+    for group in optimizer.param_groups:
+        group["lr"] = lr * group.get("lr_scale", 1.0)
+
+
 def _trainer_for(model, device, lr, loss_kwargs=None, grad_clip=None) -> Trainer:
     """The model on ``device`` with its own loss, Adam and decisions, in a Trainer."""
     model.to(device)
@@ -152,8 +158,7 @@ def _trainer_for(model, device, lr, loss_kwargs=None, grad_clip=None) -> Trainer
     # a model may ask for parameter groups with their own learning-rate factor ("lr_scale")
     groups = model.optimizer_groups() if hasattr(model, "optimizer_groups") else model.parameters()
     optimizer = torch.optim.Adam(groups, lr=lr)
-    for group in optimizer.param_groups:
-        group["lr"] = lr * group.get("lr_scale", 1.0)
+    _set_learning_rate(optimizer, lr)
     # a model may constrain its weights after each step (the SNNs' held balance)
     return Trainer(model, loss_fn, optimizer, model.decide, grad_clip=clip,
                    after_step=model.after_optimizer_step)
@@ -314,8 +319,7 @@ def train_torch(
     )
     for epoch in bar:
         epoch_lr = epoch_learning_rate(lr, epoch, epochs, lr_schedule)
-        for group in optimizer.param_groups:
-            group["lr"] = epoch_lr * group.get("lr_scale", 1.0)
+        _set_learning_rate(optimizer, epoch_lr)
         model.train()
         order = _epoch_order(len(y), seed, epoch)
         x_epoch = draws[epoch % len(draws)]

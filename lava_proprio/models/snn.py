@@ -254,26 +254,23 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
 
         common = {"weight_scale": float(weight_scale), "weight_norm": bool(weight_norm)}
 
-        def cuba(i):
+        def hidden_dropout():  # lava-dl's Dropout for one hidden layer's neurons (an instance each)
+            return {"dropout": slayer.neuron.Dropout(p=float(dropout))} if float(dropout) > 0 else {}
+
+        def cuba(i):  # layers 0 and 1 are hidden, 2 is the output
             return {"threshold": float(cuba_threshold), "current_decay": float(cuba_current_decay),
                     "voltage_decay": voltage[i], "tau_grad": float(cuba_tau_grad),
-                    "scale_grad": float(cuba_scale_grad)}
+                    "scale_grad": float(cuba_scale_grad), **(hidden_dropout() if i < 2 else {})}
 
         widths = (self.n_inputs + self.n_clock, *sizes, self.n_classes)
-
-        def hidden_params(p: dict) -> dict:
-            if float(dropout) > 0:
-                p["dropout"] = slayer.neuron.Dropout(p=float(dropout))
-            return p
         if self.first_layer == "rf_iz":
             rf = {"threshold": float(rf_threshold), "period": float(rf_period), "decay": float(rf_decay),
-                  "tau_grad": float(rf_tau_grad), "scale_grad": float(rf_scale_grad)}
-            blocks = [slayer.block.rf_iz.Dense(hidden_params(rf), widths[0], widths[1], **common)]
+                  "tau_grad": float(rf_tau_grad), "scale_grad": float(rf_scale_grad), **hidden_dropout()}
+            blocks = [slayer.block.rf_iz.Dense(rf, widths[0], widths[1], **common)]
         else:
-            blocks = [slayer.block.cuba.Dense(hidden_params(cuba(0)), widths[0], widths[1], **common)]
+            blocks = [slayer.block.cuba.Dense(cuba(0), widths[0], widths[1], **common)]
         for i in (1, 2):
-            p = hidden_params(cuba(i)) if i == 1 else cuba(i)
-            blocks.append(slayer.block.cuba.Dense(p, widths[i], widths[i + 1], **common))
+            blocks.append(slayer.block.cuba.Dense(cuba(i), widths[i], widths[i + 1], **common))
         self.blocks = torch.nn.ModuleList(blocks)
         if self.first_layer_gain != 1.0:
             with torch.no_grad():

@@ -241,6 +241,7 @@ def test_dropout_acts_in_training_only_and_leaves_the_exported_network_alone(cls
     assert again.dropout == 0.5 and again.config()["dropout"] == 0.5
     a = export_blocks(dropped.eval().blocks, tmp_path / "dropped.net")
     b = export_blocks(plain.eval().blocks, tmp_path / "plain.net")
+
     def layers(path):  # every dataset of the network's layers: weights and neuron parameters
         with h5py.File(path) as f:
             out = {}
