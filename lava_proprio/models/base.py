@@ -175,6 +175,11 @@ class TorchClassifierMixin(ClassifierInterface):
     def after_optimizer_step(self) -> None:
         """Called by :func:`~lava_proprio.models.fitting.train_torch` after every optimiser step."""
 
+    def optimizer_groups(self) -> list[dict]:
+        """Adam's parameter groups; a group's ``lr_scale`` multiplies every epoch's rate
+        (:func:`~lava_proprio.models.fitting.train_torch`). Default: one group at the rate."""
+        return [{"params": list(self.parameters())}]
+
     @property
     def device(self) -> torch.device:
         return next(self.parameters()).device
