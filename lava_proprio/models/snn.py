@@ -154,6 +154,9 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         Probability with which lava-dl's ``slayer.neuron.Dropout`` silences a
         hidden neuron for a whole trial during training (both hidden layers);
         0 (default): none. Evaluation, export and the Lava graph never drop.
+    weight_decay : float
+        Adam's L2 penalty on every weight (``weight_decay`` of each of
+        :meth:`optimizer_groups`); 0 (default): none.
     """
 
     input_kind = "spikes"
@@ -202,6 +205,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         time_cell_relay: float = 0.0,
         first_layer_lr_scale: float = 1.0,
         dropout: float = 0.0,
+        weight_decay: float = 0.0,
     ):
         super().__init__()
         import lava.lib.dl.slayer as slayer
@@ -241,6 +245,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             raise ValueError(f"input_gain must be positive, got {input_gain}")
         if not 0.0 <= float(dropout) < 1.0:
             raise ValueError(f"dropout must lie in [0, 1), got {dropout}")
+        if not float(weight_decay) >= 0:
+            raise ValueError(f"weight_decay must be >= 0, got {weight_decay}")
         if not float(first_layer_lr_scale) >= 0:
             raise ValueError(f"first_layer_lr_scale must be >= 0, got {first_layer_lr_scale}")
         if not (0 <= float(false_rate) < float(true_rate) <= 1):
@@ -349,7 +355,9 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         first = list(self.blocks[0].parameters())
         ids = {id(p) for p in first}
         rest = [p for p in self.parameters() if id(p) not in ids]
-        return [{"params": first, "lr_scale": float(self.first_layer_lr_scale)}, {"params": rest}]
+        decay = {"weight_decay": float(self.weight_decay)}
+        return [{"params": first, "lr_scale": float(self.first_layer_lr_scale), **decay},
+                {"params": rest, **decay}]
 
     # -- data-dependent start --------------------------------------------------
     def balance_weights(self, x, layers: dict | None = None, lengths=None) -> dict:

@@ -268,3 +268,18 @@ def test_first_layer_lr_scale_sets_the_first_layers_own_rate(timing_task):
     assert [g.get("lr_scale", 1.0) for g in HybridSNN(8, 3, first_layer_lr_scale=0.5).optimizer_groups()] == [0.5, 1.0]
     with pytest.raises(ValueError, match="first_layer_lr_scale"):
         HybridSNN(8, 3, first_layer_lr_scale=-1)
+
+
+def test_weight_decay_pulls_every_layers_weights_toward_zero(timing_task):
+    x, y, _, _ = timing_task
+    norms = {}
+    for decay in (0.0, 1.0):
+        torch.manual_seed(0)
+        model = HybridSNN(8, 3, hidden=(16, 16), balance={}, weight_decay=decay)
+        model.fit(x[:16], y[:16], epochs=2, lr=0.01, batch_size=8, progress=False, seed=0)
+        norms[decay] = [float(sum(p.norm() ** 2 for p in b.synapse.parameters())) for b in model.blocks]
+    assert all(d < p for d, p in zip(norms[1.0], norms[0.0]))  # every layer ends smaller
+    assert [g["weight_decay"] for g in HybridSNN(8, 3, weight_decay=0.5).optimizer_groups()] == [0.5, 0.5]
+    assert HybridSNN(8, 3, weight_decay=0.5).config()["weight_decay"] == 0.5
+    with pytest.raises(ValueError, match="weight_decay"):
+        CubaSNN(8, 3, weight_decay=-1)
