@@ -351,7 +351,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         return json_like({name: getattr(self, name) for name in self._param_names()})
 
     def optimizer_groups(self) -> list[dict]:
-        """Adam's parameter groups: the first layer's at ``first_layer_lr_scale`` times the rate."""
+        """Adam's parameter groups: the first layer's at ``first_layer_lr_scale`` times the rate,
+        both with the model's ``weight_decay``."""
         first = list(self.blocks[0].parameters())
         ids = {id(p) for p in first}
         rest = [p for p in self.parameters() if id(p) not in ids]
