@@ -156,6 +156,7 @@ def _trainer_for(model, device, lr, loss_kwargs=None, grad_clip=None) -> Trainer
     # sequences, exploding gradients at a useful learning rate)
     clip = grad_clip if grad_clip is not None else model.grad_clip
     # a model may ask for parameter groups with their own learning-rate factor ("lr_scale")
+    # and Adam options (the SNNs' "weight_decay")
     optimizer = torch.optim.Adam(model.optimizer_groups(), lr=lr)
     _set_learning_rate(optimizer, lr)
     # a model may constrain its weights after each step (the SNNs' held balance)
