@@ -13,6 +13,11 @@ Prints, for a dataset (default: the demo's, simulated first when it is missing):
 Usage::
 
     python benchmarks/accuracy.py [DATA.h5] [--seeds 3] [--out RUN_DIR] [--models all] [--executor local]
+        [--snn NAME=VALUE ...]
+
+``--snn`` sets an SNN parameter on top of the preset's network, as ``lava-proprio train --snn``
+does (e.g. ``--snn rf_threshold=2``), so that a setting chosen on validation can be checked on
+another dataset with the same command; the printed header names it.
 
 RUN_DIR (default: a temporary directory) holds the protocol run; an existing one resumes.
 """
@@ -27,6 +32,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from lava_proprio.cli.train import snn_param
 
 DEMO = Path("datasets/ycb10-demo.h5")
 SPIKING = ("hybrid", "cuba")
@@ -90,6 +97,9 @@ def main(argv=None) -> int:
                         "trainings side by side on an embedded Ray (faster on 2 cores, other timings)")
     p.add_argument("--models", default="all",
                    help="comma list of models (default: all; the SNNs and one non-spiking model at least)")
+    p.add_argument("--snn", action="append", type=snn_param, default=[], metavar="NAME=VALUE",
+                   help="an SNN parameter on top of the cpu preset's network (as lava-proprio train --snn); "
+                        "repeatable")
     a = p.parse_args(argv)
 
     from lava_proprio.data import read_dataset
@@ -115,12 +125,13 @@ def main(argv=None) -> int:
         run_dir = Path(a.out) if a.out else Path(tmp)
         results = run_protocol(path, run_dir, models=a.models, executor=a.executor,
                                cpus_per_task=1 if a.executor == "ray" else None, preset="cpu", repeats=a.seeds,
-                               progress=False, report=False, log=lambda *_: None)
+                               snn=dict(a.snn), progress=False, report=False, log=lambda *_: None)
         import json
 
         split = json.loads((run_dir / "split.json").read_text())
         train = np.asarray(split["train"])
-        print(f"models (cpu preset, {a.seeds} seeds, {results['n_train']} train / {results['n_test']} test "
+        changed = "".join(f", {k}={v}" for k, v in a.snn)
+        print(f"models (cpu preset{changed}, {a.seeds} seeds, {results['n_train']} train / {results['n_test']} test "
               f"trials): train accuracy, test accuracy (mean +- std)")
         means = {}
         for key in results["model_keys"]:

@@ -30,8 +30,13 @@ def _gain(text: str):
     return gain
 
 
-def _snn_param(text: str) -> tuple:
-    """NAME=VALUE with VALUE a number, a comma list of numbers, true/false or a word."""
+def snn_param(text: str) -> tuple:
+    """``(name, value)`` of an SNN parameter given as NAME=VALUE on a command line.
+
+    VALUE is a number, a comma list of numbers, true/false or a word; dashes in
+    NAME become underscores. An argparse ``type`` (``--snn`` here and in
+    ``benchmarks/accuracy.py``).
+    """
     name, sep, value = text.partition("=")
     if not sep or not name:
         raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
@@ -67,7 +72,7 @@ def add_training_options(p) -> None:
     p.add_argument("--hidden", type=_sizes, default=None, help="SNN hidden sizes (cpu: 128,128, paper: 400,400)")
     p.add_argument("--weight-norm", action="store_true", default=None,
                    help="lava-dl weight normalisation in the SNN blocks (export writes the effective weights)")
-    p.add_argument("--snn", action="append", type=_snn_param, default=[], metavar="NAME=VALUE",
+    p.add_argument("--snn", action="append", type=snn_param, default=[], metavar="NAME=VALUE",
                    help="any other SNN parameter (lava_proprio.models.HybridSNN), e.g. --snn rf_period=50 "
                         "--snn cuba_voltage_decay=0.01,0.002; repeatable")
     p.add_argument("--hold-balance", choices=("default", "on", "off"), default=None,

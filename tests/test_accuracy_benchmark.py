@@ -1,0 +1,46 @@
+"""benchmarks/accuracy.py: the cpu preset's figures, with SNN parameters set from the command line."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+from lava_proprio.cli.train import snn_param
+from lava_proprio.models import load_model
+from lava_proprio.training.synthetic import write_synthetic_dataset
+
+SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "accuracy.py"
+
+
+def _accuracy_main():
+    spec = importlib.util.spec_from_file_location("accuracy_benchmark", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.main
+
+
+def test_snn_parameters_set_on_the_command_line_reach_the_trained_network(tmp_path, capsys):
+    data = write_synthetic_dataset(tmp_path / "syn.h5", n_per_class=6, n_classes=2, n_sensors=2, steps=120)
+    run = tmp_path / "run"
+    main = _accuracy_main()
+    assert main([data, "--seeds", "1", "--models", "hybrid,knn-spike", "--out", str(run),
+                 "--snn", "rf_threshold=2", "--snn", "hidden=6,6"]) == 0
+    out = capsys.readouterr().out
+    assert "cpu preset, rf_threshold=2, hidden=[6, 6], 1 seeds" in out
+    assert out.strip().splitlines()[-1].startswith("hybrid_gap: ")
+    # results.json records it on top of the preset's network (whose clock stays) ...
+    snn = json.loads((run / "results.json").read_text())["settings"]["snn"]
+    assert snn["rf_threshold"] == 2 and snn["hidden"] == [6, 6] and snn["time_cells"] == 24
+    # ... and the trained, saved network's resonators have that threshold
+    model = load_model(run / "hybrid" / "repeat_0" / "model.pt")
+    assert float(model.blocks[0].neuron.threshold) == pytest.approx(2.0)
+    assert model.hidden == (6, 6) and model.n_clock == 24
+
+
+def test_a_parameter_without_a_value_is_refused_by_the_parser():
+    assert snn_param("cuba_voltage_decay=0.03,0.002,0.002") == ("cuba_voltage_decay", [0.03, 0.002, 0.002])
+    assert snn_param("hold-balance=true") == ("hold_balance", True)
+    main = _accuracy_main()
+    with pytest.raises(SystemExit):
+        main(["--snn", "rf_threshold"])
