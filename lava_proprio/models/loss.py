@@ -57,9 +57,9 @@ class SpikeRateLoss(torch.nn.Module):
         self.true_rate, self.false_rate = float(true_rate), float(false_rate)
         self.reduction = reduction
         self.moving_window = None if moving_window is None else int(moving_window)
-        inner = reduction if self.moving_window is None else "none"
-        self.rate_loss = slayer.loss.SpikeRate(true_rate=true_rate, false_rate=false_rate,
-                                               moving_window=self.moving_window, reduction=inner)
+        if self.moving_window is not None and self.moving_window < 1:
+            raise ValueError(f"moving_window must be at least 1 step, got {moving_window}")
+        self.rate_loss = slayer.loss.SpikeRate(true_rate=true_rate, false_rate=false_rate, reduction=reduction)
 
     def forward(self, output: torch.Tensor, label: torch.Tensor, lengths=None) -> torch.Tensor:
         n, _, t = output.shape
@@ -69,9 +69,19 @@ class SpikeRateLoss(torch.nn.Module):
         if self.moving_window is None:
             valid = mask.sum(dim=-1, keepdim=True)
             return self.rate_loss(output * mask * (t / valid), label)
-        if label.ndim == 1:  # SLAYER's own replicate fails on (N,) labels: one label per step
+        # SLAYER's moving-window rate (its causal FIR of ones / W: a window
+        # reaching before the first step counts those steps as silent) as a
+        # difference of cumulative sums, O(T) instead of O(T W): the same
+        # rates to float rounding, and a 1000-step window costs no more than
+        # a short one.
+        w = self.moving_window
+        count = torch.cumsum(output, dim=-1)
+        rate = (count - torch.nn.functional.pad(count, (w, 0))[..., :t]) / w
+        if label.ndim == 1:  # one label per trial: the same target at every step
             label = label[:, None].expand(n, t)
-        err = self.rate_loss(output, label).reshape(output.shape) * mask
+        one_hot = torch.nn.functional.one_hot(label, num_classes=output.shape[1]).transpose(2, 1)
+        target = self.true_rate * one_hot + self.false_rate * (1 - one_hot)
+        err = (rate - target) ** 2 * mask
         return err.sum() if self.reduction == "sum" else err.sum() / (mask.sum() * output.shape[1])
 
 

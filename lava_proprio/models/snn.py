@@ -108,6 +108,12 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
     true_rate, false_rate : float
         Targets of SLAYER's spike-rate loss (spikes per step) for the true
         class's output neuron and the others (the paper: 0.5, 0.1).
+    rate_window : int, optional
+        SLAYER's moving-window spike rate, in steps: the loss asks for the
+        target rates in every window of this length that ends on a valid
+        step (a target at every step) instead of over the whole trial.
+        None (default, the paper's): one rate per trial. The decision is the
+        whole-trial count either way.
     weight_scale : float
         lava-dl's weight initialisation scale for every block.
     weight_norm : bool
@@ -194,6 +200,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         cuba_scale_grad: float = 3.0,
         true_rate: float = 0.5,
         false_rate: float = 0.1,
+        rate_window: int | None = None,
         weight_scale: float = 1.0,
         weight_norm: bool = False,
         balance: dict | str = "default",
@@ -251,6 +258,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             raise ValueError(f"first_layer_lr_scale must be >= 0, got {first_layer_lr_scale}")
         if not (0 <= float(false_rate) < float(true_rate) <= 1):
             raise ValueError(f"need 0 <= false_rate < true_rate <= 1, got {false_rate} and {true_rate}")
+        if rate_window is not None and (int(rate_window) != rate_window or int(rate_window) < 1):
+            raise ValueError(f"rate_window must be a whole number of steps >= 1 or None, got {rate_window}")
         voltage = _per_layer(cuba_voltage_decay, 3, "cuba_voltage_decay")
         for value, name in [(v, "cuba_voltage_decay") for v in voltage] + [
                 (float(cuba_current_decay), "cuba_current_decay"), (float(rf_decay), "rf_decay")]:
@@ -477,6 +486,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         on each trial's valid steps (:class:`~lava_proprio.models.loss.SpikeRateLoss`)."""
         return SpikeRateLoss(true_rate=float(self.true_rate if true_rate is None else true_rate),
                              false_rate=float(self.false_rate if false_rate is None else false_rate),
+                             moving_window=None if self.rate_window is None else int(self.rate_window),
                              reduction="sum")
 
     @staticmethod

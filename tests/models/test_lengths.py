@@ -115,6 +115,24 @@ def test_masked_spike_rate_is_slayers_rate_on_the_valid_steps():
     assert float(masked) == pytest.approx(float(full), rel=1e-6)
 
 
+def test_moving_window_rate_is_slayers_and_so_is_its_gradient():
+    import lava.lib.dl.slayer as slayer
+
+    rng = np.random.default_rng(3)
+    spikes = torch.as_tensor(rng.random((3, 4, 700)) < 0.2, dtype=torch.float32)
+    labels = torch.tensor([0, 3, 1])
+    for window in (1, 25, 300):
+        ours = spikes.clone().requires_grad_()
+        theirs = spikes.clone().requires_grad_()
+        a = SpikeRateLoss(0.5, 0.1, moving_window=window)(ours, labels)
+        b = slayer.loss.SpikeRate(0.5, 0.1, moving_window=window)(theirs, labels[:, None].expand(3, 700))
+        a.backward(), b.backward()
+        assert float(a) == pytest.approx(float(b), rel=1e-5)
+        torch.testing.assert_close(ours.grad, theirs.grad, rtol=1e-4, atol=1e-6)
+    with pytest.raises(ValueError, match="moving_window"):
+        SpikeRateLoss(moving_window=0)
+
+
 @pytest.mark.parametrize("name", ["hybrid", "lstm", "knn-spike", "knn-raw"])
 def test_decisions_over_time_use_only_the_valid_part(two_lengths, name):
     d = two_lengths

@@ -283,3 +283,26 @@ def test_weight_decay_pulls_every_layers_weights_toward_zero(timing_task):
     assert HybridSNN(8, 3, weight_decay=0.5).config()["weight_decay"] == 0.5
     with pytest.raises(ValueError, match="weight_decay"):
         CubaSNN(8, 3, weight_decay=-1)
+
+
+def test_rate_window_trains_on_a_moving_window_rate_and_is_saved(timing_task, tmp_path):
+    import lava.lib.dl.slayer as slayer
+
+    x, y, _, _ = timing_task
+    model = CubaSNN(8, 3, hidden=(16, 16), rate_window=50)
+    loss = model.make_loss()
+    assert loss.moving_window == 50 and HybridSNN(8, 3).make_loss().moving_window is None
+    out = model(torch.as_tensor(x[:4], dtype=torch.float32))
+    labels = torch.as_tensor(y[:4])
+    want = slayer.loss.SpikeRate(0.5, 0.1, moving_window=50, reduction="sum")(out, labels[:, None].expand(4, out.shape[-1]))
+    assert float(loss(out, labels)) == pytest.approx(float(want), rel=1e-5)
+    # a moving-window target is not the whole-trial one: the two losses differ on the same output
+    assert float(loss(out, labels)) != pytest.approx(float(CubaSNN(8, 3).make_loss()(out, labels)), rel=1e-2)
+    torch.manual_seed(0)
+    model.fit(x[:16], y[:16], epochs=2, lr=0.01, batch_size=8, progress=False, seed=0)
+    model.save(tmp_path / "m.pt")
+    loaded = load_model(tmp_path / "m.pt")
+    assert loaded.config()["rate_window"] == 50 and loaded.make_loss().moving_window == 50
+    for bad in (0, 2.5, -3):
+        with pytest.raises(ValueError, match="rate_window"):
+            HybridSNN(8, 3, rate_window=bad)
