@@ -341,7 +341,8 @@ def run_protocol(
         # every SNN parameter this run's SNNs were built with (the given ones and the defaults)
         "snn": snn_params,
         "loss": {"snn": f"slayer.loss.SpikeRate(true_rate={snn_params['true_rate']}, "
-                        f"false_rate={snn_params['false_rate']}, reduction='sum') on each trial's valid steps",
+                        f"false_rate={snn_params['false_rate']}, "
+                        f"moving_window={snn_params.get('rate_window')}, reduction='sum') on each trial's valid steps",
                  "lstm": "cross-entropy at every valid time step"},
     }
     results = {
