@@ -41,6 +41,7 @@ def test_snn_parameters_set_on_the_command_line_reach_the_trained_network(tmp_pa
 def test_a_parameter_without_a_value_is_refused_by_the_parser():
     assert snn_param("cuba_voltage_decay=0.03,0.002,0.002") == ("cuba_voltage_decay", [0.03, 0.002, 0.002])
     assert snn_param("hold-balance=true") == ("hold_balance", True)
+    assert snn_param("rate_window=none") == ("rate_window", None)  # the preset's moving window off
     main = _accuracy_main()
     with pytest.raises(SystemExit):
         main(["--snn", "rf_threshold"])

@@ -33,8 +33,9 @@ def _gain(text: str):
 def snn_param(text: str) -> tuple:
     """``(name, value)`` of an SNN parameter given as NAME=VALUE on a command line.
 
-    VALUE is a number, a comma list of numbers, true/false or a word; dashes in
-    NAME become underscores. An argparse ``type`` (``--snn`` here and in
+    VALUE is a number, a comma list of numbers, true/false, none (the
+    parameter's "off": ``rate_window=none``) or a word; dashes in NAME become
+    underscores. An argparse ``type`` (``--snn`` here and in
     ``benchmarks/accuracy.py``).
     """
     name, sep, value = text.partition("=")
@@ -44,6 +45,8 @@ def snn_param(text: str) -> tuple:
     def one(v):
         if v.lower() in ("true", "false"):
             return v.lower() == "true"
+        if v.lower() == "none":
+            return None
         try:
             return float(v) if any(c in v for c in ".eE") else int(v)
         except ValueError:

@@ -52,6 +52,7 @@ CPU_NETWORK = {
     "cuba_voltage_decay": 0.03,
     "rf_period": 1000.0, "rf_decay": 0.003, "rf_tau_grad": 0.1, "rf_scale_grad": 3.0,
     "balance": {0: 3.0}, "hold_balance": False, "input_gain": "default",
+    "rate_window": 1000,
 }
 #: The constructor's first layer and memory without time cells (docs/training.md, "The default network").
 DEFAULT_RF_PERIOD = 100.0

@@ -277,6 +277,7 @@ def test_presets_and_neuron_parameters_reach_the_saved_models(dataset, tmp_path)
     assert settings["preset"] == "paper" and settings["lr"] == 0.001 and settings["batch_size"] == 32
     assert settings["snn"]["rf_period"] == 20 and settings["snn"]["rf_decay"] == PAPER_NETWORK["rf_decay"]
     assert settings["snn"]["balance"] == {} and settings["snn"]["hidden"] == [4, 4]
+    assert settings["snn"]["rate_window"] is None and "moving_window=None" in settings["loss"]["snn"]
     hybrid = load_model(out / "hybrid" / "repeat_0" / "model.pt")
     # the trained network's own neurons, not the library's defaults, come back
     assert abs(float(hybrid.blocks[0].neuron.period[0]) - 20) < 0.5
@@ -295,6 +296,9 @@ def test_presets_and_neuron_parameters_reach_the_saved_models(dataset, tmp_path)
     # the cpu preset trains the library's default network (CPU_NETWORK), explicit options on top
     assert resolve_preset("cpu")["snn"] == CPU_NETWORK
     assert resolve_preset("cpu", hidden=(8, 8))["snn"] == {**CPU_NETWORK, "hidden": [8, 8]}
+    # the cpu preset's moving-window loss, and how to turn it off
+    assert CPU_NETWORK["rate_window"] == 1000 and load_model(out / "cuba" / "repeat_0" / "model.pt").rate_window is None
+    assert resolve_preset("cpu", snn={"rate_window": None})["snn"]["rate_window"] is None
 
 
 def test_progress_bar_shows_the_loss_per_trial_mid_epoch_and_at_its_end(capsys):
