@@ -38,7 +38,7 @@ PAPER_NETWORK = {
     "hidden": [400, 400],
     "rf_threshold": 1.0, "rf_period": 10.0, "rf_decay": 0.02,
     "cuba_threshold": 1.25, "cuba_current_decay": 0.25, "cuba_voltage_decay": 0.03,
-    "true_rate": 0.5, "false_rate": 0.1,
+    "true_rate": 0.5, "false_rate": 0.1, "rate_window": None,
     "balance": {}, "hold_balance": False, "input_gain": 1.0, "time_cells": 0,
 }
 #: The ``cpu`` preset's network, the library's default for training (docs/training.md, "The
@@ -46,7 +46,8 @@ PAPER_NETWORK = {
 #: networks get the same CUBA layers and the same data-dependent start, so the ablation
 #: differs from the hybrid only in its first layer's neuron type and the initial scale that
 #: type needs (``input_gain="default"``: 3 for the resonators, 1 for CUBA, each measured as
-#: its type's better one).
+#: its type's better one). The loss asks for the target rates in every 1 s window
+#: (``rate_window``), so the outputs answer during the trial, not only in its total.
 CPU_NETWORK = {
     "time_cells": 24, "time_cell_relay": 1.0,
     "cuba_voltage_decay": 0.03,
