@@ -77,11 +77,21 @@ class SpikeRateLoss(torch.nn.Module):
         w = self.moving_window
         count = torch.cumsum(output, dim=-1)
         rate = (count - torch.nn.functional.pad(count, (w, 0))[..., :t]) / w
-        if label.ndim == 1:  # one label per trial: the same target at every step
+        per_trial = label.ndim == 1
+        if per_trial:  # one label per trial: the same target at every step
             label = label[:, None].expand(n, t)
         one_hot = torch.nn.functional.one_hot(label, num_classes=output.shape[1]).transpose(2, 1)
         target = self.true_rate * one_hot + self.false_rate * (1 - one_hot)
-        err = (rate - target) ** 2 * mask
+        err = ((rate - target) ** 2 * mask).sum(dim=-1)  # (N, C)
+        valid = mask.sum(dim=-1)  # (N, 1)
+        short = valid < w
+        if per_trial and bool(short.any()):
+            # A trial shorter than the window holds no whole window: its one
+            # window is the trial itself, its whole-trial rate's error counted
+            # at each of its steps (so short and long trials weigh alike). No
+            # target is then out of a short trial's reach.
+            whole = (output * mask).sum(dim=-1) / valid
+            err = torch.where(short, (whole - target[..., 0]) ** 2 * valid, err)
         return err.sum() if self.reduction == "sum" else err.sum() / (mask.sum() * output.shape[1])
 
 

@@ -113,9 +113,10 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
     rate_window : int, optional
         SLAYER's moving-window spike rate, in steps: the loss asks for the
         target rates in every window of this length that ends on a valid
-        step (a target at every step) instead of over the whole trial.
-        None (default, the paper's): one rate per trial. The decision is the
-        whole-trial count either way.
+        step (a target at every step) instead of over the whole trial; a
+        trial shorter than the window is one window. None (default, the
+        paper's): one rate per trial. The decision is the whole-trial count
+        either way.
     weight_scale : float
         lava-dl's weight initialisation scale for every block.
     weight_norm : bool

@@ -182,3 +182,20 @@ def test_models_trained_by_the_protocol_on_two_lengths_classify_short_and_long_t
         # the short trials are classified from their 300 ms, not from 1.5 s of padding
         assert right[short].mean() >= 0.9 and right[~short].mean() >= 0.9, (key, right[short], right[~short])
         assert res[key]["accuracy_mean"] >= 0.9
+
+
+def test_a_trial_shorter_than_the_window_is_one_window():
+    rng = np.random.default_rng(4)
+    out = torch.as_tensor(rng.random((2, 3, 400)) < 0.3, dtype=torch.float32)
+    labels, lengths = torch.tensor([2, 0]), [400, 150]
+    loss = SpikeRateLoss(0.5, 0.1, moving_window=300)
+    # the short trial (150 < 300 steps): its whole-trial rate's squared error at each of its 150 steps
+    rate = out[1, :, :150].mean(dim=-1)
+    target = torch.tensor([0.5, 0.1, 0.1])
+    short = float(((rate - target) ** 2).sum() * 150)
+    long = float(SpikeRateLoss(0.5, 0.1, moving_window=300)(out[:1], labels[:1]))  # a whole window fits
+    assert float(loss(out, labels, lengths)) == pytest.approx(long + short, rel=1e-5)
+    # ... so its padding does not matter and a target it cannot reach is not asked of it
+    padded = out.clone()
+    padded[1, :, 150:] = 1.0
+    assert float(loss(padded, labels, lengths)) == pytest.approx(long + short, rel=1e-5)
