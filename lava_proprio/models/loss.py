@@ -78,9 +78,9 @@ class SpikeRateLoss(torch.nn.Module):
         count = torch.cumsum(output, dim=-1)
         rate = (count - torch.nn.functional.pad(count, (w, 0))[..., :t]) / w
         per_trial = label.ndim == 1
-        if per_trial:  # one label per trial: the same target at every step
-            label = label[:, None].expand(n, t)
-        one_hot = torch.nn.functional.one_hot(label, num_classes=output.shape[1]).transpose(2, 1)
+        one_hot = torch.nn.functional.one_hot(label, num_classes=output.shape[1])
+        # one label per trial: one target (N, C, 1) for every step; else one per step (N, C, T)
+        one_hot = one_hot[..., None] if per_trial else one_hot.transpose(2, 1)
         target = self.true_rate * one_hot + self.false_rate * (1 - one_hot)
         err = ((rate - target) ** 2 * mask).sum(dim=-1)  # (N, C)
         valid = mask.sum(dim=-1)  # (N, 1)

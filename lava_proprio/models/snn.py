@@ -489,7 +489,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         on each trial's valid steps (:class:`~lava_proprio.models.loss.SpikeRateLoss`)."""
         return SpikeRateLoss(true_rate=float(self.true_rate if true_rate is None else true_rate),
                              false_rate=float(self.false_rate if false_rate is None else false_rate),
-                             moving_window=None if self.rate_window is None else int(self.rate_window),
+                             moving_window=self.rate_window,
                              reduction="sum")
 
     @staticmethod

@@ -342,7 +342,7 @@ def run_protocol(
         "snn": snn_params,
         "loss": {"snn": f"slayer.loss.SpikeRate(true_rate={snn_params['true_rate']}, "
                         f"false_rate={snn_params['false_rate']}, "
-                        f"moving_window={snn_params.get('rate_window')}, reduction='sum') on each trial's valid steps",
+                        f"moving_window={snn_params['rate_window']}, reduction='sum') on each trial's valid steps",
                  "lstm": "cross-entropy at every valid time step"},
     }
     results = {
