@@ -1,7 +1,7 @@
 """Measure one SNN configuration on validation splits carved from a dataset's training trials.
 
 Not a speed benchmark: the measurements that chose the library's default SNN
-(docs/training.md, "Why the default network is built as it is"). The dataset's
+(docs/snn-validation.md). The dataset's
 protocol split (``stratified_split(labels, 0.8, seed=0)``, what ``lava-proprio
 train`` uses) gives the training trials; each ``--folds`` seed splits those again
 75/25 (stratified) and the network is trained on the 75 % and scored on the 25 %.
