@@ -34,7 +34,9 @@ class SpikeRateLoss(torch.nn.Module):
     count over its valid steps divided by their number (SLAYER's rate is the
     mean over all steps; the output is masked and rescaled by ``T / length``
     so that SLAYER's own loss computes exactly that). With a moving window
-    the per-step squared errors of the padding are dropped.
+    the per-step squared errors of the padding are dropped, and a trial
+    (one label per trial) shorter than the window is one window: its
+    whole-trial rate, its error counted at each of its valid steps.
 
     Parameters
     ----------
@@ -84,14 +86,14 @@ class SpikeRateLoss(torch.nn.Module):
         target = self.true_rate * one_hot + self.false_rate * (1 - one_hot)
         err = ((rate - target) ** 2 * mask).sum(dim=-1)  # (N, C)
         valid = mask.sum(dim=-1)  # (N, 1)
-        short = valid < w
-        if per_trial and bool(short.any()):
+        if per_trial:
             # A trial shorter than the window holds no whole window: its one
             # window is the trial itself, its whole-trial rate's error counted
             # at each of its steps (so short and long trials weigh alike). No
-            # target is then out of a short trial's reach.
+            # target is then out of a short trial's reach. (torch.where, not a
+            # test of any(): no host sync per batch on a GPU.)
             whole = (output * mask).sum(dim=-1) / valid
-            err = torch.where(short, (whole - target[..., 0]) ** 2 * valid, err)
+            err = torch.where(valid < w, (whole - target[..., 0]) ** 2 * valid, err)
         return err.sum() if self.reduction == "sum" else err.sum() / (mask.sum() * output.shape[1])
 
 
