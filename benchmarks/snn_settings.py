@@ -15,14 +15,13 @@ Usage::
         [--epochs 30] [--lr 0.01] [--hidden 128,128] [--batch-size 8]
         [--set NAME=VALUE ...]
 
-``--set`` passes model parameters (e.g. ``--set rf_period=100 --set rf_decay=0.005``);
-values are parsed as Python literals.
+``--set`` passes model parameters (e.g. ``--set rf_period=100 --set rf_decay=0.005``),
+parsed as ``lava-proprio train --snn`` parses them (``lava_proprio.cli.train.snn_param``).
 """
 
 from __future__ import annotations
 
 import argparse
-import ast
 import sys
 import time
 
@@ -48,15 +47,6 @@ def folds(labels: np.ndarray, n: int, first: int = 0):
         yield train[np.asarray(tr)], train[np.asarray(va)]
 
 
-def parse_sets(items) -> dict:
-    out = {}
-    for item in items:
-        name, _, value = item.partition("=")
-        try:
-            out[name] = ast.literal_eval(value)
-        except (ValueError, SyntaxError):
-            out[name] = value
-    return out
 
 
 def with_rf_bank(cls):
@@ -116,7 +106,7 @@ def probe(cls, x, y, a, params) -> int:
     for c in (np.concatenate(counts), np.concatenate(counts1)):
         res.append((float(cross_val_score(clf, c, y[train], cv=5).mean()), c.mean() / x.shape[-1],
                     float((c.sum(0) == 0).mean())))
-    print(f"probe {a.model} {' '.join(a.set)}: layer0 LR {res[0][0]:.3f} rate {res[0][1]:.3f} silent "
+    print(f"probe {a.model} {' '.join(f'{k}={v}' for k, v in a.set)}: layer0 LR {res[0][0]:.3f} rate {res[0][1]:.3f} silent "
           f"{res[0][2]:.2f} | layer1 LR {res[1][0]:.3f} rate {res[1][1]:.3f} silent {res[1][2]:.2f}", flush=True)
     return 0
 
@@ -131,6 +121,8 @@ def training_draws(data, k: int) -> tuple[np.ndarray, list]:
 
 
 def main(argv) -> int:
+    from lava_proprio.cli.train import snn_param
+
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("dataset", nargs="?", default="datasets/ycb10-demo.h5",
                    help="encoded dataset (default: the demo's, written by make demo)")
@@ -141,7 +133,8 @@ def main(argv) -> int:
     p.add_argument("--lr-schedule", default="cosine")
     p.add_argument("--batch-size", type=int, default=8)
     p.add_argument("--hidden", default="128,128")
-    p.add_argument("--set", action="append", default=[], help="model parameter NAME=VALUE")
+    p.add_argument("--set", action="append", default=[], type=snn_param, metavar="NAME=VALUE",
+                   help="model parameter, as lava-proprio train --snn takes it")
     p.add_argument("--preset", choices=("none", "cpu"), default="none",
                    help="start from the cpu preset's network (--set overrides it)")
     p.add_argument("--draws", type=int, default=1,
@@ -165,7 +158,7 @@ def main(argv) -> int:
     data = read_dataset(a.dataset)
     x = np.asarray(data.spikes, dtype=np.float32)
     y = np.asarray(data.labels)
-    params = {**(CPU_NETWORK if a.preset == "cpu" else {}), **parse_sets(a.set)}
+    params = {**(CPU_NETWORK if a.preset == "cpu" else {}), **dict(a.set)}
     cls = HybridSNN if a.model == "hybrid" else CubaSNN
     if not all(np.isscalar(params.get(k, 0)) for k in ("rf_period", "rf_decay")):
         cls = with_rf_bank(cls)
@@ -187,7 +180,7 @@ def main(argv) -> int:
         print(f"fold {k}: val {vals[-1]:.3f} train {trains[-1]:.3f} last-epoch train "
               f"{model.history_[-1]['train_accuracy']:.3f} loss {model.history_[-1]['train_loss']:.3f} "
               f"({secs[-1]:.0f} s)", flush=True)
-    print(f"{a.model} {' '.join(a.set)} epochs={a.epochs} lr={a.lr} hidden={a.hidden} | "
+    print(f"{a.model} {' '.join(f'{k}={v}' for k, v in a.set)} epochs={a.epochs} lr={a.lr} hidden={a.hidden} | "
           f"val: {np.mean(vals):.3f} +- {np.std(vals):.3f}  train: {np.mean(trains):.3f} +- "
           f"{np.std(trains):.3f}  ({len(vals)} folds, {np.mean(secs):.0f} s per fold)")
     return 0

@@ -1,5 +1,6 @@
 """benchmarks/accuracy.py: the cpu preset's figures, with SNN parameters set from the command line."""
 
+import argparse
 import importlib.util
 import json
 from pathlib import Path
@@ -45,3 +46,25 @@ def test_a_parameter_without_a_value_is_refused_by_the_parser():
     main = _accuracy_main()
     with pytest.raises(SystemExit):
         main(["--snn", "rf_threshold"])
+
+
+def test_bracketed_values_are_python_literals_and_bad_ones_are_named():
+    assert snn_param("rf_period=(250, 4000)") == ("rf_period", (250, 4000))
+    assert snn_param("balance={0: 3, 1: 2.5}") == ("balance", {0: 3, 1: 2.5})
+    with pytest.raises(argparse.ArgumentTypeError, match=r"balance=\{0: 3"):
+        snn_param("balance={0: 3")
+
+
+def test_snn_settings_parses_its_sets_as_train_does_and_trains_on_validation_folds(tmp_path, capsys):
+    data = write_synthetic_dataset(tmp_path / "syn.h5", n_per_class=10, n_classes=2, n_sensors=2, steps=120)
+    spec = importlib.util.spec_from_file_location("snn_settings", SCRIPT.parent / "snn_settings.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.main([data, "--model", "hybrid", "--folds", "1", "--epochs", "1", "--hidden", "6,6",
+                        "--set", "rf-threshold=2", "--set", "balance={0: 3}"]) == 0
+    summary = capsys.readouterr().out.strip().splitlines()[-1]
+    assert summary.startswith("hybrid rf_threshold=2 balance={0: 3} epochs=1")
+    assert "(1 folds," in summary
+    with pytest.raises(SystemExit):
+        module.main([data, "--set", "balance={0: 3"])
+    assert "not a Python literal" in capsys.readouterr().err

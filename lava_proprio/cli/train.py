@@ -34,13 +34,22 @@ def snn_param(text: str) -> tuple:
     """``(name, value)`` of an SNN parameter given as NAME=VALUE on a command line.
 
     VALUE is a number, a comma list of numbers, true/false, none (the
-    parameter's "off": ``rate_window=none``) or a word; dashes in NAME become
-    underscores. An argparse ``type`` (``--snn`` here and in
-    ``benchmarks/accuracy.py``).
+    parameter's "off": ``rate_window=none``), a word, or a Python literal in
+    brackets or braces (``rf_period=(250,4000)``, ``balance={0: 3}``); dashes in
+    NAME become underscores. An argparse ``type`` (``--snn`` here, in
+    ``benchmarks/accuracy.py`` and ``benchmarks/snn_settings.py``).
     """
     name, sep, value = text.partition("=")
     if not sep or not name:
         raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+    name = name.strip().replace("-", "_")
+    if value.strip()[:1] in ("(", "[", "{"):
+        import ast
+
+        try:
+            return name, ast.literal_eval(value.strip())
+        except (ValueError, SyntaxError):
+            raise argparse.ArgumentTypeError(f"{text!r}: {value!r} is not a Python literal") from None
 
     def one(v):
         if v.lower() in ("true", "false"):
@@ -53,7 +62,7 @@ def snn_param(text: str) -> tuple:
             return v
 
     parts = [one(v) for v in value.split(",")]
-    return name.replace("-", "_"), parts[0] if len(parts) == 1 else parts
+    return name, parts[0] if len(parts) == 1 else parts
 
 
 def add_training_options(p) -> None:
