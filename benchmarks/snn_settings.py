@@ -5,7 +5,8 @@ Not a speed benchmark: the measurements that chose the library's default SNN
 protocol split (``stratified_split(labels, 0.8, seed=0)``, what ``lava-proprio
 train`` uses) gives the training trials; each ``--folds`` seed splits those again
 75/25 (stratified) and the network is trained on the 75 % and scored on the 25 %.
-The test split is never read. Prints one line per fold and a summary line::
+The test split is never read. Prints one line per fold (with each layer's count of
+neurons that stay silent on every validation trial) and a summary line::
 
     val: MEAN +- STD  train: MEAN +- STD  (N folds, S s per fold)
 
@@ -120,6 +121,26 @@ def training_draws(data, k: int) -> tuple[np.ndarray, list]:
     return train, [d.astype(np.float32) for d in encoder_draws(data, k, rows=train)]
 
 
+def silent_neurons(model, x: np.ndarray, batch: int = 20) -> list[tuple[int, int]]:
+    """``(silent, size)`` per layer: the neurons that fire no spike on any trial of ``x``.
+
+    A neuron silent on every trial passes no surrogate gradient through its own
+    spikes either, so it is width the network has lost."""
+    device = next(model.parameters()).device
+    totals = [0.0] * len(model.blocks)
+    hooks = [block.register_forward_hook(lambda mod, inp, out, i=i: totals.__setitem__(
+        i, totals[i] + out.detach().float().sum(dim=(0, 2)))) for i, block in enumerate(model.blocks)]
+    model.eval()
+    try:
+        with torch.no_grad():
+            for start in range(0, len(x), batch):
+                model(torch.as_tensor(np.asarray(x[start:start + batch], dtype=np.float32), device=device))
+    finally:
+        for hook in hooks:
+            hook.remove()
+    return [(int((t == 0).sum()), int(t.numel())) for t in totals]
+
+
 def main(argv) -> int:
     from lava_proprio.cli.train import snn_param
 
@@ -177,9 +198,10 @@ def main(argv) -> int:
         secs.append(time.perf_counter() - t0)
         trains.append(model.score(x[tr], y[tr]))
         vals.append(model.score(x[va], y[va]))
+        silent = ", ".join(f"{n}/{size}" for n, size in silent_neurons(model, x[va]))
         print(f"fold {k}: val {vals[-1]:.3f} train {trains[-1]:.3f} last-epoch train "
               f"{model.history_[-1]['train_accuracy']:.3f} loss {model.history_[-1]['train_loss']:.3f} "
-              f"({secs[-1]:.0f} s)", flush=True)
+              f"({secs[-1]:.0f} s); silent neurons per layer on the validation trials: {silent}", flush=True)
     print(f"{a.model} {' '.join(f'{k}={v}' for k, v in a.set)} epochs={a.epochs} lr={a.lr} hidden={a.hidden} | "
           f"val: {np.mean(vals):.3f} +- {np.std(vals):.3f}  train: {np.mean(trains):.3f} +- "
           f"{np.std(trains):.3f}  ({len(vals)} folds, {np.mean(secs):.0f} s per fold)")

@@ -62,9 +62,35 @@ def test_snn_settings_parses_its_sets_as_train_does_and_trains_on_validation_fol
     spec.loader.exec_module(module)
     assert module.main([data, "--model", "hybrid", "--folds", "1", "--epochs", "1", "--hidden", "6,6",
                         "--set", "rf-threshold=2", "--set", "balance={0: 3}"]) == 0
-    summary = capsys.readouterr().out.strip().splitlines()[-1]
+    lines = capsys.readouterr().out.strip().splitlines()
+    summary = lines[-1]
+    # each fold's line counts the silent neurons of every layer (two hidden of 6 plus the 2 outputs)
+    silent = lines[-2].split("silent neurons per layer on the validation trials: ")[1].split(", ")
+    assert [int(s.split("/")[1]) for s in silent] == [6, 6, 2]
+    assert all(0 <= int(s.split("/")[0]) <= int(s.split("/")[1]) for s in silent)
     assert summary.startswith("hybrid rf_threshold=2 balance={0: 3} epochs=1")
     assert "(1 folds," in summary
     with pytest.raises(SystemExit):
         module.main([data, "--set", "balance={0: 3"])
     assert "not a Python literal" in capsys.readouterr().err
+
+
+def test_silent_neurons_counts_the_neurons_cut_off_from_their_input():
+    import numpy as np
+    import torch
+
+    from lava_proprio.models import HybridSNN
+
+    spec = importlib.util.spec_from_file_location("snn_settings", SCRIPT.parent / "snn_settings.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    torch.manual_seed(0)
+    model = HybridSNN(4, 2, hidden=(6, 6), input_gain=20.0)
+    x = (np.random.default_rng(0).random((3, 4, 200)) < 0.3).astype(np.float32)
+    before = module.silent_neurons(model, x, batch=2)
+    with torch.no_grad():
+        for part in (model.blocks[0].synapse.real, model.blocks[0].synapse.imag):  # complex synapse
+            part.weight[:3] = 0.0  # three first-layer neurons without input
+    after = module.silent_neurons(model, x, batch=2)
+    assert [size for _, size in after] == [6, 6, 2]
+    assert before[0][0] < 3 <= after[0][0]
