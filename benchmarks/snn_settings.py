@@ -48,8 +48,6 @@ def folds(labels: np.ndarray, n: int, first: int = 0):
         yield train[np.asarray(tr)], train[np.asarray(va)]
 
 
-
-
 def with_rf_bank(cls):
     """``cls`` whose ``rf_period``/``rf_decay`` may also be ``(lo, hi)``: a bank over the
     first layer's neurons (periods log-spaced, decays linearly spaced), set on lava-dl's
@@ -124,8 +122,8 @@ def training_draws(data, k: int) -> tuple[np.ndarray, list]:
 def silent_neurons(model, x: np.ndarray, batch: int = 20) -> list[tuple[int, int]]:
     """``(silent, size)`` per layer: the neurons that fire no spike on any trial of ``x``.
 
-    A neuron silent on every trial passes no surrogate gradient through its own
-    spikes either, so it is width the network has lost."""
+    Such a neuron passes nothing to the layers after it on these trials: width the
+    trained network does not use."""
     device = next(model.parameters()).device
     totals = [0.0] * len(model.blocks)
     hooks = [block.register_forward_hook(lambda mod, inp, out, i=i: totals.__setitem__(
