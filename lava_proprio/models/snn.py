@@ -51,7 +51,7 @@ PAPER_NETWORK = {
 CPU_NETWORK = {
     "time_cells": 24, "time_cell_relay": 1.0,
     "cuba_voltage_decay": 0.03,
-    "rf_period": 1000.0, "rf_decay": 0.003, "rf_tau_grad": 0.1, "rf_scale_grad": 3.0,
+    "rf_period": 1000.0, "rf_decay": 0.01, "rf_tau_grad": 0.1, "rf_scale_grad": 3.0,
     "balance": {0: 3.0}, "hold_balance": False, "input_gain": "default",
     "rate_window": 1000,
 }
