@@ -124,15 +124,12 @@ def silent_neurons(model, x: np.ndarray, batch: int = 20) -> list[tuple[int, int
 
     Such a neuron passes nothing to the layers after it on these trials: width the
     trained network does not use."""
-    device = next(model.parameters()).device
     totals = [0.0] * len(model.blocks)
     hooks = [block.register_forward_hook(lambda mod, inp, out, i=i: totals.__setitem__(
         i, totals[i] + out.detach().float().sum(dim=(0, 2)))) for i, block in enumerate(model.blocks)]
-    model.eval()
     try:
-        with torch.no_grad():
-            for start in range(0, len(x), batch):
-                model(torch.as_tensor(np.asarray(x[start:start + batch], dtype=np.float32), device=device))
+        for _ in model.outputs(x, batch_size=batch):  # batched, in eval mode, training mode restored
+            pass
     finally:
         for hook in hooks:
             hook.remove()
