@@ -14,6 +14,10 @@
    sensor's spindles) against N = 1, timed in the same run, printed as
    ``population_cost: X`` (target: <= 3), and the Lava encoder at 4 sensors x
    N = 4 (target: >= 1000 steps/s).
+5. Training draws: ``encode_draws`` of ``--draws`` seeds (one integration,
+   one Poisson pass per seed) against one ``encode`` per seed, on the demo's
+   training split (``--draws-trials`` trials at N = ``--population``),
+   printed as ``draws_speedup: X``; the draws are checked to be identical.
 
 Run: ``.venv/bin/python benchmarks/encoder.py`` (``--help`` for sizes).
 """
@@ -30,7 +34,7 @@ import numpy as np
 # Lava fixes the multiprocessing start method on first import: import it first.
 import lava.magma.runtime.message_infrastructure.multiprocessing  # noqa: F401,E402
 
-from lava_proprio.encoding import SpindleParams, encode, kernel  # noqa: E402
+from lava_proprio.encoding import SpindleParams, encode, encode_draws, kernel  # noqa: E402
 from lava_proprio.encoding.conditioning import calibrate, calibration_from_data, resample  # noqa: E402
 from lava_proprio.encoding.demo import grasp_profile  # noqa: E402
 
@@ -131,7 +135,9 @@ def main() -> None:
     parser.add_argument("--lava-repeats", type=int, default=3)
     parser.add_argument("--population", type=int, default=4, help="spindles per sensor of case 4")
     parser.add_argument("--population-spread", type=float, default=20.0, help="gamma_spread (pps) of case 4")
-    parser.add_argument("--skip", nargs="*", default=[], choices=["python", "lava", "population"],
+    parser.add_argument("--draws", type=int, default=9, help="seeds of case 5 (the cpu preset draws 9)")
+    parser.add_argument("--draws-trials", type=int, default=160, help="trials of case 5 (the demo's training split)")
+    parser.add_argument("--skip", nargs="*", default=[], choices=["python", "lava", "population", "draws"],
                         help="cases to leave out")
     args = parser.parse_args()
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
@@ -166,6 +172,20 @@ def main() -> None:
         print(f"lava ({args.lava_tag}, best of {args.lava_repeats}): source -> SpindleEncoder(4 x "
               f"{args.population}) -> sink: {pop_lava:.0f} steps/s (target >= 1000; {fired} spikes)")
         print(f"population_cost: {pop_elapsed / elapsed:.2f}")
+    if "draws" not in args.skip:
+        sub = raw[:args.draws_trials]
+        population = dict(afferents_per_sensor=args.population, gamma_spread=args.population_spread)
+        seeds = list(range(1, args.draws + 1))
+        t0 = time.perf_counter()
+        one_by_one = [encode(sub, args.fs, seed=s, **population) for s in seeds]
+        each = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        together = encode_draws(sub, args.fs, seeds, **population)
+        shared = time.perf_counter() - t0
+        same = all(np.array_equal(a, b) for a, b in zip(one_by_one, together))
+        print(f"draws: {args.draws} draws of {len(sub)} trials at N={args.population}: encode per seed "
+              f"{each:.2f} s, encode_draws {shared:.2f} s (identical: {same})")
+        print(f"draws_speedup: {each / shared:.2f}")
     if "python" not in args.skip:
         print(f"speedup: {rate / py_rate:.1f}")
 

@@ -72,8 +72,8 @@ def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, g
     except ValueError as err:
         raise ValueError(f"{path}: {err}") from None
     steps = grid_steps(data.lengths, data.sample_rate_hz)
-    spikes = _encode_trials(data, path, seed, params, gamma_dynamic, gamma_static, population,
-                            batch_trials=batch_trials, progress=progress, desc=f"encode {path}")
+    spikes, = _encode_trials(data, path, [seed], params, gamma_dynamic, gamma_static, population,
+                             batch_trials=batch_trials, progress=progress, desc=f"encode {path}")
     encoder = {
         "function": "lava_proprio.encoding.encode",
         "seed": int(seed),
@@ -91,18 +91,20 @@ def encode_dataset(path, out=None, seed: int = 0, gamma_dynamic: float = 70.0, g
     return write_data(target, encoded)
 
 
-def _encode_trials(data, path, seed, params, gamma_dynamic, gamma_static, population, rows=None,
-                   batch_trials: int = 32, progress: bool = False, desc: str = "encode") -> np.ndarray:
-    """Spikes (len(rows), 2CN, steps) of ``data``'s trials ``rows`` (default all), as
-    :func:`encode_dataset` stores them: trial ``k`` draws from ``(seed, k)`` whichever rows are asked for."""
+def _encode_trials(data, path, seeds, params, gamma_dynamic, gamma_static, population, rows=None,
+                   batch_trials: int = 32, progress: bool = False, desc: str = "encode") -> list:
+    """One spike array (len(rows), 2CN, steps) per seed of ``seeds``: ``data``'s trials ``rows``
+    (default all) as :func:`encode_dataset` stores them with that seed; trial ``k`` draws from
+    ``(seed, k)`` whichever rows are asked for. The spindles are integrated once for all seeds."""
     from tqdm import tqdm
 
-    from lava_proprio.encoding import encode
+    from lava_proprio.encoding import encode_draws
 
+    seeds = list(seeds)
     rows = np.arange(data.n_trials) if rows is None else np.asarray(rows, dtype=np.int64).reshape(-1)
     n_steps = int(grid_steps(data.raw.shape[2], data.sample_rate_hz))
     width = population.n_outputs(data.n_channels)
-    spikes = np.zeros((len(rows), width, n_steps), dtype=bool)
+    draws = [np.zeros((len(rows), width, n_steps), dtype=bool) for _ in seeds]
     wanted = np.zeros(data.n_trials, dtype=bool)
     wanted[rows] = True
     where = {int(k): i for i, k in enumerate(rows)}
@@ -112,18 +114,20 @@ def _encode_trials(data, path, seed, params, gamma_dynamic, gamma_static, popula
             stop = min(start + batch_trials, data.n_trials)
             if not wanted[start:stop].any():
                 continue
-            kwargs = dict(calibration=data.calibration, seed=seed, gamma_dynamic=gamma_dynamic,
+            kwargs = dict(calibration=data.calibration, gamma_dynamic=gamma_dynamic,
                           gamma_static=gamma_static, params=params, lengths=data.lengths[start:stop],
                           afferents_per_sensor=population.n, gamma_spread=population.gamma_spread,
                           trial_offset=start)
-            s = np.asarray(encode(data.raw[start:stop], data.sample_rate_hz, **kwargs), dtype=bool)
-            if s.shape != (stop - start, width, n_steps):
-                raise ValueError(f"{path}: encoder returned spikes of shape {s.shape}, expected "
-                                 f"{(stop - start, width, n_steps)}")
-            for k in np.flatnonzero(wanted[start:stop]) + start:
-                spikes[where[int(k)]] = s[k - start]
+            batch = encode_draws(data.raw[start:stop], data.sample_rate_hz, seeds, **kwargs)
+            for spikes, s in zip(draws, batch):
+                s = np.asarray(s, dtype=bool)
+                if s.shape != (stop - start, width, n_steps):
+                    raise ValueError(f"{path}: encoder returned spikes of shape {s.shape}, expected "
+                                     f"{(stop - start, width, n_steps)}")
+                for k in np.flatnonzero(wanted[start:stop]) + start:
+                    spikes[where[int(k)]] = s[k - start]
             bar.update(int(wanted[start:stop].sum()))
-    return spikes
+    return draws
 
 
 def check_redrawable(data, what: str = "other draws") -> None:
@@ -174,13 +178,11 @@ def encoder_draws(data, n_draws: int, rows=None, progress: bool = False) -> list
     enc = data.encoder
     params = SpindleParams.from_dict(enc["params"]) if isinstance(enc.get("params"), dict) else SpindleParams()
     population = Population(int(enc.get("afferents_per_sensor", 1)), enc.get("gamma_spread", 0.0))
-    draws = []
-    for r in range(1, n_draws):
-        spikes = _encode_trials(data, name, int(enc["seed"]) + r, params, float(enc["gamma_dynamic"]),
-                                float(enc["gamma_static"]), population, rows=rows, progress=progress,
-                                desc=f"encoder draw {r}/{n_draws - 1}")
-        if spikes.shape[1:] != np.asarray(data.spikes).shape[1:]:
-            raise ValueError(f"{name}: a new draw has shape {spikes.shape[1:]} per trial, the stored spikes "
-                             f"{np.asarray(data.spikes).shape[1:]}; encode the file again")
-        draws.append(spikes)
+    seeds = [int(enc["seed"]) + r for r in range(1, n_draws)]
+    draws = _encode_trials(data, name, seeds, params, float(enc["gamma_dynamic"]), float(enc["gamma_static"]),
+                           population, rows=rows, progress=progress, desc=f"encoder draws 1-{n_draws - 1}")
+    stored = np.asarray(data.spikes).shape[1:]
+    if draws[0].shape[1:] != stored:
+        raise ValueError(f"{name}: a new draw has shape {draws[0].shape[1:]} per trial, the stored spikes "
+                         f"{stored}; encode the file again")
     return draws

@@ -13,7 +13,7 @@ Streaming (one 1 ms step at a time): :class:`SpindleStream`. Lava:
 II. See docs/encoding.md.
 """
 
-from lava_proprio.encoding.batch import ClippingWarning, EncodeStats, encode, spindle_rates
+from lava_proprio.encoding.batch import ClippingWarning, EncodeStats, encode, encode_draws, spindle_rates
 from lava_proprio.encoding.conditioning import calibration_from_data, resample_indices
 from lava_proprio.encoding.params import LENGTH_RANGE, FibreParams, SpindleParams
 from lava_proprio.encoding.population import Population
@@ -21,7 +21,7 @@ from lava_proprio.encoding.stream import SpindleStream, trial_rng, trial_rngs
 
 __all__ = [
     "ClippingWarning", "EncodeStats", "FibreParams", "LENGTH_RANGE", "Population", "SpindleEncoder",
-    "SpindleParams", "SpindleStream", "calibration_from_data", "encode", "resample_indices",
+    "SpindleParams", "SpindleStream", "calibration_from_data", "encode", "encode_draws", "resample_indices",
     "spindle_rates", "trial_rng", "trial_rngs",
 ]
 

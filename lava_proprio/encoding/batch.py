@@ -1,4 +1,5 @@
-"""Batch API: :func:`encode` (sensor readings -> spikes) and :func:`spindle_rates`."""
+"""Batch API: :func:`encode` (sensor readings -> spikes), :func:`encode_draws` (several Poisson
+draws at the cost of one integration) and :func:`spindle_rates`."""
 
 from __future__ import annotations
 
@@ -164,11 +165,50 @@ def encode(raw, fs, calibration=None, seed=0, gamma_dynamic=70.0, gamma_static=7
     stats : EncodeStats
         Only with ``return_stats=True``.
     """
+    draws, stats = _encode(raw, fs, calibration, [seed], gamma_dynamic, gamma_static, params, lengths,
+                           trial_offset, afferents_per_sensor, gamma_spread, progress)
+    return (draws[0], stats) if return_stats else draws[0]
+
+
+def encode_draws(raw, fs, seeds, calibration=None, gamma_dynamic=70.0, gamma_static=70.0,
+                 params: Optional[SpindleParams] = None, lengths=None, *, trial_offset: int = 0,
+                 afferents_per_sensor: int = 1, gamma_spread=0.0, progress: bool = False) -> list:
+    """Several Poisson draws of the same readings: ``[encode(raw, fs, seed=s, ...) for s in seeds]``.
+
+    The seed moves only the Poisson generators; the spindles' rates do not
+    depend on it. They are integrated once here and every draw is made from
+    them, so ``K`` draws cost one integration and ``K`` Poisson passes instead
+    of ``K`` integrations. The result is identical to encoding once per seed.
+
+    Parameters
+    ----------
+    seeds : sequence of int
+        One base seed per draw (see :func:`encode`'s ``seed``).
+    others
+        As :func:`encode`.
+
+    Returns
+    -------
+    list of ndarray of bool (trials, 2 * channels * N, steps)
+        One spike array per seed, in the order of ``seeds``.
+    """
+    seeds = list(seeds)
+    if not seeds:
+        raise ValueError("seeds must hold at least one seed")
+    draws, _ = _encode(raw, fs, calibration, seeds, gamma_dynamic, gamma_static, params, lengths,
+                       trial_offset, afferents_per_sensor, gamma_spread, progress)
+    return draws
+
+
+def _encode(raw, fs, calibration, seeds, gamma_dynamic, gamma_static, params, lengths, trial_offset,
+            afferents_per_sensor, gamma_spread, progress):
+    """Spike arrays, one per seed of ``seeds``, and the stats (:func:`encode`, :func:`encode_draws`)."""
     raw = check_raw(raw)
     fs = check_fs(fs)
     n_trials, n_ch, n_samples = raw.shape
     trial_offset = check_index(trial_offset, "trial_offset")
-    check_index(seed, "seed")
+    for seed in seeds:
+        check_index(seed, "seed")
     lengths = check_lengths(lengths, n_trials, n_samples)
     check_finite(raw, lengths, trial_offset)
     if calibration is None:
@@ -192,14 +232,14 @@ def encode(raw, fs, calibration=None, seed=0, gamma_dynamic=70.0, gamma_static=7
         more = f" and {len(where) - 5} more trial/channel pairs" if len(where) > 5 else ""
         warnings.warn(f"{int(clipped.sum())} readings were outside the calibration range and were "
                       f"clipped to {params.length_range} L0 ({listed}{more})", ClippingWarning,
-                      stacklevel=2)
+                      stacklevel=3)  # the caller of encode / encode_draws
 
     total = int(grid_steps(n_samples, fs))
     steps = grid_steps(lengths, fs)
-    spikes = np.zeros((n_trials, population.n_outputs(n_ch), total), dtype=bool)
+    draws = [np.zeros((n_trials, population.n_outputs(n_ch), total), dtype=bool) for _ in seeds]
     stats = EncodeStats(calibration=cal, clipped=clipped, samples=lengths, steps=steps)
     if total == 0:
-        return (spikes, stats) if return_stats else spikes
+        return draws, stats
 
     args = kernel.kernel_args(params)
     alpha = kernel.filter_alpha(params, DT)
@@ -227,10 +267,13 @@ def encode(raw, fs, calibration=None, seed=0, gamma_dynamic=70.0, gamma_static=7
             if n == 0:
                 continue
             prob = interleave_probabilities(ia[j, :, :n], ii[j, :, :n])
-            spikes[k, :, :n] = poisson_spikes(prob, trial_rngs(seed, trial_offset + k, n_sp)).T
+            for spikes, seed in zip(draws, seeds):
+                spikes[k, :, :n] = poisson_spikes(prob, trial_rngs(seed, trial_offset + k, n_sp)).T
 
     _map_blocks(encode_block, range(0, n_trials, per_block), progress)
-    return (spikes, stats) if return_stats else spikes
+    return draws, stats
+
+
 
 
 def spindle_rates(length, dt=1e-3, gamma_dynamic=70.0, gamma_static=70.0,

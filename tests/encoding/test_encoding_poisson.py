@@ -97,3 +97,23 @@ def test_spindle_stream_with_the_device_generator_draws_from_it():
     np.testing.assert_array_equal(spikes, (DeviceRNG(3, 7).random((300, 4)) < prob).T)
     with pytest.raises(ValueError, match="generator must be"):
         SpindleStream(cal, generator="mt19937")
+
+
+def test_encode_draws_equals_one_encode_per_seed():
+    # a population, padded trials of other lengths and an offset: every input encode takes
+    from lava_proprio.encoding import encode_draws
+
+    rng = np.random.default_rng(4)
+    raw = np.cumsum(rng.normal(0.0, 1.0, (3, 2, 140)), axis=2)
+    lengths = np.array([140, 90, 35])
+    kwargs = dict(lengths=lengths, afferents_per_sensor=3, gamma_spread=15.0, trial_offset=7)
+    draws = encode_draws(raw, 350.0, [2, 9, 2], **kwargs)
+    assert len(draws) == 3
+    for d, s in zip(draws, [2, 9, 2]):
+        np.testing.assert_array_equal(d, encode(raw, 350.0, seed=s, **kwargs))
+    assert np.array_equal(draws[0], draws[2]) and not np.array_equal(draws[0], draws[1])
+    assert not draws[1][2, :, 100:].any()  # trial 2 ends at 35 samples = 100 steps
+    with pytest.raises(ValueError, match="at least one seed"):
+        encode_draws(raw, 350.0, [])
+    with pytest.raises(ValueError, match="seed must be an int >= 0, got -1"):
+        encode_draws(raw, 350.0, [3, -1])
