@@ -99,8 +99,9 @@ def add_training_options(p) -> None:
     p.add_argument("--window-ms", type=int, default=100, help="knn-spike count window (default: 100)")
     p.add_argument("--stride-ms", type=int, default=None, help="knn-spike window stride (default: window)")
     p.add_argument("--step-ms", type=int, default=100, help="accuracy-over-time spacing (default: 100)")
-    p.add_argument("--eval-every", type=int, default=1, metavar="N",
-                   help="evaluate the test split during training every N epochs (default: 1)")
+    p.add_argument("--eval-every", type=int, default=None, metavar="N",
+                   help="evaluate the test split during training every N epochs and after the last "
+                        "(default: the preset's, cpu 5, paper 1); the trained model is the same")
     p.add_argument("--device", default=None, help="torch device (default: cuda if available, else cpu)")
     p.add_argument("--no-resume", action="store_true",
                    help="retrain every repeat instead of continuing from RUN_DIR's checkpoints")

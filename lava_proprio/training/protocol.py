@@ -36,6 +36,8 @@ from lava_proprio.training.run_dir import RunDir, read_json
 CPU_EPOCHS = 40
 #: Encoder draws the ``cpu`` preset's SNNs train on: epoch e on draw e % 10 (docs/training.md).
 CPU_SPIKE_DRAWS = 10
+#: The ``cpu`` preset evaluates the test split during training every 5 epochs (and after the last).
+CPU_EVAL_EVERY = 5
 
 # LSTM defaults (docs/training.md): 64-64 runs 2100 samples x 160 trials an
 # epoch in ~3 s on 2 cores and learns at lr 0.01 (with gradient clipping);
@@ -113,10 +115,12 @@ def _prepare_split(run: RunDir, data_path: str, data, subset, seed, train_fracti
 PRESETS = {
     # the seed paper: its network (Table II), loss and schedule, on lava-dl's plain init
     "paper": {"epochs": 1000, "repeats": 5, "batch_size": 32, "lr": 1e-3, "lr_schedule": "constant",
-              "spike_draws": 1, "snn": dict(PAPER_NETWORK)},
+              "spike_draws": 1, "eval_every": 1, "snn": dict(PAPER_NETWORK)},
     # the library's default network (time cells; docs/training.md), trained in minutes on a 2-core CPU
+    # (the test split is evaluated every 5 epochs, for the curves only: the last epoch's model is
+    # the result either way, and an evaluation draws no random numbers, so the model is the same)
     "cpu": {"epochs": CPU_EPOCHS, "repeats": 1, "batch_size": 8, "lr": 0.01, "lr_schedule": "cosine",
-            "spike_draws": CPU_SPIKE_DRAWS, "snn": dict(CPU_NETWORK)},
+            "spike_draws": CPU_SPIKE_DRAWS, "eval_every": CPU_EVAL_EVERY, "snn": dict(CPU_NETWORK)},
 }
 
 
@@ -225,7 +229,7 @@ def run_protocol(
     progress: bool = True,
     accel: bool = True,
     report: bool = True,
-    eval_every: int = 1,
+    eval_every: int | None = None,
     weight_norm: bool | None = None,
     lr_schedule: str | None = None,
     hold_balance: bool | str | None = None,
@@ -274,7 +278,9 @@ def run_protocol(
     window_ms, stride_ms : knn-spike's count windows
     step_ms : spacing of accuracy over time
     eval_every : evaluate the test split during training every this many epochs
-        (for the curves and best.pt; the final evaluation always runs)
+        (for the curves and best.pt; the final evaluation always runs; the
+        preset's: 5 for ``cpu``, 1 for ``paper``). It does not change the
+        trained model: the result is the last epoch's either way
     executor : ``"local"`` (one repeat after another in this process) or
         ``"ray"`` (every (model, repeat) a Ray task; see
         :mod:`lava_proprio.training.executor`): the same results either way
@@ -302,7 +308,8 @@ def run_protocol(
     resolved = resolve_preset(preset, epochs=epochs, repeats=repeats, batch_size=batch_size, lr=lr,
                               lr_schedule=lr_schedule, hidden=hidden, weight_norm=weight_norm,
                               hold_balance=hold_balance, input_gain=input_gain, snn=snn,
-                              spike_draws=spike_draws)
+                              spike_draws=spike_draws, eval_every=eval_every)
+    eval_every = int(resolved["eval_every"])
     epochs, repeats, batch_size = int(resolved["epochs"]), int(resolved["repeats"]), int(resolved["batch_size"])
     lr, lr_schedule, snn = float(resolved["lr"]), resolved["lr_schedule"], resolved["snn"]
     spike_draws = int(resolved["spike_draws"])

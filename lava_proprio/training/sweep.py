@@ -96,6 +96,9 @@ SWEEP_PARAMS = {
     "spike_draws": (_positive_int, False),
 }
 
+#: The protocol settings a preset sets besides the SNN parameters (the sweep's base takes them from it).
+PRESET_SETTINGS = ("epochs", "batch_size", "lr", "lr_schedule", "spike_draws", "eval_every")
+
 #: ``lava-proprio train`` options of run_protocol's keywords (the best point's command line).
 TRAIN_FLAGS = {
     "epochs": "--epochs", "seed": "--seed", "limit_per_class": "--limit-per-class",
@@ -316,8 +319,8 @@ def run_sweep(
     base = {**defaults, **settings}
     # the preset's schedule and SNN parameters for what neither the settings nor the grid set
     preset = resolve_preset(base.get("preset") or "cpu",
-                            **{k: base.get(k) for k in ("epochs", "batch_size", "lr", "lr_schedule", "spike_draws")})
-    base.update({k: preset[k] for k in ("epochs", "batch_size", "lr", "lr_schedule", "spike_draws")},
+                            **{k: base.get(k) for k in PRESET_SETTINGS})
+    base.update({k: preset[k] for k in PRESET_SETTINGS},
                 snn={**preset["snn"], **(base.get("snn") or {})})
     points = grid_points(grid)
     for point in points:

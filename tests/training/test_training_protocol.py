@@ -248,6 +248,23 @@ def test_eval_every_evaluates_only_some_epochs_and_always_the_last(tmp_path):
         train_torch(CubaSNN(4, 2, hidden=(6, 6)), x, y, epochs=1, eval_every=0, progress=False)
 
 
+def test_how_often_the_test_split_is_evaluated_does_not_change_the_trained_model():
+    # the cpu preset evaluates every 5 epochs to save time: the result must be the same network
+    x, y = timing_spikes(4, 2, 4, 60, spikes_per_channel=4, seed=0)
+    weights, curves = [], []
+    for every in (1, 3):
+        torch.manual_seed(0)
+        model = CubaSNN(4, 2, hidden=(6, 6))
+        h = train_torch(model, x, y, epochs=4, lr=0.02, eval_data=(x, y), eval_every=every, batch_size=4,
+                        progress=False, seed=2)
+        weights.append({k: v.clone() for k, v in model.state_dict().items()})
+        curves.append([r["train_loss"] for r in h])
+    assert curves[0] == curves[1] and len(set(curves[0])) > 1  # it trained, identically
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
+    assert resolve_preset("cpu")["eval_every"] == 5 and resolve_preset("paper")["eval_every"] == 1
+    assert resolve_preset("cpu", eval_every=2)["eval_every"] == 2
+
+
 def test_lava_still_imports_after_training_in_the_same_process():
     # tqdm's first bar fixes multiprocessing's start method; Lava's import then
     # fails unless training imported Lava first. Needs a fresh interpreter.
@@ -275,6 +292,7 @@ def test_presets_and_neuron_parameters_reach_the_saved_models(dataset, tmp_path)
                  "--snn", "cuba_voltage_decay=0.03,0.01,0.002", "--out", str(out), "--quiet"]) == 0
     settings = json.loads((out / "results.json").read_text())["settings"]
     assert settings["preset"] == "paper" and settings["lr"] == 0.001 and settings["batch_size"] == 32
+    assert settings["eval_every"] == 1
     assert settings["snn"]["rf_period"] == 20 and settings["snn"]["rf_decay"] == PAPER_NETWORK["rf_decay"]
     assert settings["snn"]["balance"] == {} and settings["snn"]["hidden"] == [4, 4]
     assert settings["snn"]["rate_window"] is None and "moving_window=None" in settings["loss"]["snn"]
