@@ -39,7 +39,10 @@ sys.exit(main(sys.argv[1:]))
 def _args(data, out, epochs):
     return ["train", str(data), "--model", ",".join(MODELS), "--epochs", str(epochs), "--repeats",
             str(REPEATS), "--out", str(out), "--hidden", "6,6", "--batch-size", "4", "--lr", "0.01",
-            "--lr-schedule", "constant", "--hold-balance", "on", "--quiet"]
+            "--lr-schedule", "constant", "--hold-balance", "on", "--quiet",
+            # every epoch evaluated: a run continued from 3 epochs to 4 keeps the evaluation of its
+            # earlier last epoch, which a 4-epoch run with sparser evaluations would not have made
+            "--eval-every", "1"]
 
 
 def _outcome(run: Path) -> dict:
