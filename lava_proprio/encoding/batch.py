@@ -274,8 +274,6 @@ def _encode(raw, fs, calibration, seeds, gamma_dynamic, gamma_static, params, le
     return draws, stats
 
 
-
-
 def spindle_rates(length, dt=1e-3, gamma_dynamic=70.0, gamma_static=70.0,
                   params: Optional[SpindleParams] = None) -> tuple:
     """Afferent firing rates of spindles driven by fascicle length.
