@@ -1,10 +1,23 @@
 # lava-proprio: `make demo` runs the main job, `make test` the test suite.
 # Both create .venv from a Python 3.10 found on this machine (lava-nc 0.10.0 and
 # lava-dl 0.6.0 on PyPI need 3.10) and install the package with its dev and ray extras.
+# The install runs through uv (from PyPI): it downloads and unpacks the ~5 GB of wheels
+# (torch's CUDA build) in parallel, several times faster than pip (docs/benchmarks.md,
+# "The demo"). `make venv INSTALLER=pip` installs with pip alone, e.g. where packages
+# come from an index that only pip's configuration names.
 
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+
+INSTALLER ?= uv
+ifeq ($(INSTALLER),uv)
+INSTALL := $(PY) -m pip install 'uv>=0.5' && $(PY) -m uv pip install --python $(PY) -e '.[dev,ray]'
+else ifeq ($(INSTALLER),pip)
+INSTALL := $(PY) -m pip install -e '.[dev,ray]'
+else
+$(error INSTALLER must be uv or pip, got '$(INSTALLER)')
+endif
 
 # A Python 3.10 that really runs: python3.10 on PATH (a pyenv shim that has no
 # 3.10 selected fails this test), else one installed by pyenv.
@@ -47,7 +60,7 @@ $(STAMP): pyproject.toml
 	  "$(PYTHON310)" -m venv $(VENV); \
 	fi
 	$(PY) -m pip install --upgrade pip
-	$(PY) -m pip install -e '.[dev,ray]'
+	$(INSTALL)
 	touch $(STAMP)
 
 clean:

@@ -48,3 +48,28 @@ def test_the_python_it_picks_is_a_310(tmp_path):
                              capture_output=True, text=True, check=True).stdout.strip()
     assert version == "(3, 10)"
     assert sys.version_info[:2] == (3, 10)  # and the suite itself runs in the venv made from it
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+@pytest.mark.parametrize("installer, expected", [
+    (None, "-m uv pip install --python .venv/bin/python -e '.[dev,ray]'"),
+    ("uv", "-m uv pip install --python .venv/bin/python -e '.[dev,ray]'"),
+    ("pip", ".venv/bin/python -m pip install -e '.[dev,ray]'"),
+])
+def test_the_install_runs_through_uv_unless_told_pip(tmp_path, installer, expected):
+    scratch = _scratch(tmp_path)
+    args = ["make", "-n", "-B", "venv"] + ([f"INSTALLER={installer}"] if installer else [])
+    proc = subprocess.run(args, cwd=scratch, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert expected in proc.stdout
+    if installer == "pip":
+        assert "uv pip" not in proc.stdout and "'uv>=" not in proc.stdout
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+def test_an_unknown_installer_stops_before_anything_is_made(tmp_path):
+    scratch = _scratch(tmp_path)
+    proc = subprocess.run(["make", "venv", "INSTALLER=conda"], cwd=scratch, capture_output=True, text=True)
+    assert proc.returncode != 0
+    assert "INSTALLER must be uv or pip, got 'conda'" in proc.stderr
+    assert not (scratch / ".venv").exists()
