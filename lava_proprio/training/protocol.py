@@ -38,6 +38,9 @@ CPU_EPOCHS = 40
 CPU_SPIKE_DRAWS = 10
 #: The ``cpu`` preset evaluates the test split during training every 5 epochs (and after the last).
 CPU_EVAL_EVERY = 5
+#: Trials per optimiser step of the ``cpu`` preset: twice the steps of batch 8 at about the same
+#: cost per epoch (docs/training.md, "The default network and why").
+CPU_BATCH_SIZE = 4
 
 # LSTM defaults (docs/training.md): 64-64 runs 2100 samples x 160 trials an
 # epoch in ~3 s on 2 cores and learns at lr 0.01 (with gradient clipping);
@@ -119,7 +122,7 @@ PRESETS = {
     # the library's default network (time cells; docs/training.md), trained in minutes on a 2-core CPU
     # (the test split is evaluated every 5 epochs, for the curves only: the last epoch's model is
     # the result either way, and an evaluation draws no random numbers, so the model is the same)
-    "cpu": {"epochs": CPU_EPOCHS, "repeats": 1, "batch_size": 8, "lr": 0.01, "lr_schedule": "cosine",
+    "cpu": {"epochs": CPU_EPOCHS, "repeats": 1, "batch_size": CPU_BATCH_SIZE, "lr": 0.01, "lr_schedule": "cosine",
             "spike_draws": CPU_SPIKE_DRAWS, "eval_every": CPU_EVAL_EVERY, "snn": dict(CPU_NETWORK)},
 }
 
