@@ -4,7 +4,7 @@
 # The install runs through uv (from PyPI): it downloads and unpacks the ~5 GB of wheels
 # (torch's CUDA build) in parallel, several times faster than pip (docs/benchmarks.md,
 # "The demo"). `make venv INSTALLER=pip` installs with pip alone, e.g. where packages
-# come from an index that only pip's configuration names.
+# come from an index that only pip's configuration names (uv does not read pip.conf).
 
 VENV   := .venv
 PY     := $(VENV)/bin/python
@@ -12,7 +12,9 @@ STAMP  := $(VENV)/.installed
 
 INSTALLER ?= uv
 ifeq ($(INSTALLER),uv)
-INSTALL := $(PY) -m pip install 'uv>=0.5' && $(PY) -m uv pip install --python $(PY) -e '.[dev,ray]'
+# If uv cannot install (say, no route to PyPI but through pip's configuration), pip does, and says so.
+INSTALL := { $(PY) -m pip install 'uv>=0.5' && $(PY) -m uv pip install --python $(PY) -e '.[dev,ray]'; } || \
+           { echo "uv could not install; installing with pip instead" >&2; $(PY) -m pip install -e '.[dev,ray]'; }
 else ifeq ($(INSTALLER),pip)
 INSTALL := $(PY) -m pip install -e '.[dev,ray]'
 else
