@@ -10,13 +10,15 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
+PACKAGE     := -e '.[dev,ray]'
+PIP_INSTALL := $(PY) -m pip install $(PACKAGE)
 INSTALLER ?= uv
 ifeq ($(INSTALLER),uv)
 # If uv cannot install (say, no route to PyPI but through pip's configuration), pip does, and says so.
-INSTALL := { $(PY) -m pip install 'uv>=0.5' && $(PY) -m uv pip install --python $(PY) -e '.[dev,ray]'; } || \
-           { echo "uv could not install; installing with pip instead" >&2; $(PY) -m pip install -e '.[dev,ray]'; }
+INSTALL := { $(PY) -m pip install 'uv>=0.5' && $(PY) -m uv pip install --python $(PY) $(PACKAGE); } || \
+           { echo "uv could not install; installing with pip instead" >&2; $(PIP_INSTALL); }
 else ifeq ($(INSTALLER),pip)
-INSTALL := $(PY) -m pip install -e '.[dev,ray]'
+INSTALL := $(PIP_INSTALL)
 else
 $(error INSTALLER must be uv or pip, got '$(INSTALLER)')
 endif
