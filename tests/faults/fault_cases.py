@@ -272,7 +272,7 @@ def still_valid(path: Path, n_trials: int) -> tuple:
     return (f"{Path(path).name} keeps its {n_trials} trials", ok)
 
 
-def record(tmp: Path, board: FaultyBoard, out: Path, *extra, duration="0.5", timeout=30.0) -> Result:
+def record(tmp: Path, board: FaultyBoard, out: Path, *extra, duration="0.5", timeout=TIMEOUT_S) -> Result:
     with board:
         return cli(tmp, "record", "--port", board.url, "--label", "class0", "--trials", "1", "--duration",
                    duration, "--auto", "--quiet", "--out", out, *extra, timeout=timeout)

@@ -61,12 +61,17 @@ class FaultyBoard:
         Written into the pty before any reader opens it (lines the board had
         buffered long before a trial started); pty only.
     duration_s : float
-        The board stops (and hangs up) after this long.
+        The board stops (and hangs up) after playing this long.
+    connect_timeout_s : float
+        How long a TCP board waits for its reader to connect. It is separate from
+        ``duration_s`` because a reader may take long to get there (a CLI that loads
+        Lava and calibrates before it opens the port, on a slow machine).
     """
 
     def __init__(self, line, kind: str = "tcp", rate_hz: float = RATE_HZ, backlog: bytes = b"",
-                 duration_s: float = 30.0):
+                 duration_s: float = 30.0, connect_timeout_s: float = 600.0):
         self.line = line
+        self.connect_timeout_s = float(connect_timeout_s)
         self.kind = kind
         self.rate_hz = float(rate_hz)
         self.duration_s = float(duration_s)
@@ -100,7 +105,7 @@ class FaultyBoard:
     def _serve(self):
         try:
             if self.kind == "tcp":
-                self._server.settimeout(self.duration_s)
+                self._server.settimeout(self.connect_timeout_s)
                 self._conn, _ = self._server.accept()
                 time.sleep(0.1)  # pyserial's socket:// drops what arrives while it opens
             if self.backlog:  # what the pty buffers fills it; the rest follows as the reader drains it
@@ -141,6 +146,9 @@ class FaultyBoard:
 
     def close(self):
         self._stop.set()
+        if self.kind == "tcp" and self._conn is None:  # no reader came: unblock the pending accept
+            with contextlib.suppress(OSError):
+                self._server.shutdown(socket.SHUT_RDWR)
         self._thread.join(timeout=3.0)
 
     def __enter__(self):
