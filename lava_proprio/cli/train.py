@@ -75,12 +75,13 @@ def add_training_options(p) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the split; repeat k uses seed+k (default: 0)")
     p.add_argument("--limit-per-class", type=int, default=None, metavar="K",
                    help="use only the first K trials of each class")
-    p.add_argument("--batch-size", type=int, default=None, help="batch size (cpu: 8, paper: 32)")
+    p.add_argument("--batch-size", type=int, default=None, help="batch size of the SNNs (cpu: 4, paper: 32)")
     p.add_argument("--lr", type=float, default=None, help="Adam learning rate (cpu: 0.01, paper: 0.001)")
     p.add_argument("--lr-schedule", choices=("constant", "cosine"), default=None,
                    help="learning rate per epoch: constant, or cosine decay to ~0 at the last epoch "
                         "(cpu: cosine, paper: constant)")
     p.add_argument("--lstm-lr", type=float, default=None, help="learning rate of the LSTM (default: 0.01)")
+    p.add_argument("--lstm-batch-size", type=int, default=None, help="batch size of the LSTM (cpu: 8, paper: 32)")
     p.add_argument("--hidden", type=_sizes, default=None, help="SNN hidden sizes (cpu: 128,128, paper: 400,400)")
     p.add_argument("--weight-norm", action="store_true", default=None,
                    help="lava-dl weight normalisation in the SNN blocks (export writes the effective weights)")
@@ -129,7 +130,7 @@ def training_kwargs(args) -> dict:
     :func:`add_executor_options` added."""
     return dict(
         preset=args.preset, snn=dict(args.snn), epochs=args.epochs, seed=args.seed, limit_per_class=args.limit_per_class, batch_size=args.batch_size,
-        lr=args.lr, lstm_lr=args.lstm_lr, hidden=args.hidden, lstm_hidden=args.lstm_hidden,
+        lr=args.lr, lstm_lr=args.lstm_lr, lstm_batch_size=args.lstm_batch_size, hidden=args.hidden, lstm_hidden=args.lstm_hidden,
         window_ms=args.window_ms, stride_ms=args.stride_ms, step_ms=args.step_ms, device=args.device,
         resume=not args.no_resume, progress=not args.quiet, accel=not args.no_accel,
         eval_every=args.eval_every, weight_norm=args.weight_norm, lr_schedule=args.lr_schedule,

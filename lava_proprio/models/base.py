@@ -171,6 +171,8 @@ class TorchClassifierMixin(ClassifierInterface):
     grad_clip = None
     #: The protocol setting that gives this model's learning rate (``lr`` or ``lstm_lr``).
     lr_setting = "lr"
+    #: The protocol setting that gives this model's batch size (``batch_size`` or ``lstm_batch_size``).
+    batch_setting = "batch_size"
 
     def after_optimizer_step(self) -> None:
         """Called by :func:`~lava_proprio.models.fitting.train_torch` after every optimiser step."""

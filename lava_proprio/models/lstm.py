@@ -40,6 +40,7 @@ class LSTMClassifier(TorchClassifierMixin, torch.nn.Module):
     input_kind = "raw"
     grad_clip = 1.0  # the training loop clips the gradient norm to this (long sequences)
     lr_setting = "lstm_lr"
+    batch_setting = "lstm_batch_size"
 
     @classmethod
     def from_data(cls, data, seed: int = 0, lstm_hidden=(400, 400), **_other_models_settings):

@@ -47,6 +47,9 @@ CPU_BATCH_SIZE = 4
 # the paper's 400-400 at the SNN's lr took ~50 s for 24 trials and stayed at chance.
 LSTM_HIDDEN = (64, 64)
 LSTM_LR = 0.01
+#: The ``cpu`` preset's LSTM batch: the batch its size and rate were chosen at (the SNNs' batch
+#: 4 cost it 3 of 40 demo test trials; docs/benchmarks.md, "Accuracy").
+LSTM_BATCH_SIZE = 8
 
 
 def resolve_models(models) -> list[str]:
@@ -117,12 +120,14 @@ def _prepare_split(run: RunDir, data_path: str, data, subset, seed, train_fracti
 #: ``snn`` holds SNN constructor parameters; those not named are the models' defaults.
 PRESETS = {
     # the seed paper: its network (Table II), loss and schedule, on lava-dl's plain init
-    "paper": {"epochs": 1000, "repeats": 5, "batch_size": 32, "lr": 1e-3, "lr_schedule": "constant",
+    "paper": {"epochs": 1000, "repeats": 5, "batch_size": 32, "lstm_batch_size": 32, "lr": 1e-3,
+              "lr_schedule": "constant",
               "spike_draws": 1, "eval_every": 1, "snn": dict(PAPER_NETWORK)},
     # the library's default network (time cells; docs/training.md), trained in minutes on a 2-core CPU
     # (the test split is evaluated every 5 epochs, for the curves only: the last epoch's model is
     # the result either way, and an evaluation draws no random numbers, so the model is the same)
-    "cpu": {"epochs": CPU_EPOCHS, "repeats": 1, "batch_size": CPU_BATCH_SIZE, "lr": 0.01, "lr_schedule": "cosine",
+    "cpu": {"epochs": CPU_EPOCHS, "repeats": 1, "batch_size": CPU_BATCH_SIZE, "lstm_batch_size": LSTM_BATCH_SIZE,
+            "lr": 0.01, "lr_schedule": "cosine",
             "spike_draws": CPU_SPIKE_DRAWS, "eval_every": CPU_EVAL_EVERY, "snn": dict(CPU_NETWORK)},
 }
 
@@ -174,11 +179,14 @@ def resolve_preset(preset: str = "cpu", **overrides) -> dict:
 
 
 def check_settings(epochs=1, repeats=1, batch_size=1, lr=1.0, lr_schedule="constant", eval_every=1,
-                   spike_draws=1, **_) -> None:
+                   spike_draws=1, lstm_batch_size=None, **_) -> None:
     """A ValueError for a training setting out of range (before any work starts)."""
     from lava_proprio.models.fitting import check_training_settings
 
     check_training_settings(epochs, batch_size, lr, lr_schedule, eval_every)  # the fit's own checks
+    if lstm_batch_size is not None and (isinstance(lstm_batch_size, bool) or int(lstm_batch_size) != lstm_batch_size
+                                        or int(lstm_batch_size) < 1):
+        raise ValueError(f"lstm_batch_size must be a positive integer, got {lstm_batch_size!r}")
     if int(repeats) < 1:
         raise ValueError(f"repeats must be at least 1, got {repeats}")
     if int(spike_draws) < 1:
@@ -223,6 +231,7 @@ def run_protocol(
     hidden: Sequence[int] | None = None,
     lstm_hidden: Sequence[int] | None = None,
     lstm_lr: float | None = None,
+    lstm_batch_size: int | None = None,
     window_ms: int = 100,
     stride_ms: int | None = None,
     step_ms: int = 100,
@@ -266,7 +275,8 @@ def run_protocol(
     limit_per_class : use only the first K trials of every class
     batch_size, lr, lr_schedule : Adam's batches, learning rate and its schedule
         (``"constant"`` or ``"cosine"``, see :func:`lava_proprio.training.train_torch`);
-        ``lstm_lr`` for the LSTM
+        ``lstm_lr`` and ``lstm_batch_size`` for the LSTM (the ``cpu`` preset's LSTM
+        trains at batch 8, its SNNs at 4)
     hidden, weight_norm, hold_balance, input_gain : the SNNs' parameters of
         those names; ``snn`` : any other SNN constructor parameters
         (:class:`lava_proprio.models.HybridSNN`), e.g. ``{"rf_period": 50}``
@@ -311,13 +321,15 @@ def run_protocol(
     resolved = resolve_preset(preset, epochs=epochs, repeats=repeats, batch_size=batch_size, lr=lr,
                               lr_schedule=lr_schedule, hidden=hidden, weight_norm=weight_norm,
                               hold_balance=hold_balance, input_gain=input_gain, snn=snn,
-                              spike_draws=spike_draws, eval_every=eval_every)
+                              spike_draws=spike_draws, eval_every=eval_every, lstm_batch_size=lstm_batch_size)
     eval_every = int(resolved["eval_every"])
+    lstm_batch_size = resolved["lstm_batch_size"]
     epochs, repeats, batch_size = int(resolved["epochs"]), int(resolved["repeats"]), int(resolved["batch_size"])
     lr, lr_schedule, snn = float(resolved["lr"]), resolved["lr_schedule"], resolved["snn"]
     spike_draws = int(resolved["spike_draws"])
     check_settings(epochs=epochs, repeats=repeats, batch_size=batch_size, lr=lr, lr_schedule=lr_schedule,
-                   eval_every=eval_every, spike_draws=spike_draws)
+                   eval_every=eval_every, spike_draws=spike_draws, lstm_batch_size=lstm_batch_size)
+    lstm_batch_size = int(lstm_batch_size)
     check_executor(executor, cpus_per_task, gpus_per_task)
     data_path = str(data_path)
     needs_spikes = [k for k in keys if MODEL_CLASSES[k].input_kind == "spikes"]
@@ -342,7 +354,8 @@ def run_protocol(
     snn_params = snn_parameters(snn)
     settings = {
         "preset": resolved["preset"], "models": keys, "epochs": epochs, "repeats": repeats, "seed": int(seed),
-        "limit_per_class": limit_per_class, "batch_size": batch_size, "lr": float(lr),
+        "limit_per_class": limit_per_class, "batch_size": batch_size, "lstm_batch_size": lstm_batch_size,
+        "lr": float(lr),
         "lstm_lr": float(lstm_lr or LSTM_LR), "lr_schedule": lr_schedule,
         "lstm_hidden": [int(h) for h in (lstm_hidden or LSTM_HIDDEN)], "window_ms": int(window_ms),
         "stride_ms": int(stride_ms or window_ms), "step_ms": int(step_ms),
@@ -421,7 +434,7 @@ class RepeatSpec:
     ``train``/``test`` are trial indices into the dataset (the protocol's test
     split, or a sweep's validation trials); the repeat's files go to
     ``RunDir(run_dir).repeat_dir(key, repeat)``. ``settings`` holds
-    run_protocol's settings (``epochs``, ``lr``, ``lstm_lr``, ``batch_size``,
+    run_protocol's settings (``epochs``, ``lr``, ``lstm_lr``, ``batch_size``, ``lstm_batch_size``,
     ``snn`` (the SNNs' constructor parameters), ``lstm_hidden``, ``window_ms``,
     ``stride_ms``, ``step_ms``, ``eval_every``, ``lr_schedule``; ``device`` as
     requested, None for the worker's choice; ``accel``).
@@ -494,6 +507,15 @@ def _model_settings(s: dict) -> tuple[dict, dict]:
     return model_settings, learning_rates
 
 
+def model_batch_size(cls, s: dict) -> int:
+    """The batch ``cls`` trains at under run_protocol's settings ``s`` (its ``batch_setting``).
+
+    Settings without an LSTM batch (a sweep point, a run directory written before
+    the setting existed) train every model at ``batch_size``.
+    """
+    return int(s.get(cls.batch_setting) or s["batch_size"])
+
+
 def estimate_training(data, specs, log=print, executor: str = "local") -> float:
     """Time one batch of each torch model among ``specs`` and log how long training them all will take.
 
@@ -506,7 +528,7 @@ def estimate_training(data, specs, log=print, executor: str = "local") -> float:
     from lava_proprio.models import MODEL_CLASSES
     from lava_proprio.models.fitting import pick_device, time_one_batch
 
-    parts, total, device, batch_size = [], 0.0, None, None
+    fits, total, device = [], 0.0, None
     for key in dict.fromkeys(spec.key for spec in specs):
         cls = MODEL_CLASSES[key]
         todo = [spec for spec in specs if spec.key == key]
@@ -514,7 +536,7 @@ def estimate_training(data, specs, log=print, executor: str = "local") -> float:
             continue
         spec, s = todo[0], todo[0].settings
         model_settings, learning_rates = _model_settings(s)
-        device, batch_size = pick_device(s["device"]), int(s["batch_size"])
+        device, batch_size = pick_device(s["device"]), model_batch_size(cls, s)
         x = data.spikes if cls.input_kind == "spikes" else data.raw
         train = np.asarray(spec.train, dtype=int)
         probe = cls.from_data(data, seed=spec.seed, **model_settings)
@@ -522,11 +544,14 @@ def estimate_training(data, specs, log=print, executor: str = "local") -> float:
                                  lr=learning_rates[cls.lr_setting], device=device, accel=s["accel"])
         fit = len(todo) * estimate_fit_seconds(seconds, len(spec.train), len(spec.test), batch_size,
                                                int(s["epochs"]), int(s["eval_every"]))
-        parts.append(f"{key} {format_duration(fit)}")
+        fits.append((key, fit, batch_size))
         total += fit
-    if parts:
+    if fits:
+        batches = {b for _, _, b in fits}
+        parts = [f"{key} {format_duration(fit)}" + (f" at batch {b}" if len(batches) > 1 else "") for key, fit, b in fits]
+        of = f"of {fits[0][2]}" if len(batches) == 1 else "of each"
         line = (f"estimated training time: {format_duration(total)} ({', '.join(parts)}; from one timed batch "
-                f"of {batch_size} on {device}, one training after another"
+                f"{of} on {device}, one training after another"
                 + ("; Ray runs them side by side, each on fewer threads" if executor == "ray" else "") + ")")
         if device.type == "cpu" and total > 3600:
             line += ("; on a CPU, `lava-proprio train --preset cpu` trains smaller networks for fewer "
@@ -623,7 +648,7 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     if cls.trains_by_epochs:
         model.fit(
             x[train], y_train, epochs=int(s["epochs"]), lr=learning_rates[cls.lr_setting],
-            batch_size=int(s["batch_size"]), eval_data=(x[test], y_test, lengths[test]), device=device, seed=rseed,
+            batch_size=model_batch_size(cls, s), eval_data=(x[test], y_test, lengths[test]), device=device, seed=rseed,
             checkpoint_dir=rdir, resume=spec.resume and not other_schedule, progress=spec.progress,
             desc=f"{key} #{k}", accel=s["accel"], eval_every=int(s["eval_every"]), lr_schedule=s["lr_schedule"],
             lengths=lengths[train], **({"x_draws": x_draws} if x_draws else {}),
@@ -646,6 +671,7 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     ev = evaluate_model(model, x[test], y_test, step_ms=int(s["step_ms"]), lengths=lengths[test],
                         n_classes=data.n_classes)
     ev.update({"epochs": trained_epochs, "lr_schedule": schedule, "fit_seconds": fit_s,
+               "batch_size": model_batch_size(cls, s) if cls.trains_by_epochs else None,
                "seed": rseed, "device": str(device), "torch_threads": torch.get_num_threads(),
                "test_indices": [int(i) for i in test]})
     ev.update(model.fit_record())

@@ -59,6 +59,14 @@ def _preset_note(settings: dict) -> str:
     return f", preset {settings['preset']}" if settings.get("preset") else ""
 
 
+def _lstm_batch_note(results: dict) -> str:
+    s = results.get("settings", {})
+    lstm_batch = s.get("lstm_batch_size")
+    if "lstm" not in results.get("model_keys", []) or lstm_batch in (None, s.get("batch_size")):
+        return ""
+    return f" (the LSTM's {lstm_batch})"
+
+
 def results_markdown(results: dict) -> str:
     s = results.get("settings", {})
     lines = [
@@ -67,7 +75,7 @@ def results_markdown(results: dict) -> str:
         f"Dataset `{results.get('dataset')}`: {results.get('n_train')} training and "
         f"{results.get('n_test')} test trials (one stratified split, seed {results.get('split_seed')}), "
         f"{len(results.get('label_names', []))} classes, {len(results.get('channel_names', []))} sensors. "
-        f"{s.get('epochs')} epochs, {s.get('repeats')} repeats, batch {s.get('batch_size')}, "
+        f"{s.get('epochs')} epochs, {s.get('repeats')} repeats, batch {s.get('batch_size')}{_lstm_batch_note(results)}, "
         f"lr {s.get('lr')}{_schedule_note(s)}, SNN hidden {(s.get('snn') or {}).get('hidden', s.get('hidden'))}"
         f"{_preset_note(s)}, device {s.get('device')}.",
         "",

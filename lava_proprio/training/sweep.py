@@ -84,6 +84,7 @@ SWEEP_PARAMS = {
     "lr": (_positive_float, False),
     "lstm_lr": (_positive_float, False),
     "batch_size": (_positive_int, False),
+    "lstm_batch_size": (_positive_int, False),
     "epochs": (_positive_int, False),
     "hidden": (_sizes, True),
     "lstm_hidden": (_sizes, True),
@@ -97,12 +98,13 @@ SWEEP_PARAMS = {
 }
 
 #: The protocol settings a preset sets besides the SNN parameters (the sweep's base takes them from it).
-PRESET_SETTINGS = ("epochs", "batch_size", "lr", "lr_schedule", "spike_draws", "eval_every")
+PRESET_SETTINGS = ("epochs", "batch_size", "lstm_batch_size", "lr", "lr_schedule", "spike_draws", "eval_every")
 
 #: ``lava-proprio train`` options of run_protocol's keywords (the best point's command line).
 TRAIN_FLAGS = {
     "epochs": "--epochs", "seed": "--seed", "limit_per_class": "--limit-per-class",
     "batch_size": "--batch-size", "lr": "--lr", "lr_schedule": "--lr-schedule", "lstm_lr": "--lstm-lr",
+    "lstm_batch_size": "--lstm-batch-size",
     "hidden": "--hidden", "weight_norm": "--weight-norm", "hold_balance": "--hold-balance",
     "input_gain": "--input-gain", "lstm_hidden": "--lstm-hidden", "window_ms": "--window-ms",
     "stride_ms": "--stride-ms", "step_ms": "--step-ms", "eval_every": "--eval-every",

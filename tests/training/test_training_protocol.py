@@ -319,6 +319,40 @@ def test_presets_and_neuron_parameters_reach_the_saved_models(dataset, tmp_path)
     assert resolve_preset("cpu", snn={"rate_window": None})["snn"]["rate_window"] is None
 
 
+def test_the_lstm_trains_at_its_own_batch_and_the_snns_at_theirs(dataset, tmp_path):
+    # the cpu preset: SNNs at batch 4, the LSTM at the batch its size and rate were chosen at
+    assert resolve_preset("cpu")["batch_size"] == 4 and resolve_preset("cpu")["lstm_batch_size"] == 8
+    assert resolve_preset("paper")["lstm_batch_size"] == resolve_preset("paper")["batch_size"] == 32
+    tiny = dict(models="cuba,lstm", epochs=1, repeats=1, hidden=(8, 8), limit_per_class=6, batch_size=4,
+                progress=False, spike_draws=1)
+
+    def trained(name, lstm_batch):
+        out = tmp_path / name
+        logs = []
+        run_protocol(dataset, out, lstm_batch_size=lstm_batch, log=logs.append, **tiny)
+        evals = {k: json.loads((out / k / "repeat_0" / "eval.json").read_text()) for k in ("cuba", "lstm")}
+        weights = {k: load_model(out / k / "repeat_0" / "model.pt").state_dict() for k in ("cuba", "lstm")}
+        return json.loads((out / "results.json").read_text())["settings"], evals, weights, logs
+
+    s3, ev3, w3, logs3 = trained("b3", 3)
+    s6, ev6, w6, _ = trained("b6", 6)
+    assert (s3["batch_size"], s3["lstm_batch_size"]) == (4, 3) and s6["lstm_batch_size"] == 6
+    assert (ev3["cuba"]["batch_size"], ev3["lstm"]["batch_size"], ev6["lstm"]["batch_size"]) == (4, 3, 6)
+    assert "cuba " in logs3[0] and "at batch 3" in logs3[0] and "of each" in logs3[0]
+    assert "batch 4 (the LSTM's 3)," in (tmp_path / "b3" / "results.md").read_text()
+    # the LSTM's batch changes the LSTM only: CUBA is the same network bit for bit
+    assert all(torch.equal(w3["cuba"][k], w6["cuba"][k]) for k in w3["cuba"])
+    assert not all(torch.equal(w3["lstm"][k], w6["lstm"][k]) for k in w3["lstm"])
+    # and the CLI sets it
+    assert main(["train", dataset, "--model", "lstm", "--epochs", "1", "--lstm-batch-size", "5",
+                 "--limit-per-class", "4", "--out", str(tmp_path / "cli"), "--quiet"]) == 0
+    assert json.loads((tmp_path / "cli" / "lstm" / "repeat_0" / "eval.json").read_text())["batch_size"] == 5
+    for bad in (0, 2.5, True):
+        with pytest.raises(ValueError, match="lstm_batch_size must be a positive integer"):
+            run_protocol(dataset, tmp_path / "bad", lstm_batch_size=bad, **tiny)
+    assert not (tmp_path / "bad").exists()
+
+
 def test_progress_bar_shows_the_loss_per_trial_mid_epoch_and_at_its_end(capsys):
     """Mid-epoch the bar shows the epoch's running mean per trial, the unit of the epoch's train_loss."""
     import re
