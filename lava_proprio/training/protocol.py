@@ -463,6 +463,18 @@ class RepeatSpec:
             return int(self.settings["epochs"]), self.settings["lr_schedule"]
         return None, None
 
+    def batch_size(self) -> int | None:
+        """The batch this repeat trains at (eval.json records it): None for models that don't train by epochs."""
+        from lava_proprio.models import MODEL_CLASSES
+
+        cls = MODEL_CLASSES[self.key]
+        return model_batch_size(cls, self.settings) if cls.trains_by_epochs else None
+
+
+def _other_batch(ev: dict, spec: "RepeatSpec") -> bool:
+    # files from before the batch was recorded are kept (their batch is unknown)
+    return ev.get("batch_size") is not None and ev["batch_size"] != spec.batch_size()
+
 
 def _recorded_schedule(ev: dict, schedule):
     # files from before lr_schedule was recorded were constant-rate runs
@@ -476,7 +488,7 @@ def finished_eval(spec: RepeatSpec) -> dict | None:
         return None
     kept = read_json(done)
     epochs, schedule = spec.recorded()
-    if _recorded_schedule(kept, schedule) != schedule or kept.get("epochs") != epochs:
+    if _recorded_schedule(kept, schedule) != schedule or kept.get("epochs") != epochs or _other_batch(kept, spec):
         return None
     return kept
 
@@ -633,9 +645,10 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     y_train, y_test = data.labels[train], data.labels[test]
     trained_epochs, schedule = spec.recorded()
     done = run.eval_path(key, k)
-    # a repeat trained with another schedule is retrained, not resumed
-    other_schedule = (spec.resume and done.is_file()
-                      and _recorded_schedule(read_json(done), schedule) != schedule)
+    # a repeat trained with another schedule or batch is retrained, not resumed
+    retrain = (spec.resume and done.is_file()
+                      and (_recorded_schedule(read_json(done), schedule) != schedule
+                           or _other_batch(read_json(done), spec)))
     model_settings, learning_rates = _model_settings(s)
     device = pick_device(s["device"])
     torch.manual_seed(rseed)
@@ -649,7 +662,7 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
         model.fit(
             x[train], y_train, epochs=int(s["epochs"]), lr=learning_rates[cls.lr_setting],
             batch_size=model_batch_size(cls, s), eval_data=(x[test], y_test, lengths[test]), device=device, seed=rseed,
-            checkpoint_dir=rdir, resume=spec.resume and not other_schedule, progress=spec.progress,
+            checkpoint_dir=rdir, resume=spec.resume and not retrain, progress=spec.progress,
             desc=f"{key} #{k}", accel=s["accel"], eval_every=int(s["eval_every"]), lr_schedule=s["lr_schedule"],
             lengths=lengths[train], **({"x_draws": x_draws} if x_draws else {}),
         )
@@ -671,7 +684,7 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     ev = evaluate_model(model, x[test], y_test, step_ms=int(s["step_ms"]), lengths=lengths[test],
                         n_classes=data.n_classes)
     ev.update({"epochs": trained_epochs, "lr_schedule": schedule, "fit_seconds": fit_s,
-               "batch_size": model_batch_size(cls, s) if cls.trains_by_epochs else None,
+               "batch_size": spec.batch_size(),
                "seed": rseed, "device": str(device), "torch_threads": torch.get_num_threads(),
                "test_indices": [int(i) for i in test]})
     ev.update(model.fit_record())

@@ -343,6 +343,12 @@ def test_the_lstm_trains_at_its_own_batch_and_the_snns_at_theirs(dataset, tmp_pa
     # the LSTM's batch changes the LSTM only: CUBA is the same network bit for bit
     assert all(torch.equal(w3["cuba"][k], w6["cuba"][k]) for k in w3["cuba"])
     assert not all(torch.equal(w3["lstm"][k], w6["lstm"][k]) for k in w3["lstm"])
+    # resuming with another LSTM batch retrains the LSTM (from scratch: as b6's) and keeps CUBA
+    cuba_eval = tmp_path / "b3" / "cuba" / "repeat_0" / "eval.json"
+    before = cuba_eval.stat().st_mtime_ns
+    _, ev, w, logs = trained("b3", 6)
+    assert cuba_eval.stat().st_mtime_ns == before and "cuba repeat 0: already done, kept" in logs
+    assert ev["lstm"]["batch_size"] == 6 and all(torch.equal(w["lstm"][k], w6["lstm"][k]) for k in w6["lstm"])
     # and the CLI sets it
     assert main(["train", dataset, "--model", "lstm", "--epochs", "1", "--lstm-batch-size", "5",
                  "--limit-per-class", "4", "--out", str(tmp_path / "cli"), "--quiet"]) == 0
