@@ -97,6 +97,16 @@ SWEEP_PARAMS = {
     "spike_draws": (_positive_int, False),
 }
 
+_SNN_READS = frozenset({"lr", "batch_size", "epochs", "hidden", "lr_schedule", "input_gain", "hold_balance",
+                        "weight_norm", "spike_draws"})
+#: The sweepable settings each model reads; a grid over any other would train the same model at
+#: every point (the LSTM reads ``lstm_lr`` and ``lstm_batch_size``, not the SNNs' ``lr`` and ``batch_size``).
+SETTINGS_READ = {
+    "hybrid": _SNN_READS, "cuba": _SNN_READS,
+    "lstm": frozenset({"lstm_lr", "lstm_batch_size", "epochs", "lstm_hidden", "lr_schedule"}),
+    "knn-raw": frozenset(), "knn-spike": frozenset({"window_ms", "stride_ms"}),
+}
+
 #: The protocol settings a preset sets besides the SNN parameters (the sweep's base takes them from it).
 PRESET_SETTINGS = ("epochs", "batch_size", "lstm_batch_size", "lr", "lr_schedule", "spike_draws", "eval_every")
 
@@ -314,6 +324,11 @@ def run_sweep(
         raise ValueError(f"a sweep tunes one model, got {', '.join(keys)}")
     key = keys[0]
     grid = parse_grid(grid) if isinstance(grid, str) else {k: list(v) for k, v in grid.items()}
+    ignored = [name for name in grid if name not in SETTINGS_READ[key]]
+    if ignored:
+        reads = ", ".join(sorted(SETTINGS_READ[key])) or "none of the sweepable settings"
+        raise ValueError(f"{key} does not read {', '.join(ignored)}, so every point would train the same "
+                         f"{key}; it reads {reads}")
     defaults = protocol_defaults()
     unknown = sorted(set(settings) - set(defaults))
     if unknown:

@@ -156,6 +156,12 @@ def test_bad_grid_and_executor_fail_before_any_work(dataset, tmp_path, capsys):
     assert "cannot sweep 'momentum'" in capsys.readouterr().err
     assert main(["sweep", dataset, "--grid", "hidden=8,8;8", "--out", str(tmp_path / "s")]) == 1
     assert "bad value '8'" in capsys.readouterr().err
+    # a setting the model does not read would give identical points: the LSTM has its own batch and rate
+    assert main(["sweep", dataset, "--grid", "batch_size=4,8", "--model", "lstm", "--out", str(tmp_path / "s")]) == 1
+    err = capsys.readouterr().err
+    assert "lstm does not read batch_size" in err and "lstm_batch_size" in err
+    assert main(["sweep", dataset, "--grid", "window_ms=50,100", "--model", "knn-raw", "--out", str(tmp_path / "s")]) == 1
+    assert "knn-raw does not read window_ms" in capsys.readouterr().err
     with pytest.raises(ValueError, match="cpus per task must be positive"):
         run_protocol(dataset, tmp_path / "r", executor="ray", cpus_per_task=0, **TINY)
     assert not (tmp_path / "s").exists() and not (tmp_path / "r").exists()
