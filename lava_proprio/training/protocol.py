@@ -464,11 +464,18 @@ class RepeatSpec:
         return None, None
 
     def batch_size(self) -> int | None:
-        """The batch this repeat trains at (eval.json records it): None for models that don't train by epochs."""
+        """The batch this repeat trains at (eval.json records it): None for models that don't train by epochs.
+
+        That is the setting the model class names (``batch_setting``: ``batch_size`` or
+        ``lstm_batch_size``); settings without an LSTM batch (a run directory written
+        before the setting existed) train every model at ``batch_size``.
+        """
         from lava_proprio.models import MODEL_CLASSES
 
         cls = MODEL_CLASSES[self.key]
-        return model_batch_size(cls, self.settings) if cls.trains_by_epochs else None
+        if not cls.trains_by_epochs:
+            return None
+        return int(self.settings.get(cls.batch_setting) or self.settings["batch_size"])
 
 
 def _other_batch(ev: dict, spec: "RepeatSpec") -> bool:
@@ -519,15 +526,6 @@ def _model_settings(s: dict) -> tuple[dict, dict]:
     return model_settings, learning_rates
 
 
-def model_batch_size(cls, s: dict) -> int:
-    """The batch ``cls`` trains at under run_protocol's settings ``s`` (its ``batch_setting``).
-
-    Settings without an LSTM batch (a sweep point, a run directory written before
-    the setting existed) train every model at ``batch_size``.
-    """
-    return int(s.get(cls.batch_setting) or s["batch_size"])
-
-
 def estimate_training(data, specs, log=print, executor: str = "local") -> float:
     """Time one batch of each torch model among ``specs`` and log how long training them all will take.
 
@@ -548,7 +546,7 @@ def estimate_training(data, specs, log=print, executor: str = "local") -> float:
             continue
         spec, s = todo[0], todo[0].settings
         model_settings, learning_rates = _model_settings(s)
-        device, batch_size = pick_device(s["device"]), model_batch_size(cls, s)
+        device, batch_size = pick_device(s["device"]), spec.batch_size()
         x = data.spikes if cls.input_kind == "spikes" else data.raw
         train = np.asarray(spec.train, dtype=int)
         probe = cls.from_data(data, seed=spec.seed, **model_settings)
@@ -646,9 +644,8 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     trained_epochs, schedule = spec.recorded()
     done = run.eval_path(key, k)
     # a repeat trained with another schedule or batch is retrained, not resumed
-    retrain = (spec.resume and done.is_file()
-                      and (_recorded_schedule(read_json(done), schedule) != schedule
-                           or _other_batch(read_json(done), spec)))
+    kept = read_json(done) if spec.resume and done.is_file() else None
+    retrain = kept is not None and (_recorded_schedule(kept, schedule) != schedule or _other_batch(kept, spec))
     model_settings, learning_rates = _model_settings(s)
     device = pick_device(s["device"])
     torch.manual_seed(rseed)
@@ -661,7 +658,7 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     if cls.trains_by_epochs:
         model.fit(
             x[train], y_train, epochs=int(s["epochs"]), lr=learning_rates[cls.lr_setting],
-            batch_size=model_batch_size(cls, s), eval_data=(x[test], y_test, lengths[test]), device=device, seed=rseed,
+            batch_size=spec.batch_size(), eval_data=(x[test], y_test, lengths[test]), device=device, seed=rseed,
             checkpoint_dir=rdir, resume=spec.resume and not retrain, progress=spec.progress,
             desc=f"{key} #{k}", accel=s["accel"], eval_every=int(s["eval_every"]), lr_schedule=s["lr_schedule"],
             lengths=lengths[train], **({"x_draws": x_draws} if x_draws else {}),
