@@ -60,15 +60,28 @@ def check_lr_schedule(schedule: str) -> str:
     return schedule
 
 
+def whole_number(value, name: str, minimum: int = 1) -> int:
+    """``value`` as an int if it is a whole number >= ``minimum``; a ValueError naming ``name`` otherwise.
+
+    Refuses what ``int()`` would silently change: 2.5 (truncated), True (a
+    flag, not a count) and text.
+    """
+    ok = not isinstance(value, (bool, np.bool_, str, bytes))
+    try:
+        ok = ok and int(value) == value
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise ValueError(f"{name} must be a whole number, got {value!r}")
+    if int(value) < minimum:
+        raise ValueError(f"{name} must be at least {minimum}, got {value!r}")
+    return int(value)
+
+
 def check_training_settings(epochs, batch_size, lr, lr_schedule="constant", eval_every=1) -> tuple[int, int]:
     """``(epochs, batch_size)`` as ints, or a ValueError naming the setting that is out of range."""
-    epochs, batch_size = int(epochs), int(batch_size)
-    if epochs < 1:
-        raise ValueError(f"epochs must be at least 1, got {epochs}")
-    if int(eval_every) < 1:
-        raise ValueError(f"eval_every must be at least 1, got {eval_every}")
-    if batch_size < 1:
-        raise ValueError(f"batch_size must be at least 1, got {batch_size}")
+    epochs, batch_size = whole_number(epochs, "epochs"), whole_number(batch_size, "batch_size")
+    whole_number(eval_every, "eval_every")
     if not lr > 0:
         raise ValueError(f"lr must be positive, got {lr}")
     check_lr_schedule(lr_schedule)

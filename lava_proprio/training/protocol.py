@@ -181,16 +181,13 @@ def resolve_preset(preset: str = "cpu", **overrides) -> dict:
 def check_settings(epochs=1, repeats=1, batch_size=1, lr=1.0, lr_schedule="constant", eval_every=1,
                    spike_draws=1, lstm_batch_size=None, **_) -> None:
     """A ValueError for a training setting out of range (before any work starts)."""
-    from lava_proprio.models.fitting import check_training_settings
+    from lava_proprio.models.fitting import check_training_settings, whole_number
 
     check_training_settings(epochs, batch_size, lr, lr_schedule, eval_every)  # the fit's own checks
-    if lstm_batch_size is not None and (isinstance(lstm_batch_size, bool) or int(lstm_batch_size) != lstm_batch_size
-                                        or int(lstm_batch_size) < 1):
-        raise ValueError(f"lstm_batch_size must be a positive integer, got {lstm_batch_size!r}")
-    if int(repeats) < 1:
-        raise ValueError(f"repeats must be at least 1, got {repeats}")
-    if int(spike_draws) < 1:
-        raise ValueError(f"spike_draws must be at least 1, got {spike_draws}")
+    if lstm_batch_size is not None:
+        whole_number(lstm_batch_size, "lstm_batch_size")
+    whole_number(repeats, "repeats")
+    whole_number(spike_draws, "spike_draws")
 
 
 def format_duration(seconds: float) -> str:
@@ -322,14 +319,12 @@ def run_protocol(
                               lr_schedule=lr_schedule, hidden=hidden, weight_norm=weight_norm,
                               hold_balance=hold_balance, input_gain=input_gain, snn=snn,
                               spike_draws=spike_draws, eval_every=eval_every, lstm_batch_size=lstm_batch_size)
+    check_settings(**resolved)  # as given: int() below would truncate 2.5 or take True for 1
     eval_every = int(resolved["eval_every"])
-    lstm_batch_size = resolved["lstm_batch_size"]
     epochs, repeats, batch_size = int(resolved["epochs"]), int(resolved["repeats"]), int(resolved["batch_size"])
     lr, lr_schedule, snn = float(resolved["lr"]), resolved["lr_schedule"], resolved["snn"]
     spike_draws = int(resolved["spike_draws"])
-    check_settings(epochs=epochs, repeats=repeats, batch_size=batch_size, lr=lr, lr_schedule=lr_schedule,
-                   eval_every=eval_every, spike_draws=spike_draws, lstm_batch_size=lstm_batch_size)
-    lstm_batch_size = int(lstm_batch_size)
+    lstm_batch_size = int(resolved["lstm_batch_size"])
     check_executor(executor, cpus_per_task, gpus_per_task)
     data_path = str(data_path)
     needs_spikes = [k for k in keys if MODEL_CLASSES[k].input_kind == "spikes"]

@@ -220,6 +220,15 @@ def test_bad_configurations_fail_with_clear_messages(dataset, tmp_path, capsys):
         run_protocol(dataset, tmp_path / "r1", models="resnet")
     with pytest.raises(ValueError, match="epochs must be at least 1"):
         run_protocol(dataset, tmp_path / "r2", models="hybrid", epochs=0)
+    # counts that int() would silently change are refused, naming the setting, before anything is made
+    for name, bad in [("batch_size", 2.5), ("epochs", True), ("repeats", 1.5), ("spike_draws", "2"),
+                      ("eval_every", 0.5)]:
+        with pytest.raises(ValueError, match=f"{name} must be a whole number"):
+            run_protocol(dataset, tmp_path / "r2b", models="hybrid", **{"epochs": 1, "limit_per_class": 2, name: bad})
+        assert not (tmp_path / "r2b").exists()
+    with pytest.raises(ValueError, match="batch_size must be a whole number"):
+        CubaSNN(4, 2, hidden=(4, 4)).fit(np.zeros((2, 4, 10), np.float32), np.array([0, 1]), epochs=1,
+                                         batch_size=2.5)
     with pytest.raises(ValueError, match="no encoded spikes.*hybrid"):
         run_protocol(no_spikes, tmp_path / "r3", models="hybrid", epochs=1)
     assert not (tmp_path / "r3").exists()  # nothing half-written
@@ -353,8 +362,8 @@ def test_the_lstm_trains_at_its_own_batch_and_the_snns_at_theirs(dataset, tmp_pa
     assert main(["train", dataset, "--model", "lstm", "--epochs", "1", "--lstm-batch-size", "5",
                  "--limit-per-class", "4", "--out", str(tmp_path / "cli"), "--quiet"]) == 0
     assert json.loads((tmp_path / "cli" / "lstm" / "repeat_0" / "eval.json").read_text())["batch_size"] == 5
-    for bad in (0, 2.5, True):
-        with pytest.raises(ValueError, match="lstm_batch_size must be a positive integer"):
+    for bad, msg in [(0, "at least 1"), (2.5, "a whole number"), (True, "a whole number")]:
+        with pytest.raises(ValueError, match=f"lstm_batch_size must be {msg}"):
             run_protocol(dataset, tmp_path / "bad", lstm_batch_size=bad, **tiny)
     assert not (tmp_path / "bad").exists()
 
