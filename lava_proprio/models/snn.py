@@ -70,6 +70,15 @@ def _per_layer(value, n: int, name: str) -> list[float]:
     return values
 
 
+def _rf_periods(value) -> list[float]:
+    """``rf_period`` as one period or a ``(shortest, longest)`` bank, each at least 4 steps."""
+    periods = [float(value)] if np.isscalar(value) else [float(v) for v in value]
+    if len(periods) not in (1, 2) or min(periods) < 4 or (len(periods) == 2 and not periods[0] < periods[1]):
+        raise ValueError(f"rf_period must be a period of at least 4 steps or a pair (shortest, longest) "
+                         f"of them, shortest first, got {value!r}")
+    return periods
+
+
 def _check_decay(value: float, name: str) -> None:
     if not 0.0 <= value <= 1.0:
         raise ValueError(f"{name} must lie in [0, 1] (a fraction lost per 1 ms step), got {value}")
@@ -95,7 +104,12 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
     rf_threshold, rf_period, rf_decay : float
         The RF-Izhikevich first layer of :class:`HybridSNN`: spike threshold,
         oscillation period (ms, >= 4) and decay per step (unused by
-        :class:`CubaSNN`). The paper: 1.0, 10, 0.02.
+        :class:`CubaSNN`). The paper: 1.0, 10, 0.02. ``rf_period`` may also be
+        a pair ``(shortest, longest)``: a bank of periods, one per neuron,
+        log-spaced over that range (lava-dl's ``log_init``; neuron 0 has the
+        longest), all at the decay ``rf_decay``. Such a network trains,
+        saves and reloads, but does not export: netx's RF-IZ process holds
+        one period per layer (``export`` says so).
     rf_tau_grad, rf_scale_grad : float
         Its surrogate gradient (the RF-Izhikevich module's own advice: 1, 1).
     cuba_threshold, cuba_current_decay : float
@@ -267,8 +281,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         for value, name in [(v, "cuba_voltage_decay") for v in voltage] + [
                 (float(cuba_current_decay), "cuba_current_decay"), (float(rf_decay), "rf_decay")]:
             _check_decay(value, name)
-        if float(rf_period) < 4:
-            raise ValueError(f"rf_period must be at least 4 steps, got {rf_period}")
+        periods = _rf_periods(rf_period)
 
         common = {"weight_scale": float(weight_scale), "weight_norm": bool(weight_norm)}
 
@@ -282,8 +295,13 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
 
         widths = (self.n_inputs + self.n_clock, *sizes, self.n_classes)
         if self.first_layer == "rf_iz":
-            rf = {"threshold": float(rf_threshold), "period": float(rf_period), "decay": float(rf_decay),
-                  "tau_grad": float(rf_tau_grad), "scale_grad": float(rf_scale_grad), **hidden_dropout()}
+            rf = {"threshold": float(rf_threshold), "tau_grad": float(rf_tau_grad),
+                  "scale_grad": float(rf_scale_grad), **hidden_dropout()}
+            if len(periods) == 1:
+                rf.update(period=periods[0], decay=float(rf_decay))
+            else:  # a bank: lava-dl's log-spaced periods, one per neuron (set on the first forward)
+                rf.update(period=periods, decay=(float(rf_decay), float(rf_decay)), shared_param=False,
+                          log_init=True)
             blocks = [slayer.block.rf_iz.Dense(rf, widths[0], widths[1], **common)]
         else:
             blocks = [slayer.block.cuba.Dense(cuba(0), widths[0], widths[1], **common)]

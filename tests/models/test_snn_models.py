@@ -99,6 +99,33 @@ def test_neuron_and_loss_parameters_are_saved_with_the_model(tmp_path):
         HybridSNN(8, 3, true_rate=0.1, false_rate=0.2)
 
 
+def test_a_bank_of_resonator_periods_trains_reloads_and_is_refused_by_export(tmp_path):
+    from lava_proprio.deploy import export_blocks
+
+    torch.manual_seed(0)
+    model = HybridSNN(8, 3, hidden=(16, 8), rf_period=(100, 1000), rf_decay=0.01)
+    neuron = model.blocks[0].neuron
+    # one period per neuron, log-spaced from the longest down to the shortest, all at the one decay
+    periods = np.asarray(neuron.period)
+    assert periods.shape == (16,) and np.all(np.diff(periods) < 0)
+    assert periods[0] == pytest.approx(1000, rel=0.03) and periods[-1] == pytest.approx(100, rel=0.01)
+    assert np.asarray(neuron.decay) == pytest.approx(np.full(16, 0.01), abs=2e-4)
+    xs, ys = timing_spikes(2, 2, 8, 300, spikes_per_channel=20)
+    x = torch.as_tensor(xs, dtype=torch.float32)
+    model.fit(xs, ys, epochs=1, batch_size=2, progress=False)
+    again = load_model(model.save(tmp_path / "bank.pt"))
+    assert again.config()["rf_period"] == [100, 1000]
+    assert torch.equal(again.blocks[0].neuron.sin_decay, neuron.sin_decay)
+    with torch.no_grad():
+        assert torch.equal(model.eval()(x), again.eval()(x))
+    with pytest.raises(ValueError, match="block 0: per-neuron decays"):
+        export_blocks(model.blocks, tmp_path / "bank.net")
+    assert not (tmp_path / "bank.net").exists()
+    for bad in [(1000, 100), (2, 100), (10, 20, 30)]:
+        with pytest.raises(ValueError, match="rf_period must be"):
+            HybridSNN(8, 3, rf_period=bad)
+
+
 def test_training_sees_the_exported_8bit_weights(tmp_path):
     model = CubaSNN(8, 3, hidden=(16, 16))
     syn = model.blocks[1].synapse
