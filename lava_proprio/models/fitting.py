@@ -178,13 +178,15 @@ def _trainer_for(model, device, lr, loss_kwargs=None, grad_clip=None) -> Trainer
 
 
 WARMUP_STEPS = 32  # steps (samples) of the untimed warm-up step of time_one_batch
+TIMED_STEPS = 2  # full training steps time_one_batch times (it returns the fastest)
 
 
 def time_one_batch(model, x, y, *, batch_size: int = 32, lr: float = 1e-3, device=None,
                    accel: bool = True) -> float:
     """Seconds one training step of ``model`` takes on the first ``batch_size`` trials of ``x``.
 
-    The step changes the model's weights: time a throw-away copy (the protocol
+    After an untimed short step, the fastest of ``TIMED_STEPS`` full steps. The steps change
+    the model's weights: time a throw-away copy (the protocol
     times a model built only for this). Used to estimate a training's duration
     before it starts.
     """
@@ -200,13 +202,18 @@ def time_one_batch(model, x, y, *, batch_size: int = 32, lr: float = 1e-3, devic
     # an untimed short step first: kernels that compile or load on their first call (a fresh
     # install's) would otherwise be counted as training time
     trainer.train(xb[:1, ..., :WARMUP_STEPS], yb[:1])
-    if device.type == "cuda":
-        torch.cuda.synchronize(device)
-    t0 = time.perf_counter()
-    trainer.train(xb, yb)
-    if device.type == "cuda":
-        torch.cuda.synchronize(device)
-    return time.perf_counter() - t0
+    # then the faster of two full steps: the first full-size one also faults in its buffers,
+    # which later steps reuse (lava_proprio.accel.memory), and one step alone varies 2x
+    times = []
+    for _ in range(TIMED_STEPS):
+        if device.type == "cuda":
+            torch.cuda.synchronize(device)
+        t0 = time.perf_counter()
+        trainer.train(xb, yb)
+        if device.type == "cuda":
+            torch.cuda.synchronize(device)
+        times.append(time.perf_counter() - t0)
+    return min(times)
 
 
 def train_torch(

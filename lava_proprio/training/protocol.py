@@ -522,7 +522,8 @@ def _model_settings(s: dict) -> tuple[dict, dict]:
 
 
 def estimate_training(data, specs, log=print, executor: str = "local") -> float:
-    """Time one batch of each torch model among ``specs`` and log how long training them all will take.
+    """Time a batch of each torch model among ``specs`` (``time_one_batch``: the faster of two
+    steps) and log how long training them all will take.
 
     Returns the estimate in seconds. A model built for this only is thrown
     away after its step (each repeat seeds torch and numpy afresh). Over an
@@ -555,7 +556,7 @@ def estimate_training(data, specs, log=print, executor: str = "local") -> float:
         batches = {b for _, _, b in fits}
         parts = [f"{key} {format_duration(fit)}" + (f" at batch {b}" if len(batches) > 1 else "") for key, fit, b in fits]
         of = f"of {fits[0][2]}" if len(batches) == 1 else "of each"
-        line = (f"estimated training time: {format_duration(total)} ({', '.join(parts)}; from one timed batch "
+        line = (f"estimated training time: {format_duration(total)} ({', '.join(parts)}; from a timed batch "
                 f"{of} on {device}, one training after another"
                 + ("; Ray runs them side by side, each on fewer threads" if executor == "ray" else "") + ")")
         if device.type == "cpu" and total > 3600:

@@ -241,7 +241,11 @@ def test_the_timed_batch_of_an_estimate_leaves_out_a_slow_first_call():
     x = (rng.random((4, 6, 200)) < 0.1).astype(np.float32)
     model = SlowFirstCall(6, 2, hidden=(8, 8))
     seconds = time_one_batch(model, x, np.array([0, 1, 0, 1]), batch_size=4, lr=0.01)
-    assert SlowFirstCall.calls == 3 and seconds < 0.9
+    assert SlowFirstCall.calls == 4 and seconds < 0.9
+    # a slow first full step (buffers faulted in) is not the estimate either
+    SlowFirstCall.calls = -1
+    assert time_one_batch(SlowFirstCall(6, 2, hidden=(8, 8)), x, np.array([0, 1, 0, 1]), batch_size=4,
+                          lr=0.01) < 0.9
 
 
 @pytest.mark.parametrize("cls", [HybridSNN, CubaSNN])
