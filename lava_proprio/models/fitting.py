@@ -203,7 +203,7 @@ def time_one_batch(model, x, y, *, batch_size: int = 32, lr: float = 1e-3, devic
     # install's) would otherwise be counted as training time
     trainer.train(xb[:1, ..., :WARMUP_STEPS], yb[:1])
     # then the faster of two full steps: the first full-size one also faults in its buffers,
-    # which later steps reuse (lava_proprio.accel.memory), and one step alone varies 2x
+    # which later steps reuse (lava_proprio.accel.memory)
     times = []
     for _ in range(TIMED_STEPS):
         if device.type == "cuda":
