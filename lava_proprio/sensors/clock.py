@@ -12,10 +12,15 @@ from __future__ import annotations
 
 from lava_proprio.sensors.stream import SensorError
 
-__all__ = ["BoardClock", "BoardClockError", "MIN_CLOCK_RATIO"]
+__all__ = ["BoardClock", "BoardClockError", "MIN_CLOCK_RATIO", "MAX_ARRIVAL_GAP_S"]
 
 #: Slowest accepted board clock, as board seconds per host second over ``window_s``.
 MIN_CLOCK_RATIO = 0.5
+#: Host seconds between two samples' arrivals after which the pace is judged afresh: a board
+#: streaming at hundreds of Hz never leaves such a gap, so the host stopped reading (its process
+#: stalled, the lines waited in the buffer) or the board paused, and the arrival times since the
+#: first sample no longer measure the board's clock.
+MAX_ARRIVAL_GAP_S = 0.2
 
 
 class BoardClockError(SensorError):
@@ -32,6 +37,8 @@ class BoardClock:
     window_s : float
         Host seconds after the first sample at which the clock's pace is judged
         (a clock must then have advanced at least ``MIN_CLOCK_RATIO`` times as far).
+        A gap of more than ``MAX_ARRIVAL_GAP_S`` between two arrivals starts the
+        window again at the later sample.
     """
 
     def __init__(self, url: str, window_s: float = 0.5):
@@ -50,6 +57,9 @@ class BoardClock:
             raise BoardClockError(
                 f"board clock went back from {last.timestamp_us} us to {sample.timestamp_us} us at sample "
                 f"{sample.index} of {self.url} (did the board reset?)")
+        if sample.arrival - last.arrival > MAX_ARRIVAL_GAP_S:
+            self._first = sample  # a stalled host or a paused board: start the window again here
+            return
         host = sample.arrival - self._first.arrival
         if host < self.window_s:
             return

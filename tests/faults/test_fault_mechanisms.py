@@ -39,6 +39,16 @@ def test_board_clock_accepts_a_good_clock_and_names_each_fault():
     # A burst of buffered lines (board time runs ahead of the host's) is not a clock fault.
     burst = [Sample(int(t), np.zeros(4), 0.001 * j / 400, j) for j, t in enumerate(k * 1e6 / 350)]
     _feed(BoardClock("b"), burst)
+    # Nor is a host that stalls for 1 s after the first sample (the lines wait in the buffer and
+    # then arrive 1 s late, 2.9 ms of board time on): the pace is judged from the late sample on ...
+    late = [Sample(int(t), np.zeros(4), 0.0 if j == 0 else 1.09 + (j - 1) / 350, j)
+            for j, t in enumerate(k * 1e6 / 350)]
+    _feed(BoardClock("b"), late)
+    # ... where a clock counting milliseconds still shows
+    late_ms = [Sample(int(t), np.zeros(4), 0.0 if j == 0 else 1.09 + (j - 1) / 350, j)
+               for j, t in enumerate(k * 1e3 / 350)]
+    with pytest.raises(BoardClockError, match="milliseconds"):
+        _feed(BoardClock("b"), late_ms)
 
 
 def test_readings_beyond_the_range_are_refused_at_the_line():
