@@ -526,7 +526,7 @@ def estimate_training(data, specs, log=print, executor: str = "local") -> float:
     steps) and log how long training them all will take.
 
     Returns the estimate in seconds. A model built for this only is thrown
-    away after its step (each repeat seeds torch and numpy afresh). Over an
+    away after its steps (each repeat seeds torch and numpy afresh). Over an
     hour on a CPU, the line points at the CPU preset. The estimate is for one
     training after another; with ``executor="ray"`` the line says that the
     tasks run side by side.
