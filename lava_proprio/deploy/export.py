@@ -31,12 +31,18 @@ def check_exportable(blocks) -> list[str]:
 
     Returns the layer kinds. Raises ValueError naming the block at fault.
     """
-    kinds = []
+    blocks, kinds = list(blocks), []
     for i, b in enumerate(blocks):
         kind = _block_kind(b)
         n = b.neuron
         if getattr(b, "delay", None) is not None:
-            raise ValueError(f"block {i}: axonal delays are not supported by the deploy graph")
+            # the next layer's synapses carry a block's output delays (netx_file.write_netx)
+            if i == len(blocks) - 1:
+                raise ValueError(f"block {i}: axonal delays on the output layer are not supported (no layer "
+                                 "receives them; the decision reads the output spikes undelayed)")
+            if _block_kind(blocks[i + 1]) == "rf_iz":
+                raise ValueError(f"block {i}: its axonal delays would feed an RF-IZ layer, whose netx "
+                                 "process (ComplexDense) has no delays")
         if not getattr(b, "delay_shift", True):
             raise ValueError(f"block {i}: delay_shift=False has no Lava counterpart")
         if getattr(n, "norm", None) is not None or getattr(n, "real_norm", None) is not None:

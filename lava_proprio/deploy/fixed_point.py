@@ -21,7 +21,11 @@ models (``lava.proc.lif`` / ``lava.proc.rf_iz``) hold:
   after a spike ``re = 0`` and ``im = vth - 1``;
 * one time step of delay per layer: layer ``l`` at step ``t`` integrates the
   spikes layer ``l-1`` emitted at ``t-1`` (lava's ``Dense`` buffer; SLAYER's
-  ``delay_shift=True``).
+  ``delay_shift=True``);
+* axonal delays (``LayerSpec.input_delay``): input ``i`` of a layer reaches it
+  ``input_delay[i]`` steps later still, i.e. at ``t - 1 - input_delay[i]``
+  (SLAYER's ``axon.Delay`` on the previous block's output; netx's
+  ``DelayDense`` with that delay on every synapse of input ``i``).
 
 SLAYER's states are unbounded int64; Loihi's (and Lava's fixed-point models')
 are 24-bit registers: the CUBA current wraps around, the voltage and the
@@ -44,6 +48,8 @@ DECAY_UNITY = 1 << DECAY_BITS
 STATE_EXP = 6
 #: Loihi's state registers are 24 bits wide.
 MAX_STATE = 1 << 23
+#: The longest axonal delay netx builds (and Loihi 2's synapses hold), in steps.
+MAX_DELAY = 62
 
 LIMITS = ("slayer", "loihi")
 
@@ -62,6 +68,14 @@ def _synapse(wt, pre, a):
     for i in range(pre.size):
         if pre[i]:
             a += wt[i]
+
+
+@numba.njit(cache=True)
+def _delayed(history, pos, delay, out):
+    """``out[i]``: input ``i`` as it was ``delay[i]`` steps ago (``history[pos]`` is now)."""
+    depth = history.shape[0]
+    for i in range(out.size):
+        out[i] = history[(pos - delay[i]) % depth, i]
 
 
 @numba.njit(cache=True)
@@ -117,6 +131,9 @@ class LayerSpec:
         CUBA current and voltage decays (12-bit).
     sin_decay, cos_decay : int
         RF-IZ decays (12-bit), ``(1 - decay) * sin/cos(2 pi / period)``.
+    input_delay : np.ndarray or None
+        Axonal delay (steps, ``0..MAX_DELAY``) of each of the layer's inputs,
+        on top of the one step every layer has; None: none.
     """
 
     kind: str
@@ -127,6 +144,7 @@ class LayerSpec:
     v_decay: int = 0
     sin_decay: int = 0
     cos_decay: int = 0
+    input_delay: np.ndarray | None = None
 
     def __post_init__(self):
         if self.kind not in ("cuba", "rf_iz"):
@@ -142,6 +160,12 @@ class LayerSpec:
                 raise ValueError(
                     f"weight_imag shape {self.weight_imag.shape} != weight shape {self.weight.shape}"
                 )
+        if self.input_delay is not None:
+            d = np.asarray(self.input_delay)
+            if d.shape != (self.n_in,) or not np.array_equal(d, np.round(d)) or d.min() < 0 or d.max() > MAX_DELAY:
+                raise ValueError(f"input_delay must be {self.n_in} whole numbers of steps in [0, {MAX_DELAY}], "
+                                 f"got shape {d.shape}, range [{d.min()}, {d.max()}]")
+            self.input_delay = d.astype(np.int64) if d.any() else None  # all zero: no delay line
 
     @property
     def n_in(self) -> int:
@@ -162,6 +186,9 @@ class _LayerState:
     x: np.ndarray = field(default=None)       # u (cuba) or re (rf_iz)
     y: np.ndarray = field(default=None)       # v (cuba) or im (rf_iz)
     s: np.ndarray = field(default=None)       # last output spikes (bool)
+    history: np.ndarray = field(default=None)  # (max delay + 1, n_in) recent inputs (delayed layers)
+    delayed: np.ndarray = field(default=None)  # this step's delayed inputs
+    pos: int = 0                               # row of ``history`` written last
 
 
 class FixedPointNetwork:
@@ -215,6 +242,10 @@ class FixedPointNetwork:
             st.x = np.zeros(n, np.int64)
             st.y = np.zeros(n, np.int64)
             st.s = np.zeros(n, bool)
+            if L.input_delay is not None:
+                st.history = np.zeros((int(L.input_delay.max()) + 1, L.n_in), bool)
+                st.delayed = np.zeros(L.n_in, bool)
+                st.pos = 0
 
     def step(self, spikes_in) -> np.ndarray:
         """Advance one time step; returns the output layer's spikes (bool).
@@ -235,9 +266,14 @@ class FixedPointNetwork:
                             st.s)
         # ... then every synapse buffers this step's presynaptic spikes
         pre = np.asarray(spikes_in).reshape(-1) != 0
-        for k, st in enumerate(self._state):
+        for k, (L, st) in enumerate(zip(self.layers, self._state)):
             if k > 0:
                 pre = self._state[k - 1].s
+            if st.history is not None:  # an axonal delay line: what arrives now left d steps ago
+                st.pos = (st.pos + 1) % st.history.shape[0]
+                st.history[st.pos] = pre
+                _delayed(st.history, st.pos, L.input_delay, st.delayed)
+                pre = st.delayed
             _synapse(st.wt, pre, st.a)
             if st.wt_imag is not None:
                 _synapse(st.wt_imag, pre, st.a_imag)

@@ -15,6 +15,12 @@ Everything a graph builder needs beyond the network lives in a
 * dataset ``calibration`` (C, 2): the min/max reading per sensor channel the
   encoder normalises with.
 
+Axonal delays: lava-dl writes a block's (per-neuron, output) delays into the
+block's own group, where netx would read them as delays of that layer's inputs.
+:func:`write_netx` moves them to the receiving layer as an (out, in) matrix of
+synaptic delays (column ``i``: sending neuron ``i``'s delay), which netx builds
+as trained; :func:`load_layers` reads them back as ``LayerSpec.input_delay``.
+
 The RF-decay round trip: netx (lava-dl 0.6.0) does not pass an RF-IZ layer's
 integer ``sinDecay`` / ``cosDecay`` to ``lava.proc.rf_iz.RF_IZ``: it converts
 them to a period and a decay (``slayer.neuron.rf.neuron_params``) and the
@@ -38,7 +44,7 @@ import numpy as np
 from lava_proprio.atomic import replace_file
 from lava_proprio.data.format import channel_name
 from lava_proprio.errors import InputError
-from lava_proprio.deploy.fixed_point import LayerSpec
+from lava_proprio.deploy.fixed_point import MAX_DELAY, LayerSpec
 
 META_GROUP = "lava_proprio"
 META_FORMAT = "lava-proprio-netx"
@@ -175,11 +181,22 @@ def write_netx(out, blocks, kinds, info: ModelInfo, netx_exact_rf: bool = True) 
     def fill(tmp):
         with h5py.File(tmp, "w") as h, torch.no_grad():
             layer = h.create_group("layer")
+            carried = None  # the previous block's output delays, which this layer's synapses carry
             for i, b in enumerate(blocks):
                 g = layer.create_group(f"{i}")
                 b.export_hdf5(g)
                 if netx_exact_rf and kinds[i] == "rf_iz":
                     _nudge_rf_decays(g["neuron"])
+                own = None
+                if "delay" in g:  # lava-dl writes a block's output delays into its own group
+                    own = np.asarray(g["delay"][()]).astype(np.int64)
+                    del g["delay"]
+                if carried is not None:
+                    n_out = int(b.synapse.out_channels)
+                    g.create_dataset("delay", data=np.repeat(carried[None, :], n_out, axis=0))
+                carried = own
+            if carried is not None:
+                raise ValueError("the output layer's axonal delays have no layer to carry them")
             meta = h.create_group(META_GROUP)
             meta.attrs["info"] = info.to_json()
             if info.calibration is not None:
@@ -254,9 +271,32 @@ def _layers(h, path: Path) -> list[LayerSpec]:
             ))
         else:
             raise ValueError(f"{path}: layer {i} has unsupported neuron type {ntype!r}")
-        if "bias" in g.f or "delay" in g.f:
-            raise ValueError(f"{path}: layer {i} has bias/delay, which the deploy graph lacks")
+        if "bias" in g.f:
+            raise ValueError(f"{path}: layer {i} has a bias, which the deploy graph lacks")
+        if "delay" in g.f:
+            layers[-1].input_delay = _axonal_delays(g["delay"], layers[-1], path, i)
+            layers[-1].__post_init__()  # the delays' own checks
     return layers
+
+
+def _axonal_delays(delay, spec: LayerSpec, path: Path, i: int) -> np.ndarray:
+    """Layer ``i``'s synaptic delays (out, in) as one delay per input: the axonal delays
+    :func:`write_netx` stores (the sending neuron's delay on each of its synapses)."""
+    d = np.asarray(delay)
+    if spec.kind == "rf_iz":
+        raise InputError("has delays on an RF-IZ layer, which netx's ComplexDense does not build",
+                         path=path, field=f"layer/{i}/delay")
+    if d.shape != (spec.n_out, spec.n_in):
+        raise InputError(f"has delays shaped {d.shape}; lava-proprio files hold one per synapse, "
+                         f"{(spec.n_out, spec.n_in)} (export the model with lava-proprio export)",
+                         path=path, field=f"layer/{i}/delay")
+    if (d != d[:1]).any():
+        raise InputError("has synaptic delays that differ between the synapses of one input; only axonal "
+                         "delays (one per sending neuron) are supported", path=path, field=f"layer/{i}/delay")
+    if d.min() < 0 or d.max() > MAX_DELAY or not np.array_equal(d, np.round(d)):
+        raise InputError(f"has delays outside whole steps 0..{MAX_DELAY} (range {d.min()}..{d.max()})",
+                         path=path, field=f"layer/{i}/delay")
+    return d[0].astype(np.int64)
 
 
 def _info(h, path: Path) -> ModelInfo:

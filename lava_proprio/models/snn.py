@@ -8,8 +8,9 @@ neurons in all three layers.
 The blocks are built the way lava-dl's netx-exportable examples build them:
 plain ``slayer.block.<neuron>.Dense`` blocks with their default 8-bit weight
 quantisation ``pre_hook_fx`` (so training sees the weights that
-``export_hdf5`` writes), no weight normalisation, no axonal delays, and the
-one-step inter-layer delay (``delay_shift=True``) that Loihi/netx applies.
+``export_hdf5`` writes), no weight normalisation, axonal delays only when asked
+for (``axon_delay``), and the one-step inter-layer delay (``delay_shift=True``)
+that Loihi/netx applies.
 
 Every neuron and loss parameter is a constructor parameter (saved with the
 model, so a reloaded, exported or verified model is the network that was
@@ -59,6 +60,8 @@ CPU_NETWORK = {
 DEFAULT_RF_PERIOD = 100.0
 DEFAULT_RF_DECAY = 0.005
 DEFAULT_CUBA_VOLTAGE_DECAY = (0.03, 0.002, 0.002)
+#: The longest axonal delay (steps) netx builds and Loihi 2 holds.
+MAX_AXON_DELAY = 62
 BALANCE_TRIALS = 64  # trials whose mean rates the balanced start uses (enough for a stable mean)
 
 
@@ -179,7 +182,16 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         0 (default): none. Evaluation, export and the Lava graph never drop.
     weight_decay : float
         Adam's L2 penalty on every weight (``weight_decay`` of each of
-        :meth:`optimizer_groups`); 0 (default): none.
+        :meth:`optimizer_groups`); 0 (default): none. Axonal delays are
+        never penalised.
+    axon_delay : float or pair of floats
+        Learnable axonal delays (lava-dl's ``slayer.axon.Delay``, in steps)
+        on the output spikes of the first and second hidden layer: one value
+        for both or one per layer. 0 (default): none on that layer; ``D > 0``:
+        one delay per neuron, started uniformly in ``[0, D)`` and learned
+        within ``[0, 62]`` (netx's and Loihi's longest delay). A delay counts
+        whole steps (its floor), on top of the one step per layer every
+        network has. Exported models carry them (docs/deploy.md).
     """
 
     input_kind = "spikes"
@@ -230,6 +242,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         first_layer_lr_scale: float = 1.0,
         dropout: float = 0.0,
         weight_decay: float = 0.0,
+        axon_delay: float | Sequence[float] = 0.0,
     ):
         super().__init__()
         import lava.lib.dl.slayer as slayer
@@ -282,6 +295,9 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
                 (float(cuba_current_decay), "cuba_current_decay"), (float(rf_decay), "rf_decay")]:
             _check_decay(value, name)
         periods = _rf_periods(rf_period)
+        delays = _per_layer(axon_delay, 2, "axon_delay")
+        if any(not 0 <= d <= MAX_AXON_DELAY for d in delays):
+            raise ValueError(f"axon_delay must lie in [0, {MAX_AXON_DELAY}] steps, got {axon_delay!r}")
 
         common = {"weight_scale": float(weight_scale), "weight_norm": bool(weight_norm)}
 
@@ -307,6 +323,9 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             blocks = [slayer.block.cuba.Dense(cuba(0), widths[0], widths[1], **common)]
         for i in (1, 2):
             blocks.append(slayer.block.cuba.Dense(cuba(i), widths[i], widths[i + 1], **common))
+        for block, spread in zip(blocks[:2], delays):
+            if spread > 0:  # lava-dl's learnable per-neuron delay of the block's output spikes
+                block.delay = slayer.axon.Delay(max_delay=MAX_AXON_DELAY)
         self.blocks = torch.nn.ModuleList(blocks)
         if self.first_layer_gain != 1.0:
             with torch.no_grad():
@@ -324,6 +343,9 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         # exportable straight away.
         with torch.no_grad():
             self(torch.zeros(1, self.n_inputs, 1))
+            for block, spread in zip(self.blocks[:2], delays):  # the first step made each delay (n,)
+                if block.delay is not None:
+                    block.delay.delay.copy_(torch.rand(block.delay.delay.shape) * spread)
 
     # -- the network ---------------------------------------------------------
     def forward(self, spikes: torch.Tensor) -> torch.Tensor:
@@ -381,14 +403,19 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         return json_like({name: getattr(self, name) for name in self._param_names()})
 
     def optimizer_groups(self) -> list[dict]:
-        """Adam's parameter groups: the first layer's at ``first_layer_lr_scale`` times the rate,
-        both with the model's ``weight_decay``."""
-        first = list(self.blocks[0].parameters())
-        ids = {id(p) for p in first}
-        rest = [p for p in self.parameters() if id(p) not in ids]
+        """Adam's parameter groups: the first layer's weights at ``first_layer_lr_scale`` times the
+        rate and the other weights at the rate, both with the model's ``weight_decay``; the axonal
+        delays (if any) at the rate without it."""
+        delays = [b.delay.delay for b in self.blocks if b.delay is not None]
+        skip = {id(p) for p in delays}
+        first = [p for p in self.blocks[0].parameters() if id(p) not in skip]
+        skip |= {id(p) for p in first}
+        rest = [p for p in self.parameters() if id(p) not in skip]
         decay = {"weight_decay": float(self.weight_decay)}
-        return [{"params": first, "lr_scale": float(self.first_layer_lr_scale), **decay},
-                {"params": rest, **decay}]
+        groups = [{"params": first, "lr_scale": float(self.first_layer_lr_scale), **decay},
+                  {"params": rest, **decay}]
+        # a delay is a time, not a weight: L2 would pull every delay towards 0
+        return groups + ([{"params": delays, "weight_decay": 0.0}] if delays else [])
 
     # -- data-dependent start --------------------------------------------------
     def balance_weights(self, x, layers: dict | None = None, lengths=None) -> dict:

@@ -66,9 +66,9 @@ def test_unsupported_blocks_are_refused_and_old_file_kept(tmp_path):
     out = tmp_path / "m.net"
     out.write_bytes(b"previous model")
     odd = make_blocks("cuba")
-    odd[1] = slayer.block.cuba.Dense({"threshold": 1.25, "current_decay": 0.25,
-                                     "voltage_decay": 0.03}, 32, 16, delay=True)
-    with pytest.raises(ValueError, match="block 1: axonal delays"):
+    odd[2] = slayer.block.cuba.Dense({"threshold": 1.25, "current_decay": 0.25,
+                                     "voltage_decay": 0.03}, 16, 4, delay=True)
+    with pytest.raises(ValueError, match="block 2: axonal delays on the output layer"):
         export_blocks(odd, out)
     sig = make_blocks("cuba")
     sig[2] = slayer.block.sigma_delta.Dense({"threshold": 0.1, "activation": torch.relu}, 16, 4)

@@ -126,6 +126,37 @@ def test_a_bank_of_resonator_periods_trains_reloads_and_is_refused_by_export(tmp
             HybridSNN(8, 3, rf_period=bad)
 
 
+@pytest.mark.parametrize("cls", [HybridSNN, CubaSNN])
+def test_axonal_delays_are_learned_saved_and_exported_as_trained(cls, tmp_path):
+    from lava_proprio.deploy import FixedPointNetwork, export_blocks, load_layers
+
+    torch.manual_seed(0)
+    model = cls(8, 3, hidden=(16, 8), axon_delay=(40, 20), weight_decay=1e-3)
+    start = [b.delay.delay.detach().clone() for b in model.blocks[:2]]
+    assert model.blocks[2].delay is None
+    assert 0 <= start[0].min() and start[0].max() < 40 and start[0].max() > 20 and start[1].max() < 20
+    groups = model.optimizer_groups()
+    assert groups[-1]["weight_decay"] == 0 and len(groups[-1]["params"]) == 2  # delays: no L2
+    assert sum(len(g["params"]) for g in groups) == len(list(model.parameters()))
+    xs, ys = timing_spikes(2, 2, 8, 300, spikes_per_channel=20)
+    model.fit(xs, ys, epochs=2, batch_size=2, progress=False)
+    moved = [float((b.delay.delay.detach() - s).abs().max()) for b, s in zip(model.blocks[:2], start)]
+    assert max(moved) > 0  # the delays learn
+    again = load_model(model.save(tmp_path / "delays.pt"))
+    x = torch.as_tensor(xs, dtype=torch.float32)
+    with torch.no_grad():
+        want = model.eval()(x)
+        assert torch.equal(again.eval()(x), want)
+        assert want.sum() >= 20  # the outputs fire: agreement below means something
+    # the exported integer network is the trained one, delays included
+    layers = load_layers(export_blocks(model.blocks, tmp_path / "delays.net"))
+    np.testing.assert_array_equal(layers[1].input_delay, np.floor(model.blocks[0].delay.delay.detach().numpy()))
+    np.testing.assert_array_equal(FixedPointNetwork(layers).run(xs), want.numpy() > 0)
+    for bad in [-1, 63, (10, 20, 30)]:
+        with pytest.raises(ValueError, match="axon_delay"):
+            cls(8, 3, axon_delay=bad)
+
+
 def test_training_sees_the_exported_8bit_weights(tmp_path):
     model = CubaSNN(8, 3, hidden=(16, 16))
     syn = model.blocks[1].synapse
