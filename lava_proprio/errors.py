@@ -1,13 +1,16 @@
 """The one error type of bad input: it names the file and where in it the fault is.
 
 Below every layer (imports nothing of the package), so that sensors, data, models,
-training and deploy raise the same kind of error and the command line prints each
+training and deploy raise the same kind of error (and check counts the same way,
+:func:`whole_number`) and the command line prints each
 as one line (``lava-proprio CMD: error: FILE: field 'x', trial 3: what is wrong``).
 """
 
 from __future__ import annotations
 
-__all__ = ["InputError"]
+import numpy as np
+
+__all__ = ["InputError", "whole_number"]
 
 
 class InputError(ValueError):
@@ -45,3 +48,21 @@ class InputError(ValueError):
         text = ", ".join(where)
         text = f"{text}: {message}" if text else message
         super().__init__(f"{self.path}: {text}" if self.path is not None else text)
+
+
+def whole_number(value, name: str, minimum: int = 1) -> int:
+    """``value`` as an int if it is a whole number >= ``minimum``; a ValueError naming ``name`` otherwise.
+
+    Refuses what ``int()`` would silently change: 2.5 (truncated), True (a
+    flag, not a count) and text.
+    """
+    ok = not isinstance(value, (bool, np.bool_, str, bytes))
+    try:
+        ok = ok and int(value) == value
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise ValueError(f"{name} must be a whole number, got {value!r}")
+    if int(value) < minimum:
+        raise ValueError(f"{name} must be at least {minimum}, got {value!r}")
+    return int(value)

@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lava_proprio.errors import whole_number
+
 
 @dataclass
 class VerifyReport:
@@ -151,14 +153,13 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
     from lava_proprio.models import load_model, model_class_named
     from lava_proprio.training.run_dir import RunDir
 
+    trials = None if trials is None else whole_number(trials, "--trials")  # before any file is read
     netx = read_netx(model_path)  # the one read of the file (netx's own Network aside)
     info = netx.info
     run = RunDir(run_dir)
     idx = run.test_indices()
     if trials is not None:
-        if int(trials) < 1:
-            raise ValueError(f"--trials must be at least 1, got {trials}")
-        idx = idx[: int(trials)]
+        idx = idx[:trials]
     if not idx:
         raise ValueError(f"{run_dir}/split.json: empty test split")
     data = read_dataset(data_path)

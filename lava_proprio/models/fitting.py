@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from lava_proprio.errors import InputError
+from lava_proprio.errors import InputError, whole_number  # noqa: F401  (whole_number: re-exported)
 
 from lava_proprio.models.utils import atomic_torch_save, check_labels
 
@@ -58,24 +58,6 @@ def check_lr_schedule(schedule: str) -> str:
     if schedule not in LR_SCHEDULES:
         raise ValueError(f"lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {schedule!r}")
     return schedule
-
-
-def whole_number(value, name: str, minimum: int = 1) -> int:
-    """``value`` as an int if it is a whole number >= ``minimum``; a ValueError naming ``name`` otherwise.
-
-    Refuses what ``int()`` would silently change: 2.5 (truncated), True (a
-    flag, not a count) and text.
-    """
-    ok = not isinstance(value, (bool, np.bool_, str, bytes))
-    try:
-        ok = ok and int(value) == value
-    except (TypeError, ValueError, OverflowError):
-        ok = False
-    if not ok:
-        raise ValueError(f"{name} must be a whole number, got {value!r}")
-    if int(value) < minimum:
-        raise ValueError(f"{name} must be at least {minimum}, got {value!r}")
-    return int(value)
 
 
 def check_training_settings(epochs, batch_size, lr, lr_schedule="constant", eval_every=1) -> tuple[int, int]:

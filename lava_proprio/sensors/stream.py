@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lava_proprio.errors import whole_number
 from lava_proprio.sensors.protocol import SPIKE_TAG, TAG, LineParser
 
 __all__ = ["Sample", "SpikeStep", "SerialStream", "SensorError", "SensorDisconnected", "SensorStalled",
@@ -118,7 +119,7 @@ class SerialStream:
         if encoding not in ENCODINGS:
             raise ValueError(f"encoding must be one of {ENCODINGS}, got {encoding!r}")
         self.url = url if isinstance(url, str) else getattr(url, "name", None) or repr(url)
-        self.n_channels = int(n_channels)
+        self.n_channels = whole_number(n_channels, "n_channels")
         self.encoding = encoding
         self.baudrate = int(baudrate)
         self.parser = LineParser(self.n_channels, spikes=encoding == "device")

@@ -86,12 +86,11 @@ def simulate_dataset(out, trials_per_object: int = 100, seed: int = 0, workers: 
         trial is reproducible alone from (seed, object, trial).
     """
     from lava_proprio.atomic import check_output
+    from lava_proprio.errors import whole_number
     from lava_proprio.data import write_dataset
 
-    if int(trials_per_object) < 1:
-        raise ValueError(f"trials_per_object must be >= 1, got {trials_per_object}")
-    if int(workers) < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
+    trials_per_object = whole_number(trials_per_object, "trials_per_object")
+    workers = whole_number(workers, "workers")
     check_output(out)  # before hours of simulation, not after
     table_path = str(object_table or default_table_path())
     table = load_object_table(table_path)

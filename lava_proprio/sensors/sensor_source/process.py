@@ -13,6 +13,7 @@ from lava.magma.core.process.variable import Var
 
 __all__ = ["SensorSource", "COUNT_NAMES"]
 
+from lava_proprio.errors import whole_number
 from lava_proprio.sensors.stream import DEFAULT_BAUD, ENCODINGS
 
 #: Order of the entries of the ``counts`` Var.
@@ -108,6 +109,8 @@ class SensorSource(AbstractProcess):
                  on_stall: str = "hold", startup_timeout_s: float = 5.0, encoding: str = "pc",
                  rate_hz: float | None = None, check_s: float = 0.5, max_lag_steps: int = 100,
                  print_error: bool = True, name=None, log_config=None):
+        n_channels = whole_number(n_channels, "SensorSource: n_channels")
+        max_lag_steps = whole_number(max_lag_steps, "SensorSource: max_lag_steps")
         super().__init__(url=str(url), n_channels=int(n_channels), baudrate=int(baudrate),
                          stall_timeout_s=float(stall_timeout_s), on_stall=on_stall,
                          startup_timeout_s=float(startup_timeout_s), encoding=encoding,
@@ -118,12 +121,8 @@ class SensorSource(AbstractProcess):
             raise ValueError(f"SensorSource: encoding must be one of {ENCODINGS}, got {encoding!r}")
         if rate_hz is not None and not rate_hz > 0:
             raise ValueError(f"SensorSource: rate_hz must be positive, got {rate_hz}")
-        if int(max_lag_steps) < 1:
-            raise ValueError(f"SensorSource: max_lag_steps must be >= 1, got {max_lag_steps}")
         if on_stall not in ("hold", "raise"):
             raise ValueError(f"SensorSource: on_stall must be 'hold' or 'raise', got {on_stall!r}")
-        if int(n_channels) < 1:
-            raise ValueError(f"SensorSource: n_channels must be >= 1, got {n_channels}")
         if not stall_timeout_s > 0 or not startup_timeout_s > 0:
             raise ValueError("SensorSource: stall_timeout_s and startup_timeout_s must be positive")
         fd, self._error_path = tempfile.mkstemp(prefix="lava-proprio-sensor-", suffix=".err")
