@@ -39,3 +39,27 @@ def slayer_forward(blocks, spikes):
 
 def random_spikes(n=8, steps=600, rate=0.2, seed=1):
     return np.random.default_rng(seed).random((n, steps)) < rate
+
+
+def run_in_lava(spikes, nets: dict) -> dict:
+    """Drive every Lava network of ``nets`` (name -> process with ``inp``/``out``) from one
+    source of the (C, T) ``spikes`` in one Lava run; their output spikes (bool, (n_out, T))."""
+    from lava.magma.core.run_conditions import RunSteps
+    from lava.proc.io.sink import RingBuffer as Sink
+    from lava.proc.io.source import RingBuffer as Source
+
+    from lava_proprio.run_config import SimConfig
+    from lava_proprio.sensors.graph import stop_graph  # stops a graph even after a model failed
+
+    steps = spikes.shape[-1]
+    src = Source(data=np.asarray(spikes).astype(np.int8))
+    sinks = {}
+    for key, net in nets.items():
+        src.s_out.connect(net.inp)
+        sinks[key] = Sink(shape=net.out.shape, buffer=steps)
+        net.out.connect(sinks[key].a_in)
+    try:
+        src.run(condition=RunSteps(num_steps=steps), run_cfg=SimConfig(select_tag="fixed_pt"))
+        return {k: s.data.get().astype(bool) for k, s in sinks.items()}
+    finally:
+        stop_graph(src)

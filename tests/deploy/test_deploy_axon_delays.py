@@ -13,9 +13,8 @@ import torch
 
 from lava_proprio.deploy import FixedPointNetwork, export_blocks, load_layers
 from lava_proprio.errors import InputError
-from lava_proprio.sensors.graph import stop_graph
 
-from deploy_nets import make_blocks, random_spikes, slayer_forward
+from deploy_nets import make_blocks, random_spikes, run_in_lava, slayer_forward
 
 STEPS = 600
 
@@ -69,13 +68,9 @@ def test_fixed_point_network_is_bit_exact_with_slayer(delayed_net):
 def test_in_lava_the_fused_network_and_netx_match_slayer_and_lava_dls_own_layout_does_not(
         delayed_net, tmp_path):
     from lava.lib.dl.netx import hdf5
-    from lava.magma.core.run_conditions import RunSteps
-    from lava.proc.io.sink import RingBuffer as Sink
-    from lava.proc.io.source import RingBuffer as Source
 
     from lava_proprio.deploy.fused_network import FusedNetwork
     from lava_proprio.deploy.netx import load_network
-    from lava_proprio.run_config import SimConfig
 
     blocks, path = delayed_net
     native = tmp_path / "native.net"  # lava-dl's layout: each block's delays in its own group
@@ -83,19 +78,8 @@ def test_in_lava_the_fused_network_and_netx_match_slayer_and_lava_dls_own_layout
         for i, b in enumerate(blocks):
             b.export_hdf5(h.create_group(f"layer/{i}"))
     x = random_spikes(steps=STEPS, seed=11)
-    src = Source(data=x.astype(np.int8))
-    nets = {"fused": FusedNetwork(load_layers(path)), "netx": load_network(path),
-            "native": hdf5.Network(net_config=str(native))}
-    sinks = {}
-    for key, net in nets.items():
-        src.s_out.connect(net.inp)
-        sinks[key] = Sink(shape=net.out.shape, buffer=STEPS)
-        net.out.connect(sinks[key].a_in)
-    try:
-        src.run(condition=RunSteps(num_steps=STEPS), run_cfg=SimConfig(select_tag="fixed_pt"))
-        out = {k: s.data.get().astype(bool) for k, s in sinks.items()}
-    finally:
-        stop_graph(src)
+    out = run_in_lava(x, {"fused": FusedNetwork(load_layers(path)), "netx": load_network(path),
+                          "native": hdf5.Network(net_config=str(native))})
     want = slayer_forward(blocks, x)
     np.testing.assert_array_equal(out["fused"], want)
     np.testing.assert_array_equal(out["netx"], want)

@@ -10,45 +10,28 @@ import pytest
 
 from lava_proprio.sensors.graph import stop_graph  # stops a graph even after a model failed
 
-from deploy_nets import random_spikes, slayer_forward
+from deploy_nets import random_spikes, run_in_lava, slayer_forward
 
 STEPS = 600
 
 
 @pytest.fixture(scope="module")
 def lava_outputs(hybrid_net, cuba_net, tmp_path_factory):
-    from lava.magma.core.run_conditions import RunSteps
-    from lava_proprio.run_config import SimConfig
-    from lava.proc.io.sink import RingBuffer as Sink
-    from lava.proc.io.source import RingBuffer as Source
-
     from lava_proprio.deploy import export_blocks, load_layers
     from lava_proprio.deploy.netx import load_network
     from lava_proprio.deploy.fused_network import FusedNetwork
 
     x = random_spikes(steps=STEPS, seed=11)
-    src = Source(data=x.astype(np.int8))
     # lava-dl's integers unchanged (no 1e-6 nudge): what plain netx gets wrong
     raw_file = export_blocks(hybrid_net[0], tmp_path_factory.mktemp("raw") / "raw.net",
                              netx_exact_rf=False)
-    nets = {
+    return x, run_in_lava(x, {
         "fused": FusedNetwork(load_layers(hybrid_net[1])),
         "netx_fixed": load_network(raw_file),                          # Var fix
         "netx_nudged": load_network(hybrid_net[1], exact_rf_decays=False),  # plain netx, our file
         "netx_plain": load_network(raw_file, exact_rf_decays=False),   # plain netx, plain file
         "netx_cuba": load_network(cuba_net[1]),
-    }
-    sinks = {}
-    for key, net in nets.items():
-        src.s_out.connect(net.inp)
-        sinks[key] = Sink(shape=net.out.shape, buffer=STEPS)
-        net.out.connect(sinks[key].a_in)
-    try:
-        src.run(condition=RunSteps(num_steps=STEPS), run_cfg=SimConfig(select_tag="fixed_pt"))
-        out = {k: s.data.get().astype(bool) for k, s in sinks.items()}
-    finally:
-        stop_graph(src)
-    return x, out
+    })
 
 
 def test_fused_network_is_bit_exact_with_slayer_and_netx(hybrid_net, lava_outputs):
