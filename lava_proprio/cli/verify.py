@@ -22,8 +22,8 @@ def register(subparsers) -> None:
     p.add_argument("--repeat", type=int, default=None,
                    help="torch model repeat (default: the exported one)")
     p.add_argument("--pause-ms", type=int, default=None,
-                   help="pause between trials (default 50 fused, 600 netx: netx's neurons cannot be "
-                        "reset, their states decay to 0 in the pause)")
+                   help="pause between trials (default 50 fused; netx: as long as every state of the "
+                        "network takes to decay to 0, since netx's neurons cannot be reset)")
     p.add_argument("--plot", default=None,
                    help="write a PNG: torch vs Lava output spike counts per trial and class")
     p.add_argument("--separate-decision", action="store_true",

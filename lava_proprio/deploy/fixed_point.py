@@ -113,6 +113,59 @@ def _rf_iz_step(re, im, a_re, a_im, sin_decay, cos_decay, vth, loihi, s):
             im[n] = imn
 
 
+@numba.njit(cache=True)
+def _cuba_settle(i_decay, v_decay, limit):
+    """Steps until a CUBA neuron with no input is at rest (u = v = 0) from its largest
+    24-bit state; -1 if not within ``limit`` (a current that never decays)."""
+    u = v = MAX_STATE - 1
+    for t in range(limit):
+        if u == 0 and v == 0:
+            return t
+        u = _rtz(u * (DECAY_UNITY - i_decay))
+        v = _rtz(v * (DECAY_UNITY - v_decay)) + u
+        v = min(max(v, -MAX_STATE + 1), MAX_STATE - 1)
+    return -1
+
+
+@numba.njit(cache=True)
+def _rf_iz_settle(sin_decay, cos_decay, limit):
+    """Steps until an RF-IZ neuron with no input is at rest (re = im = 0) from its largest
+    state, the worst of the four sign combinations; -1 if not within ``limit``."""
+    worst = 0
+    for sr in (-1, 1):
+        for si in (-1, 1):
+            r, i = sr * (MAX_STATE - 1), si * (MAX_STATE - 1)
+            t = 0
+            while (r != 0 or i != 0) and t < limit:
+                r, i = _rtz(cos_decay * r) - _rtz(sin_decay * i), _rtz(sin_decay * r) + _rtz(cos_decay * i)
+                t += 1
+            if r != 0 or i != 0:
+                return -1
+            worst = max(worst, t)
+    return worst
+
+
+def settle_steps(layers, limit: int = 1 << 20) -> int | None:
+    """Steps of silent input after which every state of the network is 0, whatever it was.
+
+    An upper bound: each layer's neurons decay from their largest 24-bit state once the
+    layer before is silent, then its spikes and axonal delays drain (one step per layer
+    and the longest delay). It is how long to pause between two trials where the
+    neurons cannot be reset (netx's processes); None if some state never decays
+    (a decay of 0) or not within ``limit`` steps.
+    """
+    total = 0
+    for L in layers:
+        if L.kind == "cuba":
+            t = _cuba_settle(L.i_decay, L.v_decay, limit)
+        else:
+            t = _rf_iz_settle(L.sin_decay, L.cos_decay, limit)
+        if t < 0:
+            return None
+        total += t + 1 + (0 if L.input_delay is None else int(L.input_delay.max()))
+    return total if total <= limit else None
+
+
 @dataclass
 class LayerSpec:
     """Integer parameters of one dense layer, as netx reads them.

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lava_proprio.deploy.fixed_point import settle_steps
 from lava_proprio.errors import whole_number
 
 
@@ -143,9 +144,10 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
         Repeat of the torch model (default: the one recorded at export).
     pause_ms : int, optional
         Pause between trials. Default 50 ms for the fused network (it resets
-        at each trial) and 600 ms for netx's processes, which cannot be reset
-        from the graph: 600 ms lets every integer state of the paper's neurons
-        decay to exactly 0 before the next trial.
+        at each trial); for netx's processes, which cannot be reset from the
+        graph, the network's :func:`~lava_proprio.deploy.fixed_point.settle_steps`:
+        after that many silent steps every integer state is exactly 0, whatever
+        it was, so each trial starts from rest as in torch.
     """
     from lava_proprio.data import read_dataset
     from lava_proprio.deploy.graph import SourceSpec, build_graph
@@ -156,6 +158,14 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
     trials = None if trials is None else whole_number(trials, "--trials")  # before any file is read
     netx = read_netx(model_path)  # the one read of the file (netx's own Network aside)
     info = netx.info
+    settle_note = None
+    if pause_ms is None and network == "netx":
+        pause_ms = settle_steps(netx.layers)
+        if pause_ms is None:
+            raise ValueError(f"{model_path}: a state of this network never decays to 0 (a decay of 0), so "
+                             "netx's processes, which cannot be reset between trials, would carry each trial "
+                             "into the next; give a pause (--pause-ms) or verify the fused network")
+        settle_note = f"{pause_ms} ms pauses between trials: netx's neurons are all at rest after them"
     run = RunDir(run_dir)
     idx = run.test_indices()
     if trials is not None:
@@ -196,7 +206,7 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
     t_class = t_counts.argmax(axis=1)
 
     if pause_ms is None:
-        pause_ms = 600 if network == "netx" else 50
+        pause_ms = 50
     graph = build_graph(netx, SourceSpec("file", str(data_path), list(idx)),
                         network=network, pause_ms=pause_ms, merge_decision=merge_decision)
     try:
@@ -205,7 +215,7 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
     finally:
         graph.stop()
     hist, l_counts = res["history"], res["counts"]
-    notes = []
+    notes = [settle_note] if settle_note else []
     if len(hist) != len(idx) or not np.array_equal(hist[:, 0], idx):
         notes.append(f"the graph finished {len(hist)} trials, expected {len(idx)}")
         n = min(len(hist), len(idx))

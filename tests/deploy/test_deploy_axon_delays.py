@@ -117,3 +117,35 @@ def test_a_file_with_delays_the_graph_cannot_run_names_the_layer(delayed_net, tm
     with pytest.raises(InputError, match=message) as err:
         load_layers(bad)
     assert "layer/2/delay" in str(err.value) and str(bad) in str(err.value)
+
+
+def test_train_export_and_verify_a_network_with_learned_delays_on_both_lava_networks(tmp_path, capfd):
+    """`lava-proprio train --snn axon_delay=30`, then export and verify: the fused network and
+    netx's processes (paused until every state is at rest) give torch's output counts on every
+    test trial."""
+    import re
+
+    from lava_proprio.cli import main
+    from lava_proprio.models import load_model
+    from lava_proprio.training.run_dir import RunDir
+    from lava_proprio.training.synthetic import write_synthetic_dataset
+
+    data = write_synthetic_dataset(tmp_path / "data.h5", n_per_class=5, n_classes=3, n_sensors=4, steps=300,
+                                   seed=0)
+    run_dir = tmp_path / "run"
+    assert main(["train", str(data), "--model", "hybrid", "--epochs", "2", "--repeats", "1", "--hidden", "24,24",
+                 "--snn", "axon_delay=30", "--out", str(run_dir), "--quiet"]) == 0
+    model = load_model(RunDir(run_dir).find_model(0, ["hybrid"])[0])
+    assert model.config()["axon_delay"] == 30
+    assert model.blocks[0].delay.delay.max() > 20 and model.blocks[2].delay is None
+    out = tmp_path / "model.net"
+    assert main(["export", str(run_dir), "--out", str(out)]) == 0
+    assert load_layers(out)[1].input_delay.max() > 20
+    for network in ("fused", "netx"):
+        capfd.readouterr()
+        assert main(["verify", str(out), str(run_dir), str(data), "--network", network, "--trials", "2"]) == 0
+        lines = capfd.readouterr().out.strip().splitlines()
+        assert float(re.match(r"agreement: ([0-9.]+)", lines[-1]).group(1)) >= 0.99, (network, lines)
+        assert sum(" agree " in line for line in lines if line.startswith("trial ")) == 2, (network, lines)
+        assert any(line.startswith("identical output counts on 1.000 of trials") for line in lines), lines
+    assert any(line.startswith("note: ") and "ms pauses between trials" in line for line in lines), lines

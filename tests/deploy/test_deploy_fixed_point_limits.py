@@ -109,3 +109,36 @@ def test_the_cases_hit_the_limits_they_name(lava_run):
     assert out["cuba_voltage_saturates"][2].tolist() == [-limit, -limit]
     re, im = out["rf_iz_saturates"][1:]
     assert re.tolist() == [limit, limit] and im.tolist() == [-limit, -limit]
+
+
+@pytest.mark.parametrize("first", ["rf_iz", "cuba"])
+def test_after_settle_steps_of_silence_every_state_is_zero_from_the_largest(first, tmp_path):
+    """settle_steps bounds how long netx's un-resettable neurons need to come to rest:
+    from every state at the 24-bit limit (and spikes in flight), that many silent steps
+    leave every state exactly 0."""
+    import dataclasses
+
+    from deploy_nets import make_blocks
+
+    from lava_proprio.deploy import export_blocks, load_layers
+    from lava_proprio.deploy.fixed_point import MAX_STATE, settle_steps
+
+    layers = load_layers(export_blocks(make_blocks(first), tmp_path / "n.net"))
+    steps = settle_steps(layers)
+    assert 500 < steps < 5000
+    for sign in (1, -1):
+        net = FixedPointNetwork(layers, limits="loihi")
+        for st in net._state:
+            st.x[:], st.y[:], st.a[:] = sign * (MAX_STATE - 1), sign * (MAX_STATE - 1), 127
+            if st.a_imag is not None:
+                st.a_imag[:] = 127
+        silent = np.zeros(layers[0].n_in)
+        net.step(silent)
+        assert all(st.x.any() or st.y.any() for st in net._state)  # far from rest after one step
+        for _ in range(steps - 1):
+            net.step(silent)
+        assert all(not st.x.any() and not st.y.any() and not st.a.any() and (st.a_imag is None or not st.a_imag.any())
+                   for st in net._state)
+        assert not net.step(silent).any()
+    leaky_current = [dataclasses.replace(layers[1], i_decay=0)]
+    assert settle_steps(leaky_current) is None  # a current that never decays never settles
