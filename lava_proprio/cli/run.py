@@ -29,7 +29,8 @@ def register(subparsers) -> None:
     p.add_argument("--every", type=int, default=250,
                    help="print the current decision every N ms of a trial, 0: only events (default: 250)")
     p.add_argument("--pause-ms", type=int, default=100,
-                   help="pause between file trials, in ms (default: 100)")
+                   help="pause between file trials, in ms (default: 100; netx's neurons are not reset between "
+                        "trials: run prints how long they take to come to rest)")
     p.add_argument("--seconds", type=float, default=None,
                    help="how long to run (required for serial sources; default for files: all trials)")
     p.add_argument("--window-ms", type=int, default=None,
@@ -47,6 +48,18 @@ def register(subparsers) -> None:
                    help="fused network: run the Decision as its own Lava process instead of inside "
                         "the network's (slower on a CPU, same results)")
     p.set_defaults(func=run)
+
+
+def _netx_pause_line(layers, pause_ms: int) -> str:
+    """What a netx replay's pause between trials means: netx's neurons are never reset."""
+    from lava_proprio.deploy.fixed_point import settle_steps
+
+    settle = settle_steps(layers)
+    if settle is not None and pause_ms >= settle:
+        return f"netx: {pause_ms} ms pauses bring every neuron to rest between trials"
+    need = f"--pause-ms {settle} brings them to rest" if settle is not None else "they never come to rest"
+    return (f"netx: the neurons cannot be reset, so each trial starts from the last one's state after "
+            f"{pause_ms} ms of decay ({need})")
 
 
 def _margin(text: str):
@@ -132,6 +145,8 @@ def run(args) -> int:
     print(f"running {args.model} ({args.network} network) on {args.source}: {n} steps"
           + (" paced at 1 kHz" if realtime else ""), flush=True)
     print(_margin_line(args.margin, info.decision), flush=True)
+    if args.network == "netx" and spec.kind == "file":
+        print(_netx_pause_line(netx.layers, args.pause_ms), flush=True)
     try:
         # a live source that fails (wrong kind of stream, slow link, disconnect) raises a SensorError
         # naming why (one line from the command line); Ctrl-C raises KeyboardInterrupt (exit 130)

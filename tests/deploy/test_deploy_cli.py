@@ -87,3 +87,22 @@ def test_run_plays_the_test_trials_of_the_models_run(trained_run, tmp_path, capf
     export_blocks(load_model(RunDir(run_dir).find_model(0, ["hybrid"])[0]).blocks, bare)
     assert main(["run", str(bare), "--source", f"file:{data}:test"]) == 1
     assert "list the trials instead of 'test'" in capfd.readouterr().err
+
+
+def test_a_netx_replay_says_whether_its_pauses_bring_the_neurons_to_rest(trained_run, tmp_path, capfd):
+    from lava_proprio.cli import main
+    from lava_proprio.deploy import load_layers
+    from lava_proprio.deploy.fixed_point import settle_steps
+
+    data, run_dir = trained_run
+    model = tmp_path / "model.net"
+    assert main(["export", str(run_dir), "--out", str(model)]) == 0
+    settle = settle_steps(load_layers(model))
+    for pause, says in [(10, f"after 10 ms of decay (--pause-ms {settle} brings them to rest)"),
+                        (settle, f"netx: {settle} ms pauses bring every neuron to rest")]:
+        capfd.readouterr()
+        assert main(["run", str(model), "--source", f"file:{data}:0-1", "--network", "netx", "--every", "0",
+                     "--pause-ms", str(pause)]) == 0
+        out = capfd.readouterr().out
+        assert says in out, out
+        assert len(re.findall(r"trial +\d+ +done after 300 ms", out)) == 2

@@ -141,6 +141,11 @@ class SensorSource(AbstractProcess):
         self.timestamp_us = Var(shape=(1,), init=np.full(1, -1, dtype=np.int64))
         self.counts = Var(shape=(len(COUNT_NAMES),), init=np.zeros(len(COUNT_NAMES), dtype=np.int64))
 
+    def __del__(self):
+        # arguments refused before AbstractProcess.__init__ ran leave no runtime to stop
+        if "_runtime" in self.__dict__:
+            super().__del__()
+
     @property
     def error(self) -> str | None:
         """The message of the failure that stopped the graph, if any."""
