@@ -11,7 +11,12 @@ and the network alone (RingBuffer input) both ways. Compilation and process
 start-up are excluded: a short warm-up run precedes the timed one. The last
 line is ``realtime_factor: X`` (whole fused graph, steps/s / 1000).
 
-    .venv/bin/python benchmarks/lava_graph.py [--steps 5000] [--model model.net] [--plot PNG]
+``--axon-delay D`` also times the same network (same weights) with learned-style
+axonal delays on both hidden layers, drawn in ``[0, D)`` steps, and prints
+``delay_cost: X``: its default graph's rate over the undelayed one's, measured
+in the same run.
+
+    .venv/bin/python benchmarks/lava_graph.py [--steps 5000] [--model model.net] [--plot PNG] [--axon-delay 60]
 """
 
 from __future__ import annotations
@@ -29,15 +34,16 @@ WARMUP = 100
 DEFAULT = "whole graph: fused with Decision (3 procs)"
 
 
-def paper_network(path: Path, n_sensors: int = 4, n_classes: int = 10, hidden=(400, 400)) -> Path:
-    """The paper's hybrid SNN, random weights, exported with metadata."""
+def paper_network(path: Path, n_sensors: int = 4, n_classes: int = 10, hidden=(400, 400),
+                  axon_delay: float = 0.0) -> Path:
+    """The paper's hybrid SNN, random weights (the same for any ``axon_delay``), exported with metadata."""
     import torch
 
     from lava_proprio.deploy import export_blocks
     from lava_proprio.models import HybridSNN
 
     torch.manual_seed(0)
-    model = HybridSNN(2 * n_sensors, n_classes, hidden=hidden, weight_scale=2.0)
+    model = HybridSNN(2 * n_sensors, n_classes, hidden=hidden, weight_scale=2.0, axon_delay=axon_delay)
     return export_blocks(model.blocks, path, class_names=[f"object{k}" for k in range(n_classes)],
                          channel_names=[f"sensor{c}" for c in range(n_sensors)],
                          model_class="HybridSNN")
@@ -144,6 +150,8 @@ def main(argv=None) -> int:
     ap.add_argument("--model", default=None, help="exported model (default: random paper network)")
     ap.add_argument("--plot", default=None, help="write a bar chart PNG here")
     ap.add_argument("--skip-netx", action="store_true", help="only the fused network")
+    ap.add_argument("--axon-delay", type=float, default=0.0,
+                    help="also time the random paper network with axonal delays drawn in [0, D) steps")
     ap.add_argument("--repeats", type=int, default=3,
                     help="runs per configuration, interleaved; the best is reported (the machine "
                          "is shared: the best run is the one least disturbed)")
@@ -168,6 +176,15 @@ def main(argv=None) -> int:
         configs["whole graph: fused + Decision (4 procs)"] = lambda: graph_rate(
             model, data, "fused", args.steps, merge=False)
         configs[DEFAULT] = lambda: graph_rate(model, data, "fused", args.steps, merge=True)
+        delayed_key = None
+        if args.axon_delay > 0:
+            if args.model:
+                ap.error("--axon-delay times the random paper network: leave out --model")
+            delayed = paper_network(tmp / "delayed.net", axon_delay=args.axon_delay)
+            configs[f"numpy FixedPointNetwork, delays < {args.axon_delay:g}"] = lambda: numpy_rate(
+                delayed, min(args.steps, 2000))
+            delayed_key = f"{DEFAULT}, delays < {args.axon_delay:g}"
+            configs[delayed_key] = lambda: graph_rate(delayed, data, "fused", args.steps, merge=True)
         runs = {k: [] for k in configs}
         for r in range(max(1, args.repeats)):
             for k, f in configs.items():
@@ -180,6 +197,8 @@ def main(argv=None) -> int:
         if args.plot:
             plot({k: v for k, v in rates.items() if not k.startswith("numpy")}, Path(args.plot))
             print(f"plot: {args.plot}")
+    if delayed_key:
+        print(f"delay_cost: {rates[delayed_key] / rates[DEFAULT]:.3f}")
     print(f"realtime_factor: {rates[DEFAULT] / 1000:.2f}")
     return 0
 
