@@ -24,6 +24,10 @@ def run(args) -> int:
     out = export_netx(args.run_dir, args.out, repeat=args.repeat, model_key=args.model)
     netx = read_netx(out)
     info, layers = netx.info, netx.layers
-    shape = " -> ".join([str(info.n_inputs)] + [f"{L.n_out} {L.kind}" for L in layers])
+    def layer(L):  # a layer, and the axonal delays its inputs arrive with
+        delays = "" if L.input_delay is None else f" (inputs delayed {L.input_delay.min()}-{L.input_delay.max()} steps)"
+        return f"{L.n_out} {L.kind}{delays}"
+
+    shape = " -> ".join([str(info.n_inputs)] + [layer(L) for L in layers])
     print(f"wrote {out}: {info.model_class} {shape}; classes: {', '.join(info.class_names)}")
     return 0

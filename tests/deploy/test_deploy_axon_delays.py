@@ -139,8 +139,12 @@ def test_train_export_and_verify_a_network_with_learned_delays_on_both_lava_netw
     assert model.config()["axon_delay"] == 30
     assert model.blocks[0].delay.delay.max() > 20 and model.blocks[2].delay is None
     out = tmp_path / "model.net"
+    capfd.readouterr()
     assert main(["export", str(run_dir), "--out", str(out)]) == 0
-    assert load_layers(out)[1].input_delay.max() > 20
+    delays = [L.input_delay for L in load_layers(out)]
+    assert delays[0] is None and delays[1].max() > 20
+    assert (f"-> 24 cuba (inputs delayed {delays[1].min()}-{delays[1].max()} steps) -> 3 cuba (inputs delayed "
+            f"{delays[2].min()}-{delays[2].max()} steps)") in capfd.readouterr().out
     for network in ("fused", "netx"):
         capfd.readouterr()
         assert main(["verify", str(out), str(run_dir), str(data), "--network", network, "--trials", "2"]) == 0
