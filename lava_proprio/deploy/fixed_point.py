@@ -116,15 +116,21 @@ def _rf_iz_step(re, im, a_re, a_im, sin_decay, cos_decay, vth, loihi, s):
 @numba.njit(cache=True)
 def _cuba_settle(i_decay, v_decay, limit):
     """Steps until a CUBA neuron with no input is at rest (u = v = 0) from its largest
-    24-bit state; -1 if not within ``limit`` (a current that never decays)."""
-    u = v = MAX_STATE - 1
-    for t in range(limit):
-        if u == 0 and v == 0:
-            return t
-        u = _rtz(u * (DECAY_UNITY - i_decay))
-        v = _rtz(v * (DECAY_UNITY - v_decay)) + u
-        v = min(max(v, -MAX_STATE + 1), MAX_STATE - 1)
-    return -1
+    24-bit states, the worst of the four sign combinations; -1 if not within ``limit``
+    (a current that never decays)."""
+    worst = 0
+    for su in (-1, 1):
+        for sv in (-1, 1):
+            u, v = su * (MAX_STATE - 1), sv * (MAX_STATE - 1)
+            t = 0
+            while (u != 0 or v != 0) and t < limit:
+                u = _rtz(u * (DECAY_UNITY - i_decay))
+                v = min(max(_rtz(v * (DECAY_UNITY - v_decay)) + u, -MAX_STATE + 1), MAX_STATE - 1)
+                t += 1
+            if u != 0 or v != 0:
+                return -1
+            worst = max(worst, t)
+    return worst
 
 
 @numba.njit(cache=True)

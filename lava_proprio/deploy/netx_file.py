@@ -35,6 +35,7 @@ back into netx's RF_IZ processes (docs/deploy.md).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -274,8 +275,7 @@ def _layers(h, path: Path) -> list[LayerSpec]:
         if "bias" in g.f:
             raise ValueError(f"{path}: layer {i} has a bias, which the deploy graph lacks")
         if "delay" in g.f:
-            layers[-1].input_delay = _axonal_delays(g["delay"], layers[-1], path, i)
-            layers[-1].__post_init__()  # the delays' own checks
+            layers[-1] = dataclasses.replace(layers[-1], input_delay=_axonal_delays(g["delay"], layers[-1], path, i))
     return layers
 
 
