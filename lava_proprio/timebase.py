@@ -14,10 +14,13 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["DT_MS", "EPS", "duration_ms", "grid_steps", "hold_indices", "samples_by"]
+__all__ = ["DT_MS", "EPS", "MAX_AXON_DELAY", "duration_ms", "grid_steps", "hold_indices", "samples_by"]
 
 DT_MS = 1.0   # one Lava step, in ms
 EPS = 1e-9    # guards exact integers against flooring one low
+#: The longest axonal delay, in steps, that netx builds and Loihi 2's synapses hold: the
+#: SNNs learn delays within it and the deployed network runs them.
+MAX_AXON_DELAY = 62
 
 
 def grid_steps(n_samples, fs: float):

@@ -41,6 +41,8 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from lava_proprio.timebase import MAX_AXON_DELAY
+
 #: Decay and sin/cos parameters are 12-bit fractions.
 DECAY_BITS = 12
 DECAY_UNITY = 1 << DECAY_BITS
@@ -49,7 +51,7 @@ STATE_EXP = 6
 #: Loihi's state registers are 24 bits wide.
 MAX_STATE = 1 << 23
 #: The longest axonal delay netx builds (and Loihi 2's synapses hold), in steps.
-MAX_DELAY = 62
+MAX_DELAY = MAX_AXON_DELAY
 
 LIMITS = ("slayer", "loihi")
 

@@ -32,6 +32,7 @@ from lava_proprio.models.decision import decisions_at
 from lava_proprio.models.loss import SpikeRateLoss, valid_mask
 from lava_proprio.models.utils import json_like
 from lava_proprio.time_cells import TimeCells
+from lava_proprio.timebase import MAX_AXON_DELAY
 
 #: The seed paper's network (Table II, labels un-swapped, see docs/training.md) on
 #: lava-dl's plain initialisation: what ``preset="paper"`` builds.
@@ -60,8 +61,6 @@ CPU_NETWORK = {
 DEFAULT_RF_PERIOD = 100.0
 DEFAULT_RF_DECAY = 0.005
 DEFAULT_CUBA_VOLTAGE_DECAY = (0.03, 0.002, 0.002)
-#: The longest axonal delay (steps) netx builds and Loihi 2 holds.
-MAX_AXON_DELAY = 62
 BALANCE_TRIALS = 64  # trials whose mean rates the balanced start uses (enough for a stable mean)
 
 
