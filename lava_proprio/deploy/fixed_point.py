@@ -50,8 +50,6 @@ DECAY_UNITY = 1 << DECAY_BITS
 STATE_EXP = 6
 #: Loihi's state registers are 24 bits wide.
 MAX_STATE = 1 << 23
-#: The longest axonal delay netx builds (and Loihi 2's synapses hold), in steps.
-MAX_DELAY = MAX_AXON_DELAY
 
 LIMITS = ("slayer", "loihi")
 
@@ -116,38 +114,23 @@ def _rf_iz_step(re, im, a_re, a_im, sin_decay, cos_decay, vth, loihi, s):
 
 
 @numba.njit(cache=True)
-def _cuba_settle(i_decay, v_decay, limit):
-    """Steps until a CUBA neuron with no input is at rest (u = v = 0) from its largest
-    24-bit states, the worst of the four sign combinations; -1 if not within ``limit``
-    (a current that never decays)."""
+def _neuron_settle(rf_iz, d1, d2, limit):
+    """Steps until a neuron with no input is at rest (both states 0) from its largest 24-bit
+    states, the worst of the four sign combinations; -1 if not within ``limit`` (a state
+    that never decays). CUBA: ``d1, d2`` = current and voltage decay; RF-IZ: sin and cos."""
     worst = 0
-    for su in (-1, 1):
-        for sv in (-1, 1):
-            u, v = su * (MAX_STATE - 1), sv * (MAX_STATE - 1)
+    for s1 in (-1, 1):
+        for s2 in (-1, 1):
+            x, y = s1 * (MAX_STATE - 1), s2 * (MAX_STATE - 1)
             t = 0
-            while (u != 0 or v != 0) and t < limit:
-                u = _rtz(u * (DECAY_UNITY - i_decay))
-                v = min(max(_rtz(v * (DECAY_UNITY - v_decay)) + u, -MAX_STATE + 1), MAX_STATE - 1)
+            while (x != 0 or y != 0) and t < limit:
+                if rf_iz:  # re, im rotate and shrink
+                    x, y = _rtz(d2 * x) - _rtz(d1 * y), _rtz(d1 * x) + _rtz(d2 * y)
+                else:      # u decays; v decays, takes u and saturates
+                    x = _rtz(x * (DECAY_UNITY - d1))
+                    y = min(max(_rtz(y * (DECAY_UNITY - d2)) + x, -MAX_STATE + 1), MAX_STATE - 1)
                 t += 1
-            if u != 0 or v != 0:
-                return -1
-            worst = max(worst, t)
-    return worst
-
-
-@numba.njit(cache=True)
-def _rf_iz_settle(sin_decay, cos_decay, limit):
-    """Steps until an RF-IZ neuron with no input is at rest (re = im = 0) from its largest
-    state, the worst of the four sign combinations; -1 if not within ``limit``."""
-    worst = 0
-    for sr in (-1, 1):
-        for si in (-1, 1):
-            r, i = sr * (MAX_STATE - 1), si * (MAX_STATE - 1)
-            t = 0
-            while (r != 0 or i != 0) and t < limit:
-                r, i = _rtz(cos_decay * r) - _rtz(sin_decay * i), _rtz(sin_decay * r) + _rtz(cos_decay * i)
-                t += 1
-            if r != 0 or i != 0:
+            if x != 0 or y != 0:
                 return -1
             worst = max(worst, t)
     return worst
@@ -165,9 +148,9 @@ def settle_steps(layers, limit: int = 1 << 20) -> int | None:
     total = 0
     for L in layers:
         if L.kind == "cuba":
-            t = _cuba_settle(L.i_decay, L.v_decay, limit)
+            t = _neuron_settle(False, L.i_decay, L.v_decay, limit)
         else:
-            t = _rf_iz_settle(L.sin_decay, L.cos_decay, limit)
+            t = _neuron_settle(True, L.sin_decay, L.cos_decay, limit)
         if t < 0:
             return None
         total += t + 1 + (0 if L.input_delay is None else int(L.input_delay.max()))
@@ -193,7 +176,7 @@ class LayerSpec:
     sin_decay, cos_decay : int
         RF-IZ decays (12-bit), ``(1 - decay) * sin/cos(2 pi / period)``.
     input_delay : np.ndarray or None
-        Axonal delay (steps, ``0..MAX_DELAY``) of each of the layer's inputs,
+        Axonal delay (steps, ``0..MAX_AXON_DELAY``) of each of the layer's inputs,
         on top of the one step every layer has; None: none.
     """
 
@@ -223,9 +206,11 @@ class LayerSpec:
                 )
         if self.input_delay is not None:
             d = np.asarray(self.input_delay)
-            if d.shape != (self.n_in,) or not np.array_equal(d, np.round(d)) or d.min() < 0 or d.max() > MAX_DELAY:
-                raise ValueError(f"input_delay must be {self.n_in} whole numbers of steps in [0, {MAX_DELAY}], "
-                                 f"got shape {d.shape}, range [{d.min()}, {d.max()}]")
+            if d.shape != (self.n_in,):
+                raise ValueError(f"input_delay must hold one delay per input ({self.n_in}), got shape {d.shape}")
+            if d.min() < 0 or d.max() > MAX_AXON_DELAY or not np.array_equal(d, np.round(d)):
+                raise ValueError(f"input_delay has delays outside whole steps 0..{MAX_AXON_DELAY} "
+                                 f"(range {d.min()}..{d.max()})")
             self.input_delay = d.astype(np.int64) if d.any() else None  # all zero: no delay line
 
     @property

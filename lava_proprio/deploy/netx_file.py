@@ -45,7 +45,7 @@ import numpy as np
 from lava_proprio.atomic import replace_file
 from lava_proprio.data.format import channel_name
 from lava_proprio.errors import InputError
-from lava_proprio.deploy.fixed_point import MAX_DELAY, LayerSpec
+from lava_proprio.deploy.fixed_point import LayerSpec
 
 META_GROUP = "lava_proprio"
 META_FORMAT = "lava-proprio-netx"
@@ -275,13 +275,13 @@ def _layers(h, path: Path) -> list[LayerSpec]:
         if "bias" in g.f:
             raise ValueError(f"{path}: layer {i} has a bias, which the deploy graph lacks")
         if "delay" in g.f:
-            layers[-1] = dataclasses.replace(layers[-1], input_delay=_axonal_delays(g["delay"], layers[-1], path, i))
+            layers[-1] = _with_axonal_delays(layers[-1], g["delay"], path, i)
     return layers
 
 
-def _axonal_delays(delay, spec: LayerSpec, path: Path, i: int) -> np.ndarray:
-    """Layer ``i``'s synaptic delays (out, in) as one delay per input: the axonal delays
-    :func:`write_netx` stores (the sending neuron's delay on each of its synapses)."""
+def _with_axonal_delays(spec: LayerSpec, delay, path: Path, i: int) -> LayerSpec:
+    """``spec`` with layer ``i``'s synaptic delays (out, in) as one delay per input: the axonal
+    delays :func:`write_netx` stores (the sending neuron's delay on each of its synapses)."""
     d = np.asarray(delay)
     if spec.kind == "rf_iz":
         raise InputError("has delays on an RF-IZ layer, which netx's ComplexDense does not build",
@@ -293,10 +293,10 @@ def _axonal_delays(delay, spec: LayerSpec, path: Path, i: int) -> np.ndarray:
     if (d != d[:1]).any():
         raise InputError("has synaptic delays that differ between the synapses of one input; only axonal "
                          "delays (one per sending neuron) are supported", path=path, field=f"layer/{i}/delay")
-    if d.min() < 0 or d.max() > MAX_DELAY or not np.array_equal(d, np.round(d)):
-        raise InputError(f"has delays outside whole steps 0..{MAX_DELAY} (range {d.min()}..{d.max()})",
-                         path=path, field=f"layer/{i}/delay")
-    return d[0].astype(np.int64)
+    try:  # LayerSpec checks the delays' range, as for a spec built in Python
+        return dataclasses.replace(spec, input_delay=d[0])
+    except ValueError as exc:
+        raise InputError(str(exc), path=path, field=f"layer/{i}/delay") from None
 
 
 def _info(h, path: Path) -> ModelInfo:
