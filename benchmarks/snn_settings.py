@@ -12,9 +12,20 @@ neurons that stay silent on every validation trial) and a summary line::
 
 Usage::
 
-    python benchmarks/snn_settings.py [DATA.h5] [--model hybrid|cuba] [--folds 2]
-        [--epochs 30] [--lr 0.01] [--hidden 128,128] [--batch-size 8]
-        [--set NAME=VALUE ...]
+    python benchmarks/snn_settings.py [DATA.h5] [--model hybrid|cuba] [--preset none|cpu]
+        [--folds 2] [--seeds 1] [--epochs E] [--lr LR] [--lr-schedule S] [--batch-size B]
+        [--draws K] [--hidden 128,128] [--set NAME=VALUE ...]
+
+``--preset cpu`` trains as ``lava-proprio train --preset cpu`` does: its network and its
+schedule (epochs, batch size, learning rate and schedule, encoder draws); a flag given
+overrides the preset's value, as in ``lava-proprio train``. ``--preset none`` starts from the
+constructor's defaults and this script's own schedule (30 epochs, batch 8, lr 0.01 cosine,
+the stored draw). The summary line names every resolved setting, so a row can be read
+without the command that made it.
+
+The initial weights move a 40-trial fold's accuracy by a few trials, so one run per fold
+resolves only large effects: ``--seeds K`` trains every fold from K weight seeds and reports
+the mean and spread over all the runs (fold k, run j: weight seed ``seed + j + k``).
 
 ``--set`` passes model parameters (e.g. ``--set rf_period=100 --set rf_decay=0.005``),
 parsed as ``lava-proprio train --snn`` parses them (``lava_proprio.cli.train.snn_param``).
@@ -28,6 +39,24 @@ import time
 
 import numpy as np
 import torch
+
+
+#: This script's own schedule, used without a preset (``--preset none``).
+OWN = {"epochs": 30, "batch_size": 8, "lr": 0.01, "lr_schedule": "cosine", "draws": 1}
+
+
+def resolve_schedule(a) -> dict:
+    """Epochs, batch size, learning rate and schedule, and encoder draws: each flag given,
+    else the preset's (``lava-proprio train --preset cpu``'s), else this script's own."""
+    from lava_proprio.training.protocol import PRESETS
+
+    preset = PRESETS.get(a.preset, {})
+    base = {**OWN, **{k: preset[k] for k in ("epochs", "batch_size", "lr", "lr_schedule") if k in preset}}
+    if "spike_draws" in preset:
+        base["draws"] = preset["spike_draws"]
+    given = {"epochs": a.epochs, "batch_size": a.batch_size, "lr": a.lr, "lr_schedule": a.lr_schedule,
+             "draws": a.draws}
+    return {k: (given[k] if given[k] is not None else v) for k, v in base.items()}
 
 
 def protocol_train_rows(labels: np.ndarray) -> np.ndarray:
@@ -144,23 +173,31 @@ def main(argv) -> int:
                    help="encoded dataset (default: the demo's, written by make demo)")
     p.add_argument("--model", choices=("hybrid", "cuba"), default="hybrid")
     p.add_argument("--folds", type=int, default=2)
-    p.add_argument("--epochs", type=int, default=30)
-    p.add_argument("--lr", type=float, default=0.01)
-    p.add_argument("--lr-schedule", default="cosine")
-    p.add_argument("--batch-size", type=int, default=8)
+    p.add_argument("--seeds", type=int, default=1,
+                   help="weight seeds per fold (fold k, run j: weight seed --seed + j + k)")
+    p.add_argument("--epochs", type=int, default=None, help=f"default: the preset's ({OWN['epochs']} without one)")
+    p.add_argument("--lr", type=float, default=None, help=f"default: the preset's ({OWN['lr']} without one)")
+    p.add_argument("--lr-schedule", default=None, help=f"default: the preset's ({OWN['lr_schedule']} without one)")
+    p.add_argument("--batch-size", type=int, default=None,
+                   help=f"default: the preset's ({OWN['batch_size']} without one)")
     p.add_argument("--hidden", default="128,128")
     p.add_argument("--set", action="append", default=[], type=snn_param, metavar="NAME=VALUE",
                    help="model parameter, as lava-proprio train --snn takes it")
     p.add_argument("--preset", choices=("none", "cpu"), default="none",
                    help="start from the cpu preset's network (--set overrides it)")
-    p.add_argument("--draws", type=int, default=1,
-                   help="encoder draws of the training trials: epoch e trains on draw e %% K (draw 0: the file's)")
+    p.add_argument("--draws", type=int, default=None,
+                   help="encoder draws of the training trials: epoch e trains on draw e %% K (draw 0: the file's); "
+                        "default: the preset's (1 without one)")
     p.add_argument("--first-fold", type=int, default=0, help="index of the first fold (fold k: seed 100 + k)")
     p.add_argument("--seed", type=int, default=0, help="torch seed of the weights (fold k: seed + k)")
     p.add_argument("--probe", action="store_true",
                    help="no training: 5-fold logistic regression on the first layer's whole-trial spike "
                         "counts at the start (training split only), a cheap screen for first layers")
     a = p.parse_args(argv)
+    schedule = resolve_schedule(a)
+    for name in ("folds", "seeds"):
+        if getattr(a, name) < 1:
+            p.error(f"--{name} must be at least 1, got {getattr(a, name)}")
 
     from lava_proprio.data import read_dataset
     from lava_proprio.models import CubaSNN, HybridSNN
@@ -180,26 +217,31 @@ def main(argv) -> int:
         cls = with_rf_bank(cls)
     if a.probe:
         return probe(cls, x, y, a, params)
-    train_rows, draws = training_draws(data, a.draws)
+    train_rows, draws = training_draws(data, schedule["draws"])
     row_of = {int(r): i for i, r in enumerate(train_rows)}
     vals, trains, secs = [], [], []
     for k, (tr, va) in enumerate(folds(y, a.folds, a.first_fold), a.first_fold):
-        torch.manual_seed(a.seed + k)
-        model = cls(x.shape[1], int(y.max()) + 1, hidden=tuple(int(h) for h in a.hidden.split(",")), **params)
-        t0 = time.perf_counter()
         rows = [row_of[int(r)] for r in tr]
-        model.fit(x[tr], y[tr], epochs=a.epochs, lr=a.lr, batch_size=a.batch_size, progress=False,
-                  lr_schedule=a.lr_schedule, seed=a.seed + k, x_draws=[d[rows] for d in draws])
-        secs.append(time.perf_counter() - t0)
-        trains.append(model.score(x[tr], y[tr]))
-        vals.append(model.score(x[va], y[va]))
-        silent = ", ".join(f"{n}/{size}" for n, size in silent_neurons(model, x[va]))
-        print(f"fold {k}: val {vals[-1]:.3f} train {trains[-1]:.3f} last-epoch train "
-              f"{model.history_[-1]['train_accuracy']:.3f} loss {model.history_[-1]['train_loss']:.3f} "
-              f"({secs[-1]:.0f} s); silent neurons per layer on the validation trials: {silent}", flush=True)
-    print(f"{a.model} {' '.join(f'{k}={v}' for k, v in a.set)} epochs={a.epochs} lr={a.lr} hidden={a.hidden} | "
+        for j in range(a.seeds):
+            seed = a.seed + j + k
+            torch.manual_seed(seed)
+            model = cls(x.shape[1], int(y.max()) + 1, hidden=tuple(int(h) for h in a.hidden.split(",")),
+                        **params)
+            t0 = time.perf_counter()
+            model.fit(x[tr], y[tr], epochs=schedule["epochs"], lr=schedule["lr"],
+                      batch_size=schedule["batch_size"], progress=False, lr_schedule=schedule["lr_schedule"],
+                      seed=seed, x_draws=[d[rows] for d in draws])
+            secs.append(time.perf_counter() - t0)
+            trains.append(model.score(x[tr], y[tr]))
+            vals.append(model.score(x[va], y[va]))
+            silent = ", ".join(f"{n}/{size}" for n, size in silent_neurons(model, x[va]))
+            print(f"fold {k} seed {seed}: val {vals[-1]:.3f} train {trains[-1]:.3f} last-epoch train "
+                  f"{model.history_[-1]['train_accuracy']:.3f} loss {model.history_[-1]['train_loss']:.3f} "
+                  f"({secs[-1]:.0f} s); silent neurons per layer on the validation trials: {silent}", flush=True)
+    settings = " ".join(f"{k}={v}" for k, v in schedule.items())
+    print(f"{a.model} {' '.join(f'{k}={v}' for k, v in a.set)} preset={a.preset} {settings} hidden={a.hidden} | "
           f"val: {np.mean(vals):.3f} +- {np.std(vals):.3f}  train: {np.mean(trains):.3f} +- "
-          f"{np.std(trains):.3f}  ({len(vals)} folds, {np.mean(secs):.0f} s per fold)")
+          f"{np.std(trains):.3f}  ({a.folds} folds x {a.seeds} seeds, {np.mean(secs):.0f} s per run)")
     return 0
 
 

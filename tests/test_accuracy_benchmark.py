@@ -68,11 +68,36 @@ def test_snn_settings_parses_its_sets_as_train_does_and_trains_on_validation_fol
     silent = lines[-2].split("silent neurons per layer on the validation trials: ")[1].split(", ")
     assert [int(s.split("/")[1]) for s in silent] == [6, 6, 2]
     assert all(0 <= int(s.split("/")[0]) <= int(s.split("/")[1]) for s in silent)
-    assert summary.startswith("hybrid rf_threshold=2 balance={0: 3} epochs=1")
-    assert "(1 folds," in summary
+    # the summary names every resolved setting: without a preset, the script's own schedule
+    assert summary.startswith("hybrid rf_threshold=2 balance={0: 3} preset=none epochs=1 batch_size=8 lr=0.01 "
+                              "lr_schedule=cosine draws=1 hidden=6,6")
+    assert "(1 folds x 1 seeds," in summary
     with pytest.raises(SystemExit):
         module.main([data, "--set", "balance={0: 3"])
     assert "not a Python literal" in capsys.readouterr().err
+
+
+def test_snn_settings_trains_with_the_presets_schedule_and_several_weight_seeds(tmp_path, capsys):
+    from lava_proprio.training.protocol import PRESETS
+
+    data = write_synthetic_dataset(tmp_path / "syn.h5", n_per_class=10, n_classes=2, n_sensors=2, steps=120)
+    spec = importlib.util.spec_from_file_location("snn_settings", SCRIPT.parent / "snn_settings.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    # --preset cpu trains at the preset's batch size and schedule unless a flag says otherwise
+    # (a synthetic file's spikes cannot be drawn again: --draws 1)
+    assert module.main([data, "--model", "cuba", "--preset", "cpu", "--folds", "1", "--seeds", "2", "--first-fold", "1",
+                        "--seed", "5", "--epochs", "1", "--draws", "1", "--hidden", "6,6"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    cpu = PRESETS["cpu"]
+    assert (f"preset=cpu epochs=1 batch_size={cpu['batch_size']} lr={cpu['lr']} lr_schedule={cpu['lr_schedule']} "
+            f"draws=1 hidden=6,6") in lines[-1]
+    assert "(1 folds x 2 seeds," in lines[-1]
+    # fold k, run j: weight seed --seed + j + k
+    assert [line.split(":")[0] for line in lines[-3:-1]] == ["fold 1 seed 6", "fold 1 seed 7"]
+    with pytest.raises(SystemExit):
+        module.main([data, "--seeds", "0"])
+    assert "--seeds must be at least 1" in capsys.readouterr().err
 
 
 def test_silent_neurons_counts_the_neurons_cut_off_from_their_input():
