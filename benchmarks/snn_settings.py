@@ -184,12 +184,13 @@ def main(argv) -> int:
     p.add_argument("--set", action="append", default=[], type=snn_param, metavar="NAME=VALUE",
                    help="model parameter, as lava-proprio train --snn takes it")
     p.add_argument("--preset", choices=("none", "cpu"), default="none",
-                   help="start from the cpu preset's network (--set overrides it)")
+                   help="start from the cpu preset's network and schedule (--set and the schedule flags "
+                        "override them)")
     p.add_argument("--draws", type=int, default=None,
                    help="encoder draws of the training trials: epoch e trains on draw e %% K (draw 0: the file's); "
                         "default: the preset's (1 without one)")
     p.add_argument("--first-fold", type=int, default=0, help="index of the first fold (fold k: seed 100 + k)")
-    p.add_argument("--seed", type=int, default=0, help="torch seed of the weights (fold k: seed + k)")
+    p.add_argument("--seed", type=int, default=0, help="torch seed of the weights (fold k, run j: seed + j + k)")
     p.add_argument("--probe", action="store_true",
                    help="no training: 5-fold logistic regression on the first layer's whole-trial spike "
                         "counts at the start (training split only), a cheap screen for first layers")
