@@ -42,21 +42,22 @@ import torch
 
 
 #: This script's own schedule, used without a preset (``--preset none``).
-OWN = {"epochs": 30, "batch_size": 8, "lr": 0.01, "lr_schedule": "cosine", "draws": 1}
+OWN = {"epochs": 30, "batch_size": 8, "lr": 0.01, "lr_schedule": "cosine", "spike_draws": 1}
 
 
 def resolve_schedule(a) -> dict:
     """Epochs, batch size, learning rate and schedule, and encoder draws: each flag given,
-    else the preset's (``lava-proprio train --preset cpu``'s), else this script's own."""
-    from lava_proprio.training.protocol import PRESETS
+    else the preset's (``resolve_preset``, as ``lava-proprio train --preset`` resolves it),
+    else this script's own."""
+    from lava_proprio.training.protocol import resolve_preset
 
-    preset = PRESETS.get(a.preset, {})
-    base = {**OWN, **{k: preset[k] for k in ("epochs", "batch_size", "lr", "lr_schedule") if k in preset}}
-    if "spike_draws" in preset:
-        base["draws"] = preset["spike_draws"]
     given = {"epochs": a.epochs, "batch_size": a.batch_size, "lr": a.lr, "lr_schedule": a.lr_schedule,
-             "draws": a.draws}
-    return {k: (given[k] if given[k] is not None else v) for k, v in base.items()}
+             "spike_draws": a.draws}
+    if a.preset == "none":
+        base = {**OWN, **{k: v for k, v in given.items() if v is not None}}
+    else:
+        base = resolve_preset(a.preset, **given)
+    return {("draws" if k == "spike_draws" else k): base[k] for k in given}
 
 
 def protocol_train_rows(labels: np.ndarray) -> np.ndarray:
