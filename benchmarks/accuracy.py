@@ -7,6 +7,10 @@ Prints, for a dataset (default: the demo's, simulated first when it is missing):
 * each model's train and test accuracy on the protocol's split (``seed`` 0), mean and std
   over ``--seeds`` training seeds, with the ``cpu`` preset (what ``make demo`` trains);
 * the SNNs' training time per seed;
+* with both SNNs, ``hybrid_minus_cuba: D +- SE``: the hybrid's test accuracy minus CUBA's,
+  the mean over the seeds of the paired per-seed differences (repeat k of both networks
+  trains at the same weight seed on the same split) and its standard error; a difference
+  within about two standard errors is one the seeds cannot resolve;
 * last, ``hybrid_gap: X``: the best non-spiking model's mean test accuracy minus the
   hybrid's (negative: the hybrid is the most accurate).
 
@@ -72,6 +76,16 @@ def ceilings(data) -> dict:
         "spike counts, whole trial": _probe(spikes.sum(-1), data.labels),
         "raw readings": _probe(np.asarray(data.raw, dtype=np.float32), data.labels),
     }
+
+
+def paired_difference(a, b) -> tuple[float, float]:
+    """Mean of the paired differences ``a[k] - b[k]`` and its standard error (0 for one pair)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.ndim != 1 or a.shape != b.shape or not len(a):
+        raise ValueError(f"need two equally long, non-empty sequences, got {a.size} and {b.size} values")
+    d = a - b
+    se = float(np.std(d, ddof=1) / np.sqrt(len(d))) if len(d) > 1 else 0.0
+    return float(np.mean(d)), se
 
 
 def train_accuracy(run_dir: Path, key: str, data, train) -> list[float]:
@@ -146,6 +160,9 @@ def main(argv=None) -> int:
                 line += f"   training {np.mean(secs):.0f} s per seed (max {np.max(secs):.0f} s)"
             print(line, flush=True)
     print(f"total time: {time.perf_counter() - t0:.0f} s")
+    if all(k in results["model_keys"] for k in SPIKING):
+        diff, se = paired_difference(results["hybrid"]["accuracies"], results["cuba"]["accuracies"])
+        print(f"hybrid_minus_cuba: {diff:+.3f} +- {se:.3f} ({a.seeds} paired seeds)")
     best = max(v for k, v in means.items() if k not in SPIKING)
     print(f"hybrid_gap: {best - means['hybrid']:.3f}")
     return 0

@@ -14,11 +14,15 @@ from lava_proprio.training.synthetic import write_synthetic_dataset
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "accuracy.py"
 
 
-def _accuracy_main():
+def _accuracy_module():
     spec = importlib.util.spec_from_file_location("accuracy_benchmark", SCRIPT)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return module.main
+    return module
+
+
+def _accuracy_main():
+    return _accuracy_module().main
 
 
 def test_snn_parameters_set_on_the_command_line_reach_the_trained_network(tmp_path, capsys):
@@ -37,6 +41,31 @@ def test_snn_parameters_set_on_the_command_line_reach_the_trained_network(tmp_pa
     model = load_model(run / "hybrid" / "repeat_0" / "model.pt")
     assert float(model.blocks[0].neuron.threshold) == pytest.approx(2.0)
     assert model.hidden == (6, 6) and model.n_clock == 24
+
+
+def test_the_snns_are_compared_seed_by_seed_before_the_gap_line(tmp_path, capsys):
+    data = write_synthetic_dataset(tmp_path / "syn.h5", n_per_class=6, n_classes=2, n_sensors=2, steps=120)
+    run = tmp_path / "run"
+    assert _accuracy_main()([data, "--seeds", "2", "--models", "hybrid,cuba,knn-spike", "--out", str(run),
+                             "--snn", "hidden=6,6"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[-1].startswith("hybrid_gap: ") and lines[-2].startswith("hybrid_minus_cuba: ")
+    results = json.loads((run / "results.json").read_text())
+    hybrid, cuba = results["hybrid"]["accuracies"], results["cuba"]["accuracies"]
+    diffs = [h - c for h, c in zip(hybrid, cuba)]
+    mean = sum(diffs) / 2
+    se = abs(diffs[0] - diffs[1]) / 2  # the standard error of the mean of two values
+    assert lines[-2] == f"hybrid_minus_cuba: {mean:+.3f} +- {se:.3f} (2 paired seeds)"
+
+
+def test_paired_difference_is_the_mean_and_standard_error_of_the_per_seed_differences():
+    paired = _accuracy_module().paired_difference
+    mean, se = paired([0.875, 0.925, 0.925], [0.925, 0.950, 0.900])
+    assert mean == pytest.approx(-0.05 / 3)
+    assert se == pytest.approx(0.0381881 / 3 ** 0.5, rel=1e-5)
+    assert paired([0.9], [0.8]) == (pytest.approx(0.1), 0.0)  # one seed: no spread to estimate
+    with pytest.raises(ValueError, match="equally long"):
+        paired([0.9, 0.8], [0.8])
 
 
 def test_a_parameter_without_a_value_is_refused_by_the_parser():
