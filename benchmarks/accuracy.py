@@ -161,8 +161,9 @@ def main(argv=None) -> int:
             print(line, flush=True)
     print(f"total time: {time.perf_counter() - t0:.0f} s")
     if all(k in results["model_keys"] for k in SPIKING):
-        diff, se = paired_difference(results["hybrid"]["accuracies"], results["cuba"]["accuracies"])
-        print(f"hybrid_minus_cuba: {diff:+.3f} +- {se:.3f} ({a.seeds} paired seeds)")
+        hybrid, cuba = results["hybrid"]["accuracies"], results["cuba"]["accuracies"]
+        diff, se = paired_difference(hybrid, cuba)
+        print(f"hybrid_minus_cuba: {diff:+.3f} +- {se:.3f} ({len(hybrid)} paired seeds)")
     best = max(v for k, v in means.items() if k not in SPIKING)
     print(f"hybrid_gap: {best - means['hybrid']:.3f}")
     return 0
