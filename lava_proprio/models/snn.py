@@ -114,8 +114,14 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         one period per layer (``export`` says so).
     rf_tau_grad, rf_scale_grad : float
         Its surrogate gradient (the RF-Izhikevich module's own advice: 1, 1).
-    cuba_threshold, cuba_current_decay : float
-        The CUBA layers' threshold and current decay (the paper: 1.25, 0.25).
+    cuba_threshold : float or sequence of three floats
+        The CUBA layers' spike threshold: one value for all, or one per layer
+        (first hidden, second hidden, output; the hybrid ignores the first,
+        as for ``cuba_voltage_decay``). The paper: 1.25. Each must be a
+        multiple of 1/64 to export (netx holds ``threshold * 64`` as an
+        integer mantissa; ``export`` says so otherwise).
+    cuba_current_decay : float
+        The CUBA layers' current decay (the paper: 0.25).
     cuba_voltage_decay : float or sequence of three floats
         The CUBA layers' voltage decay: one value for all, or one per layer
         (first hidden, second hidden, output; the hybrid's first layer is
@@ -221,7 +227,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         rf_decay: float = DEFAULT_RF_DECAY,
         rf_tau_grad: float = 1.0,
         rf_scale_grad: float = 1.0,
-        cuba_threshold: float = 1.25,
+        cuba_threshold: float | Sequence[float] = 1.25,
         cuba_current_decay: float = 0.25,
         cuba_voltage_decay: float | Sequence[float] = DEFAULT_CUBA_VOLTAGE_DECAY,
         cuba_tau_grad: float = 0.03,
@@ -290,6 +296,9 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         if rate_window is not None and (int(rate_window) != rate_window or int(rate_window) < 1):
             raise ValueError(f"rate_window must be a whole number of steps >= 1 or None, got {rate_window}")
         voltage = _per_layer(cuba_voltage_decay, 3, "cuba_voltage_decay")
+        thresholds = _per_layer(cuba_threshold, 3, "cuba_threshold")
+        if not all(t > 0 for t in thresholds):  # also rejects NaN
+            raise ValueError(f"cuba_threshold must be positive, got {cuba_threshold!r}")
         for value, name in [(v, "cuba_voltage_decay") for v in voltage] + [
                 (float(cuba_current_decay), "cuba_current_decay"), (float(rf_decay), "rf_decay")]:
             _check_decay(value, name)
@@ -304,7 +313,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             return {"dropout": slayer.neuron.Dropout(p=float(dropout))} if float(dropout) > 0 else {}
 
         def cuba(i):  # layers 0 and 1 are hidden, 2 is the output
-            return {"threshold": float(cuba_threshold), "current_decay": float(cuba_current_decay),
+            return {"threshold": thresholds[i], "current_decay": float(cuba_current_decay),
                     "voltage_decay": voltage[i], "tau_grad": float(cuba_tau_grad),
                     "scale_grad": float(cuba_scale_grad), **(hidden_dropout() if i < 2 else {})}
 

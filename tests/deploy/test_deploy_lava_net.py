@@ -16,7 +16,20 @@ STEPS = 600
 
 
 @pytest.fixture(scope="module")
-def lava_outputs(hybrid_net, cuba_net, tmp_path_factory):
+def per_layer_thresholds(tmp_path_factory):
+    """A CubaSNN whose three layers fire at thresholds 1.0, 1.5 and 2.0, and its netx file."""
+    import torch
+
+    from lava_proprio.deploy import export_blocks
+    from lava_proprio.models.snn import CubaSNN
+
+    torch.manual_seed(5)
+    model = CubaSNN(8, 4, hidden=(32, 16), cuba_threshold=(1.0, 1.5, 2.0), weight_scale=2.0)
+    return model, export_blocks(model.blocks, tmp_path_factory.mktemp("thr") / "thr.net")
+
+
+@pytest.fixture(scope="module")
+def lava_outputs(hybrid_net, cuba_net, per_layer_thresholds, tmp_path_factory):
     from lava_proprio.deploy import export_blocks, load_layers
     from lava_proprio.deploy.netx import load_network
     from lava_proprio.deploy.fused_network import FusedNetwork
@@ -31,6 +44,8 @@ def lava_outputs(hybrid_net, cuba_net, tmp_path_factory):
         "netx_nudged": load_network(hybrid_net[1], exact_rf_decays=False),  # plain netx, our file
         "netx_plain": load_network(raw_file, exact_rf_decays=False),   # plain netx, plain file
         "netx_cuba": load_network(cuba_net[1]),
+        "netx_thresholds": load_network(per_layer_thresholds[1]),
+        "fused_thresholds": FusedNetwork(load_layers(per_layer_thresholds[1])),
     })
 
 
@@ -49,6 +64,20 @@ def test_netx_cuba_matches_slayer_step_by_step(cuba_net, lava_outputs):
     want = slayer_forward(cuba_net[0], x)
     assert want.sum() > 100
     np.testing.assert_array_equal(out["netx_cuba"], want)
+
+
+def test_per_layer_thresholds_export_and_run_in_lava_as_trained(per_layer_thresholds, lava_outputs):
+    """cuba_threshold=(1.0, 1.5, 2.0): each layer's vThMant in the file, and netx and the
+    fused network spike for spike with SLAYER."""
+    from lava_proprio.deploy import load_layers
+
+    model, path = per_layer_thresholds
+    assert [L.vth_mant for L in load_layers(path)] == [64, 96, 128]
+    x, out = lava_outputs
+    want = slayer_forward(model.blocks, x)
+    assert want.sum() > 100
+    np.testing.assert_array_equal(out["netx_thresholds"], want)
+    np.testing.assert_array_equal(out["fused_thresholds"], want)
 
 
 def test_plain_netx_on_plain_integers_drifts(hybrid_net, lava_outputs):

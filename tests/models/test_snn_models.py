@@ -62,6 +62,20 @@ def test_blocks_match_the_paper_layers_and_the_default(preset):
     assert out.shape == (2, 5, 50)
 
 
+def test_cuba_threshold_per_layer(tmp_path):
+    """One threshold per CUBA layer, as cuba_voltage_decay; the hybrid's RF-IZ first layer keeps
+    rf_threshold and ignores the first value."""
+    cub = CubaSNN(8, 3, hidden=(8, 8), cuba_threshold=[1.0, 1.5, 2.0])
+    hyb = HybridSNN(8, 3, hidden=(8, 8), cuba_threshold=[1.0, 1.5, 2.0], rf_threshold=0.75)
+    assert [float(b.neuron.threshold) for b in cub.blocks] == [1.0, 1.5, 2.0]
+    assert [float(b.neuron.threshold) for b in hyb.blocks] == [0.75, 1.5, 2.0]
+    again = load_model(hyb.save(tmp_path / "h.pt"))
+    assert again.config()["cuba_threshold"] == [1.0, 1.5, 2.0]
+    assert [float(b.neuron.threshold) for b in again.blocks] == [0.75, 1.5, 2.0]
+    # one value is every layer's
+    assert [float(b.neuron.threshold) for b in CubaSNN(8, 3, cuba_threshold=1.5).blocks] == [1.5] * 3
+
+
 def test_neuron_and_loss_parameters_are_saved_with_the_model(tmp_path):
     torch.manual_seed(0)
     model = HybridSNN(8, 3, hidden=(8, 8), rf_period=40, rf_decay=0.01, rf_threshold=2.0,
@@ -93,6 +107,10 @@ def test_neuron_and_loss_parameters_are_saved_with_the_model(tmp_path):
         assert torch.equal(old.eval()(x), before.eval()(x))
     with pytest.raises(ValueError, match="cuba_voltage_decay"):
         HybridSNN(8, 3, cuba_voltage_decay=[0.1, 0.2])
+    with pytest.raises(ValueError, match="cuba_threshold"):
+        CubaSNN(8, 3, cuba_threshold=[1.25, 1.5])
+    with pytest.raises(ValueError, match="cuba_threshold must be positive"):
+        CubaSNN(8, 3, cuba_threshold=[1.25, 0.0, 1.25])
     with pytest.raises(ValueError, match="rf_period"):
         HybridSNN(8, 3, rf_period=2)
     with pytest.raises(ValueError, match="false_rate"):
