@@ -14,7 +14,11 @@ Usage::
 
     python benchmarks/snn_settings.py [DATA.h5] [--model hybrid|cuba] [--preset none|cpu]
         [--folds 2] [--seeds 1] [--epochs E] [--lr LR] [--lr-schedule S] [--batch-size B]
-        [--draws K] [--hidden 128,128] [--set NAME=VALUE ...]
+        [--draws K] [--hidden 128,128] [--set NAME=VALUE ...] [--over-time MS]
+
+``--over-time MS`` adds, for every run, the validation accuracy of the decision available
+every MS ms of the trial (the output count up to then), and last their mean over the runs:
+how early each network knows, and whether the end of the trial helps or hurts the decision.
 
 ``--preset cpu`` trains as ``lava-proprio train --preset cpu`` does: its network and its
 schedule (epochs, batch size, learning rate and schedule, encoder draws); a flag given
@@ -166,6 +170,11 @@ def silent_neurons(model, x: np.ndarray, batch: int = 20) -> list[tuple[int, int
     return [(int((t == 0).sum()), int(t.numel())) for t in totals]
 
 
+def over_time_line(t_ms, accuracy) -> str:
+    """``"500 ms 0.225, 1000 ms 0.175, ..."``: accuracy at each decision time."""
+    return ", ".join(f"{int(t)} ms {float(v):.3f}" for t, v in zip(t_ms, accuracy))
+
+
 def main(argv) -> int:
     from lava_proprio.cli.train import snn_param
 
@@ -192,6 +201,9 @@ def main(argv) -> int:
                         "default: the preset's (1 without one)")
     p.add_argument("--first-fold", type=int, default=0, help="index of the first fold (fold k: seed 100 + k)")
     p.add_argument("--seed", type=int, default=0, help="torch seed of the weights (fold k, run j: seed + j + k)")
+    p.add_argument("--over-time", type=int, default=None, metavar="MS",
+                   help="also print each run's validation accuracy of the decision available every MS ms "
+                        "(the count up to then; the last is the whole-trial decision) and their mean")
     p.add_argument("--probe", action="store_true",
                    help="no training: 5-fold logistic regression on the first layer's whole-trial spike "
                         "counts at the start (training split only), a cheap screen for first layers")
@@ -200,6 +212,8 @@ def main(argv) -> int:
     for name in ("folds", "seeds"):
         if getattr(a, name) < 1:
             p.error(f"--{name} must be at least 1, got {getattr(a, name)}")
+    if a.over_time is not None and a.over_time < 1:
+        p.error(f"--over-time must be at least 1 ms, got {a.over_time}")
 
     from lava_proprio.data import read_dataset
     from lava_proprio.models import CubaSNN, HybridSNN
@@ -221,7 +235,7 @@ def main(argv) -> int:
         return probe(cls, x, y, a, params)
     train_rows, draws = training_draws(data, schedule["draws"])
     row_of = {int(r): i for i, r in enumerate(train_rows)}
-    vals, trains, secs = [], [], []
+    vals, trains, secs, curves = [], [], [], []
     for k, (tr, va) in enumerate(folds(y, a.folds, a.first_fold), a.first_fold):
         rows = [row_of[int(r)] for r in tr]
         for j in range(a.seeds):
@@ -240,6 +254,12 @@ def main(argv) -> int:
             print(f"fold {k} seed {seed}: val {vals[-1]:.3f} train {trains[-1]:.3f} last-epoch train "
                   f"{model.history_[-1]['train_accuracy']:.3f} loss {model.history_[-1]['train_loss']:.3f} "
                   f"({secs[-1]:.0f} s); silent neurons per layer on the validation trials: {silent}", flush=True)
+            if a.over_time:
+                t_ms, acc = model.accuracy_over_time(x[va], y[va], step_ms=a.over_time)
+                curves.append(acc)
+                print(f"fold {k} seed {seed} over time: {over_time_line(t_ms, acc)}", flush=True)
+    if curves:
+        print(f"mean over time: {over_time_line(t_ms, np.mean(curves, axis=0))}")
     settings = " ".join(f"{k}={v}" for k, v in schedule.items())
     print(f"{a.model} {' '.join(f'{k}={v}' for k, v in a.set)} preset={a.preset} {settings} hidden={a.hidden} | "
           f"val: {np.mean(vals):.3f} +- {np.std(vals):.3f}  train: {np.mean(trains):.3f} +- "

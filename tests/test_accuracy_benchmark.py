@@ -129,6 +129,34 @@ def test_snn_settings_trains_with_the_presets_schedule_and_several_weight_seeds(
     assert "--seeds must be at least 1" in capsys.readouterr().err
 
 
+def test_snn_settings_over_time_ends_on_the_whole_trial_decision(tmp_path, capsys):
+    data = write_synthetic_dataset(tmp_path / "syn.h5", n_per_class=10, n_classes=2, n_sensors=2, steps=120)
+    spec = importlib.util.spec_from_file_location("snn_settings", SCRIPT.parent / "snn_settings.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.main([data, "--model", "hybrid", "--folds", "1", "--seeds", "2", "--epochs", "2",
+                        "--hidden", "6,6", "--over-time", "40"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    runs = [line for line in lines if line.startswith("fold ") and " over time: " in line]
+    assert len(runs) == 2
+
+    def curve(line):
+        pairs = [item.split(" ms ") for item in line.split(" over time: ")[1].split(", ")]
+        return [int(t) for t, _ in pairs], [float(v) for _, v in pairs]
+
+    vals = [float(line.split("val ")[1].split()[0]) for line in lines if line.startswith("fold ") and " val " in line]
+    for run, val in zip(runs, vals):
+        t_ms, acc = curve(run)
+        assert t_ms == [40, 80, 120]
+        assert acc[-1] == val  # the curve's end is the run's whole-trial validation accuracy
+    mean_line = next(line for line in lines if line.startswith("mean over time: "))
+    mean = [float(item.split(" ms ")[1]) for item in mean_line.split(": ")[1].split(", ")]
+    assert mean == pytest.approx([sum(v) / 2 for v in zip(*(curve(r)[1] for r in runs))], abs=1e-3)
+    with pytest.raises(SystemExit):
+        module.main([data, "--over-time", "0"])
+    assert "--over-time must be at least 1 ms" in capsys.readouterr().err
+
+
 def test_silent_neurons_counts_the_neurons_cut_off_from_their_input():
     import numpy as np
     import torch
