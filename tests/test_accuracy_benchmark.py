@@ -14,11 +14,20 @@ from lava_proprio.training.synthetic import write_synthetic_dataset
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "accuracy.py"
 
 
-def _accuracy_module():
-    spec = importlib.util.spec_from_file_location("accuracy_benchmark", SCRIPT)
+def _benchmark_module(name: str, path: Path):
+    """A benchmarks/ script imported as a module (the folder is not a package)."""
+    spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def _accuracy_module():
+    return _benchmark_module("accuracy_benchmark", SCRIPT)
+
+
+def _snn_settings_module():
+    return _benchmark_module("snn_settings", SCRIPT.parent / "snn_settings.py")
 
 
 def _accuracy_main():
@@ -86,9 +95,7 @@ def test_bracketed_values_are_python_literals_and_bad_ones_are_named():
 
 def test_snn_settings_parses_its_sets_as_train_does_and_trains_on_validation_folds(tmp_path, capsys):
     data = write_synthetic_dataset(tmp_path / "syn.h5", n_per_class=10, n_classes=2, n_sensors=2, steps=120)
-    spec = importlib.util.spec_from_file_location("snn_settings", SCRIPT.parent / "snn_settings.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = _snn_settings_module()
     assert module.main([data, "--model", "hybrid", "--folds", "1", "--epochs", "1", "--hidden", "6,6",
                         "--set", "rf-threshold=2", "--set", "balance={0: 3}"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
@@ -110,9 +117,7 @@ def test_snn_settings_trains_with_the_presets_schedule_and_several_weight_seeds(
     from lava_proprio.training.protocol import PRESETS
 
     data = write_synthetic_dataset(tmp_path / "syn.h5", n_per_class=10, n_classes=2, n_sensors=2, steps=120)
-    spec = importlib.util.spec_from_file_location("snn_settings", SCRIPT.parent / "snn_settings.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = _snn_settings_module()
     # --preset cpu trains at the preset's batch size and schedule unless a flag says otherwise
     # (a synthetic file's spikes cannot be drawn again: --draws 1)
     assert module.main([data, "--model", "cuba", "--preset", "cpu", "--folds", "1", "--seeds", "2", "--first-fold", "1",
@@ -131,9 +136,7 @@ def test_snn_settings_trains_with_the_presets_schedule_and_several_weight_seeds(
 
 def test_snn_settings_over_time_ends_on_the_whole_trial_decision(tmp_path, capsys):
     data = write_synthetic_dataset(tmp_path / "syn.h5", n_per_class=10, n_classes=2, n_sensors=2, steps=120)
-    spec = importlib.util.spec_from_file_location("snn_settings", SCRIPT.parent / "snn_settings.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = _snn_settings_module()
     assert module.main([data, "--model", "hybrid", "--folds", "1", "--seeds", "2", "--epochs", "2",
                         "--hidden", "6,6", "--over-time", "40"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
@@ -163,9 +166,7 @@ def test_silent_neurons_counts_the_neurons_cut_off_from_their_input():
 
     from lava_proprio.models import HybridSNN
 
-    spec = importlib.util.spec_from_file_location("snn_settings", SCRIPT.parent / "snn_settings.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = _snn_settings_module()
     torch.manual_seed(0)
     model = HybridSNN(4, 2, hidden=(6, 6), input_gain=20.0)
     x = (np.random.default_rng(0).random((3, 4, 200)) < 0.3).astype(np.float32)
