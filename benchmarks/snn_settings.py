@@ -253,7 +253,9 @@ def main(argv) -> int:
             silent = ", ".join(f"{n}/{size}" for n, size in silent_neurons(model, x[va]))
             print(f"fold {k} seed {seed}: val {vals[-1]:.3f} train {trains[-1]:.3f} last-epoch train "
                   f"{model.history_[-1]['train_accuracy']:.3f} loss {model.history_[-1]['train_loss']:.3f} "
-                  f"({secs[-1]:.0f} s); silent neurons per layer on the validation trials: {silent}", flush=True)
+                  f"({secs[-1]:.0f} s); silent neurons per layer on the validation trials: {silent}"
+                  + (f"; decision horizon {model.horizon or 'whole trial'}" if model.decision_horizon else ""),
+                  flush=True)
             if a.over_time:
                 t_ms, acc = model.accuracy_over_time(x[va], y[va], step_ms=a.over_time)
                 curves.append(acc)

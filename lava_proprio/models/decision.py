@@ -12,6 +12,12 @@ An *early* decision is taken the first step the leading count is at least
 ``margin`` spikes ahead of the runner-up, and kept for the rest of the trial.
 :func:`calibrate_margin` chooses that margin on training trials so that the
 early decisions are right at least as often as the final ones.
+
+A *decision horizon* stops the count after that many steps of a trial: the
+final decision is then the one at the horizon, and later output spikes are
+not counted (the early flag cannot rise after it either). None (the paper's
+rule) counts the whole trial. :func:`calibrate_horizon` chooses a horizon on
+training trials.
 """
 
 from __future__ import annotations
@@ -56,7 +62,20 @@ def valid_steps(lengths, n_steps: int, n_trials: int) -> np.ndarray:
     return np.minimum(lengths, int(n_steps))
 
 
-def decisions_at(output_spikes, steps, lengths=None) -> np.ndarray:
+def check_horizon(horizon) -> int | None:
+    """``horizon`` as a whole number of steps >= 1, or None (the whole trial)."""
+    if horizon is None:
+        return None
+    try:
+        whole = not isinstance(horizon, bool) and int(horizon) == horizon and int(horizon) >= 1
+    except (TypeError, ValueError):
+        whole = False
+    if not whole:
+        raise ValueError(f"a decision horizon must be a whole number of steps >= 1 or None, got {horizon!r}")
+    return int(horizon)
+
+
+def decisions_at(output_spikes, steps, lengths=None, horizon: int | None = None) -> np.ndarray:
     """Decisions from the output spikes of the first ``steps`` steps of each trial.
 
     Parameters
@@ -68,11 +87,16 @@ def decisions_at(output_spikes, steps, lengths=None) -> np.ndarray:
     lengths : array of int (N,), optional
         Valid steps per trial: a trial shorter than a step keeps the decision
         of its last valid step (what follows is padding).
+    horizon : int, optional
+        Decision horizon: a step beyond it gets the decision at the horizon.
 
     Returns
     -------
     int64 (M, N)
     """
+    horizon = check_horizon(horizon)
+    if horizon is not None:
+        steps = np.minimum(np.asarray(steps, dtype=np.int64), horizon)
     out = output_spikes
     if hasattr(out, "detach"):  # a torch tensor: count there, decide here
         import torch
@@ -104,7 +128,13 @@ def _running(out: np.ndarray, lengths):
         yield leading(np.cumsum(out[i, :, :end], axis=-1, dtype=np.int64).T)
 
 
-def early_decisions(output_spikes, margin: int | None, lengths=None) -> dict:
+def _within_horizon(out: np.ndarray, horizon) -> np.ndarray:
+    """The output spikes a decision with ``horizon`` counts: the first ``horizon`` steps."""
+    horizon = check_horizon(horizon)
+    return out if horizon is None else out[..., :horizon]
+
+
+def early_decisions(output_spikes, margin: int | None, lengths=None, horizon: int | None = None) -> dict:
     """The early rule on whole trials: what a Decision with ``margin`` reports.
 
     Parameters
@@ -114,6 +144,8 @@ def early_decisions(output_spikes, margin: int | None, lengths=None) -> dict:
         Lead in spikes that raises the early flag; None: no early decisions.
     lengths : array of int (N,), optional
         Valid steps per trial (the flag can rise only within them).
+    horizon : int, optional
+        Decision horizon (steps): nothing after it is counted.
 
     Returns
     -------
@@ -125,6 +157,7 @@ def early_decisions(output_spikes, margin: int | None, lengths=None) -> dict:
     out = np.asarray(output_spikes)
     if out.ndim != 3:
         raise ValueError(f"expected (trials, classes, steps), got {out.shape}")
+    out = _within_horizon(out, horizon)
     n = out.shape[0]
     res = {key: np.full(n, NO_CLASS, np.int64) for key in ("decision", "early_class", "early_step")}
     for i, (k, m) in enumerate(_running(out, lengths)):
@@ -138,7 +171,8 @@ def early_decisions(output_spikes, margin: int | None, lengths=None) -> dict:
     return res
 
 
-def calibrate_margin(output_spikes, labels, lengths=None, max_margin: int | None = None) -> dict:
+def calibrate_margin(output_spikes, labels, lengths=None, max_margin: int | None = None,
+                     horizon: int | None = None) -> dict:
     """The smallest early-decision margin that is right at least as often as the final decision.
 
     For a margin ``m``, trials whose leading count gets ``m`` spikes ahead of
@@ -159,6 +193,9 @@ def calibrate_margin(output_spikes, labels, lengths=None, max_margin: int | None
         Valid steps per trial.
     max_margin : int, optional
         Largest margin tried; default the largest margin any trial reaches.
+    horizon : int, optional
+        The model's decision horizon (steps): final and early decisions
+        count only the spikes up to it.
 
     Returns
     -------
@@ -173,6 +210,7 @@ def calibrate_margin(output_spikes, labels, lengths=None, max_margin: int | None
     labels = np.asarray(labels, dtype=np.int64).reshape(-1)
     if out.ndim != 3 or out.shape[0] != labels.size or labels.size == 0:
         raise ValueError(f"need output spikes (N, classes, steps) and N labels, got {out.shape} and {labels.size}")
+    out = _within_horizon(out, horizon)
     n = out.shape[0]
     # per trial: the running best margin and the leading class at every step
     reach = [(np.maximum.accumulate(m), k) for k, m in _running(out, lengths)]
@@ -206,3 +244,49 @@ def calibrate_margin(output_spikes, labels, lengths=None, max_margin: int | None
         "early_fraction": 0.0 if row is None else float(early[row].mean()),
         "mean_early_step": float(np.mean(early_steps)) if early_steps else None,
     }
+
+
+#: Steps between two horizons :func:`calibrate_horizon` tries (250 ms at 1 ms a step).
+HORIZON_RESOLUTION = 250
+
+
+def calibrate_horizon(output_spikes, labels, lengths=None, resolution: int = HORIZON_RESOLUTION) -> dict:
+    """The decision horizon that is right most often on calibration (training) trials.
+
+    The horizons tried are every ``resolution`` steps and the whole trial;
+    the one whose decisions are right on most trials wins, the longest on
+    ties, so the whole trial (the paper's rule) stays unless a shorter count
+    is right on more trials. What :class:`~lava_proprio.models.snn.SpikingClassifier`
+    does after training with ``decision_horizon="calibrate"``.
+
+    Parameters
+    ----------
+    output_spikes : array (N, n_classes, T)
+        The model's output spikes on the calibration trials (numpy or torch).
+    labels : array of int (N,)
+    lengths : array of int (N,), optional
+        Valid steps per trial (a trial shorter than a horizon decides on all of them).
+    resolution : int
+        Steps between two horizons tried.
+
+    Returns
+    -------
+    dict
+        ``horizon`` (int steps, or None: the whole trial), ``accuracy`` (at
+        it), ``whole_trial_accuracy``, ``resolution`` and ``trials``.
+    """
+    labels = np.asarray(labels, dtype=np.int64).reshape(-1)
+    shape = tuple(output_spikes.shape)
+    if len(shape) != 3 or shape[0] != labels.size or labels.size == 0:
+        raise ValueError(f"need output spikes (N, classes, steps) and N labels, got {shape} and {labels.size}")
+    if isinstance(resolution, bool) or int(resolution) != resolution or int(resolution) < 1:
+        raise ValueError(f"resolution must be a whole number of steps >= 1, got {resolution!r}")
+    n_steps = shape[-1]
+    steps = np.append(np.arange(int(resolution), n_steps, int(resolution)), n_steps)
+    right = (decisions_at(output_spikes, steps, lengths) == labels[None, :]).sum(axis=1)
+    best = int(np.flatnonzero(right == right.max())[-1])  # the longest of the best
+    chosen = int(steps[best])
+    return {"horizon": None if chosen == n_steps else chosen,
+            "accuracy": float(right[best] / labels.size),
+            "whole_trial_accuracy": float(right[-1] / labels.size),
+            "resolution": int(resolution), "trials": int(labels.size)}

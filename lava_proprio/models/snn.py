@@ -28,7 +28,7 @@ import numpy as np
 import torch
 
 from lava_proprio.models.base import TorchClassifierMixin
-from lava_proprio.models.decision import decisions_at
+from lava_proprio.models.decision import calibrate_horizon, check_horizon, decisions_at
 from lava_proprio.models.loss import SpikeRateLoss, valid_mask
 from lava_proprio.models.utils import json_like
 from lava_proprio.time_cells import TimeCells
@@ -189,6 +189,17 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         Adam's L2 penalty on every weight (``weight_decay`` of each of
         :meth:`optimizer_groups`); 0 (default): none. Axonal delays are
         never penalised.
+    decision_horizon : int, "calibrate" or None
+        Steps of a trial the decision counts output spikes over
+        (:mod:`lava_proprio.models.decision`): None (default, the paper's
+        rule): the whole trial; ``H``: the first ``H`` steps (a trial's
+        answer is the class leading at step ``H``, and the Lava Decision of
+        an exported model stops counting there too); ``"calibrate"``: chosen
+        at the end of :meth:`fit` on the training trials
+        (:func:`~lava_proprio.models.decision.calibrate_horizon`: every
+        250 steps and the whole trial, the most accurate, the longest on
+        ties) and saved with the weights (:attr:`horizon`). It changes no
+        weight: only what the outputs are read over.
     axon_delay : float or pair of floats
         Learnable axonal delays (lava-dl's ``slayer.axon.Delay``, in steps)
         on the output spikes of the first and second hidden layer: one value
@@ -248,6 +259,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         dropout: float = 0.0,
         weight_decay: float = 0.0,
         axon_delay: float | Sequence[float] = 0.0,
+        decision_horizon: int | str | None = None,
     ):
         super().__init__()
         import lava.lib.dl.slayer as slayer
@@ -295,6 +307,15 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             raise ValueError(f"need 0 <= false_rate < true_rate <= 1, got {false_rate} and {true_rate}")
         if rate_window is not None and (int(rate_window) != rate_window or int(rate_window) < 1):
             raise ValueError(f"rate_window must be a whole number of steps >= 1 or None, got {rate_window}")
+        if not (isinstance(decision_horizon, str) and decision_horizon == "calibrate"):
+            try:
+                check_horizon(decision_horizon)  # None or a whole number of steps
+            except ValueError:
+                raise ValueError(f"decision_horizon must be a whole number of steps >= 1, 'calibrate' or None, "
+                                 f"got {decision_horizon!r}") from None
+        # the horizon in use (0: the whole trial); a buffer, so a calibrated one is saved with the weights
+        fixed = None if isinstance(decision_horizon, str) else check_horizon(decision_horizon)
+        self.register_buffer("decision_horizon_", torch.tensor(int(fixed or 0)))
         voltage = _per_layer(cuba_voltage_decay, 3, "cuba_voltage_decay")
         thresholds = _per_layer(cuba_threshold, 3, "cuba_threshold")
         if not all(t > 0 for t in thresholds):  # also rejects NaN
@@ -506,7 +527,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         # models saved before the balance rates were buffers: keep zeros (no hold)
         state = dict(payload["state_dict"])
         for name, buf in self.named_buffers():
-            if name.startswith("balance_rate_") or name == "time_cell_span_":
+            if name.startswith("balance_rate_") or name in ("time_cell_span_", "decision_horizon_"):
                 state.setdefault(name, buf)
         self.load_state_dict(state)
 
@@ -524,7 +545,34 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         if kwargs.get("accel", True):
             enable_accel()  # the balancing forward pass is a full-length one too
         self.balance_weights(x, lengths=kwargs.get("lengths"))
-        return super().fit(x, y, **kwargs)
+        super().fit(x, y, **kwargs)
+        if isinstance(self.decision_horizon, str):  # "calibrate": on the training trials
+            self.calibrate_horizon(x, y, lengths=kwargs.get("lengths"))
+        return self
+
+    @property
+    def horizon(self) -> int | None:
+        """The decision horizon in use (steps), None for the whole trial (``decision_horizon``)."""
+        return int(self.decision_horizon_) or None
+
+    def calibrate_horizon(self, x, y, lengths=None, batch_size: int = 32) -> dict:
+        """Set :attr:`horizon` to the one most accurate on the trials ``x``, ``y``
+        (:func:`~lava_proprio.models.decision.calibrate_horizon`); returns its dict,
+        also kept in ``horizon_calibration_`` (:meth:`fit_record` reports it)."""
+        out = np.zeros((len(x), self.n_classes, np.asarray(x[:1]).shape[-1]), bool)
+        for sl, o in self.outputs(x, batch_size=batch_size):
+            out[sl] = o.cpu().numpy() > 0
+        res = calibrate_horizon(out, y, lengths=lengths)
+        self.decision_horizon_.fill_(int(res["horizon"] or 0))
+        self.horizon_calibration_ = res
+        return res
+
+    def fit_record(self) -> dict:
+        """The decision horizon in use and, if the fit calibrated it, its calibration."""
+        rec = {"decision_horizon": self.horizon}
+        if getattr(self, "horizon_calibration_", None) is not None:
+            rec["horizon_calibration"] = dict(self.horizon_calibration_)
+        return rec
 
     # -- hooks for the shared torch training loop ----------------------------
     def _check_input(self, x: np.ndarray) -> None:
@@ -545,22 +593,22 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
                              moving_window=self.rate_window,
                              reduction="sum")
 
-    @staticmethod
-    def decide(output: torch.Tensor, lengths=None) -> torch.Tensor:
-        """The class with the most output spikes over each trial's valid steps.
+    def decide(self, output: torch.Tensor, lengths=None) -> torch.Tensor:
+        """The class with the most output spikes over each trial's valid steps (up to the horizon).
 
         :func:`lava_proprio.models.decision.leading`: the lowest index on
         ties, -1 (never right) for a silent output, as the Lava Decision does.
         """
-        final = decisions_at(output, [output.shape[-1]], lengths)[0]
+        final = decisions_at(output, [output.shape[-1]], lengths, horizon=self.horizon)[0]
         return torch.as_tensor(final, device=output.device)
 
     def _scores_over_time(self, output: torch.Tensor, t_ms: np.ndarray, lengths=None) -> np.ndarray:
         """Decisions from output spike counts accumulated up to each t (ms), (times, N).
 
-        A trial shorter than t keeps the decision of its last valid step.
+        A trial shorter than t keeps the decision of its last valid step; a t
+        beyond the horizon gets the decision at the horizon.
         """
-        return decisions_at(output, t_ms, lengths)
+        return decisions_at(output, t_ms, lengths, horizon=self.horizon)
 
     def _duration_ms(self, x: np.ndarray) -> int:
         return int(x.shape[-1])
