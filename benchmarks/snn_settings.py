@@ -170,6 +170,16 @@ def silent_neurons(model, x: np.ndarray, batch: int = 20) -> list[tuple[int, int
     return [(int((t == 0).sum()), int(t.numel())) for t in totals]
 
 
+def whole_trial_score(model, x: np.ndarray, y: np.ndarray) -> float:
+    """``model.score`` with the paper's decision, the whole trial's counts, whatever its horizon."""
+    horizon = int(model.decision_horizon_)
+    model.decision_horizon_.fill_(0)
+    try:
+        return model.score(x, y)
+    finally:
+        model.decision_horizon_.fill_(horizon)
+
+
 def over_time_line(t_ms, accuracy) -> str:
     """``"500 ms 0.225, 1000 ms 0.175, ..."``: accuracy at each decision time."""
     return ", ".join(f"{int(t)} ms {float(v):.3f}" for t, v in zip(t_ms, accuracy))
@@ -254,7 +264,8 @@ def main(argv) -> int:
             print(f"fold {k} seed {seed}: val {vals[-1]:.3f} train {trains[-1]:.3f} last-epoch train "
                   f"{model.history_[-1]['train_accuracy']:.3f} loss {model.history_[-1]['train_loss']:.3f} "
                   f"({secs[-1]:.0f} s); silent neurons per layer on the validation trials: {silent}"
-                  + (f"; decision horizon {model.horizon or 'whole trial'}" if model.decision_horizon else ""),
+                  + (f"; decision horizon {model.horizon or 'whole trial'} (val over the whole trial "
+                     f"{whole_trial_score(model, x[va], y[va]):.3f})" if model.decision_horizon else ""),
                   flush=True)
             if a.over_time:
                 t_ms, acc = model.accuracy_over_time(x[va], y[va], step_ms=a.over_time)

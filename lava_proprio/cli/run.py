@@ -145,6 +145,9 @@ def run(args) -> int:
     print(f"running {args.model} ({args.network} network) on {args.source}: {n} steps"
           + (" paced at 1 kHz" if realtime else ""), flush=True)
     print(_margin_line(args.margin, info.decision), flush=True)
+    if info.decision_horizon is not None:
+        print(f"decision: the output spikes of each trial's first {info.decision_horizon} ms "
+              f"(the model's decision horizon)", flush=True)
     if args.network == "netx" and spec.kind == "file":
         print(_netx_pause_line(netx.layers, args.pause_ms), flush=True)
     try:

@@ -151,8 +151,9 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
     calibration and encoder settings from the dataset it names (when it is
     still there), and so does the early-decision margin: calibrated on the
     run's training trials (:func:`calibrate_early_decisions`), stored in the
-    file's ``decision`` metadata for ``lava-proprio run``. Without the
-    dataset the file holds no margin and the run takes no early decisions.
+    file's ``decision`` metadata for ``lava-proprio run`` beside the model's
+    decision horizon. Without the dataset the file holds no margin and the
+    run takes no early decisions.
     """
     from lava_proprio.atomic import check_output
     from lava_proprio.models import load_model
@@ -172,7 +173,9 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
     dataset = _first(merged, "dataset", "dataset_path", "data", default=None)
     rate = _first(merged, "sample_rate_hz", default=None)
     calibration, encoder, trial_ms = None, {}, None
-    decision = {"margin": None, "calibrated_on": None}  # without the training data: no early decisions
+    horizon = getattr(model, "horizon", None)
+    # without the training data: no early decisions; the horizon is the model's either way
+    decision = {"margin": None, "calibrated_on": None, "horizon": horizon}
     if dataset is not None:
         ds = Path(dataset)
         if not ds.is_absolute() and not ds.exists():
@@ -215,20 +218,22 @@ def calibrate_early_decisions(model, data, train, batch_size: int = 32) -> dict:
 
     Runs the model over the trials' spikes (the torch forward pass, whose
     output spikes the fused Lava network reproduces bit for bit) and returns
-    :func:`~lava_proprio.models.decision.calibrate_margin`'s dict, plus
-    ``calibrated_on`` ("training trials") and the number of trials.
+    :func:`~lava_proprio.models.decision.calibrate_margin`'s dict (counting up
+    to the model's decision horizon), plus ``calibrated_on`` ("training
+    trials") and ``horizon``.
     """
     from lava_proprio.models.decision import calibrate_margin
 
+    horizon = getattr(model, "horizon", None)
     train = np.sort(np.asarray(train, dtype=np.int64))
     if data.spikes is None or train.size == 0:
-        return {"margin": None, "calibrated_on": None}
+        return {"margin": None, "calibrated_on": None, "horizon": horizon}
     x = data.spikes[train]
     out = np.zeros((len(train), model.n_classes, x.shape[-1]), bool)
     for sl, o in model.outputs(x, batch_size=batch_size):
         out[sl] = o.cpu().numpy() > 0
-    res = calibrate_margin(out, data.labels[train], lengths=data.spike_lengths[train])
-    return {**res, "calibrated_on": "training trials"}
+    res = calibrate_margin(out, data.labels[train], lengths=data.spike_lengths[train], horizon=horizon)
+    return {**res, "calibrated_on": "training trials", "horizon": horizon}
 
 
 def _jsonable(x):

@@ -206,6 +206,9 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int | s
         calibrated on the training trials at export
         (:attr:`~lava_proprio.deploy.netx_file.ModelInfo.early_margin`; a
         file without one takes no early decisions); None: no early decisions.
+        The Decision counts up to the model's decision horizon
+        (:attr:`~lava_proprio.deploy.netx_file.ModelInfo.decision_horizon`), as
+        the trained model decides.
     pause_ms : int
         FileSource's pause between trials.
     realtime : bool
@@ -289,7 +292,8 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int | s
         if margin != "calibrated":
             raise ValueError(f"margin must be a number of spikes, 'calibrated' or None, got {margin!r}")
         margin = info.early_margin
-    decision_kwargs = dict(margin=margin, window=window, labels=labels,
+    # the model's decision horizon: its Decision counts what the trained model's decision counts
+    decision_kwargs = dict(margin=margin, window=window, labels=labels, horizon=info.decision_horizon,
                            max_trials=max(16, len(trials) + 1) if trials else 1024,
                            reporter=reporter, realtime_hz=1000.0 if realtime else None)
     if merge_decision is None:

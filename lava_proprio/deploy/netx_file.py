@@ -11,7 +11,8 @@ Everything a graph builder needs beyond the network lives in a
 * attribute ``info`` (JSON): format/version, model class, channel layout,
   channel and class names, sample rate, encoder settings (seed, gammas,
   spindle parameters), trial duration, provenance (run dir, repeat, dataset),
-  the early-decision margin calibrated on the training trials (``decision``);
+  the early-decision margin calibrated on the training trials and the
+  model's decision horizon (``decision``);
 * dataset ``calibration`` (C, 2): the min/max reading per sensor channel the
   encoder normalises with.
 
@@ -67,8 +68,9 @@ class ModelInfo:
     trial_ms: int | None = None
     model_class: str = ""
     provenance: dict = field(default_factory=dict)
-    #: The early-decision calibration (:func:`lava_proprio.models.decision.calibrate_margin`'s
-    #: dict: ``margin`` and the training figures it was chosen on); empty if none was made.
+    #: The decision rule: the early-decision calibration (:func:`lava_proprio.models.decision.calibrate_margin`'s
+    #: dict: ``margin`` and the training figures it was chosen on) and the model's decision
+    #: ``horizon`` (steps; None or absent: the whole trial); empty if none was recorded.
     decision: dict = field(default_factory=dict)
     #: The network's elapsed-time afferents (:meth:`TimeCells.to_dict`), appended after the
     #: spindle channels by the encoder; empty if the network has none.
@@ -119,6 +121,12 @@ class ModelInfo:
         """The calibrated early-decision margin; None: no early decisions (none qualified, or uncalibrated)."""
         m = self.decision.get("margin")
         return None if m is None else int(m)
+
+    @property
+    def decision_horizon(self) -> int | None:
+        """Steps of a trial the decision counts (the model's ``decision_horizon``); None: all."""
+        h = self.decision.get("horizon")
+        return None if h is None else int(h)
 
     def to_json(self) -> str:
         return json.dumps(

@@ -202,7 +202,8 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
             for s, i in zip(spikes, idx)
         ])
     outs = torch_outputs(model, spikes, progress=progress)
-    t_counts = np.stack([o.sum(axis=1) for o in outs]).astype(np.int64)
+    # counted up to the model's decision horizon (None: the whole trial), as the Lava Decision counts
+    t_counts = np.stack([o[:, :info.decision_horizon].sum(axis=1) for o in outs]).astype(np.int64)
     t_class = t_counts.argmax(axis=1)
 
     if pause_ms is None:

@@ -48,7 +48,8 @@ def test_export_stores_the_margin_calibrated_on_the_training_trials(calibrated):
     info = read_model_info(model)
     out, y, lengths = _train_outputs(data_path, run_dir)
     want = calibrate_margin(out, y, lengths)
-    assert info.decision == {**want, "calibrated_on": "training trials"}
+    assert info.decision == {**want, "calibrated_on": "training trials", "horizon": None}
+    assert info.decision_horizon is None
     m = info.early_margin
     assert m is not None and m == want["margin"] and info.decision["trials"] == len(y) == 24
     # on the training trials, the early answers are right at least as often as the final decisions
@@ -112,3 +113,79 @@ def test_run_cli_reports_the_calibrated_margin(calibrated, capsys):
     assert f"early decisions: at a margin of {info.early_margin} spikes, calibrated on 24 training trials" in out
     assert main(["run", str(model), "--source", f"file:{data_path}:3", "--margin", "off"]) == 0
     assert "early decisions: off" in capsys.readouterr().out
+
+
+@pytest.fixture(scope="module")
+def with_horizon(calibrated, tmp_path_factory):
+    """The same trained network with a decision horizon of 300 steps (of 600), exported."""
+    import shutil
+
+    from lava_proprio.deploy import export_netx
+    from lava_proprio.models import load_model
+    from lava_proprio.training.run_dir import RunDir
+
+    data_path, run_dir, _ = calibrated
+    tmp = tmp_path_factory.mktemp("horizon")
+    run = tmp / "run"
+    shutil.copytree(run_dir, run)
+    path = RunDir(run).model_path("cuba", 0)
+    model = load_model(path)
+    model.decision_horizon_.fill_(300)
+    model.save(path, metadata=model.metadata)
+    return data_path, run, export_netx(run, tmp / "cuba-300.net")
+
+
+def test_export_records_the_horizon_and_calibrates_the_margin_within_it(with_horizon):
+    from lava_proprio.deploy import read_model_info
+    from lava_proprio.models.decision import calibrate_margin
+
+    data_path, run_dir, model = with_horizon
+    info = read_model_info(model)
+    out, y, lengths = _train_outputs(data_path, run_dir)
+    assert info.decision_horizon == 300
+    assert info.decision == {**calibrate_margin(out, y, lengths, horizon=300), "calibrated_on": "training trials",
+                             "horizon": 300}
+
+
+@pytest.mark.parametrize("merge", [True, False], ids=["merged", "decision-process"])
+def test_the_lava_decision_counts_up_to_the_horizon(with_horizon, merge):
+    from lava_proprio.data import read_dataset
+    from lava_proprio.deploy import FixedPointNetwork, load_layers, read_model_info
+    from lava_proprio.deploy.graph import build_graph
+    from lava_proprio.deploy.verify import encode_trials, network_input
+    from lava_proprio.models.decision import early_decisions
+
+    data_path, _, model = with_horizon
+    info = read_model_info(model)
+    data = read_dataset(data_path)
+    net = FixedPointNetwork(load_layers(model))
+    trials = [0, 11, 22]
+    outputs = np.stack([net.run(network_input(s, info)) for s in encode_trials(data, trials, info)])
+    # the horizon matters: the network fires after step 300 on these trials
+    assert outputs[..., 300:].sum() > 0
+    g = build_graph(model, f"file:{data_path}:" + ",".join(map(str, trials)), pause_ms=20, merge_decision=merge)
+    params = g.decision.proc_params["decision"] if merge else g.decision.proc_params
+    assert params["horizon"] == 300
+    try:
+        g.run()
+        res = g.results()
+    finally:
+        g.stop()
+    np.testing.assert_array_equal(res["counts"], outputs[..., :300].sum(axis=-1))
+    want = early_decisions(outputs, info.early_margin, horizon=300)
+    np.testing.assert_array_equal(res["history"][:, 2], want["decision"])
+    np.testing.assert_array_equal(res["history"][:, 4], want["early_step"])
+    assert (res["history"][:, 4] <= 300).all()
+
+
+def test_verify_and_run_count_up_to_the_horizon(with_horizon, capsys):
+    from lava_proprio.cli import main
+    from lava_proprio.deploy.verify import verify
+
+    data_path, run_dir, model = with_horizon
+    rep = verify(model, run_dir, data_path, trials=3)
+    # torch's counts up to the horizon, spike for spike (Lava counted none after it)
+    assert rep.exact_counts == 1.0 and rep.agreement == 1.0
+    assert (rep.steps_lava > 300).all()
+    assert main(["run", str(model), "--source", f"file:{data_path}:3", "--every", "0"]) == 0
+    assert "the output spikes of each trial's first 300 ms (the model's decision horizon)" in capsys.readouterr().out

@@ -41,7 +41,8 @@ class DecisionRunner:
 
     def __init__(self, p: dict):
         self.state = DecisionState(p["n_classes"], margin=p["margin"], labels=p["labels"],
-                                   window=p["window"], max_trials=p["max_trials"])
+                                   window=p["window"], max_trials=p["max_trials"],
+                                   horizon=p.get("horizon"))
         self.reporter = p["reporter"]
         self.every = int(getattr(self.reporter, "every", 0) or 0)
         self.period = None if p["realtime_hz"] is None else 1.0 / float(p["realtime_hz"])

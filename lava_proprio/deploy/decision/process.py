@@ -15,6 +15,7 @@ from lava.magma.core.process.process import AbstractProcess
 from lava.magma.core.process.variable import Var
 
 from lava_proprio.deploy.decision.state import HISTORY_FIELDS, STATUS_FIELDS
+from lava_proprio.models.decision import check_horizon
 
 
 class Decision(AbstractProcess):
@@ -44,6 +45,10 @@ class Decision(AbstractProcess):
         (e.g. :class:`lava_proprio.deploy.report.ConsoleReporter`).
     realtime_hz : float, optional
         Pace steps to the wall clock at this rate and count overruns.
+    horizon : int, optional
+        Count only the first ``horizon`` steps of each trial (the model's
+        decision horizon, :attr:`~lava_proprio.deploy.netx_file.ModelInfo.decision_horizon`);
+        None (default): the whole trial.
 
     Vars
     ----
@@ -58,7 +63,7 @@ class Decision(AbstractProcess):
     def __init__(self, n_classes: int, margin: ty.Optional[int] = None, trial_input: bool = True,
                  window: ty.Optional[int] = None, labels=None, max_trials: int = 1024,
                  reporter=None, realtime_hz: ty.Optional[float] = None,
-                 name: ty.Optional[str] = None):
+                 horizon: ty.Optional[int] = None, name: ty.Optional[str] = None):
         if not trial_input and window is None:
             raise ValueError("a Decision without trial_in needs a window (steps)")
         if realtime_hz is not None and realtime_hz <= 0:
@@ -67,7 +72,7 @@ class Decision(AbstractProcess):
                          trial_input=bool(trial_input), window=window,
                          labels=None if labels is None else np.asarray(labels, np.int64),
                          max_trials=int(max_trials), reporter=reporter,
-                         realtime_hz=realtime_hz, name=name)
+                         realtime_hz=realtime_hz, horizon=check_horizon(horizon), name=name)
         self.s_in = InPort(shape=(int(n_classes),))
         self.trial_in = InPort(shape=(1,))  # read only when trial_input
         self.status = Var(shape=(len(STATUS_FIELDS) + int(n_classes),), init=-1)

@@ -7,14 +7,17 @@ has spiked most since the trial began, the lowest index on ties, no class
 time the leading count is ``margin`` spikes ahead of the runner-up; it is
 latched for the rest of the trial. ``margin=None`` takes no early decisions
 (what ``lava-proprio run`` does when the exported model holds no calibrated
-margin, see :func:`~lava_proprio.models.decision.calibrate_margin`).
+margin, see :func:`~lava_proprio.models.decision.calibrate_margin`). A
+``horizon`` stops the count after that many steps of a trial (the model's
+decision horizon, :func:`~lava_proprio.models.decision.decisions_at`): later
+spikes are not counted and the decision stays the one at the horizon.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from lava_proprio.models.decision import NO_CLASS, leading as _leading
+from lava_proprio.models.decision import NO_CLASS, check_horizon, leading as _leading
 
 #: Columns of :attr:`DecisionState.status`, before the per-class counts.
 STATUS_FIELDS = ("trial", "step", "decision", "early", "early_class", "early_step",
@@ -48,10 +51,13 @@ class DecisionState:
         ``window`` steps, each window counting as a trial.
     max_trials : int
         Rows of the history (a ring for longer runs).
+    horizon : int, optional
+        Count only the first ``horizon`` steps of each trial (or window);
+        None: all of them.
     """
 
     def __init__(self, n_classes: int, margin: int = 8, labels=None, window: int | None = None,
-                 max_trials: int = 1024):
+                 max_trials: int = 1024, horizon: int | None = None):
         if int(n_classes) < 1:
             raise ValueError(f"n_classes must be positive, got {n_classes}")
         if margin is not None and int(margin) < 1:
@@ -62,6 +68,7 @@ class DecisionState:
         self.margin = None if margin is None else int(margin)
         self.labels = None if labels is None else np.asarray(labels, np.int64)
         self.window = None if window is None else int(window)
+        self.horizon = check_horizon(horizon)
         self.max_trials = int(max_trials)
         self.history = np.full((self.max_trials, len(HISTORY_FIELDS)), -1, np.int64)
         self.history_counts = np.zeros((self.max_trials, self.n_classes), np.int64)
@@ -145,7 +152,8 @@ class DecisionState:
         if self._trial < 0:
             return events
         s = np.asarray(spikes).reshape(-1)
-        if s.any():
+        counting = self.horizon is None or self.step_in_trial < self.horizon
+        if counting and s.any():
             self.counts += s != 0
         self.step_in_trial += 1
         k, m = leading(self.counts)
@@ -173,15 +181,15 @@ class DecisionState:
         return self.history[order], self.history_counts[order]
 
 
-def decide_batch(output_spikes: np.ndarray, margin: int | None = 8) -> dict:
-    """The Decision rule applied to whole trials (N, n_classes, T) at once.
+def decide_batch(output_spikes: np.ndarray, margin: int | None = 8, horizon: int | None = None) -> dict:
+    """The Decision rule (with ``margin`` and ``horizon``) applied to whole trials (N, n_classes, T) at once.
 
     Returns dict of arrays: 'decision', 'early_class', 'early_step', 'counts'.
     """
     out = np.asarray(output_spikes)
     if out.ndim != 3:
         raise ValueError(f"expected (trials, classes, steps), got {out.shape}")
-    st = DecisionState(out.shape[1], margin=margin, max_trials=max(1, out.shape[0]))
+    st = DecisionState(out.shape[1], margin=margin, max_trials=max(1, out.shape[0]), horizon=horizon)
     for n in range(out.shape[0]):
         for t in range(out.shape[2]):
             st.update(out[n, :, t], trial=n)

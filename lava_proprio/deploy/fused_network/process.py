@@ -13,6 +13,7 @@ from lava.magma.core.process.process import AbstractProcess
 from lava.magma.core.process.variable import Var
 
 from lava_proprio.deploy.decision.state import HISTORY_FIELDS, STATUS_FIELDS
+from lava_proprio.models.decision import check_horizon
 
 
 class FusedNetwork(AbstractProcess):
@@ -74,7 +75,7 @@ class DecidingNetwork(FusedNetwork):
                       trial_input=bool(trial_input), window=d.get("window"),
                       labels=None if d.get("labels") is None else np.asarray(d["labels"], np.int64),
                       max_trials=int(d.get("max_trials", 1024)), reporter=d.get("reporter"),
-                      realtime_hz=d.get("realtime_hz"))
+                      realtime_hz=d.get("realtime_hz"), horizon=check_horizon(d.get("horizon")))
         if not trial_input and params["window"] is None:
             raise ValueError("a decision without trial_in needs a window (steps)")
         super().__init__(layers, limits=limits, trial_input=trial_input, name=name)
