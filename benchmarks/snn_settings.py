@@ -19,6 +19,9 @@ Usage::
 ``--over-time MS`` adds, for every run, the validation accuracy of the decision available
 every MS ms of the trial (the output count up to then), and last their mean over the runs:
 how early each network knows, and whether the end of the trial helps or hurts the decision.
+A model with a decision horizon (``--set decision_horizon=calibrate``) also prints the horizon
+in use and its validation accuracy over the whole trial, the paper's decision of the same
+network.
 
 ``--preset cpu`` trains as ``lava-proprio train --preset cpu`` does: its network and its
 schedule (epochs, batch size, learning rate and schedule, encoder draws); a flag given

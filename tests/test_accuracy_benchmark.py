@@ -160,6 +160,24 @@ def test_snn_settings_over_time_ends_on_the_whole_trial_decision(tmp_path, capsy
     assert "--over-time must be at least 1 ms" in capsys.readouterr().err
 
 
+def test_whole_trial_score_ignores_the_horizon_and_keeps_it():
+    import numpy as np
+    import torch
+
+    from lava_proprio.models import CubaSNN
+    from lava_proprio.models.decision import decisions_at
+    from lava_proprio.training.synthetic import rate_spikes
+
+    x, y = rate_spikes(8, 2, 4, 200, seed=0)
+    torch.manual_seed(0)
+    model = CubaSNN(4, 2, hidden=(16, 16), cuba_threshold=0.25, decision_horizon=50)
+    out = np.concatenate([o.numpy() for _, o in model.outputs(x)]) > 0
+    assert out[..., 50:].any()  # spikes after the horizon, so the two rules can differ
+    whole = float((decisions_at(out, [200])[0] == y).mean())
+    assert _snn_settings_module().whole_trial_score(model, x, y) == whole
+    assert model.horizon == 50 and model.score(x, y) == float((decisions_at(out, [50])[0] == y).mean())
+
+
 def test_silent_neurons_counts_the_neurons_cut_off_from_their_input():
     import numpy as np
     import torch
