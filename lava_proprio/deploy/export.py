@@ -228,10 +228,7 @@ def calibrate_early_decisions(model, data, train, batch_size: int = 32) -> dict:
     train = np.sort(np.asarray(train, dtype=np.int64))
     if data.spikes is None or train.size == 0:
         return {"margin": None, "calibrated_on": None, "horizon": horizon}
-    x = data.spikes[train]
-    out = np.zeros((len(train), model.n_classes, x.shape[-1]), bool)
-    for sl, o in model.outputs(x, batch_size=batch_size):
-        out[sl] = o.cpu().numpy() > 0
+    out = model.output_spikes(data.spikes[train], batch_size=batch_size)
     res = calibrate_margin(out, data.labels[train], lengths=data.spike_lengths[train], horizon=horizon)
     return {**res, "calibrated_on": "training trials", "horizon": horizon}
 

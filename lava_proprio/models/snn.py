@@ -307,14 +307,14 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             raise ValueError(f"need 0 <= false_rate < true_rate <= 1, got {false_rate} and {true_rate}")
         if rate_window is not None and (int(rate_window) != rate_window or int(rate_window) < 1):
             raise ValueError(f"rate_window must be a whole number of steps >= 1 or None, got {rate_window}")
+        fixed = None  # "calibrate": none until fit
         if not (isinstance(decision_horizon, str) and decision_horizon == "calibrate"):
             try:
-                check_horizon(decision_horizon)  # None or a whole number of steps
+                fixed = check_horizon(decision_horizon)  # None or a whole number of steps
             except ValueError:
                 raise ValueError(f"decision_horizon must be a whole number of steps >= 1, 'calibrate' or None, "
                                  f"got {decision_horizon!r}") from None
         # the horizon in use (0: the whole trial); a buffer, so a calibrated one is saved with the weights
-        fixed = None if isinstance(decision_horizon, str) else check_horizon(decision_horizon)
         self.register_buffer("decision_horizon_", torch.tensor(int(fixed or 0)))
         voltage = _per_layer(cuba_voltage_decay, 3, "cuba_voltage_decay")
         thresholds = _per_layer(cuba_threshold, 3, "cuba_threshold")
@@ -565,13 +565,17 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             from lava_proprio.models.fitting import enable_accel
 
             enable_accel()
-        out = np.zeros((len(x), self.n_classes, np.asarray(x[:1]).shape[-1]), bool)
-        for sl, o in self.outputs(x, batch_size=batch_size):
-            out[sl] = o.cpu().numpy() > 0
-        res = calibrate_horizon(out, y, lengths=lengths)
+        res = calibrate_horizon(self.output_spikes(x, batch_size=batch_size), y, lengths=lengths)
         self.decision_horizon_.fill_(int(res["horizon"] or 0))
         self.horizon_calibration_ = res
         return res
+
+    def output_spikes(self, x, batch_size: int = 32) -> np.ndarray:
+        """The output spikes (N, n_classes, T) on the trials ``x`` as a bool array (batched, eval mode)."""
+        out = np.zeros((len(x), self.n_classes, np.asarray(x[:1]).shape[-1]), bool)
+        for sl, o in self.outputs(x, batch_size=batch_size):
+            out[sl] = o.cpu().numpy() > 0
+        return out
 
     def fit_record(self) -> dict:
         """The decision horizon in use and, if the fit calibrated it, its calibration."""
