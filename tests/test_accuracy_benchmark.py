@@ -93,12 +93,17 @@ def test_bracketed_values_are_python_literals_and_bad_ones_are_named():
         snn_param("balance={0: 3")
 
 
-def test_snn_settings_parses_its_sets_as_train_does_and_trains_on_validation_folds(tmp_path, capsys):
+def _run_snn_settings(tmp_path, capsys, *args):
+    """``(module, dataset, printed lines)`` of ``benchmarks/snn_settings.py`` run on a small synthetic file."""
     data = write_synthetic_dataset(tmp_path / "syn.h5", n_per_class=10, n_classes=2, n_sensors=2, steps=120)
     module = _snn_settings_module()
-    assert module.main([data, "--model", "hybrid", "--folds", "1", "--epochs", "1", "--hidden", "6,6",
-                        "--set", "rf-threshold=2", "--set", "balance={0: 3}"]) == 0
-    lines = capsys.readouterr().out.strip().splitlines()
+    assert module.main([data, *args]) == 0
+    return module, data, capsys.readouterr().out.strip().splitlines()
+
+
+def test_snn_settings_parses_its_sets_as_train_does_and_trains_on_validation_folds(tmp_path, capsys):
+    module, data, lines = _run_snn_settings(tmp_path, capsys, "--model", "hybrid", "--folds", "1", "--epochs", "1",
+                                            "--hidden", "6,6", "--set", "rf-threshold=2", "--set", "balance={0: 3}")
     summary = lines[-1]
     # each fold's line counts the silent neurons of every layer (two hidden of 6 plus the 2 outputs)
     silent = lines[-2].split("silent neurons per layer on the validation trials: ")[1].split(", ")
@@ -116,13 +121,11 @@ def test_snn_settings_parses_its_sets_as_train_does_and_trains_on_validation_fol
 def test_snn_settings_trains_with_the_presets_schedule_and_several_weight_seeds(tmp_path, capsys):
     from lava_proprio.training.protocol import PRESETS
 
-    data = write_synthetic_dataset(tmp_path / "syn.h5", n_per_class=10, n_classes=2, n_sensors=2, steps=120)
-    module = _snn_settings_module()
     # --preset cpu trains at the preset's batch size and schedule unless a flag says otherwise
     # (a synthetic file's spikes cannot be drawn again: --draws 1)
-    assert module.main([data, "--model", "cuba", "--preset", "cpu", "--folds", "1", "--seeds", "2", "--first-fold", "1",
-                        "--seed", "5", "--epochs", "1", "--draws", "1", "--hidden", "6,6"]) == 0
-    lines = capsys.readouterr().out.strip().splitlines()
+    module, data, lines = _run_snn_settings(tmp_path, capsys, "--model", "cuba", "--preset", "cpu", "--folds", "1",
+                                            "--seeds", "2", "--first-fold", "1", "--seed", "5", "--epochs", "1",
+                                            "--draws", "1", "--hidden", "6,6")
     cpu = PRESETS["cpu"]
     assert (f"preset=cpu epochs=1 batch_size={cpu['batch_size']} lr={cpu['lr']} lr_schedule={cpu['lr_schedule']} "
             f"draws=1 hidden=6,6") in lines[-1]
@@ -135,11 +138,8 @@ def test_snn_settings_trains_with_the_presets_schedule_and_several_weight_seeds(
 
 
 def test_snn_settings_over_time_ends_on_the_whole_trial_decision(tmp_path, capsys):
-    data = write_synthetic_dataset(tmp_path / "syn.h5", n_per_class=10, n_classes=2, n_sensors=2, steps=120)
-    module = _snn_settings_module()
-    assert module.main([data, "--model", "hybrid", "--folds", "1", "--seeds", "2", "--epochs", "2",
-                        "--hidden", "6,6", "--over-time", "40"]) == 0
-    lines = capsys.readouterr().out.strip().splitlines()
+    module, data, lines = _run_snn_settings(tmp_path, capsys, "--model", "hybrid", "--folds", "1", "--seeds", "2",
+                                            "--epochs", "2", "--hidden", "6,6", "--over-time", "40")
     runs = [line for line in lines if line.startswith("fold ") and " over time: " in line]
     assert len(runs) == 2
 

@@ -59,40 +59,52 @@ def test_export_stores_the_margin_calibrated_on_the_training_trials(calibrated):
     assert (early["early_step"] > 0).any()
 
 
+def _integer_outputs(model, data_path, trials):
+    """The exported network's output spikes (fixed point, the Lava network's) on the file's ``trials``."""
+    from lava_proprio.data import read_dataset
+    from lava_proprio.deploy import FixedPointNetwork, load_layers, read_model_info
+    from lava_proprio.deploy.verify import encode_trials, network_input
+
+    info = read_model_info(model)
+    net = FixedPointNetwork(load_layers(model))
+    spikes = encode_trials(read_dataset(data_path), trials, info)
+    return np.stack([net.run(network_input(s, info)) for s in spikes])
+
+
+def _run_decision(model, data_path, trials, merge, **graph_kwargs):
+    """``(Decision parameters, results)`` of a real Lava run of ``build_graph`` over the file's ``trials``."""
+    from lava_proprio.deploy.graph import build_graph
+
+    g = build_graph(model, f"file:{data_path}:" + ",".join(map(str, trials)), pause_ms=20, merge_decision=merge,
+                    **graph_kwargs)
+    params = g.decision.proc_params["decision"] if merge else g.decision.proc_params
+    try:
+        g.run()
+        return params, g.results()
+    finally:
+        g.stop()
+
+
 @pytest.mark.parametrize("merge", [True, False], ids=["merged", "decision-process"])
 def test_the_lava_decision_uses_the_stored_margin(calibrated, merge):
     from lava_proprio.data import read_dataset
-    from lava_proprio.deploy import FixedPointNetwork, load_layers, read_model_info
-    from lava_proprio.deploy.graph import build_graph
-    from lava_proprio.deploy.verify import encode_trials, network_input
+    from lava_proprio.deploy import read_model_info
     from lava_proprio.models.decision import early_decisions
 
     data_path, _, model = calibrated
     info = read_model_info(model)
-    data = read_dataset(data_path)
-    net = FixedPointNetwork(load_layers(model))
-
-    def integer_outputs(trials):
-        return np.stack([net.run(network_input(s, info)) for s in encode_trials(data, trials, info)])
-
     # three trials of which at least one decides early (which ones do depends on the trained net)
-    candidates = list(range(data.n_trials))
-    early_step = early_decisions(integer_outputs(candidates), info.early_margin)["early_step"]
+    candidates = list(range(read_dataset(data_path).n_trials))
+    early_step = early_decisions(_integer_outputs(model, data_path, candidates), info.early_margin)["early_step"]
     early, late = [t for t, e in zip(candidates, early_step) if e > 0], [t for t, e in zip(candidates, early_step) if e <= 0]
     assert early, "no trial decides early with the calibrated margin"
     trials = sorted((early[:2] + late[:1] + early[2:])[:3])
-    outputs = integer_outputs(trials)
+    outputs = _integer_outputs(model, data_path, trials)
     results = {}
     for margin in ("calibrated", None):
-        g = build_graph(model, f"file:{data_path}:" + ",".join(map(str, trials)), margin=margin, pause_ms=20,
-                        merge_decision=merge)
-        params = g.decision.proc_params["decision"] if merge else g.decision.proc_params
+        params, res = _run_decision(model, data_path, trials, merge, margin=margin)
         assert params["margin"] == (info.early_margin if margin else None)
-        try:
-            g.run()
-            results[margin] = g.results()["history"]
-        finally:
-            g.stop()
+        results[margin] = res["history"]
     want = early_decisions(outputs, info.early_margin)
     hist = results["calibrated"]  # trial, label, decision, early_class, early_step, ...
     np.testing.assert_array_equal(hist[:, 2], want["decision"])
@@ -149,28 +161,17 @@ def test_export_records_the_horizon_and_calibrates_the_margin_within_it(with_hor
 
 @pytest.mark.parametrize("merge", [True, False], ids=["merged", "decision-process"])
 def test_the_lava_decision_counts_up_to_the_horizon(with_horizon, merge):
-    from lava_proprio.data import read_dataset
-    from lava_proprio.deploy import FixedPointNetwork, load_layers, read_model_info
-    from lava_proprio.deploy.graph import build_graph
-    from lava_proprio.deploy.verify import encode_trials, network_input
+    from lava_proprio.deploy import read_model_info
     from lava_proprio.models.decision import early_decisions
 
     data_path, _, model = with_horizon
     info = read_model_info(model)
-    data = read_dataset(data_path)
-    net = FixedPointNetwork(load_layers(model))
     trials = [0, 11, 22]
-    outputs = np.stack([net.run(network_input(s, info)) for s in encode_trials(data, trials, info)])
+    outputs = _integer_outputs(model, data_path, trials)
     # the horizon matters: the network fires after step 300 on these trials
     assert outputs[..., 300:].sum() > 0
-    g = build_graph(model, f"file:{data_path}:" + ",".join(map(str, trials)), pause_ms=20, merge_decision=merge)
-    params = g.decision.proc_params["decision"] if merge else g.decision.proc_params
+    params, res = _run_decision(model, data_path, trials, merge)
     assert params["horizon"] == 300
-    try:
-        g.run()
-        res = g.results()
-    finally:
-        g.stop()
     np.testing.assert_array_equal(res["counts"], outputs[..., :300].sum(axis=-1))
     want = early_decisions(outputs, info.early_margin, horizon=300)
     np.testing.assert_array_equal(res["history"][:, 2], want["decision"])
