@@ -27,6 +27,8 @@ from typing import Sequence
 import numpy as np
 import torch
 
+from lava_proprio.errors import whole_number
+from lava_proprio.models.augment import shift_trials
 from lava_proprio.models.base import TorchClassifierMixin
 from lava_proprio.models.decision import calibrate_horizon, check_horizon, decisions_at
 from lava_proprio.models.loss import SpikeRateLoss, valid_mask
@@ -200,6 +202,13 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         250 steps and the whole trial, the most accurate, the longest on
         ties) and saved with the weights (:attr:`horizon`). It changes no
         weight: only what the outputs are read over.
+    time_jitter : int
+        Training-time augmentation against trial-to-trial timing: in training
+        mode, :meth:`forward` moves each trial's input spikes (not the time
+        cells) by its own number of steps, drawn uniformly from
+        ``[-time_jitter, time_jitter]`` anew for every batch, the steps moved
+        in filled by reflection (:func:`~lava_proprio.models.augment.shift_trials`).
+        0 (default): none. Evaluation, export and the Lava graph never shift.
     axon_delay : float or pair of floats
         Learnable axonal delays (lava-dl's ``slayer.axon.Delay``, in steps)
         on the output spikes of the first and second hidden layer: one value
@@ -260,6 +269,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         weight_decay: float = 0.0,
         axon_delay: float | Sequence[float] = 0.0,
         decision_horizon: int | str | None = None,
+        time_jitter: int = 0,
     ):
         super().__init__()
         import lava.lib.dl.slayer as slayer
@@ -307,6 +317,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             raise ValueError(f"need 0 <= false_rate < true_rate <= 1, got {false_rate} and {true_rate}")
         if rate_window is not None and (int(rate_window) != rate_window or int(rate_window) < 1):
             raise ValueError(f"rate_window must be a whole number of steps >= 1 or None, got {rate_window}")
+        self.max_jitter = whole_number(time_jitter, "time_jitter", minimum=0)
         fixed = None  # "calibrate": none until fit
         if not (isinstance(decision_horizon, str) and decision_horizon == "calibrate"):
             try:
@@ -383,6 +394,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         With time cells, their spikes (step 0 = the trial's start) are appended
         to the input channels first.
         """
+        if self.training and self.max_jitter:
+            spikes = shift_trials(spikes, self.max_jitter)
         x = self.with_clock(spikes)
         for block in self.blocks:
             x = block(x)
