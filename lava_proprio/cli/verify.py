@@ -62,8 +62,8 @@ def run(args) -> int:
                  merge_decision=None if args.network == "netx" else not args.separate_decision)
     names = rep.info.class_names
 
-    def nm(k):
-        return names[k] if 0 <= k < len(names) else str(k)
+    def nm(k):  # "-": no output spike, no class (as run's table)
+        return names[k] if 0 <= k < len(names) else "-"
 
     for j, i in enumerate(rep.trials):
         same = rep.torch_class[j] == rep.lava_class[j]

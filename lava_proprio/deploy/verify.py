@@ -19,6 +19,7 @@ import numpy as np
 
 from lava_proprio.deploy.fixed_point import settle_steps
 from lava_proprio.errors import whole_number
+from lava_proprio.models.decision import leading
 
 
 @dataclass
@@ -204,7 +205,7 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
     outs = torch_outputs(model, spikes, progress=progress)
     # counted up to the model's decision horizon (None: the whole trial), as the Lava Decision counts
     t_counts = np.stack([o[:, :info.decision_horizon].sum(axis=1) for o in outs]).astype(np.int64)
-    t_class = t_counts.argmax(axis=1)
+    t_class = leading(t_counts)[0]
 
     if pause_ms is None:
         pause_ms = 50
@@ -222,7 +223,8 @@ def verify(model_path, run_dir, data_path, trials: int | None = None, network: s
         n = min(len(hist), len(idx))
         idx, hist, l_counts = idx[:n], hist[:n], l_counts[:n]
         t_counts, t_class, spikes = t_counts[:n], t_class[:n], spikes[:n]
-    l_class = l_counts.argmax(axis=1)  # the torch rule (first on ties, 0 without spikes)
+    # the library's decision rule on both sides: the lowest index on ties, NO_CLASS without spikes
+    l_class = leading(l_counts)[0]
     corr = np.array([_corr(a, b) for a, b in zip(t_counts, l_counts)])
     return VerifyReport(
         trials=list(idx), labels=np.asarray(data.labels)[idx], torch_class=t_class,

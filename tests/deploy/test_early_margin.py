@@ -10,6 +10,8 @@ with that margin.
 import numpy as np
 import pytest
 
+from lava_proprio.models.decision import leading
+
 
 @pytest.fixture(scope="module")
 def calibrated(tmp_path_factory):
@@ -187,6 +189,9 @@ def test_verify_and_run_count_up_to_the_horizon(with_horizon, capsys):
     rep = verify(model, run_dir, data_path, trials=3)
     # torch's counts up to the horizon, spike for spike (Lava counted none after it)
     assert rep.exact_counts == 1.0 and rep.agreement == 1.0
+    # both sides decide by the library's rule (a silent trial is no class, not class 0)
+    np.testing.assert_array_equal(rep.torch_class, leading(rep.torch_counts)[0])
+    np.testing.assert_array_equal(rep.lava_class, leading(rep.lava_counts)[0])
     assert (rep.steps_lava > 300).all()
     assert main(["run", str(model), "--source", f"file:{data_path}:3", "--every", "0"]) == 0
     assert "the output spikes of each trial's first 300 ms (the model's decision horizon)" in capsys.readouterr().out
