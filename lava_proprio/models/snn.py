@@ -209,6 +209,9 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         ``[-time_jitter, time_jitter]`` anew for every batch, the steps moved
         in filled by reflection (:func:`~lava_proprio.models.augment.shift_trials`).
         0 (default): none. Evaluation, export and the Lava graph never shift.
+        The reflection is at the ends of the array: in a trial shorter than
+        the array (``lengths``), a shift to earlier brings up to
+        ``time_jitter`` steps of its padding inside its valid steps.
     axon_delay : float or pair of floats
         Learnable axonal delays (lava-dl's ``slayer.axon.Delay``, in steps)
         on the output spikes of the first and second hidden layer: one value
