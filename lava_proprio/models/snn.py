@@ -59,6 +59,9 @@ CPU_NETWORK = {
     "balance": {0: 3.0}, "hold_balance": False, "input_gain": "default",
     "rate_window": 1000,
 }
+#: The relay weight of ``time_cell_relay="default"`` per first-layer type: the weight at which a relay
+#: fires once for every time-cell spike with the constructor's neuron settings (tests/models/test_relays.py).
+RELAY_WEIGHTS = {"rf_iz": 1.0, "cuba": 0.5}
 #: The constructor's first layer and memory without time cells (docs/training.md, "The default network").
 DEFAULT_RF_PERIOD = 100.0
 DEFAULT_RF_DECAY = 0.005
@@ -171,14 +174,20 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         in the state dict so a saved model keeps it.
     time_cell_interval : int
         Steps between two spikes of an active time cell.
-    time_cell_relay : float
+    time_cell_relay : float or "default"
         First-layer weight of the relays: neuron ``j < R`` of the first hidden
         layer is wired to time cell ``j`` alone with this weight and kept so
         during training (``R = min(time_cells, hidden[0] // 2)``: at least half
         the layer stays free for features), so that the second layer reads the
         clock beside the first layer's features whatever the first layer's
-        neuron type. 0 (default): no relays, the clock's weights learn like
-        any other's.
+        neuron type. 0 (the constructor's default): no relays, the clock's
+        weights learn like any other's; the ``cpu`` preset: 1.
+        ``"default"``: :data:`RELAY_WEIGHTS` for the first layer's type, the
+        weight at which a relay fires once for every time-cell spike, one
+        step after it, with the constructor's thresholds and decays (1 for a
+        resonator; 0.5 for a CUBA neuron, which at 1 integrates its 4 ms
+        current into about 2.5 spikes), so that both networks' second layers
+        read the same clock (the strictest form of the ablation).
     first_layer_lr_scale : float
         Factor on the learning rate of the first layer's weights (Adam's
         parameter groups, :meth:`optimizer_groups`); 1 (default): one rate
@@ -266,7 +275,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         time_cells: int = 0,
         time_cell_span: int | None = None,
         time_cell_interval: int = 10,
-        time_cell_relay: float = 0.0,
+        time_cell_relay: float | str = 0.0,
         first_layer_lr_scale: float = 1.0,
         dropout: float = 0.0,
         weight_decay: float = 0.0,
@@ -295,7 +304,11 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             TimeCells(self.n_clock, int(time_cell_span or self.n_clock), int(time_cell_interval))  # validate
             # the span the clock tiles (0: not known before the first fit); a buffer, so saved with the weights
             self.register_buffer("time_cell_span_", torch.tensor(int(time_cell_span or 0)))
+        if isinstance(time_cell_relay, str) and time_cell_relay == "default":
+            time_cell_relay = RELAY_WEIGHTS[self.first_layer]
         self.relay_weight = float(time_cell_relay) if self.n_clock else 0.0
+        if not self.relay_weight >= 0:  # also rejects NaN
+            raise ValueError(f"time_cell_relay must be >= 0 or 'default', got {time_cell_relay!r}")
         self.n_relays = min(self.n_clock, sizes[0] // 2) if self.relay_weight else 0
         if self.n_relays and weight_norm:
             raise ValueError("time_cell_relay needs weight_norm=False (a relay's weight is set, not learned)")
