@@ -22,6 +22,7 @@ seed paper's (Table II), which ``preset="paper"`` of the protocol uses.
 from __future__ import annotations
 
 import inspect
+import math
 from typing import Sequence
 
 import numpy as np
@@ -306,9 +307,12 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             self.register_buffer("time_cell_span_", torch.tensor(int(time_cell_span or 0)))
         if isinstance(time_cell_relay, str) and time_cell_relay == "default":
             time_cell_relay = RELAY_WEIGHTS[self.first_layer]
-        self.relay_weight = float(time_cell_relay) if self.n_clock else 0.0
+        try:
+            self.relay_weight = float(time_cell_relay) if self.n_clock else 0.0
+        except (TypeError, ValueError):
+            self.relay_weight = math.nan
         if not self.relay_weight >= 0:  # also rejects NaN
-            raise ValueError(f"time_cell_relay must be >= 0 or 'default', got {time_cell_relay!r}")
+            raise ValueError(f"time_cell_relay must be a weight >= 0 or 'default', got {time_cell_relay!r}")
         self.n_relays = min(self.n_clock, sizes[0] // 2) if self.relay_weight else 0
         if self.n_relays and weight_norm:
             raise ValueError("time_cell_relay needs weight_norm=False (a relay's weight is set, not learned)")
