@@ -308,11 +308,12 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         if isinstance(time_cell_relay, str) and time_cell_relay == "default":
             time_cell_relay = RELAY_WEIGHTS[self.first_layer]
         try:
-            self.relay_weight = float(time_cell_relay) if self.n_clock else 0.0
+            relay_weight = float(time_cell_relay)
         except (TypeError, ValueError):
-            self.relay_weight = math.nan
-        if not self.relay_weight >= 0:  # also rejects NaN
+            relay_weight = math.nan
+        if not relay_weight >= 0:  # also rejects NaN
             raise ValueError(f"time_cell_relay must be a weight >= 0 or 'default', got {time_cell_relay!r}")
+        self.relay_weight = relay_weight if self.n_clock else 0.0
         self.n_relays = min(self.n_clock, sizes[0] // 2) if self.relay_weight else 0
         if self.n_relays and weight_norm:
             raise ValueError("time_cell_relay needs weight_norm=False (a relay's weight is set, not learned)")

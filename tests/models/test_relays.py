@@ -58,5 +58,6 @@ def test_a_cuba_relay_at_the_resonators_weight_fires_more_than_once():
 def test_relays_without_a_clock_and_bad_weights():
     assert CubaSNN(8, 3, hidden=(16, 16), time_cell_relay="default").n_relays == 0
     for bad in (-1.0, float("nan"), "strong"):
-        with pytest.raises(ValueError, match="time_cell_relay"):
-            CubaSNN(8, 3, hidden=(16, 16), time_cells=4, time_cell_relay=bad)
+        for time_cells in (4, 0):  # refused with or without a clock to relay
+            with pytest.raises(ValueError, match="time_cell_relay"):
+                CubaSNN(8, 3, hidden=(16, 16), time_cells=time_cells, time_cell_relay=bad)
