@@ -84,7 +84,7 @@ SMALL = {
     "--hidden": "8,8",
     "--duration": "0.5",
     "--seconds": "1",
-    "--grid": "lr=0.01,0.003",
+    "--grid": "lr=0.01 snn.rf_decay=0.01,0.02",  # two points, one of them over an SNN parameter
 }
 
 

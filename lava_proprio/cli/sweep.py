@@ -21,7 +21,9 @@ def register(subparsers) -> None:
                    help='settings and their values, e.g. "lr=0.01,0.003 hidden=128,128;400,400" (values '
                         "separated by commas, by semicolons for hidden and lstm_hidden); sweepable: lr, lstm_lr, "
                         "batch_size, lstm_batch_size, epochs, hidden, lstm_hidden, lr_schedule, input_gain, "
-                        "hold_balance, weight_norm, window_ms, stride_ms, spike_draws")
+                        "hold_balance, weight_norm, window_ms, stride_ms, spike_draws, and snn.NAME for any SNN "
+                        "parameter, its values separated by the commas outside brackets, e.g. "
+                        '"snn.rf_decay=0.01,0.02 snn.cuba_voltage_decay=0.03,(0.03,0.01,0.01)"')
     p.add_argument("--model", default="hybrid", help="the model to tune (default: hybrid)")
     p.add_argument("--repeats", type=int, default=1,
                    help="seeds per point; a point scores its mean validation accuracy (default: 1)")

@@ -36,33 +36,19 @@ def snn_param(text: str) -> tuple:
     VALUE is a number, a comma list of numbers, true/false, none (the
     parameter's "off": ``rate_window=none``), a word, or a Python literal in
     brackets or braces (``rf_period=(250,4000)``, ``balance={0: 3}``); dashes in
-    NAME become underscores. An argparse ``type`` (``--snn`` here, in
-    ``benchmarks/accuracy.py`` and ``benchmarks/snn_settings.py``).
+    NAME become underscores (``lava_proprio.training.params.parse_value``). An
+    argparse ``type`` (``--snn`` here, in ``benchmarks/accuracy.py`` and
+    ``benchmarks/snn_settings.py``).
     """
+    from lava_proprio.training.params import parse_value
+
     name, sep, value = text.partition("=")
     if not sep or not name:
         raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
-    name = name.strip().replace("-", "_")
-    if value.strip()[:1] in ("(", "[", "{"):
-        import ast
-
-        try:
-            return name, ast.literal_eval(value.strip())
-        except (ValueError, SyntaxError):
-            raise argparse.ArgumentTypeError(f"{text!r}: {value!r} is not a Python literal") from None
-
-    def one(v):
-        if v.lower() in ("true", "false"):
-            return v.lower() == "true"
-        if v.lower() == "none":
-            return None
-        try:
-            return float(v) if any(c in v for c in ".eE") else int(v)
-        except ValueError:
-            return v
-
-    parts = [one(v) for v in value.split(",")]
-    return name, parts[0] if len(parts) == 1 else parts
+    try:
+        return name.strip().replace("-", "_"), parse_value(value)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r}: {exc}") from None
 
 
 def add_training_options(p) -> None:

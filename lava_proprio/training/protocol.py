@@ -132,6 +132,10 @@ PRESETS = {
 }
 
 
+#: The protocol settings that a preset and :func:`_model_settings` fold into the SNNs' constructor parameters.
+SNN_SETTINGS = ("hidden", "weight_norm", "hold_balance", "input_gain")
+
+
 def snn_parameters(snn: dict | None = None) -> dict:
     """Every SNN constructor parameter (but the sizes of input and output): the
     models' defaults updated with ``snn``; JSON-like."""
@@ -158,7 +162,7 @@ def resolve_preset(preset: str = "cpu", **overrides) -> dict:
         raise ValueError(f"unknown preset {preset!r}; choose from {', '.join(PRESETS)}")
     settings = {k: (dict(v) if isinstance(v, dict) else v) for k, v in PRESETS[preset].items()}
     snn = settings.pop("snn")
-    for name in ("hidden", "weight_norm", "hold_balance", "input_gain"):
+    for name in SNN_SETTINGS:
         value = overrides.pop(name, None)
         if value is not None:
             snn[name] = [int(h) for h in value] if name == "hidden" else value
@@ -510,11 +514,33 @@ def check_writable(directory) -> None:
         ) from None
 
 
+def settings_read(cls) -> frozenset:
+    """The protocol settings that reach a model of class ``cls`` (a sweep over any other would train
+    the same model at every point).
+
+    What its ``from_data`` takes of :func:`_model_settings` (``snn`` standing for the SNN
+    parameters and :data:`SNN_SETTINGS`) and, for a model trained by epochs, its schedule: the
+    epochs, the learning-rate schedule, its own learning rate and batch (``lr_setting``,
+    ``batch_setting``) and, on spikes, the encoder draws.
+    """
+    import inspect
+
+    taken = {name for name, p in inspect.signature(cls.from_data).parameters.items()
+             if name not in ("data", "seed") and p.kind is not inspect.Parameter.VAR_KEYWORD}
+    if "snn" in taken:
+        taken |= set(SNN_SETTINGS)
+    if cls.trains_by_epochs:
+        taken |= {"epochs", "lr_schedule", cls.lr_setting, cls.batch_setting}
+    if _trains_on_draws(cls):
+        taken.add("spike_draws")
+    return frozenset(taken)
+
+
 def _model_settings(s: dict) -> tuple[dict, dict]:
     """From run_protocol's settings: what each model's from_data takes, and the learning rates by setting."""
     # the SNNs' constructor parameters: ``snn``, and the ones a sweep may set by name
     snn = {**(s.get("snn") or {}),
-           **{k: s[k] for k in ("hidden", "weight_norm", "hold_balance", "input_gain") if s.get(k) is not None}}
+           **{k: s[k] for k in SNN_SETTINGS if s.get(k) is not None}}
     model_settings = {"snn": snn, "lstm_hidden": s["lstm_hidden"] or LSTM_HIDDEN,
                       "window_ms": int(s["window_ms"]), "stride_ms": int(s["stride_ms"] or s["window_ms"])}
     learning_rates = {"lr": float(s["lr"]), "lstm_lr": float(s["lstm_lr"] or LSTM_LR)}

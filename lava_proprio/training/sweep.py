@@ -31,9 +31,10 @@ import numpy as np
 
 from lava_proprio.atomic import save_figure, write_json, write_text
 from lava_proprio.training.executor import Task, TaskError, check_executor, prepare_worker, ray_task_cpus, run_tasks
-from lava_proprio.training.protocol import (RepeatSpec, check_settings, finished_eval, limit_indices,
-                                            release_training_draws, resolve_preset, train_repeat,
-                                            usable_spike_draws)
+from lava_proprio.training.params import format_value, parse_value, split_values
+from lava_proprio.training.protocol import (PRESETS, RepeatSpec, _model_settings, check_settings, finished_eval,
+                                            limit_indices, release_training_draws, resolve_preset, settings_read,
+                                            train_repeat, usable_spike_draws)
 from lava_proprio.training.run_dir import RunDir, read_json
 
 
@@ -97,22 +98,21 @@ SWEEP_PARAMS = {
     "spike_draws": (_positive_int, False),
 }
 
-_SNN_READS = frozenset({"lr", "batch_size", "epochs", "hidden", "lr_schedule", "input_gain", "hold_balance",
-                        "weight_norm", "spike_draws"})
-#: The sweepable settings each model reads; a grid over any other would train the same model at
-#: every point (the LSTM reads ``lstm_lr`` and ``lstm_batch_size``, not the SNNs' ``lr`` and ``batch_size``).
-SETTINGS_READ = {
-    "hybrid": _SNN_READS, "cuba": _SNN_READS,
-    "lstm": frozenset({"lstm_lr", "lstm_batch_size", "epochs", "lstm_hidden", "lr_schedule"}),
-    "knn-raw": frozenset(), "knn-spike": frozenset({"window_ms", "stride_ms"}),
-}
+#: Grid names ``snn.NAME`` sweep any SNN constructor parameter NAME (``snn.rf_decay=0.01,0.02``).
+SNN_PREFIX = "snn."
+
+
+def setting_of(name: str) -> str:
+    """The protocol setting a grid name sets: ``snn`` for ``snn.NAME``, else the name itself."""
+    return "snn" if name.startswith(SNN_PREFIX) else name
+
 
 #: The protocol settings a preset sets besides the SNN parameters (the sweep's base takes them from it).
 PRESET_SETTINGS = ("epochs", "batch_size", "lstm_batch_size", "lr", "lr_schedule", "spike_draws", "eval_every")
 
 #: ``lava-proprio train`` options of run_protocol's keywords (the best point's command line).
 TRAIN_FLAGS = {
-    "epochs": "--epochs", "seed": "--seed", "limit_per_class": "--limit-per-class",
+    "preset": "--preset", "epochs": "--epochs", "seed": "--seed", "limit_per_class": "--limit-per-class",
     "batch_size": "--batch-size", "lr": "--lr", "lr_schedule": "--lr-schedule", "lstm_lr": "--lstm-lr",
     "lstm_batch_size": "--lstm-batch-size",
     "hidden": "--hidden", "weight_norm": "--weight-norm", "hold_balance": "--hold-balance",
@@ -128,7 +128,11 @@ def parse_grid(text: str) -> dict[str, list]:
 
     Space-separated ``NAME=VALUES``; values are separated by commas, or by
     semicolons for settings whose values hold commas (``hidden``,
-    ``lstm_hidden``). Names may use dashes (``batch-size``).
+    ``lstm_hidden``). Names may use dashes (``batch-size``). ``snn.NAME`` sweeps
+    the SNN constructor parameter NAME; its values are separated by the commas
+    outside brackets, each read as ``--snn NAME=VALUE`` reads it
+    (``snn.cuba_voltage_decay=0.03,(0.03,0.01,0.01)``: one value for every layer,
+    then one per layer).
     """
     grid: dict[str, list] = {}
     items = str(text).split()
@@ -139,10 +143,14 @@ def parse_grid(text: str) -> dict[str, list]:
         key = name.strip().replace("-", "_")
         if not sep or not values:
             raise ValueError(f"grid item {item!r} is not NAME=V1,V2,...")
-        if key not in SWEEP_PARAMS:
-            raise ValueError(f"grid item {item!r}: cannot sweep {name!r}; choose from {', '.join(SWEEP_PARAMS)}")
         if key in grid:
             raise ValueError(f"grid item {item!r}: {name!r} given twice")
+        if key.startswith(SNN_PREFIX):
+            grid[key] = _snn_values(item, key[len(SNN_PREFIX):], values)
+            continue
+        if key not in SWEEP_PARAMS:
+            raise ValueError(f"grid item {item!r}: cannot sweep {name!r}; choose from {', '.join(SWEEP_PARAMS)} "
+                             f"or {SNN_PREFIX}NAME (an SNN parameter)")
         parse, semicolons = SWEEP_PARAMS[key]
         parsed = []
         for value in values.split(";" if semicolons else ","):
@@ -152,6 +160,31 @@ def parse_grid(text: str) -> dict[str, list]:
                 raise ValueError(f"grid item {item!r}: bad value {value!r} ({exc})") from None
         grid[key] = parsed
     return grid
+
+
+def _snn_values(item: str, param: str, values: str) -> list:
+    """The values of a grid item ``snn.PARAM=VALUES``; a ValueError naming the item if PARAM is no
+    SNN parameter or a value does not read."""
+    from lava_proprio.models import HybridSNN
+
+    allowed = set(HybridSNN._param_names()) - {"n_inputs", "n_classes"}
+    if param not in allowed:
+        raise ValueError(f"grid item {item!r}: {param!r} is not an SNN parameter; the SNNs take "
+                         f"{', '.join(sorted(allowed))}")
+    try:
+        return [parse_value(v) for v in split_values(values)]
+    except ValueError as exc:
+        raise ValueError(f"grid item {item!r}: {exc}") from None
+
+
+def point_settings(base: dict, point: dict) -> dict:
+    """The protocol settings of a grid point: ``base`` with the point's values, its ``snn.NAME``
+    values put into the SNN parameters."""
+    s = {**base, **{k: v for k, v in point.items() if not k.startswith(SNN_PREFIX)}}
+    snn = {k[len(SNN_PREFIX):]: v for k, v in point.items() if k.startswith(SNN_PREFIX)}
+    if snn:
+        s["snn"] = {**(base.get("snn") or {}), **snn}
+    return s
 
 
 def grid_points(grid: dict[str, list]) -> list[dict]:
@@ -187,11 +220,17 @@ def train_command(data_path, model: str, settings: dict, out: str = "RUN_DIR") -
             words += [flag, ",".join(str(v) for v in value)]
         else:
             words += [flag, str(value)]
+    # the SNN parameters that differ from the preset's network, as --snn NAME=VALUE
+    preset_snn = PRESETS[settings.get("preset") or defaults["preset"]]["snn"]
+    for name, value in (settings.get("snn") or {}).items():
+        if name not in preset_snn or preset_snn[name] != value:
+            words += ["--snn", f"{name}={format_value(value)}"]
     return " ".join(shlex.quote(w) for w in words + ["--out", out])
 
 
 def _point_label(point: dict) -> str:
-    return " ".join(f"{k}={','.join(map(str, v)) if isinstance(v, list) else v}" for k, v in point.items())
+    return " ".join(f"{k}={','.join(map(str, v)) if isinstance(v, list) and not k.startswith(SNN_PREFIX) else format_value(v)}"
+                    for k, v in point.items())
 
 
 def score_point(data, specs: list[RepeatSpec]) -> dict:
@@ -324,11 +363,12 @@ def run_sweep(
         raise ValueError(f"a sweep tunes one model, got {', '.join(keys)}")
     key = keys[0]
     grid = parse_grid(grid) if isinstance(grid, str) else {k: list(v) for k, v in grid.items()}
-    ignored = [name for name in grid if name not in SETTINGS_READ[key]]
+    reads = settings_read(MODEL_CLASSES[key])
+    ignored = [name for name in grid if setting_of(name) not in reads]
     if ignored:
-        reads = ", ".join(sorted(SETTINGS_READ[key])) or "none of the sweepable settings"
+        sweepable = sorted(n for n in SWEEP_PARAMS if n in reads) + ([f"{SNN_PREFIX}NAME"] if "snn" in reads else [])
         raise ValueError(f"{key} does not read {', '.join(ignored)}, so every point would train the same "
-                         f"{key}; it reads {reads}")
+                         f"{key}; it reads {', '.join(sweepable) or 'none of the sweepable settings'}")
     defaults = protocol_defaults()
     unknown = sorted(set(settings) - set(defaults))
     if unknown:
@@ -341,7 +381,7 @@ def run_sweep(
                 snn={**preset["snn"], **(base.get("snn") or {})})
     points = grid_points(grid)
     for point in points:
-        check_settings(**{**base, **point, "repeats": repeats})
+        check_settings(**{**point_settings(base, point), "repeats": repeats})
     if not 0.0 < float(val_fraction) < 1.0:
         raise ValueError(f"val_fraction must be in (0, 1), got {val_fraction}")
     check_executor(executor, cpus_per_task, gpus_per_task)
@@ -380,7 +420,9 @@ def run_sweep(
     write_json(out / "split.json", split)
 
     def specs_of(i, point):
-        s = {**base, **point, "hidden": list(point.get("hidden", base["hidden"]))}
+        s = point_settings(base, point)
+        if s.get("hidden") is not None:
+            s["hidden"] = list(s["hidden"])
         return [RepeatSpec(run_dir=str(out / f"point_{i}"), key=key, repeat=r, seed=seed + r,
                            train=tuple(int(v) for v in fit), test=tuple(int(v) for v in val),
                            dataset=data_path, settings=s, resume=resume, progress=False)
@@ -388,6 +430,13 @@ def run_sweep(
 
     specs = [specs_of(i, p) for i, p in enumerate(points)]
     labels = [f"point {i} ({_point_label(p)})" for i, p in enumerate(points)]
+    # every point's model is built before any trains: a value its constructor refuses stops the
+    # sweep here, naming the point, not after the points before it have trained
+    for label, point_specs in zip(labels, specs):
+        try:
+            MODEL_CLASSES[key].from_data(data, seed=seed, **_model_settings(point_specs[0].settings)[0])
+        except (ValueError, TypeError) as exc:
+            raise ValueError(f"{label}: {exc}") from None
     try:
         if executor == "ray":
             scores = _score_on_tune(data, specs, labels, out, ray_address, cpus_per_task, gpus_per_task,
@@ -409,7 +458,7 @@ def run_sweep(
         "settings": {k: v for k, v in base.items() if k not in grid},
         "n_fit": int(len(fit)), "n_val": int(len(val)), "n_test_not_used": int(len(test)),
         "points": rows,
-        "best": {**best, "command": train_command(data_path, key, {**base, **best["params"]})},
+        "best": {**best, "command": train_command(data_path, key, point_settings(base, best["params"]))},
     }
     write_json(out / "sweep.json", result)
     write_text(out / "sweep.md", sweep_markdown(result))
@@ -435,7 +484,7 @@ def sweep_markdown(result: dict) -> str:
         "|---" * (len(names) + 4) + "|",
     ]
     for rank, r in enumerate(_ranked(result), 1):
-        values = [",".join(map(str, v)) if isinstance(v, list) else str(v) for v in r["params"].values()]
+        values = [_point_label({k: v}).partition("=")[2] for k, v in r["params"].items()]
         lines.append(f"| {rank} | {r['point']} | " + " | ".join(values)
                      + f" | {100 * r['val_accuracy']:.1f}% ({r['val_std']:.3f}) | {r['fit_seconds']:.1f} |")
     lines += ["", "Best setting, to train and test with the paper's protocol:", "",
