@@ -228,9 +228,15 @@ def train_command(data_path, model: str, settings: dict, out: str = "RUN_DIR") -
     return " ".join(shlex.quote(w) for w in words + ["--out", out])
 
 
+def _grid_value(name: str, value) -> str:
+    """A point's value as its grid item writes it (sizes as ``8,8``, SNN values as ``--snn`` reads them)."""
+    if name.startswith(SNN_PREFIX):
+        return format_value(value)
+    return ",".join(map(str, value)) if isinstance(value, list) else str(value)
+
+
 def _point_label(point: dict) -> str:
-    return " ".join(f"{k}={','.join(map(str, v)) if isinstance(v, list) and not k.startswith(SNN_PREFIX) else format_value(v)}"
-                    for k, v in point.items())
+    return " ".join(f"{k}={_grid_value(k, v)}" for k, v in point.items())
 
 
 def score_point(data, specs: list[RepeatSpec]) -> dict:
@@ -484,7 +490,7 @@ def sweep_markdown(result: dict) -> str:
         "|---" * (len(names) + 4) + "|",
     ]
     for rank, r in enumerate(_ranked(result), 1):
-        values = [_point_label({k: v}).partition("=")[2] for k, v in r["params"].items()]
+        values = [_grid_value(k, v) for k, v in r["params"].items()]
         lines.append(f"| {rank} | {r['point']} | " + " | ".join(values)
                      + f" | {100 * r['val_accuracy']:.1f}% ({r['val_std']:.3f}) | {r['fit_seconds']:.1f} |")
     lines += ["", "Best setting, to train and test with the paper's protocol:", "",
