@@ -101,8 +101,9 @@ def main(argv=None):
 
     ref_out, ref_grads, ref_fwd, ref_bwd, ref_cpu = forward_backward(
         net, spikes)
-    print(f'lava-dl CPU path : forward {ref_fwd:8.2f} s  backward '
-          f'{ref_bwd:8.2f} s  total {ref_fwd + ref_bwd:8.2f} s  '
+    # milliseconds shown: a quick run's accelerated pass takes a few of them
+    print(f'lava-dl CPU path : forward {ref_fwd:9.3f} s  backward '
+          f'{ref_bwd:9.3f} s  total {ref_fwd + ref_bwd:9.3f} s  '
           f'(CPU time {ref_cpu:.2f} s)')
 
     if not accel.enable():
@@ -119,8 +120,8 @@ def main(argv=None):
         if best is None or fwd + bwd < best[0] + best[1]:
             best = (fwd, bwd, cpu)
     fwd, bwd, cpu = best
-    print(f'lava_proprio     : forward {fwd:8.2f} s  backward {bwd:8.2f} s  '
-          f'total {fwd + bwd:8.2f} s  (CPU time {cpu:.2f} s)')
+    print(f'lava_proprio     : forward {fwd:9.3f} s  backward {bwd:9.3f} s  '
+          f'total {fwd + bwd:9.3f} s  (CPU time {cpu:.2f} s)')
     same = torch.equal(out, ref_out) and len(grads) == len(ref_grads) and all(
         torch.equal(a, b) for a, b in zip(grads, ref_grads))
     print(f'outputs and weight gradients identical: {same}')

@@ -298,7 +298,7 @@ def test_benchmark_quick_run_reports_identical_results():
     script = os.path.join(os.path.dirname(__file__), '..', '..',
                           'benchmarks', 'slayer_cpu.py')
     result = subprocess.run(
-        [sys.executable, script, '--steps', '40', '--batch', '2',
+        [sys.executable, script, '--steps', '200', '--batch', '2',
          '--repeats', '1'],
         capture_output=True, text=True, timeout=300,
     )
@@ -311,9 +311,9 @@ def test_benchmark_quick_run_reports_identical_results():
     assert len(totals) == 2 and min(totals) > 0
     assert lines[-1].startswith('speedup: ')
     speedup = float(lines[-1].split()[-1])
-    # the totals are printed to 0.01 s: the exact totals' ratio lies within that rounding
-    lo = (totals[0] - 0.005) / (totals[1] + 0.005)
-    hi = (totals[0] + 0.005) / max(totals[1] - 0.005, 1e-9)
+    # the totals are printed to 0.001 s: the exact totals' ratio lies within that rounding
+    lo = (totals[0] - 0.0005) / (totals[1] + 0.0005)
+    hi = (totals[0] + 0.0005) / max(totals[1] - 0.0005, 1e-9)
     assert lo - 0.05 <= speedup <= hi + 0.05
     # and "identical" is true, checked here on the script's own network and input
     spec = importlib.util.spec_from_file_location('slayer_cpu', script)
