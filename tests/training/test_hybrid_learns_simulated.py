@@ -15,22 +15,25 @@ def simulated(tmp_path_factory):
 
     path = tmp_path_factory.mktemp("sim") / "sim.h5"
     simulate_dataset(path, trials_per_object=20, seed=0, objects=OBJECTS, progress=False)
-    encode_dataset(path, progress=False)
+    # encoded as make demo encodes: four spindles per sensor, the population the preset's start is for
+    encode_dataset(path, afferents_per_sensor=4, gamma_spread=20.0, progress=False)
     return read_dataset(path)
 
 
-@pytest.mark.parametrize("name", ["HybridSNN", "CubaSNN"])
+@pytest.mark.parametrize("name", ["hybrid", "cuba"])
 def test_snn_beats_chance_on_simulated_grasps(simulated, name):
-    from lava_proprio import models
     from lava_proprio.data import stratified_split
+    from lava_proprio.models import MODEL_CLASSES
+    from lava_proprio.training.protocol import PRESETS
 
     d = simulated
     train, test = stratified_split(d.labels, 0.75, seed=0)
+    cpu = PRESETS["cpu"]
     torch.manual_seed(0)
-    model = getattr(models, name)(d.spikes.shape[1], d.n_classes, hidden=(64, 64))
-    model.fit(d.spikes[train], d.labels[train], epochs=30, lr=0.01, batch_size=8, progress=False, seed=0,
-              lr_schedule="cosine")
+    # the library's default network (the cpu preset's: time cells, its neurons and start) at 64-64
+    model = MODEL_CLASSES[name].from_data(d, seed=0, snn={**cpu["snn"], "hidden": [64, 64]})
+    model.fit(d.spikes[train], d.labels[train], epochs=cpu["epochs"], lr=cpu["lr"], batch_size=cpu["batch_size"],
+              lr_schedule=cpu["lr_schedule"], progress=False, seed=0)
     acc = model.score(d.spikes[test], d.labels[test])
-    # 15 test trials, chance 1/3: P(>= 60 % by luck) < 2 %. The library's default networks
-    # (docs/training.md, "The default network and why") at 64-64 with the cpu preset's schedule
-    assert acc >= 0.6, f"{name} test accuracy {acc:.2f} on {len(test)} simulated trials (chance 0.33)"
+    # 15 test trials, chance 1/3: P(>= 12 right by luck) < 1e-3; both scored 15 of 15 on the 2-core CPU
+    assert acc >= 0.8, f"{name} test accuracy {acc:.2f} on {len(test)} simulated trials (chance 0.33)"
