@@ -162,15 +162,20 @@ def parse_grid(text: str) -> dict[str, list]:
     return grid
 
 
-def _snn_values(item: str, param: str, values: str) -> list:
-    """The values of a grid item ``snn.PARAM=VALUES``; a ValueError naming the item if PARAM is no
-    SNN parameter or a value does not read."""
+def _check_snn_param(item: str, param: str) -> None:
+    """A ValueError naming the grid item if ``param`` is no SNN constructor parameter."""
     from lava_proprio.models import HybridSNN
 
     allowed = set(HybridSNN._param_names()) - {"n_inputs", "n_classes"}
     if param not in allowed:
         raise ValueError(f"grid item {item!r}: {param!r} is not an SNN parameter; the SNNs take "
                          f"{', '.join(sorted(allowed))}")
+
+
+def _snn_values(item: str, param: str, values: str) -> list:
+    """The values of a grid item ``snn.PARAM=VALUES``; a ValueError naming the item if PARAM is no
+    SNN parameter or a value does not read."""
+    _check_snn_param(item, param)
     try:
         return [parse_value(v) for v in split_values(values)]
     except ValueError as exc:
@@ -368,7 +373,13 @@ def run_sweep(
     if len(keys) != 1:
         raise ValueError(f"a sweep tunes one model, got {', '.join(keys)}")
     key = keys[0]
-    grid = parse_grid(grid) if isinstance(grid, str) else {k: list(v) for k, v in grid.items()}
+    if isinstance(grid, str):
+        grid = parse_grid(grid)
+    else:
+        grid = {k: list(v) for k, v in grid.items()}
+        for name in grid:
+            if name.startswith(SNN_PREFIX):
+                _check_snn_param(name, name[len(SNN_PREFIX):])
     reads = settings_read(MODEL_CLASSES[key])
     ignored = [name for name in grid if setting_of(name) not in reads]
     if ignored:

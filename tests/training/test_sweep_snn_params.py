@@ -119,3 +119,7 @@ def test_sweep_refuses_snn_items_for_models_without_them_and_bad_values_before_t
     with pytest.raises(ValueError, match=r"point 1 \(snn.rf_decay=1.5\): rf_decay must lie in \[0, 1\]"):
         run_sweep(dataset, tmp_path / "b", "snn.rf_decay=0.01,1.5", model="hybrid", **no_sizes)
     assert not list((tmp_path / "b").glob("point_*"))
+    # a grid given as a dict is checked the same way
+    with pytest.raises(ValueError, match=r"'rf_decai' is not an SNN parameter"):
+        run_sweep(dataset, tmp_path / "c", {"snn.rf_decai": [0.1, 0.2]}, model="hybrid", **TINY)
+    assert not (tmp_path / "c").exists()
