@@ -32,9 +32,9 @@ import numpy as np
 from lava_proprio.atomic import save_figure, write_json, write_text
 from lava_proprio.training.executor import Task, TaskError, check_executor, prepare_worker, ray_task_cpus, run_tasks
 from lava_proprio.training.params import format_value, parse_value, split_values
-from lava_proprio.training.protocol import (PRESETS, RepeatSpec, _model_settings, check_settings, finished_eval,
-                                            limit_indices, release_training_draws, resolve_preset, settings_read,
-                                            train_repeat, usable_spike_draws)
+from lava_proprio.training.protocol import (PRESETS, SNN_SETTINGS, RepeatSpec, _model_settings, check_settings,
+                                            finished_eval, limit_indices, release_training_draws, resolve_preset,
+                                            settings_read, train_repeat, usable_spike_draws)
 from lava_proprio.training.run_dir import RunDir, read_json
 
 
@@ -184,9 +184,11 @@ def _snn_values(item: str, param: str, values: str) -> list:
 
 def point_settings(base: dict, point: dict) -> dict:
     """The protocol settings of a grid point: ``base`` with the point's values, its ``snn.NAME``
-    values put into the SNN parameters."""
+    values put into the SNN parameters (``snn.hidden`` and the other SNN parameters that are
+    protocol settings of their own, ``SNN_SETTINGS``, into those settings, which take precedence)."""
     s = {**base, **{k: v for k, v in point.items() if not k.startswith(SNN_PREFIX)}}
     snn = {k[len(SNN_PREFIX):]: v for k, v in point.items() if k.startswith(SNN_PREFIX)}
+    s.update({k: snn.pop(k) for k in list(snn) if k in SNN_SETTINGS})
     if snn:
         s["snn"] = {**(base.get("snn") or {}), **snn}
     return s

@@ -123,3 +123,14 @@ def test_sweep_refuses_snn_items_for_models_without_them_and_bad_values_before_t
     with pytest.raises(ValueError, match=r"'rf_decai' is not an SNN parameter"):
         run_sweep(dataset, tmp_path / "c", {"snn.rf_decai": [0.1, 0.2]}, model="hybrid", **TINY)
     assert not (tmp_path / "c").exists()
+
+
+def test_snn_items_that_are_protocol_settings_of_their_own_override_them(dataset, tmp_path):
+    """``snn.hidden`` sets the sizes, over a --hidden given to every point (which would otherwise win)."""
+    out = tmp_path / "sizes"
+    result = run_sweep(dataset, out, "snn.hidden=(8,8),(6,4)", model="cuba", **TINY)
+    for i, sizes in enumerate(([8, 8], [6, 4])):
+        config = json.loads((out / f"point_{i}" / "cuba" / "repeat_0" / "config.json").read_text())
+        assert list(config["kwargs"]["hidden"]) == sizes
+    args = build_parser().parse_args(shlex.split(result["best"]["command"])[1:])
+    assert args.hidden == list(result["best"]["params"]["snn.hidden"])
