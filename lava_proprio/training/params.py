@@ -52,8 +52,8 @@ def format_value(value) -> str:
         return "true" if value else "false"
     if value is None:
         return "none"
-    if isinstance(value, list) and value and all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                                 for v in value) and len(value) > 1:
+    if isinstance(value, list) and len(value) > 1 and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
         return ",".join(repr(v) for v in value)
     if isinstance(value, (list, tuple, dict, float)):
         return repr(value)

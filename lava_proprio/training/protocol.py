@@ -136,6 +136,13 @@ PRESETS = {
 SNN_SETTINGS = ("hidden", "weight_norm", "hold_balance", "input_gain")
 
 
+def snn_parameter_names() -> frozenset:
+    """The SNN constructor parameters a run may set: all but the input and output sizes."""
+    from lava_proprio.models import HybridSNN
+
+    return frozenset(HybridSNN._param_names()) - {"n_inputs", "n_classes"}
+
+
 def snn_parameters(snn: dict | None = None) -> dict:
     """Every SNN constructor parameter (but the sizes of input and output): the
     models' defaults updated with ``snn``; JSON-like."""
@@ -171,9 +178,7 @@ def resolve_preset(preset: str = "cpu", **overrides) -> dict:
     if unknown:
         raise ValueError(f"unknown protocol setting(s): {', '.join(sorted(unknown))}")
     settings.update({k: v for k, v in overrides.items() if v is not None})
-    from lava_proprio.models import HybridSNN
-
-    allowed = set(HybridSNN._param_names()) - {"n_inputs", "n_classes"}
+    allowed = snn_parameter_names()
     bad = set(snn) - allowed
     if bad:
         raise ValueError(f"unknown SNN parameter(s): {', '.join(sorted(bad))}; "
