@@ -53,7 +53,8 @@ def simulate_demo(path: Path) -> None:
         subprocess.run([sys.executable, "-m", "lava_proprio", *argv], check=True)
 
 
-def _probe(features: np.ndarray, labels: np.ndarray) -> float:
+def linear_probe(features: np.ndarray, labels: np.ndarray) -> float:
+    """5-fold (fewer for small classes) cross-validated accuracy of a logistic regression on ``features``."""
     from sklearn.linear_model import LogisticRegression
     from sklearn.model_selection import StratifiedKFold, cross_val_score
     from sklearn.pipeline import make_pipeline
@@ -72,9 +73,9 @@ def ceilings(data) -> dict:
     w = 100  # steps of 1 ms
     windows = spikes[:, :, : t // w * w].reshape(n, c, t // w, w).sum(-1)
     return {
-        "spike counts, 100 ms windows": _probe(windows, data.labels),
-        "spike counts, whole trial": _probe(spikes.sum(-1), data.labels),
-        "raw readings": _probe(np.asarray(data.raw, dtype=np.float32), data.labels),
+        "spike counts, 100 ms windows": linear_probe(windows, data.labels),
+        "spike counts, whole trial": linear_probe(spikes.sum(-1), data.labels),
+        "raw readings": linear_probe(np.asarray(data.raw, dtype=np.float32), data.labels),
     }
 
 

@@ -52,13 +52,16 @@ PAPER_NETWORK = {
 #: differs from the hybrid only in its first layer's neuron type and the initial scale that
 #: type needs (``input_gain="default"``: 3 for the resonators, 1 for CUBA, each measured as
 #: its type's better one). The loss asks for the target rates in every 1 s window
-#: (``rate_window``), so the outputs answer during the trial, not only in its total.
+#: (``rate_window``), so the outputs answer during the trial, not only in its total. The first
+#: layer learns at a rate that shrinks with its fan-in beyond the demo's (``first_layer_lr_scale``).
 CPU_NETWORK = {
     "time_cells": 24, "time_cell_relay": 1.0,
     "cuba_voltage_decay": 0.03,
     "rf_period": 1000.0, "rf_decay": 0.01, "rf_tau_grad": 0.1, "rf_scale_grad": 3.0,
     "balance": {0: 3.0}, "hold_balance": False, "input_gain": "default",
     "rate_window": 1000,
+    # 1 on the demo's encoding; slower for a wider input (docs/snn-validation.md, "Wider populations")
+    "first_layer_lr_scale": "fan_in",
 }
 #: The relay weight of ``time_cell_relay="default"`` per first-layer type: the weight at which a relay
 #: fires once for every time-cell spike with the constructor's neuron settings (tests/models/test_relays.py).
@@ -67,6 +70,10 @@ RELAY_WEIGHTS = {"rf_iz": 1.0, "cuba": 0.5}
 DEFAULT_RF_PERIOD = 100.0
 DEFAULT_RF_DECAY = 0.005
 DEFAULT_CUBA_VOLTAGE_DECAY = (0.03, 0.002, 0.002)
+#: The first layer's fan-in (inputs and time cells) at which the ``cpu`` preset's learning rate was
+#: chosen: the demo's 32 afferents (4 spindles per sensor) and 24 time cells. ``first_layer_lr_scale=
+#: "fan_in"`` slows the first layer of a wider network down by this over its fan-in.
+REFERENCE_FAN_IN = 56
 BALANCE_TRIALS = 64  # trials whose mean rates the balanced start uses (enough for a stable mean)
 
 
@@ -189,10 +196,17 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         resonator; 0.5 for a CUBA neuron, which at 1 integrates its 4 ms
         current into about 2.5 spikes), so that both networks' second layers
         read the same clock (the strictest form of the ablation).
-    first_layer_lr_scale : float
+    first_layer_lr_scale : float or "fan_in"
         Factor on the learning rate of the first layer's weights (Adam's
         parameter groups, :meth:`optimizer_groups`); 1 (default): one rate
-        for the whole network.
+        for the whole network. ``"fan_in"`` (the ``cpu`` preset):
+        ``min(1, REFERENCE_FAN_IN / (n_inputs + time_cells))``, 1 up to the
+        fan-in the preset's rate was chosen at (56: the demo's 32 afferents and
+        24 time cells) and less beyond it. Adam moves every weight by about the
+        rate, so a coordinated step changes a neuron's drive in proportion to
+        its fan-in: without the factor a first layer fed by 8 or 16 spindles
+        per sensor falls silent or stops fitting (docs/snn-validation.md,
+        "Wider populations").
     dropout : float
         Probability with which lava-dl's ``slayer.neuron.Dropout`` silences a
         hidden neuron for a whole trial during training (both hidden layers);
@@ -277,7 +291,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         time_cell_span: int | None = None,
         time_cell_interval: int = 10,
         time_cell_relay: float | str = 0.0,
-        first_layer_lr_scale: float = 1.0,
+        first_layer_lr_scale: float | str = 1.0,
         dropout: float = 0.0,
         weight_decay: float = 0.0,
         axon_delay: float | Sequence[float] = 0.0,
@@ -332,8 +346,14 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             raise ValueError(f"dropout must lie in [0, 1), got {dropout}")
         if not float(weight_decay) >= 0:
             raise ValueError(f"weight_decay must be >= 0, got {weight_decay}")
-        if not float(first_layer_lr_scale) >= 0:
-            raise ValueError(f"first_layer_lr_scale must be >= 0, got {first_layer_lr_scale}")
+        if isinstance(first_layer_lr_scale, str) and first_layer_lr_scale == "fan_in":
+            first_layer_lr_scale = min(1.0, REFERENCE_FAN_IN / (self.n_inputs + self.n_clock))
+        try:
+            self.first_layer_lr = float(first_layer_lr_scale)
+        except (TypeError, ValueError):
+            self.first_layer_lr = math.nan
+        if not self.first_layer_lr >= 0:  # also rejects NaN
+            raise ValueError(f"first_layer_lr_scale must be a factor >= 0 or 'fan_in', got {first_layer_lr_scale!r}")
         if not (0 <= float(false_rate) < float(true_rate) <= 1):
             raise ValueError(f"need 0 <= false_rate < true_rate <= 1, got {false_rate} and {true_rate}")
         if rate_window is not None and (int(rate_window) != rate_window or int(rate_window) < 1):
@@ -466,16 +486,16 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         return json_like({name: getattr(self, name) for name in self._param_names()})
 
     def optimizer_groups(self) -> list[dict]:
-        """Adam's parameter groups: the first layer's weights at ``first_layer_lr_scale`` times the
-        rate and the other weights at the rate, both with the model's ``weight_decay``; the axonal
-        delays (if any) at the rate without it."""
+        """Adam's parameter groups: the first layer's weights at ``first_layer_lr_scale``
+        (resolved: ``first_layer_lr``) times the rate and the other weights at the rate, both
+        with the model's ``weight_decay``; the axonal delays (if any) at the rate without it."""
         delays = [b.delay.delay for b in self.blocks if b.delay is not None]
         skip = {id(p) for p in delays}
         first = [p for p in self.blocks[0].parameters() if id(p) not in skip]
         skip |= {id(p) for p in first}
         rest = [p for p in self.parameters() if id(p) not in skip]
         decay = {"weight_decay": float(self.weight_decay)}
-        groups = [{"params": first, "lr_scale": float(self.first_layer_lr_scale), **decay},
+        groups = [{"params": first, "lr_scale": self.first_layer_lr, **decay},
                   {"params": rest, **decay}]
         # a delay is a time, not a weight: L2 would pull every delay towards 0
         return groups + ([{"params": delays, "weight_decay": 0.0}] if delays else [])

@@ -348,6 +348,23 @@ def test_first_layer_lr_scale_sets_the_first_layers_own_rate(timing_task):
     assert [g.get("lr_scale", 1.0) for g in HybridSNN(8, 3, first_layer_lr_scale=0.5).optimizer_groups()] == [0.5, 1.0]
     with pytest.raises(ValueError, match="first_layer_lr_scale"):
         HybridSNN(8, 3, first_layer_lr_scale=-1)
+    with pytest.raises(ValueError, match="first_layer_lr_scale"):
+        HybridSNN(8, 3, first_layer_lr_scale="wide")
+
+
+@pytest.mark.parametrize("cls", [HybridSNN, CubaSNN])
+def test_fan_in_lr_scale_slows_only_a_first_layer_wider_than_the_presets(cls):
+    from lava_proprio.models.snn import REFERENCE_FAN_IN
+
+    def first_rate(n_inputs, time_cells):
+        model = cls(n_inputs, 3, hidden=(32, 32), time_cells=time_cells, first_layer_lr_scale="fan_in")
+        assert model.config()["first_layer_lr_scale"] == "fan_in"  # saved as given, resolved on build
+        return model.optimizer_groups()[0]["lr_scale"]
+
+    assert REFERENCE_FAN_IN == 32 + 24  # the demo's encoding (4 spindles per sensor) and the preset's clock
+    assert first_rate(32, 24) == 1.0 and first_rate(8, 0) == 1.0  # the preset on the demo; the paper's width
+    assert first_rate(128, 24) == pytest.approx(56 / 152)  # 16 spindles per sensor
+    assert first_rate(64, 0) == pytest.approx(56 / 64)  # the clock counts as input like any other
 
 
 def test_weight_decay_pulls_every_layers_weights_toward_zero(timing_task):
