@@ -133,7 +133,7 @@ def probe(cls, x, y, a, params) -> int:
     counts, counts1 = [], []
     with torch.no_grad():
         for s in range(0, len(train), 40):
-            h0 = model.blocks[0](torch.as_tensor(x[train[s:s + 40]]))
+            h0 = model.blocks[0](torch.as_tensor(x[train[s:s + 40]], dtype=torch.float32))
             h1 = model.blocks[1](h0)
             counts.append(h0.sum(-1).numpy())
             counts1.append(h1.sum(-1).numpy())
@@ -153,7 +153,7 @@ def training_draws(data, k: int) -> tuple[np.ndarray, list]:
     from lava_proprio.data import encoder_draws
 
     train = protocol_train_rows(np.asarray(data.labels))
-    return train, [d.astype(np.float32) for d in encoder_draws(data, k, rows=train)]
+    return train, encoder_draws(data, k, rows=train)  # bool, as stored: a model converts each batch
 
 
 def silent_neurons(model, x: np.ndarray, batch: int = 20) -> list[tuple[int, int]]:
@@ -238,7 +238,7 @@ def main(argv) -> int:
         print(f"skipped: no dataset at {a.dataset} (run `make demo` first or give one)")
         return 0
     data = read_dataset(a.dataset)
-    x = np.asarray(data.spikes, dtype=np.float32)
+    x = np.asarray(data.spikes)  # bool: a quarter of float32's memory, and the same batches
     y = np.asarray(data.labels)
     params = {**(CPU_NETWORK if a.preset == "cpu" else {}), **dict(a.set)}
     cls = HybridSNN if a.model == "hybrid" else CubaSNN
