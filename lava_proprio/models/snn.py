@@ -72,7 +72,7 @@ DEFAULT_RF_DECAY = 0.005
 DEFAULT_CUBA_VOLTAGE_DECAY = (0.03, 0.002, 0.002)
 #: The first layer's fan-in (inputs and time cells) at which the ``cpu`` preset's learning rate was
 #: chosen: the demo's 32 afferents (4 spindles per sensor) and 24 time cells. ``first_layer_lr_scale=
-#: "fan_in"`` slows the first layer of a wider network down by this over its fan-in.
+#: "fan_in"`` multiplies the first layer's rate by this over its fan-in, where that is wider.
 REFERENCE_FAN_IN = 56
 BALANCE_TRIALS = 64  # trials whose mean rates the balanced start uses (enough for a stable mean)
 
