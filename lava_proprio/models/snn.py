@@ -244,6 +244,18 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         within ``[0, 62]`` (netx's and Loihi's longest delay). A delay counts
         whole steps (its floor), on top of the one step per layer every
         network has. Exported models carry them (docs/deploy.md).
+    tied_spindles : int or "data"
+        Start the first layer pooling each sensor's population: its initial
+        weights from the ``N = tied_spindles`` spindles of one sensor and one
+        afferent type (the encoder's layout: channel ``2 * (c * N + j) + f``)
+        are set to their mean, before the initial scale and the balanced
+        start; training unties them. Summed over its N spindles a population's
+        Poisson noise shrinks against its signal, which random weights keep at
+        one spindle's. 1 (default): random weights. ``"data"``
+        (:meth:`from_data`): the file's spindles per sensor. The input width
+        must be a multiple of ``2 * N``. Measured on 16 spindles per sensor
+        (docs/snn-validation.md, "Wider populations"): ahead of the preset on
+        a larger dataset's folds, unstable on the demo's small ones.
     """
 
     input_kind = "spikes"
@@ -253,6 +265,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
     def from_data(cls, data, seed: int = 0, snn=None, **_other_models_settings):
         """A network for ``data``'s channels and classes; ``snn``: constructor parameters."""
         snn = dict(snn or {})
+        if snn.get("tied_spindles") == "data":
+            snn["tied_spindles"] = int(data.spike_layout["afferents_per_sensor"])
         if snn.get("time_cells") and snn.get("time_cell_span") is None and data.spikes is not None:
             snn["time_cell_span"] = int(np.asarray(data.spikes).shape[-1])  # the trials' length
         return cls(cls.n_inputs_of(data), data.n_classes, **snn)
@@ -297,6 +311,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         axon_delay: float | Sequence[float] = 0.0,
         decision_horizon: int | str | None = None,
         time_jitter: int = 0,
+        tied_spindles: int | str = 1,
     ):
         super().__init__()
         import lava.lib.dl.slayer as slayer
@@ -408,6 +423,12 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             if spread > 0:  # lava-dl's learnable per-neuron delay of the block's output spikes
                 block.delay = slayer.axon.Delay(max_delay=MAX_AXON_DELAY)
         self.blocks = torch.nn.ModuleList(blocks)
+        self.n_tied = whole_number(tied_spindles, "tied_spindles", minimum=1)
+        if self.n_inputs % (2 * self.n_tied):
+            raise ValueError(f"tied_spindles={self.n_tied} needs an input width that is a multiple of "
+                             f"{2 * self.n_tied} (sensors x spindles x Ia, II), got {self.n_inputs}")
+        if self.n_tied > 1:
+            self._tie_spindles()
         if self.first_layer_gain != 1.0:
             with torch.no_grad():
                 for p in self.blocks[0].synapse.parameters():  # RF-IZ: real and imaginary parts
@@ -465,6 +486,16 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             self._clock_cache = {key: torch.as_tensor(clock.spikes(int(n_steps))[None], dtype=dtype,
                                                       device=device)}
         return self._clock_cache[key]
+
+    def _tie_spindles(self) -> None:
+        """Set the first layer's weights from each sensor's spindles of one afferent type to their mean."""
+        n, k = self.n_tied, self.n_inputs
+        with torch.no_grad():
+            for p in self._balanced_weights(self.blocks[0]):  # RF-IZ: real and imaginary parts
+                w = p.data.view(p.shape[0], -1)
+                # (rows, sensors, spindles, afferent types): the mean over the spindles
+                pooled = w[:, :k].reshape(w.shape[0], k // (2 * n), n, 2)
+                w[:, :k] = pooled.mean(2, keepdim=True).expand_as(pooled).reshape(w.shape[0], k)
 
     def _set_relays(self) -> None:
         """Wire first-layer neuron j < time_cells to time cell j alone (see ``time_cell_relay``)."""

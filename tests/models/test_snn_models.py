@@ -403,3 +403,38 @@ def test_rate_window_trains_on_a_moving_window_rate_and_is_saved(timing_task, tm
     for bad in (0, 2.5, -3):
         with pytest.raises(ValueError, match="rate_window"):
             HybridSNN(8, 3, rate_window=bad)
+
+
+@pytest.mark.parametrize("cls", [HybridSNN, CubaSNN])
+def test_tied_spindles_start_pooling_each_sensors_population(cls):
+    from lava_proprio.data import ProprioData
+    from lava_proprio.encoding.population import Population
+
+    sensors, n = 3, 4
+    torch.manual_seed(0)
+    model = cls(2 * sensors * n, 3, hidden=(16, 16), time_cells=4, time_cell_span=100, tied_spindles=n)
+    torch.manual_seed(0)
+    untied = cls(2 * sensors * n, 3, hidden=(16, 16), time_cells=4, time_cell_span=100)
+    for p, q in zip(model._balanced_weights(model.blocks[0]), untied._balanced_weights(untied.blocks[0])):
+        w, r = p.detach().view(p.shape[0], -1), q.detach().view(q.shape[0], -1)
+        rows = slice(4, None)  # the first 4 neurons relay the time cells
+        aff = w[rows, : 2 * sensors * n].reshape(-1, sensors, n, 2)
+        assert torch.equal(aff, aff[:, :, :1].expand_as(aff))  # one weight per sensor and afferent type ...
+        assert not torch.equal(aff[:, 0, 0, 0], aff[:, 0, 0, 1]) and not torch.equal(aff[:, 0, 0, 0], aff[:, 1, 0, 0])
+        # ... the mean of the random start's weights over the sensor's spindles; the time cells' as drawn
+        mean = r[rows, : 2 * sensors * n].reshape(-1, sensors, n, 2).mean(2, keepdim=True).expand_as(aff)
+        assert torch.allclose(aff, mean) and torch.equal(w[rows, 2 * sensors * n:], r[rows, 2 * sensors * n:])
+    assert model.config()["tied_spindles"] == n
+    with pytest.raises(ValueError, match="multiple of 8"):
+        cls(2 * sensors * n + 2, 3, tied_spindles=n)
+    for bad in (0, "all"):
+        with pytest.raises(ValueError, match="tied_spindles"):
+            cls(2 * sensors * n, 3, tied_spindles=bad)
+
+    # "data": the file's spindles per sensor
+    spikes = np.zeros((2, 2 * sensors * n, 50), dtype=bool)
+    data = ProprioData(raw=np.zeros((2, sensors, 20), np.float32), labels=np.array([0, 1]), sample_rate_hz=350.0,
+                       label_names=["a", "b"], channel_names=["s0", "s1", "s2"],
+                       calibration=np.tile([0.0, 1.0], (sensors, 1)), lengths=np.array([20, 20]), spikes=spikes,
+                       encoder={"layout": Population(n, gamma_spread=20.0).layout(sensors)})
+    assert cls.from_data(data, snn={"hidden": (16, 16), "tied_spindles": "data"}).n_tied == n
