@@ -66,14 +66,17 @@ def linear_probe(features: np.ndarray, labels: np.ndarray) -> float:
     return float(cross_val_score(clf, features.reshape(len(features), -1), labels, cv=cv).mean())
 
 
+def window_counts(spikes: np.ndarray, window: int = 100) -> np.ndarray:
+    """(trials, channels, windows) spike counts in consecutive ``window``-step (ms) windows."""
+    n, c, t = spikes.shape
+    return spikes[:, :, : t // window * window].reshape(n, c, t // window, window).sum(-1, dtype=np.float32)
+
+
 def ceilings(data) -> dict:
     """5-fold logistic-regression accuracies on what the models read."""
     spikes = np.asarray(data.spikes, dtype=np.float32)
-    n, c, t = spikes.shape
-    w = 100  # steps of 1 ms
-    windows = spikes[:, :, : t // w * w].reshape(n, c, t // w, w).sum(-1)
     return {
-        "spike counts, 100 ms windows": linear_probe(windows, data.labels),
+        "spike counts, 100 ms windows": linear_probe(window_counts(spikes), data.labels),
         "spike counts, whole trial": linear_probe(spikes.sum(-1), data.labels),
         "raw readings": linear_probe(np.asarray(data.raw, dtype=np.float32), data.labels),
     }

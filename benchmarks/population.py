@@ -30,13 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from accuracy import DEMO, linear_probe, simulate_demo
-
-
-def window_counts(spikes: np.ndarray, window: int = 100) -> np.ndarray:
-    """(trials, channels, windows) spike counts in consecutive ``window``-step windows."""
-    n, c, t = spikes.shape
-    return spikes[:, :, : t // window * window].reshape(n, c, t // window, window).sum(-1, dtype=np.float32)
+from accuracy import DEMO, linear_probe, simulate_demo, window_counts
 
 
 def pooled(counts: np.ndarray, n_sensors: int) -> np.ndarray:
