@@ -374,6 +374,10 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         if rate_window is not None and (int(rate_window) != rate_window or int(rate_window) < 1):
             raise ValueError(f"rate_window must be a whole number of steps >= 1 or None, got {rate_window}")
         self.max_jitter = whole_number(time_jitter, "time_jitter", minimum=0)
+        self.n_tied = whole_number(tied_spindles, "tied_spindles", minimum=1)
+        if self.n_inputs % (2 * self.n_tied):
+            raise ValueError(f"tied_spindles={self.n_tied} needs an input width that is a multiple of "
+                             f"{2 * self.n_tied} (sensors x spindles x Ia, II), got {self.n_inputs}")
         fixed = None  # "calibrate": none until fit
         if not (isinstance(decision_horizon, str) and decision_horizon == "calibrate"):
             try:
@@ -423,10 +427,6 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             if spread > 0:  # lava-dl's learnable per-neuron delay of the block's output spikes
                 block.delay = slayer.axon.Delay(max_delay=MAX_AXON_DELAY)
         self.blocks = torch.nn.ModuleList(blocks)
-        self.n_tied = whole_number(tied_spindles, "tied_spindles", minimum=1)
-        if self.n_inputs % (2 * self.n_tied):
-            raise ValueError(f"tied_spindles={self.n_tied} needs an input width that is a multiple of "
-                             f"{2 * self.n_tied} (sensors x spindles x Ia, II), got {self.n_inputs}")
         if self.n_tied > 1:
             self._tie_spindles()
         if self.first_layer_gain != 1.0:
