@@ -169,6 +169,8 @@ class TorchClassifierMixin(ClassifierInterface):
     trains_by_epochs = True
     #: Clip the gradient norm to this before each optimiser step (None: no clipping).
     grad_clip = None
+    #: Optimiser steps of a linear learning-rate warm-up (0: none; the SNNs' ``lr_warmup``).
+    lr_warmup = 0
     #: The protocol setting that gives this model's learning rate (``lr`` or ``lstm_lr``).
     lr_setting = "lr"
     #: The protocol setting that gives this model's batch size (``batch_size`` or ``lstm_batch_size``).

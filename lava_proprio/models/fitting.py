@@ -77,6 +77,13 @@ def epoch_learning_rate(lr: float, epoch: int, epochs: int, schedule: str = "con
     return float(lr)
 
 
+def warmup_factor(step: int, warmup_steps: int) -> float:
+    """The share of the schedule's rate that optimiser step ``step`` (0-based, counted over the
+    whole run) takes under a linear warm-up of ``warmup_steps``: ``(step + 1) / warmup_steps``,
+    then 1. 0 steps: no warm-up."""
+    return 1.0 if step >= warmup_steps else (step + 1) / warmup_steps
+
+
 def check_lengths(lengths, n_trials: int, n_steps: int, what: str = "training"):
     """``lengths`` as int64 (one per trial, each in 1..n_steps), or None; a ValueError naming the trial."""
     if lengths is None:
@@ -220,6 +227,7 @@ def train_torch(
     lr_schedule: str = "constant",
     lengths=None,
     x_draws=None,
+    lr_warmup: int | None = None,
 ):
     """Train ``model`` in place with Adam.
 
@@ -281,6 +289,8 @@ def train_torch(
     device = pick_device(device)
     trainer = _trainer_for(model, device, lr, loss_kwargs, grad_clip)
     optimizer = trainer.optimizer
+    warmup = whole_number(model.lr_warmup if lr_warmup is None else lr_warmup, "lr_warmup", minimum=0)
+    steps_per_epoch = -(-len(y) // batch_size)
 
     history: list[dict] = []
     best_acc = -math.inf
@@ -326,7 +336,10 @@ def train_torch(
         order = _epoch_order(len(y), seed, epoch)
         x_epoch = draws[epoch % len(draws)]
         total_loss, correct, seen = 0.0, 0, 0
-        for start in range(0, len(order), batch_size):
+        for batch, start in enumerate(range(0, len(order), batch_size)):
+            step = epoch * steps_per_epoch + batch
+            if warmup and step <= warmup:  # also restores the epoch's rate on the first step after the warm-up
+                _set_learning_rate(optimizer, epoch_lr * warmup_factor(step, warmup))
             idx = np.sort(order[start : start + batch_size])  # sorted: h5py-friendly
             xb = model._to_tensor(x_epoch[idx], device)
             yb = torch.as_tensor(y[idx], device=device)

@@ -256,6 +256,13 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         must be a multiple of ``2 * N``. Measured on 16 spindles per sensor
         (docs/snn-validation.md, "Wider populations"): ahead of the preset on
         a larger dataset's folds, unstable on the demo's small ones.
+    lr_warmup : int
+        Optimiser steps over which :meth:`fit` raises the learning rate
+        linearly to its schedule's (step ``k`` at ``(k + 1) / lr_warmup`` of
+        it; :func:`~lava_proprio.models.fitting.train_torch`); 0 (default):
+        none. Adam's first steps move every weight by about the full rate
+        whatever its gradient; in a spiking network that coordinated move
+        can silence a layer, whose surrogate gradients then vanish.
     """
 
     input_kind = "spikes"
@@ -312,6 +319,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         decision_horizon: int | str | None = None,
         time_jitter: int = 0,
         tied_spindles: int | str = 1,
+        lr_warmup: int = 0,
     ):
         super().__init__()
         import lava.lib.dl.slayer as slayer
@@ -375,6 +383,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             raise ValueError(f"rate_window must be a whole number of steps >= 1 or None, got {rate_window}")
         self.max_jitter = whole_number(time_jitter, "time_jitter", minimum=0)
         self.n_tied = whole_number(tied_spindles, "tied_spindles", minimum=1)
+        self.lr_warmup = whole_number(lr_warmup, "lr_warmup", minimum=0)  # read by fit (train_torch)
         if self.n_inputs % (2 * self.n_tied):
             raise ValueError(f"tied_spindles={self.n_tied} needs an input width that is a multiple of "
                              f"{2 * self.n_tied} (sensors x spindles x Ia, II), got {self.n_inputs}")

@@ -172,6 +172,44 @@ def test_cosine_schedule_decays_per_epoch_and_resumes_on_the_same_rates(tmp_path
         train_torch(fresh(), x, y, **{**kw, "lr_schedule": "step"})
 
 
+def test_lr_warmup_raises_the_rate_over_the_first_steps_and_resumes_on_the_same_rates(tmp_path, monkeypatch):
+    from lava_proprio.models.fitting import epoch_learning_rate
+
+    applied = []  # the rate of every optimiser step, as Adam reads it
+    step = torch.optim.Adam.step
+    monkeypatch.setattr(torch.optim.Adam, "step", lambda self, *a, **k: (
+        applied.append(self.param_groups[0]["lr"]), step(self, *a, **k))[1])
+    x, y = timing_spikes(4, 2, 4, 60, spikes_per_channel=4, seed=0)
+    assert len(y) == 8  # two steps of 4 trials per epoch
+
+    def fresh(**kw):
+        torch.manual_seed(3)
+        return CubaSNN(4, 2, hidden=(6, 6), **kw)
+
+    kw = dict(epochs=3, lr=0.02, batch_size=4, seed=1, progress=False, lr_schedule="cosine")
+    straight = fresh(lr_warmup=3)
+    assert straight.config()["lr_warmup"] == 3
+    train_torch(straight, x, y, **kw)  # the model's own warm-up
+    rates = [epoch_learning_rate(0.02, e, 3, "cosine") for e in range(3)]
+    assert applied == pytest.approx([rates[0] / 3, rates[0] * 2 / 3, rates[1], rates[1], rates[2], rates[2]])
+    applied.clear()
+    train_torch(fresh(), x, y, **kw, lr_warmup=0)  # the argument overrides the model's
+    assert applied == pytest.approx([rates[0]] * 2 + [rates[1]] * 2 + [rates[2]] * 2)
+
+    applied.clear()
+    train_torch(fresh(lr_warmup=4), x, y, **kw)
+    uninterrupted, applied[:] = list(applied), []
+    train_torch(fresh(lr_warmup=4), x, y, **{**kw, "epochs": 1}, checkpoint_dir=tmp_path)
+    resumed = fresh(lr_warmup=4)
+    applied.clear()
+    train_torch(resumed, x, y, **kw, checkpoint_dir=tmp_path)
+    # the resumed run counts its steps from the run's start: step 2 is still warming up
+    assert applied[0] == pytest.approx(rates[1] * 3 / 4) and applied == pytest.approx(uninterrupted[2:])
+    for value in (-1, 2.5, "30"):
+        with pytest.raises(ValueError, match="lr_warmup"):
+            fresh(lr_warmup=value)
+
+
 def test_cli_lr_schedule_reaches_the_run(dataset, tmp_path):
     out = tmp_path / "cos"
     assert main(["train", dataset, "--model", "cuba", "--epochs", "3", "--repeats", "1", "--out", str(out),
