@@ -62,6 +62,9 @@ CPU_NETWORK = {
     "rate_window": 1000,
     # 1 on the demo's encoding; slower for a wider input (docs/snn-validation.md, "Wider populations")
     "first_layer_lr_scale": "fan_in",
+    # Adam's first full-rate steps silenced up to half the layer behind the first (docs/snn-validation.md,
+    # "A warm-up of the learning rate")
+    "lr_warmup": 30,
 }
 #: The relay weight of ``time_cell_relay="default"`` per first-layer type: the weight at which a relay
 #: fires once for every time-cell spike with the constructor's neuron settings (tests/models/test_relays.py).
@@ -262,7 +265,9 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         it; :func:`~lava_proprio.models.fitting.train_torch`); 0 (default):
         none. Adam's first steps move every weight by about the full rate
         whatever its gradient; in a spiking network that coordinated move
-        can silence a layer, whose surrogate gradients then vanish.
+        can silence a layer, whose surrogate gradients then vanish. The
+        ``cpu`` preset warms up over 30 steps (docs/snn-validation.md, "A
+        warm-up of the learning rate").
     """
 
     input_kind = "spikes"
