@@ -77,6 +77,11 @@ def epoch_learning_rate(lr: float, epoch: int, epochs: int, schedule: str = "con
     return float(lr)
 
 
+#: A warm-up takes at most 1 / WARMUP_SHARE of a run's optimiser steps (a tenth: the usual warm-up
+#: ratios are 5-10 %), so that a few epochs on a few trials are not spent at a reduced rate.
+WARMUP_SHARE = 10
+
+
 def warmup_factor(step: int, warmup_steps: int) -> float:
     """The share of the schedule's rate that optimiser step ``step`` (0-based, counted over the
     whole run) takes under a linear warm-up of ``warmup_steps``: ``(step + 1) / warmup_steps``,
@@ -253,6 +258,15 @@ def train_torch(
         small steps instead of wherever the last noisy step left them; the
         rate is a function of the epoch only, so a resumed run gets the same
         rates as an uninterrupted one
+    lr_warmup : optimiser steps over which the rate rises linearly to the
+        schedule's (:func:`warmup_factor`: step ``k`` of the run, counted
+        across epochs, takes ``(k + 1) / lr_warmup`` of it), at most a tenth
+        of the run's steps (``WARMUP_SHARE``); default the model's
+        ``lr_warmup`` attribute (0: none). Adam's first steps move every
+        weight by about the full rate whatever its gradient, so a
+        coordinated first move can silence a spiking layer before the
+        gradients say which way to go. A resumed run counts its steps from
+        the run's start, so it takes the same rates
     lengths : valid steps (samples, for raw input) of each trial of ``x``;
         the loss and the decisions see only those (the rest is padding).
         None: every trial fills the array
@@ -291,6 +305,7 @@ def train_torch(
     optimizer = trainer.optimizer
     warmup = whole_number(model.lr_warmup if lr_warmup is None else lr_warmup, "lr_warmup", minimum=0)
     steps_per_epoch = -(-len(y) // batch_size)
+    warmup = min(warmup, epochs * steps_per_epoch // WARMUP_SHARE)  # a short run is not spent warming up
 
     history: list[dict] = []
     best_acc = -math.inf

@@ -262,7 +262,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
     lr_warmup : int
         Optimiser steps over which :meth:`fit` raises the learning rate
         linearly to its schedule's (step ``k`` at ``(k + 1) / lr_warmup`` of
-        it; :func:`~lava_proprio.models.fitting.train_torch`); 0 (default):
+        it; at most a tenth of the run's steps;
+        :func:`~lava_proprio.models.fitting.train_torch`); 0 (default):
         none. Adam's first steps move every weight by about the full rate
         whatever its gradient; in a spiking network that coordinated move
         can silence a layer, whose surrogate gradients then vanish. The

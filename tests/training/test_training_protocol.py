@@ -173,38 +173,60 @@ def test_cosine_schedule_decays_per_epoch_and_resumes_on_the_same_rates(tmp_path
 
 
 def test_lr_warmup_raises_the_rate_over_the_first_steps_and_resumes_on_the_same_rates(tmp_path, monkeypatch):
-    from lava_proprio.models.fitting import epoch_learning_rate
+    from lava_proprio.models.fitting import WARMUP_SHARE, epoch_learning_rate
 
     applied = []  # the rate of every optimiser step, as Adam reads it
     step = torch.optim.Adam.step
     monkeypatch.setattr(torch.optim.Adam, "step", lambda self, *a, **k: (
         applied.append(self.param_groups[0]["lr"]), step(self, *a, **k))[1])
     x, y = timing_spikes(4, 2, 4, 60, spikes_per_channel=4, seed=0)
-    assert len(y) == 8  # two steps of 4 trials per epoch
+    assert len(y) == 8 and WARMUP_SHARE == 10
 
     def fresh(**kw):
         torch.manual_seed(3)
         return CubaSNN(4, 2, hidden=(6, 6), **kw)
 
-    kw = dict(epochs=3, lr=0.02, batch_size=4, seed=1, progress=False, lr_schedule="cosine")
-    straight = fresh(lr_warmup=3)
-    assert straight.config()["lr_warmup"] == 3
-    train_torch(straight, x, y, **kw)  # the model's own warm-up
-    rates = [epoch_learning_rate(0.02, e, 3, "cosine") for e in range(3)]
-    assert applied == pytest.approx([rates[0] / 3, rates[0] * 2 / 3, rates[1], rates[1], rates[2], rates[2]])
-    applied.clear()
-    train_torch(fresh(), x, y, **kw, lr_warmup=0)  # the argument overrides the model's
-    assert applied == pytest.approx([rates[0]] * 2 + [rates[1]] * 2 + [rates[2]] * 2)
+    def rates_of(epochs, batch_size, warmup=None, model_warmup=3):
+        applied.clear()
+        train_torch(fresh(lr_warmup=model_warmup), x, y, epochs=epochs, lr=0.02, batch_size=batch_size, seed=1,
+                    progress=False, lr_schedule="cosine", lr_warmup=warmup)
+        return list(applied)
 
+    r = [epoch_learning_rate(0.02, e, 10, "cosine") for e in range(10)]
+    assert fresh(lr_warmup=3).config()["lr_warmup"] == 3
+    # 10 epochs of 4 steps: the model's 3-step warm-up, then the cosine schedule's rates
+    assert rates_of(10, 2) == pytest.approx([r[0] / 3, r[0] * 2 / 3] + [r[0]] * 2 + [r[1]] * 4 + [
+        v for v in r[2:] for _ in range(4)])
+    assert rates_of(10, 2, warmup=0)[:4] == pytest.approx([r[0]] * 4)  # the argument overrides the model's
+    # at most a tenth of the run's 40 steps: 30 asked, 4 given
+    assert rates_of(10, 2, warmup=30)[:5] == pytest.approx([r[0] / 4, r[0] / 2, r[0] * 3 / 4, r[0], r[1]])
+
+    # a 12-step warm-up over epochs of 8 steps, interrupted in epoch 1: the resumed run
+    # counts its steps from the run's start, and ends on the uninterrupted run's weights
+    kw = dict(epochs=20, lr=0.02, batch_size=1, seed=1, progress=False, lr_schedule="cosine")
     applied.clear()
-    train_torch(fresh(lr_warmup=4), x, y, **kw)
-    uninterrupted, applied[:] = list(applied), []
-    train_torch(fresh(lr_warmup=4), x, y, **{**kw, "epochs": 1}, checkpoint_dir=tmp_path)
-    resumed = fresh(lr_warmup=4)
+    straight = fresh(lr_warmup=12)
+    train_torch(straight, x, y, **kw)
+    uninterrupted = list(applied)
+    second = epoch_learning_rate(0.02, 1, 20, "cosine")
+    assert uninterrupted[7:13] == pytest.approx([0.02 * 8 / 12] + [second * k / 12 for k in (9, 10, 11, 12, 12)])
+    killed = fresh(lr_warmup=12)
+    held = killed.after_optimizer_step
+
+    def stop_in_epoch_1():
+        held()
+        if len(applied) == 10:
+            raise KeyboardInterrupt
+    killed.after_optimizer_step = stop_in_epoch_1
     applied.clear()
+    with pytest.raises(KeyboardInterrupt):
+        train_torch(killed, x, y, **kw, checkpoint_dir=tmp_path)
+    applied.clear()
+    resumed = fresh(lr_warmup=12)
     train_torch(resumed, x, y, **kw, checkpoint_dir=tmp_path)
-    # the resumed run counts its steps from the run's start: step 2 is still warming up
-    assert applied[0] == pytest.approx(rates[1] * 3 / 4) and applied == pytest.approx(uninterrupted[2:])
+    assert applied == pytest.approx(uninterrupted[8:])
+    for a, b in zip(straight.state_dict().values(), resumed.state_dict().values()):
+        assert torch.equal(a, b)
     for value in (-1, 2.5, "30"):
         with pytest.raises(ValueError, match="lr_warmup"):
             fresh(lr_warmup=value)
