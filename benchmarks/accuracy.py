@@ -20,8 +20,9 @@ Usage::
         [--snn NAME=VALUE ...]
 
 ``--snn`` sets an SNN parameter on top of the preset's network, as ``lava-proprio train --snn``
-does (e.g. ``--snn rf_threshold=2``), so that a setting chosen on validation can be checked on
-another dataset with the same command; the printed header names it.
+does (e.g. ``--snn rf_threshold=2``; ``--snn cuba.NAME=VALUE`` for one network alone), so that a
+setting chosen on validation can be checked on another dataset with the same command; the printed
+header names it.
 
 RUN_DIR (default: a temporary directory) holds the protocol run; an existing one resumes.
 """

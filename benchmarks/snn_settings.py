@@ -230,7 +230,7 @@ def main(argv) -> int:
 
     from lava_proprio.data import read_dataset
     from lava_proprio.models import CubaSNN, HybridSNN
-    from lava_proprio.models.snn import CPU_NETWORK
+    from lava_proprio.models.snn import CPU_NETWORK, network_parameters
 
     from pathlib import Path
 
@@ -240,8 +240,9 @@ def main(argv) -> int:
     data = read_dataset(a.dataset)
     x = np.asarray(data.spikes)  # bool: a quarter of float32's memory, and the same batches
     y = np.asarray(data.labels)
-    params = {**(CPU_NETWORK if a.preset == "cpu" else {}), **dict(a.set)}
     cls = HybridSNN if a.model == "hybrid" else CubaSNN
+    # --set cuba.NAME=V sets NAME for that network alone, as lava-proprio train --snn does
+    params = network_parameters({**(CPU_NETWORK if a.preset == "cpu" else {}), **dict(a.set)}, cls.key)
     if not all(np.isscalar(params.get(k, 0)) for k in ("rf_period", "rf_decay")):
         cls = with_rf_bank(cls)
     if a.probe:

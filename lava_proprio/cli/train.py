@@ -73,7 +73,9 @@ def add_training_options(p) -> None:
                    help="lava-dl weight normalisation in the SNN blocks (export writes the effective weights)")
     p.add_argument("--snn", action="append", type=snn_param, default=[], metavar="NAME=VALUE",
                    help="any other SNN parameter (lava_proprio.models.HybridSNN), e.g. --snn rf_period=50 "
-                        "--snn cuba_voltage_decay=0.03,0.01,0.01 (one value, or one per CUBA layer); repeatable")
+                        "--snn cuba_voltage_decay=0.03,0.01,0.01 (one value, or one per CUBA layer); hybrid.NAME=VALUE "
+                        "or cuba.NAME=VALUE sets it for one network alone (--snn 'cuba.balance={0: 6}'); "
+                        "repeatable")
     p.add_argument("--hold-balance", choices=("default", "on", "off"), default=None,
                    help="keep the SNNs' balanced layer balanced during training (default: on for the hybrid, "
                         "off for cuba; docs/training.md)")

@@ -78,6 +78,44 @@ DEFAULT_CUBA_VOLTAGE_DECAY = (0.03, 0.002, 0.002)
 #: "fan_in"`` multiplies the first layer's rate by this over its fan-in, where that is wider.
 REFERENCE_FAN_IN = 56
 BALANCE_TRIALS = 64  # trials whose mean rates the balanced start uses (enough for a stable mean)
+#: The spiking networks' keys. In a dict of SNN parameters, ``"KEY.NAME"`` sets parameter NAME for
+#: network KEY alone (``"cuba.balance"``), over a shared ``"NAME"``: see :func:`network_parameters`.
+SNN_KEYS = ("hybrid", "cuba")
+
+
+def network_parameters(snn: dict | None, key: str) -> dict:
+    """The constructor parameters of network ``key`` from a dict of SNN parameters.
+
+    Parameters
+    ----------
+    snn : dict or None
+        Shared parameters (``"balance"``) and per-network ones (``"cuba.balance"``:
+        for :class:`CubaSNN` alone), as ``lava-proprio train --snn`` collects them.
+    key : str
+        The network's key, one of :data:`SNN_KEYS`.
+
+    Returns
+    -------
+    dict
+        The shared parameters with network ``key``'s own in their place; the other
+        networks' entries are dropped.
+
+    Raises
+    ------
+    ValueError
+        For a ``"KEY.NAME"`` entry whose KEY is no spiking network.
+    """
+    shared, own = {}, {}
+    for name, value in (snn or {}).items():
+        net, dot, base = str(name).partition(".")
+        if not dot:
+            shared[name] = value
+        elif net not in SNN_KEYS:
+            raise ValueError(f"SNN parameter {name!r}: {net!r} is no spiking network; prefix a parameter "
+                             f"with one of {', '.join(k + '.' for k in SNN_KEYS)} to set it for that network alone")
+        elif net == key:
+            own[base] = value
+    return {**shared, **own}
 
 
 def _per_layer(value, n: int, name: str) -> list[float]:
@@ -276,8 +314,9 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
 
     @classmethod
     def from_data(cls, data, seed: int = 0, snn=None, **_other_models_settings):
-        """A network for ``data``'s channels and classes; ``snn``: constructor parameters."""
-        snn = dict(snn or {})
+        """A network for ``data``'s channels and classes; ``snn``: constructor parameters, shared
+        or for this network alone (``"cuba.balance"``, :func:`network_parameters`)."""
+        snn = network_parameters(snn, cls.key)
         if snn.get("tied_spindles") == "data":
             snn["tied_spindles"] = int(data.spike_layout["afferents_per_sensor"])
         if snn.get("time_cells") and snn.get("time_cell_span") is None and data.spikes is not None:

@@ -143,6 +143,31 @@ def snn_parameter_names() -> frozenset:
     return frozenset(HybridSNN._param_names()) - {"n_inputs", "n_classes"}
 
 
+def unknown_snn_names(names) -> list[str]:
+    """The names among ``names`` that are neither an SNN parameter (:func:`snn_parameter_names`)
+    nor one prefixed with a network's key (``cuba.balance``, :data:`~lava_proprio.models.snn.SNN_KEYS`)."""
+    from lava_proprio.models.snn import SNN_KEYS
+
+    allowed = snn_parameter_names()
+    bad = []
+    for name in map(str, names):
+        net, dot, base = name.partition(".")
+        if (net not in SNN_KEYS or base not in allowed) if dot else name not in allowed:
+            bad.append(name)
+    return sorted(bad)
+
+
+def check_snn_names(names) -> None:
+    """A ValueError naming every unknown SNN parameter among ``names`` (see :func:`unknown_snn_names`)."""
+    from lava_proprio.models.snn import SNN_KEYS
+
+    bad = unknown_snn_names(names)
+    if bad:
+        raise ValueError(f"unknown SNN parameter(s): {', '.join(bad)}; the SNNs take "
+                         f"{', '.join(sorted(snn_parameter_names()))}, each also as "
+                         f"{' or '.join(k + '.NAME' for k in SNN_KEYS)} for one network alone")
+
+
 def snn_parameters(snn: dict | None = None) -> dict:
     """Every SNN constructor parameter (but the sizes of input and output): the
     models' defaults updated with ``snn``; JSON-like."""
@@ -178,11 +203,7 @@ def resolve_preset(preset: str = "cpu", **overrides) -> dict:
     if unknown:
         raise ValueError(f"unknown protocol setting(s): {', '.join(sorted(unknown))}")
     settings.update({k: v for k, v in overrides.items() if v is not None})
-    allowed = snn_parameter_names()
-    bad = set(snn) - allowed
-    if bad:
-        raise ValueError(f"unknown SNN parameter(s): {', '.join(sorted(bad))}; "
-                         f"the SNNs take {', '.join(sorted(allowed))}")
+    check_snn_names(snn)
     settings["snn"] = snn
     return {"preset": preset, **settings}
 

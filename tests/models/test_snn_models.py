@@ -271,7 +271,8 @@ def test_weight_norm_option_round_trips_and_exports_quantised_weights(tmp_path):
 
 def test_the_timed_batch_of_an_estimate_leaves_out_a_slow_first_call():
     # a fresh install compiles or loads kernels on their first call: the estimate's timed batch
-    # must not count that (a 1 s first call here), or the estimate says an hour for minutes
+    # must not count that (a 3 s first call here; a step of this network takes milliseconds, so a
+    # loaded machine leaves a wide margin), or the estimate says an hour for minutes
     import time
 
     from lava_proprio.models import CubaSNN
@@ -283,18 +284,18 @@ def test_the_timed_batch_of_an_estimate_leaves_out_a_slow_first_call():
         def forward(self, spikes):
             type(self).calls += 1
             if type(self).calls == 2:  # the first call after the constructor's own silent step
-                time.sleep(1.0)
+                time.sleep(3.0)
             return super().forward(spikes)
 
     rng = np.random.default_rng(0)
     x = (rng.random((4, 6, 200)) < 0.1).astype(np.float32)
     model = SlowFirstCall(6, 2, hidden=(8, 8))
     seconds = time_one_batch(model, x, np.array([0, 1, 0, 1]), batch_size=4, lr=0.01)
-    assert SlowFirstCall.calls == 4 and seconds < 0.9
+    assert SlowFirstCall.calls == 4 and seconds < 2.5
     # a slow first full step (buffers faulted in) is not the estimate either
     SlowFirstCall.calls = -1
     assert time_one_batch(SlowFirstCall(6, 2, hidden=(8, 8)), x, np.array([0, 1, 0, 1]), batch_size=4,
-                          lr=0.01) < 0.9
+                          lr=0.01) < 2.5
 
 
 @pytest.mark.parametrize("cls", [HybridSNN, CubaSNN])
@@ -438,3 +439,19 @@ def test_tied_spindles_start_pooling_each_sensors_population(cls):
                        calibration=np.tile([0.0, 1.0], (sensors, 1)), lengths=np.array([20, 20]), spikes=spikes,
                        encoder={"layout": Population(n, gamma_spread=20.0).layout(sensors)})
     assert cls.from_data(data, snn={"hidden": (16, 16), "tied_spindles": "data"}).n_tied == n
+    # a parameter for one network alone, over the shared one; the other network's is dropped
+    other = "cuba" if cls.key == "hybrid" else "hybrid"
+    model = cls.from_data(data, snn={"hidden": (16, 16), "balance": {0: 3.0}, f"{cls.key}.balance": {0: 6.0},
+                                     f"{other}.tied_spindles": "data", f"{other}.hidden": (4, 4)})
+    assert model.balance_gains == {0: 6.0} and model.n_tied == 1 and list(model.hidden) == [16, 16]
+
+
+def test_network_parameters_pick_one_networks_settings():
+    from lava_proprio.models.snn import network_parameters
+
+    snn = {"balance": {0: 3}, "cuba.balance": {0: 6}, "hybrid.rf_decay": 0.02, "hidden": [8, 8]}
+    assert network_parameters(snn, "cuba") == {"balance": {0: 6}, "hidden": [8, 8]}
+    assert network_parameters(snn, "hybrid") == {"balance": {0: 3}, "rf_decay": 0.02, "hidden": [8, 8]}
+    assert network_parameters(None, "cuba") == {}
+    with pytest.raises(ValueError, match="'lstm.hidden'.*no spiking network"):
+        network_parameters({"lstm.hidden": [4]}, "cuba")

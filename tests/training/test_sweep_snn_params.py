@@ -53,6 +53,10 @@ def test_grid_reads_snn_items_and_refuses_unknown_parameters():
     assert grid["snn.balance"] == [{0: 2}, {0: 3}]
     with pytest.raises(ValueError, match=r"grid item 'snn.rf_decai=0.1': 'rf_decai' is not an SNN parameter"):
         parse_grid("snn.rf_decai=0.1")
+    # one network's parameter: snn.cuba.NAME
+    assert parse_grid("snn.cuba.balance={0:3},{0:6}")["snn.cuba.balance"] == [{0: 3}, {0: 6}]
+    with pytest.raises(ValueError, match=r"'lstm.balance' is not an SNN parameter.*cuba\.NAME"):
+        parse_grid("snn.lstm.balance={0:3}")
     with pytest.raises(ValueError, match=r"grid item 'snn.rf_period=\(1,2': unclosed bracket"):
         parse_grid("snn.rf_period=(1,2")
     with pytest.raises(ValueError, match="or snn.NAME"):

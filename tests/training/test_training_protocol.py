@@ -1,6 +1,7 @@
 """run_protocol, the train/report CLI, checkpoints and resume."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -358,7 +359,8 @@ def test_presets_and_neuron_parameters_reach_the_saved_models(dataset, tmp_path)
     out = tmp_path / "paper"
     assert main(["train", dataset, "--model", "hybrid,cuba", "--preset", "paper", "--epochs", "1",
                  "--repeats", "1", "--hidden", "4,4", "--limit-per-class", "4", "--snn", "rf_period=20",
-                 "--snn", "cuba_voltage_decay=0.03,0.01,0.002", "--out", str(out), "--quiet"]) == 0
+                 "--snn", "cuba_voltage_decay=0.03,0.01,0.002", "--snn", "cuba.cuba_threshold=1.5",
+                 "--out", str(out), "--quiet"]) == 0
     settings = json.loads((out / "results.json").read_text())["settings"]
     assert settings["preset"] == "paper" and settings["lr"] == 0.001 and settings["batch_size"] == 32
     assert settings["eval_every"] == 1
@@ -372,11 +374,20 @@ def test_presets_and_neuron_parameters_reach_the_saved_models(dataset, tmp_path)
     cuba = load_model(out / "cuba" / "repeat_0" / "model.pt")
     assert [round(float(b.neuron.voltage_decay) / 4096, 3) for b in cuba.blocks] == [0.03, 0.01, 0.002]
     assert hybrid.balance_gains == {} and hybrid.first_layer_gain == 1.0
+    # cuba.NAME reaches the CUBA network alone and is recorded as given
+    assert settings["snn"]["cuba.cuba_threshold"] == 1.5 and settings["snn"]["cuba_threshold"] == 1.25
+    assert cuba.config()["cuba_threshold"] == 1.5 and hybrid.config()["cuba_threshold"] == 1.25
+    assert float(cuba.blocks[0].neuron.threshold) != float(hybrid.blocks[1].neuron.threshold)
     with pytest.raises(ValueError, match="cuba_voltage_decay"):  # one value per layer
         run_protocol(dataset, tmp_path / "bad", models="cuba", epochs=1, repeats=1, hidden=(4, 4),
                      limit_per_class=4, snn={"cuba_voltage_decay": [0.01, 0.002]}, progress=False)
     with pytest.raises(ValueError, match="unknown SNN parameter"):
         resolve_preset("cpu", snn={"rf_periods": 20})
+    # a parameter for one network alone: KEY.NAME, checked as NAME is
+    assert resolve_preset("cpu", snn={"cuba.balance": {0: 6}})["snn"]["cuba.balance"] == {0: 6}
+    for bad in ("cuba.rf_periods", "lstm.balance", "cuba."):
+        with pytest.raises(ValueError, match=rf"unknown SNN parameter\(s\): {re.escape(bad)};.*cuba\.NAME"):
+            resolve_preset("cpu", snn={bad: 1})
     with pytest.raises(ValueError, match="unknown preset"):
         resolve_preset("gpu")
     assert set(PRESETS) == set(PRESET_CHOICES)
