@@ -399,6 +399,25 @@ def test_presets_and_neuron_parameters_reach_the_saved_models(dataset, tmp_path)
     assert resolve_preset("cpu", snn={"rate_window": None})["snn"]["rate_window"] is None
 
 
+def test_a_setting_for_one_network_trains_that_network_as_the_shared_setting_does(dataset, tmp_path):
+    # cuba.NAME in a run of both SNNs: CUBA bit for bit as with NAME for both, the hybrid as without
+    tiny = dict(epochs=1, repeats=1, hidden=(8, 8), limit_per_class=4, batch_size=4, progress=False,
+                spike_draws=1, log=lambda *_: None)
+
+    def weights(name, models, snn):
+        run_protocol(dataset, tmp_path / name, models=models, snn=snn, **tiny)
+        return {k: load_model(tmp_path / name / k / "repeat_0" / "model.pt").state_dict() for k in models.split(",")}
+
+    gain = {0: 6.0}
+    per_network = weights("per_network", "hybrid,cuba", {"cuba.balance": gain})
+    shared = weights("shared", "cuba", {"balance": gain})["cuba"]
+    plain = weights("plain", "hybrid", {})["hybrid"]
+    assert all(torch.equal(per_network["cuba"][k], shared[k]) for k in shared)
+    assert all(torch.equal(per_network["hybrid"][k], plain[k]) for k in plain)
+    other = weights("other_gain", "cuba", {})["cuba"]  # the gain changes CUBA: the test can fail
+    assert not all(torch.equal(other[k], shared[k]) for k in shared)
+
+
 def test_the_lstm_trains_at_its_own_batch_and_the_snns_at_theirs(dataset, tmp_path):
     # the cpu preset: SNNs at batch 4, the LSTM at the batch its size and rate were chosen at
     assert resolve_preset("cpu")["batch_size"] == 4 and resolve_preset("cpu")["lstm_batch_size"] == 8
