@@ -157,15 +157,19 @@ def unknown_snn_names(names) -> list[str]:
     return sorted(bad)
 
 
-def check_snn_names(names) -> None:
-    """A ValueError naming every unknown SNN parameter among ``names`` (see :func:`unknown_snn_names`)."""
+def snn_names_hint() -> str:
+    """What an error about an SNN parameter's name lists: the names the SNNs take."""
     from lava_proprio.models.snn import SNN_KEYS
 
+    return (f"the SNNs take {', '.join(sorted(snn_parameter_names()))}, each also as "
+            f"{' or '.join(k + '.NAME' for k in SNN_KEYS)} for one network alone")
+
+
+def check_snn_names(names) -> None:
+    """A ValueError naming every unknown SNN parameter among ``names`` (see :func:`unknown_snn_names`)."""
     bad = unknown_snn_names(names)
     if bad:
-        raise ValueError(f"unknown SNN parameter(s): {', '.join(bad)}; the SNNs take "
-                         f"{', '.join(sorted(snn_parameter_names()))}, each also as "
-                         f"{' or '.join(k + '.NAME' for k in SNN_KEYS)} for one network alone")
+        raise ValueError(f"unknown SNN parameter(s): {', '.join(bad)}; {snn_names_hint()}")
 
 
 def snn_parameters(snn: dict | None = None) -> dict:

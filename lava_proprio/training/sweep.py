@@ -34,7 +34,7 @@ from lava_proprio.training.executor import Task, TaskError, check_executor, prep
 from lava_proprio.training.params import format_value, parse_value, split_values
 from lava_proprio.training.protocol import (PRESETS, SNN_SETTINGS, RepeatSpec, _model_settings, check_settings,
                                             finished_eval, limit_indices, release_training_draws, resolve_preset,
-                                            settings_read, snn_parameter_names, train_repeat, unknown_snn_names,
+                                            settings_read, snn_names_hint, train_repeat, unknown_snn_names,
                                             usable_spike_draws)
 from lava_proprio.training.run_dir import RunDir, read_json
 
@@ -166,9 +166,7 @@ def parse_grid(text: str) -> dict[str, list]:
 def _check_snn_param(item: str, param: str) -> None:
     """A ValueError naming the grid item if ``param`` is no SNN constructor parameter."""
     if unknown_snn_names([param]):
-        raise ValueError(f"grid item {item!r}: {param!r} is not an SNN parameter; the SNNs take "
-                         f"{', '.join(sorted(snn_parameter_names()))}, each also as hybrid.NAME or "
-                         f"cuba.NAME for one network alone")
+        raise ValueError(f"grid item {item!r}: {param!r} is not an SNN parameter; {snn_names_hint()}")
 
 
 def _snn_values(item: str, param: str, values: str) -> list:
