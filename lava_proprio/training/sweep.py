@@ -169,6 +169,13 @@ def _check_snn_param(item: str, param: str) -> None:
         raise ValueError(f"grid item {item!r}: {param!r} is not an SNN parameter; {snn_names_hint()}")
 
 
+def _for_another_network(name: str, key: str) -> bool:
+    """Whether grid item ``name`` is ``snn.NET.NAME`` for a network NET other than model ``key``
+    (which would then train the same model at every point)."""
+    net, dot, _ = name[len(SNN_PREFIX):].partition(".") if name.startswith(SNN_PREFIX) else ("", "", "")
+    return bool(dot) and net != key
+
+
 def _snn_values(item: str, param: str, values: str) -> list:
     """The values of a grid item ``snn.PARAM=VALUES``; a ValueError naming the item if PARAM is no
     SNN parameter or a value does not read."""
@@ -380,7 +387,7 @@ def run_sweep(
             if name.startswith(SNN_PREFIX):
                 _check_snn_param(name, name[len(SNN_PREFIX):])
     reads = settings_read(MODEL_CLASSES[key])
-    ignored = [name for name in grid if setting_of(name) not in reads]
+    ignored = [name for name in grid if setting_of(name) not in reads or _for_another_network(name, key)]
     if ignored:
         sweepable = sorted(n for n in SWEEP_PARAMS if n in reads) + ([f"{SNN_PREFIX}NAME"] if "snn" in reads else [])
         raise ValueError(f"{key} does not read {', '.join(ignored)}, so every point would train the same "

@@ -117,6 +117,10 @@ def test_sweep_refuses_snn_items_for_models_without_them_and_bad_values_before_t
                  "--out", str(tmp_path / "a")]) == 1
     err = capsys.readouterr().err
     assert "lstm does not read snn.rf_decay" in err and "lstm_lr" in err
+    # a setting for one network alone is refused for the other: its points would be the same network
+    assert main(["sweep", dataset, "--grid", "snn.cuba.balance={0:3},{0:6}", "--model", "hybrid",
+                 "--out", str(tmp_path / "a2")]) == 1
+    assert "hybrid does not read snn.cuba.balance" in capsys.readouterr().err
     # the second point's value is refused by the constructor: nothing trains, the point is named
     # (at the preset's sizes: a sweep that leaves hidden to the preset)
     no_sizes = {k: v for k, v in TINY.items() if k != "hidden"}
@@ -138,3 +142,11 @@ def test_snn_items_that_are_protocol_settings_of_their_own_override_them(dataset
         assert list(config["kwargs"]["hidden"]) == sizes
     args = build_parser().parse_args(shlex.split(result["best"]["command"])[1:])
     assert args.hidden == list(result["best"]["params"]["snn.hidden"])
+
+
+def test_a_sweep_of_one_network_over_its_own_setting_trains_each_value(dataset, tmp_path):
+    # snn.cuba.NAME for CUBA: each point's CUBA is built with that point's value
+    run_sweep(dataset, tmp_path / "s", "snn.cuba.balance={0:3},{0:6}", model="cuba", **TINY)
+    gains = [json.loads((tmp_path / "s" / f"point_{i}" / "cuba" / "repeat_0" / "config.json").read_text())
+             ["kwargs"]["balance"] for i in range(2)]
+    assert gains == [{"0": 3}, {"0": 6}]
