@@ -83,6 +83,13 @@ BALANCE_TRIALS = 64  # trials whose mean rates the balanced start uses (enough f
 SNN_KEYS = ("hybrid", "cuba")
 
 
+def split_network_name(name) -> tuple[str | None, str]:
+    """``("cuba", "balance")`` for the per-network name ``"cuba.balance"``, ``(None, "balance")``
+    for the shared ``"balance"`` (the network part is not checked here)."""
+    net, dot, base = str(name).partition(".")
+    return (net, base) if dot else (None, net)
+
+
 def network_parameters(snn: dict | None, key: str) -> dict:
     """The constructor parameters of network ``key`` from a dict of SNN parameters.
 
@@ -107,8 +114,8 @@ def network_parameters(snn: dict | None, key: str) -> dict:
     """
     shared, own = {}, {}
     for name, value in (snn or {}).items():
-        net, dot, base = str(name).partition(".")
-        if not dot:
+        net, base = split_network_name(name)
+        if net is None:
             shared[name] = value
         elif net not in SNN_KEYS:
             raise ValueError(f"SNN parameter {name!r}: {net!r} is no spiking network; prefix a parameter "

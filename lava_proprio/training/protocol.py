@@ -146,13 +146,13 @@ def snn_parameter_names() -> frozenset:
 def unknown_snn_names(names) -> list[str]:
     """The names among ``names`` that are neither an SNN parameter (:func:`snn_parameter_names`)
     nor one prefixed with a network's key (``cuba.balance``, :data:`~lava_proprio.models.snn.SNN_KEYS`)."""
-    from lava_proprio.models.snn import SNN_KEYS
+    from lava_proprio.models.snn import SNN_KEYS, split_network_name
 
     allowed = snn_parameter_names()
     bad = []
     for name in map(str, names):
-        net, dot, base = name.partition(".")
-        if (net not in SNN_KEYS or base not in allowed) if dot else name not in allowed:
+        net, base = split_network_name(name)
+        if base not in allowed or (net is not None and net not in SNN_KEYS):
             bad.append(name)
     return sorted(bad)
 

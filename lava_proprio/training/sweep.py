@@ -172,8 +172,10 @@ def _check_snn_param(item: str, param: str) -> None:
 def _for_another_network(name: str, key: str) -> bool:
     """Whether grid item ``name`` is ``snn.NET.NAME`` for a network NET other than model ``key``
     (which would then train the same model at every point)."""
-    net, dot, _ = name[len(SNN_PREFIX):].partition(".") if name.startswith(SNN_PREFIX) else ("", "", "")
-    return bool(dot) and net != key
+    from lava_proprio.models.snn import split_network_name
+
+    net = split_network_name(name[len(SNN_PREFIX):])[0] if name.startswith(SNN_PREFIX) else None
+    return net is not None and net != key
 
 
 def _snn_values(item: str, param: str, values: str) -> list:
