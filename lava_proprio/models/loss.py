@@ -47,10 +47,16 @@ class SpikeRateLoss(torch.nn.Module):
     reduction : {'sum', 'mean'}
         'sum' adds the squared errors; 'mean' averages them (over the valid
         steps with a moving window).
+    onset : int
+        With a moving window: the first step at which the labelled output's
+        target is ``true_rate``; before it every output's target is
+        ``false_rate`` (0, the default: from the first step). For data whose
+        early steps cannot hold the class yet: a target there can only be met
+        by learning the training trials' noise.
     """
 
     def __init__(self, true_rate: float = 0.5, false_rate: float = 0.1, moving_window: int | None = None,
-                 reduction: str = "sum"):
+                 reduction: str = "sum", onset: int = 0):
         super().__init__()
         import lava.lib.dl.slayer as slayer
 
@@ -61,6 +67,11 @@ class SpikeRateLoss(torch.nn.Module):
         self.moving_window = None if moving_window is None else int(moving_window)
         if self.moving_window is not None and self.moving_window < 1:
             raise ValueError(f"moving_window must be at least 1 step, got {moving_window}")
+        if int(onset) != onset or int(onset) < 0:
+            raise ValueError(f"onset must be a whole number of steps >= 0, got {onset}")
+        self.onset = int(onset)
+        if self.onset and self.moving_window is None:
+            raise ValueError("onset needs a moving window (a target at every step)")
         self.rate_loss = slayer.loss.SpikeRate(true_rate=true_rate, false_rate=false_rate, reduction=reduction)
 
     def forward(self, output: torch.Tensor, label: torch.Tensor, lengths=None) -> torch.Tensor:
@@ -83,6 +94,8 @@ class SpikeRateLoss(torch.nn.Module):
         one_hot = torch.nn.functional.one_hot(label, num_classes=output.shape[1])
         # one label per trial: one target (N, C, 1) for every step; else one per step (N, C, T)
         one_hot = one_hot[..., None] if per_trial else one_hot.transpose(2, 1)
+        if self.onset:  # no class asked for before the onset: every output at the false rate there
+            one_hot = one_hot * (torch.arange(t, device=output.device) >= self.onset)
         target = self.true_rate * one_hot + self.false_rate * (1 - one_hot)
         err = ((rate - target) ** 2 * mask).sum(dim=-1)  # (N, C)
         valid = mask.sum(dim=-1)  # (N, 1)
@@ -93,7 +106,7 @@ class SpikeRateLoss(torch.nn.Module):
             # target is then out of a short trial's reach. (torch.where, not a
             # test of any(): no host sync per batch on a GPU.)
             whole = (output * mask).sum(dim=-1) / valid
-            err = torch.where(valid < w, (whole - target[..., 0]) ** 2 * valid, err)
+            err = torch.where(valid < w, (whole - target[..., -1]) ** 2 * valid, err)
         return err.sum() if self.reduction == "sum" else err.sum() / (mask.sum() * output.shape[1])
 
 

@@ -199,3 +199,40 @@ def test_a_trial_shorter_than_the_window_is_one_window():
     padded = out.clone()
     padded[1, :, 150:] = 1.0
     assert float(loss(padded, labels, lengths)) == pytest.approx(long + short, rel=1e-5)
+
+
+def test_before_the_onset_every_output_is_asked_for_the_false_rate():
+    import lava.lib.dl.slayer as slayer
+
+    rng = np.random.default_rng(5)
+    spikes = torch.as_tensor(rng.random((3, 4, 600)) < 0.2, dtype=torch.float32)
+    labels, onset, window = torch.tensor([0, 3, 1]), 250, 100
+    ours = spikes.clone().requires_grad_()
+    theirs = spikes.clone().requires_grad_()
+    a = SpikeRateLoss(0.5, 0.1, moving_window=window, onset=onset)(ours, labels)
+    # by hand: the causal moving-window rate (steps before the first count as silent) against a
+    # target that names the class from the onset on, every output at the false rate before it
+    rate = torch.nn.functional.conv1d(torch.nn.functional.pad(theirs.reshape(12, 1, 600), (window - 1, 0)),
+                                      torch.ones(1, 1, window) / window).reshape(3, 4, 600)
+    target = torch.full((3, 4, 600), 0.1)
+    for n, c in enumerate(labels.tolist()):
+        target[n, c, onset:] = 0.5
+    b = ((rate - target) ** 2).sum()
+    a.backward(), b.backward()
+    assert float(a) == pytest.approx(float(b), rel=1e-5)
+    torch.testing.assert_close(ours.grad, theirs.grad, rtol=1e-4, atol=1e-6)
+    # it asks less of the early steps than the loss without an onset, and nothing changes after it
+    plain = SpikeRateLoss(0.5, 0.1, moving_window=window)
+    assert float(a) != pytest.approx(float(plain(spikes, labels)), rel=1e-3)
+    late = spikes.clone()
+    late[..., :onset] = 0
+    grad_late = late.clone().requires_grad_()
+    SpikeRateLoss(0.5, 0.1, moving_window=window, onset=onset)(grad_late, labels).backward()
+    grad_plain = late.clone().requires_grad_()
+    plain(grad_plain, labels).backward()
+    torch.testing.assert_close(grad_late.grad[..., onset + window:], grad_plain.grad[..., onset + window:])
+    for bad in (-1, 2.5):
+        with pytest.raises(ValueError, match="onset"):
+            SpikeRateLoss(moving_window=window, onset=bad)
+    with pytest.raises(ValueError, match="moving window"):
+        SpikeRateLoss(onset=10)
