@@ -27,7 +27,7 @@ from typing import Sequence
 import numpy as np
 
 from lava_proprio.atomic import write_json
-from lava_proprio.models.snn import CPU_NETWORK, PAPER_NETWORK
+from lava_proprio.models.snn import CPU_NETWORK, PAPER_NETWORK, SNN_KEYS, network_parameters
 from lava_proprio.models.utils import json_like
 from lava_proprio.training.report import summarize, write_report
 from lava_proprio.training.run_dir import RunDir, read_json
@@ -183,6 +183,13 @@ def snn_parameters(snn: dict | None = None) -> dict:
               if p.default is not inspect.Parameter.empty}
     params.update(snn or {})
     return json_like(params)
+
+
+def snn_loss_line(params: dict) -> str:
+    """The SNN loss that the parameters ``params`` build, in words (``results.json``)."""
+    onset = f", the class named from step {params['rate_onset']}" if params.get("rate_onset") else ""
+    return (f"slayer.loss.SpikeRate(true_rate={params['true_rate']}, false_rate={params['false_rate']}, "
+            f"moving_window={params['rate_window']}, reduction='sum') on each trial's valid steps{onset}")
 
 
 def resolve_preset(preset: str = "cpu", **overrides) -> dict:
@@ -392,9 +399,8 @@ def run_protocol(
         "eval_every": int(eval_every), "spike_draws": spike_draws,
         # every SNN parameter this run's SNNs were built with (the given ones and the defaults)
         "snn": snn_params,
-        "loss": {"snn": f"slayer.loss.SpikeRate(true_rate={snn_params['true_rate']}, "
-                        f"false_rate={snn_params['false_rate']}, "
-                        f"moving_window={snn_params['rate_window']}, reduction='sum') on each trial's valid steps",
+        # each SNN's loss from its own parameters (a "cuba.true_rate" reaches CUBA's alone)
+        "loss": {**{key: snn_loss_line(network_parameters(snn_params, key)) for key in SNN_KEYS},
                  "lstm": "cross-entropy at every valid time step"},
     }
     results = {

@@ -360,13 +360,16 @@ def test_presets_and_neuron_parameters_reach_the_saved_models(dataset, tmp_path)
     assert main(["train", dataset, "--model", "hybrid,cuba", "--preset", "paper", "--epochs", "1",
                  "--repeats", "1", "--hidden", "4,4", "--limit-per-class", "4", "--snn", "rf_period=20",
                  "--snn", "cuba_voltage_decay=0.03,0.01,0.002", "--snn", "cuba.cuba_threshold=1.5",
-                 "--out", str(out), "--quiet"]) == 0
+                 "--snn", "cuba.true_rate=0.6", "--out", str(out), "--quiet"]) == 0
     settings = json.loads((out / "results.json").read_text())["settings"]
     assert settings["preset"] == "paper" and settings["lr"] == 0.001 and settings["batch_size"] == 32
     assert settings["eval_every"] == 1
     assert settings["snn"]["rf_period"] == 20 and settings["snn"]["rf_decay"] == PAPER_NETWORK["rf_decay"]
     assert settings["snn"]["balance"] == {} and settings["snn"]["hidden"] == [4, 4]
-    assert settings["snn"]["rate_window"] is None and "moving_window=None" in settings["loss"]["snn"]
+    assert settings["snn"]["rate_window"] is None and "moving_window=None" in settings["loss"]["hybrid"]
+    # each SNN's loss line from its own parameters: a true rate set for CUBA alone is CUBA's alone
+    assert "true_rate=0.5," in settings["loss"]["hybrid"] and "true_rate=0.6," in settings["loss"]["cuba"]
+    assert load_model(out / "cuba" / "repeat_0" / "model.pt").make_loss().true_rate == 0.6
     hybrid = load_model(out / "hybrid" / "repeat_0" / "model.pt")
     # the trained network's own neurons, not the library's defaults, come back
     assert abs(float(hybrid.blocks[0].neuron.period[0]) - 20) < 0.5
