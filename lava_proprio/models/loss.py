@@ -27,6 +27,17 @@ def valid_mask(lengths, n_steps: int, n_trials: int, device=None) -> torch.Tenso
     return (steps[None, :] < lengths[:, None]).to(torch.float32)[:, None, :]
 
 
+def check_onset(onset) -> int | float:
+    """``onset`` as :class:`SpikeRateLoss` takes it: a whole number of steps >= 0, or a
+    fraction of the trial in (0, 1); ValueError otherwise."""
+    if isinstance(onset, float) and 0 < onset < 1:
+        return float(onset)
+    if isinstance(onset, bool) or not isinstance(onset, (int, float)) or int(onset) != onset or onset < 0:
+        raise ValueError(f"onset must be a whole number of steps >= 0 or a fraction of the trial in (0, 1), "
+                         f"got {onset!r}")
+    return int(onset)
+
+
 class SpikeRateLoss(torch.nn.Module):
     """SLAYER's ``SpikeRate`` loss on each trial's valid steps.
 
@@ -47,16 +58,17 @@ class SpikeRateLoss(torch.nn.Module):
     reduction : {'sum', 'mean'}
         'sum' adds the squared errors; 'mean' averages them (over the valid
         steps with a moving window).
-    onset : int
+    onset : int or float
         With a moving window: the first step at which the labelled output's
         target is ``true_rate``; before it every output's target is
-        ``false_rate`` (0, the default: from the first step). For data whose
-        early steps cannot hold the class yet: a target there can only be met
-        by learning the training trials' noise.
+        ``false_rate`` (0, the default: from the first step). A float in
+        (0, 1) is a fraction of each trial's valid length (rounded to a
+        step). For data whose early steps cannot hold the class yet: a
+        target there can only be met by learning the training trials' noise.
     """
 
     def __init__(self, true_rate: float = 0.5, false_rate: float = 0.1, moving_window: int | None = None,
-                 reduction: str = "sum", onset: int = 0):
+                 reduction: str = "sum", onset: int | float = 0):
         super().__init__()
         import lava.lib.dl.slayer as slayer
 
@@ -67,9 +79,7 @@ class SpikeRateLoss(torch.nn.Module):
         self.moving_window = None if moving_window is None else int(moving_window)
         if self.moving_window is not None and self.moving_window < 1:
             raise ValueError(f"moving_window must be at least 1 step, got {moving_window}")
-        if int(onset) != onset or int(onset) < 0:
-            raise ValueError(f"onset must be a whole number of steps >= 0, got {onset}")
-        self.onset = int(onset)
+        self.onset = check_onset(onset)
         if self.onset and self.moving_window is None:
             raise ValueError("onset needs a moving window (a target at every step)")
         self.rate_loss = slayer.loss.SpikeRate(true_rate=true_rate, false_rate=false_rate, reduction=reduction)
@@ -95,7 +105,11 @@ class SpikeRateLoss(torch.nn.Module):
         # one label per trial: one target (N, C, 1) for every step; else one per step (N, C, T)
         one_hot = one_hot[..., None] if per_trial else one_hot.transpose(2, 1)
         if self.onset:  # no class asked for before the onset: every output at the false rate there
-            one_hot = one_hot * (torch.arange(t, device=output.device) >= self.onset)
+            if isinstance(self.onset, float):  # a fraction of each trial's valid length
+                start = torch.round(mask.sum(dim=-1, keepdim=True) * self.onset)  # (N, 1, 1)
+            else:
+                start = torch.tensor(float(self.onset), device=output.device)
+            one_hot = one_hot * (torch.arange(t, device=output.device) >= start)
         target = self.true_rate * one_hot + self.false_rate * (1 - one_hot)
         err = ((rate - target) ** 2 * mask).sum(dim=-1)  # (N, C)
         valid = mask.sum(dim=-1)  # (N, 1)

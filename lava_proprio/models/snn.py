@@ -32,7 +32,7 @@ from lava_proprio.errors import whole_number
 from lava_proprio.models.augment import shift_trials
 from lava_proprio.models.base import TorchClassifierMixin
 from lava_proprio.models.decision import calibrate_horizon, check_horizon, decisions_at
-from lava_proprio.models.loss import SpikeRateLoss, valid_mask
+from lava_proprio.models.loss import SpikeRateLoss, check_onset, valid_mask
 from lava_proprio.models.utils import json_like
 from lava_proprio.time_cells import TimeCells
 from lava_proprio.timebase import MAX_AXON_DELAY
@@ -200,11 +200,12 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         trial shorter than the window is one window. None (default, the
         paper's): one rate per trial. The decision is the whole-trial count
         either way.
-    rate_onset : int
+    rate_onset : int or float
         With ``rate_window``: the step from which the loss asks the true
         class's output for ``true_rate``; before it every output's target is
         ``false_rate``, so the network is not pushed to name the class before
-        the trials can hold it. 0 (default): from the first step.
+        the trials can hold it. A float in (0, 1) is a fraction of each
+        trial's valid length. 0 (default): from the first step.
     weight_scale : float
         lava-dl's weight initialisation scale for every block.
     weight_norm : bool
@@ -360,7 +361,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         true_rate: float = 0.5,
         false_rate: float = 0.1,
         rate_window: int | None = None,
-        rate_onset: int = 0,
+        rate_onset: int | float = 0,
         weight_scale: float = 1.0,
         weight_norm: bool = False,
         balance: dict | str = "default",
@@ -439,7 +440,11 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             raise ValueError(f"need 0 <= false_rate < true_rate <= 1, got {false_rate} and {true_rate}")
         if rate_window is not None and (int(rate_window) != rate_window or int(rate_window) < 1):
             raise ValueError(f"rate_window must be a whole number of steps >= 1 or None, got {rate_window}")
-        if whole_number(rate_onset, "rate_onset", minimum=0) and rate_window is None:
+        try:
+            onset = check_onset(rate_onset)
+        except ValueError as exc:
+            raise ValueError(f"rate_onset: {exc}") from None
+        if onset and rate_window is None:
             raise ValueError("rate_onset needs rate_window (a target in every window, not one per trial)")
         self.max_jitter = whole_number(time_jitter, "time_jitter", minimum=0)
         self.n_tied = whole_number(tied_spindles, "tied_spindles", minimum=1)
@@ -755,7 +760,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         return SpikeRateLoss(true_rate=float(self.true_rate if true_rate is None else true_rate),
                              false_rate=float(self.false_rate if false_rate is None else false_rate),
                              moving_window=self.rate_window,
-                             reduction="sum", onset=int(self.rate_onset))
+                             reduction="sum", onset=check_onset(self.rate_onset))
 
     def decide(self, output: torch.Tensor, lengths=None) -> torch.Tensor:
         """The class with the most output spikes over each trial's valid steps (up to the horizon).

@@ -231,7 +231,13 @@ def test_before_the_onset_every_output_is_asked_for_the_false_rate():
     grad_plain = late.clone().requires_grad_()
     plain(grad_plain, labels).backward()
     torch.testing.assert_close(grad_late.grad[..., onset + window:], grad_plain.grad[..., onset + window:])
-    for bad in (-1, 2.5):
+    # a fraction of each trial's valid length: the trial of 600 steps from step 200, the one of 300 from 100
+    third = SpikeRateLoss(0.5, 0.1, moving_window=window, onset=1 / 3)
+    lengths = [600, 300, 600]
+    by_steps = [SpikeRateLoss(0.5, 0.1, moving_window=window, onset=k)(spikes[n:n + 1, :, :lengths[n]], labels[n:n + 1])
+                for n, k in enumerate((200, 100, 200))]
+    assert float(third(spikes, labels, lengths)) == pytest.approx(float(sum(by_steps)), rel=1e-5)
+    for bad in (-1, 2.5, 1.0 + 1e-9, True, "1/3"):
         with pytest.raises(ValueError, match="onset"):
             SpikeRateLoss(moving_window=window, onset=bad)
     with pytest.raises(ValueError, match="moving window"):
