@@ -60,6 +60,10 @@ CPU_NETWORK = {
     "rf_period": 1000.0, "rf_decay": 0.01, "rf_tau_grad": 0.1, "rf_scale_grad": 3.0,
     "balance": {0: 3.0}, "hold_balance": False, "input_gain": "default",
     "rate_window": 1000,
+    # the class asked for from a third of each trial on, every output at the false rate before it: the
+    # simulated exploration holds little of the class before its strong grasp (docs/snn-validation.md,
+    # "The class's target from a third of the trial")
+    "rate_onset": 1 / 3,
     # 1 on the demo's encoding; slower for a wider input (docs/snn-validation.md, "Wider populations")
     "first_layer_lr_scale": "fan_in",
     # Adam's first full-rate steps silenced up to half the layer behind the first (docs/snn-validation.md,
