@@ -15,8 +15,12 @@ _OPENING, _CLOSING = "([{", ")]}"
 
 
 def _scalar(text: str):
-    """A number, true/false, none (a parameter's "off") or, failing those, the word itself."""
+    """A number (``1/3``: a fraction of two whole numbers, as a float), true/false, none
+    (a parameter's "off") or, failing those, the word itself."""
     text = text.strip()
+    numerator, slash, denominator = text.partition("/")
+    if slash and numerator.strip().isdigit() and denominator.strip().isdigit() and int(denominator):
+        return int(numerator) / int(denominator)
     if text.lower() in ("true", "false"):
         return text.lower() == "true"
     if text.lower() == "none":
@@ -32,7 +36,8 @@ def _scalar(text: str):
 def parse_value(text: str):
     """A parameter value from text.
 
-    A number, a comma list of numbers (a list), ``true``/``false``, ``none``, a word
+    A number (``1/3`` reads as the float it names), a comma list of numbers (a list),
+    ``true``/``false``, ``none``, a word
     (``default``), or a Python literal in brackets or braces (``(250, 4000)``,
     ``{0: 3}``). Raises ValueError for brackets that do not hold a literal.
     """

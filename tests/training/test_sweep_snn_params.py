@@ -36,6 +36,9 @@ def test_values_read_back_as_written(value):
 def test_text_values_and_top_level_commas():
     assert parse_value("0.03,0.01") == [0.03, 0.01]
     assert parse_value("none") is None and parse_value("TRUE") is True and parse_value("12") == 12
+    # a fraction of whole numbers is the float it names (rate_onset=1/3); anything else with a slash a word
+    assert parse_value("1/3") == 1 / 3 and parse_value("2/4,1") == [0.5, 1]
+    assert parse_value("1/0") == "1/0" and parse_value("a/b") == "a/b" and parse_value("-1/3") == "-1/3"
     assert split_values("0.03,(0.03,0.01,0.01),{0:3},[1, 2]") == ["0.03", "(0.03,0.01,0.01)", "{0:3}", "[1, 2]"]
     with pytest.raises(ValueError, match="unclosed"):
         split_values("(1,2")
