@@ -187,7 +187,10 @@ def snn_parameters(snn: dict | None = None) -> dict:
 
 def snn_loss_line(params: dict) -> str:
     """The SNN loss that the parameters ``params`` build, in words (``results.json``)."""
-    onset = f", the class named from step {params['rate_onset']}" if params.get("rate_onset") else ""
+    onset = params.get("rate_onset") or ""
+    if onset:
+        onset = (f", the class named from {onset:.4g} of each trial on" if isinstance(onset, float)
+                 else f", the class named from step {onset} on")
     return (f"slayer.loss.SpikeRate(true_rate={params['true_rate']}, false_rate={params['false_rate']}, "
             f"moving_window={params['rate_window']}, reduction='sum') on each trial's valid steps{onset}")
 

@@ -13,7 +13,7 @@ from lava_proprio.models import CubaSNN, load_model
 from lava_proprio.cli.train import PRESET_CHOICES
 from lava_proprio.models.snn import CPU_NETWORK, PAPER_NETWORK
 from lava_proprio.training import run_protocol, train_torch
-from lava_proprio.training.protocol import PRESETS, resolve_preset
+from lava_proprio.training.protocol import PRESETS, resolve_preset, snn_loss_line
 from lava_proprio.training.synthetic import timing_spikes, write_synthetic_dataset
 
 KEYS = ["hybrid", "cuba", "lstm", "knn-raw", "knn-spike"]
@@ -370,6 +370,8 @@ def test_presets_and_neuron_parameters_reach_the_saved_models(dataset, tmp_path)
     # each SNN's loss line from its own parameters: a true rate set for CUBA alone is CUBA's alone
     assert "true_rate=0.5," in settings["loss"]["hybrid"] and "true_rate=0.6," in settings["loss"]["cuba"]
     assert load_model(out / "cuba" / "repeat_0" / "model.pt").make_loss().true_rate == 0.6
+    assert snn_loss_line({**settings["snn"], "rate_onset": 1 / 3}).endswith("the class named from 0.3333 of each trial on")
+    assert snn_loss_line({**settings["snn"], "rate_onset": 2000}).endswith("the class named from step 2000 on")
     hybrid = load_model(out / "hybrid" / "repeat_0" / "model.pt")
     # the trained network's own neurons, not the library's defaults, come back
     assert abs(float(hybrid.blocks[0].neuron.period[0]) - 20) < 0.5
