@@ -449,7 +449,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         except ValueError as exc:
             raise ValueError(f"rate_onset: {exc}") from None
         if onset and rate_window is None:
-            raise ValueError("rate_onset needs rate_window (a target in every window, not one per trial)")
+            raise ValueError(f"rate_onset={rate_onset!r} needs rate_window (a target in every window, not one "
+                             f"per trial); for one rate per trial set rate_onset=0 as well")
         self.max_jitter = whole_number(time_jitter, "time_jitter", minimum=0)
         self.n_tied = whole_number(tied_spindles, "tied_spindles", minimum=1)
         self.lr_warmup = whole_number(lr_warmup, "lr_warmup", minimum=0)  # read by fit (train_torch)

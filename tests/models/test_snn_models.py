@@ -409,7 +409,7 @@ def test_rate_window_trains_on_a_moving_window_rate_and_is_saved(timing_task, tm
     onset.save(tmp_path / "onset.pt")
     assert load_model(tmp_path / "onset.pt").make_loss().onset == 30 and model.make_loss().onset == 0
     assert float(onset.make_loss()(out, labels)) != pytest.approx(float(loss(out, labels)), rel=1e-3)
-    with pytest.raises(ValueError, match="rate_onset needs rate_window"):
+    with pytest.raises(ValueError, match="rate_onset=30 needs rate_window"):
         HybridSNN(8, 3, rate_onset=30)
     with pytest.raises(ValueError, match="rate_onset"):
         HybridSNN(8, 3, rate_window=50, rate_onset=-1)

@@ -9,7 +9,7 @@ import torch
 
 from lava_proprio.cli import main
 from lava_proprio.data import read_dataset
-from lava_proprio.models import CubaSNN, load_model
+from lava_proprio.models import CubaSNN, HybridSNN, load_model
 from lava_proprio.cli.train import PRESET_CHOICES
 from lava_proprio.models.snn import CPU_NETWORK, PAPER_NETWORK
 from lava_proprio.training import run_protocol, train_torch
@@ -402,6 +402,10 @@ def test_presets_and_neuron_parameters_reach_the_saved_models(dataset, tmp_path)
     # the cpu preset's moving-window loss, and how to turn it off
     assert CPU_NETWORK["rate_window"] == 1000 and load_model(out / "cuba" / "repeat_0" / "model.pt").rate_window is None
     assert resolve_preset("cpu", snn={"rate_window": None})["snn"]["rate_window"] is None
+    # ... which needs the preset's onset of the class's target off too, and the error says so
+    with pytest.raises(ValueError, match="rate_onset=0 as well"):
+        HybridSNN(8, 3, **resolve_preset("cpu", snn={"rate_window": None})["snn"])
+    assert HybridSNN(8, 3, **resolve_preset("cpu", snn={"rate_window": None, "rate_onset": 0})["snn"]).rate_window is None
 
 
 def test_a_setting_for_one_network_trains_that_network_as_the_shared_setting_does(dataset, tmp_path):
