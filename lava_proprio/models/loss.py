@@ -105,10 +105,9 @@ class SpikeRateLoss(torch.nn.Module):
         # one label per trial: one target (N, C, 1) for every step; else one per step (N, C, T)
         one_hot = one_hot[..., None] if per_trial else one_hot.transpose(2, 1)
         if self.onset:  # no class asked for before the onset: every output at the false rate there
-            if isinstance(self.onset, float):  # a fraction of each trial's valid length
-                start = torch.round(mask.sum(dim=-1, keepdim=True) * self.onset)  # (N, 1, 1)
-            else:
-                start = torch.tensor(float(self.onset), device=output.device)
+            start = self.onset  # a step, or a fraction of each trial's valid length:
+            if isinstance(start, float):
+                start = torch.round(mask.sum(dim=-1, keepdim=True) * start)  # (N, 1, 1)
             one_hot = one_hot * (torch.arange(t, device=output.device) >= start)
         target = self.true_rate * one_hot + self.false_rate * (1 - one_hot)
         err = ((rate - target) ** 2 * mask).sum(dim=-1)  # (N, C)

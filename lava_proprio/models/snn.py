@@ -765,7 +765,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         return SpikeRateLoss(true_rate=float(self.true_rate if true_rate is None else true_rate),
                              false_rate=float(self.false_rate if false_rate is None else false_rate),
                              moving_window=self.rate_window,
-                             reduction="sum", onset=check_onset(self.rate_onset))
+                             reduction="sum", onset=self.rate_onset)
 
     def decide(self, output: torch.Tensor, lengths=None) -> torch.Tensor:
         """The class with the most output spikes over each trial's valid steps (up to the horizon).

@@ -187,10 +187,11 @@ def snn_parameters(snn: dict | None = None) -> dict:
 
 def snn_loss_line(params: dict) -> str:
     """The SNN loss that the parameters ``params`` build, in words (``results.json``)."""
-    onset = params.get("rate_onset") or ""
-    if onset:
-        onset = (f", the class named from {onset:.4g} of each trial on" if isinstance(onset, float)
-                 else f", the class named from step {onset} on")
+    from lava_proprio.models.loss import check_onset
+
+    onset = check_onset(params.get("rate_onset", 0))  # as the loss reads it (2000.0 is step 2000)
+    onset = ("" if not onset else f", the class named from {onset:.4g} of each trial on"
+             if isinstance(onset, float) else f", the class named from step {onset} on")
     return (f"slayer.loss.SpikeRate(true_rate={params['true_rate']}, false_rate={params['false_rate']}, "
             f"moving_window={params['rate_window']}, reduction='sum') on each trial's valid steps{onset}")
 

@@ -372,6 +372,7 @@ def test_presets_and_neuron_parameters_reach_the_saved_models(dataset, tmp_path)
     assert load_model(out / "cuba" / "repeat_0" / "model.pt").make_loss().true_rate == 0.6
     assert snn_loss_line({**settings["snn"], "rate_onset": 1 / 3}).endswith("the class named from 0.3333 of each trial on")
     assert snn_loss_line({**settings["snn"], "rate_onset": 2000}).endswith("the class named from step 2000 on")
+    assert snn_loss_line({**settings["snn"], "rate_onset": 2000.0}).endswith("the class named from step 2000 on")
     hybrid = load_model(out / "hybrid" / "repeat_0" / "model.pt")
     # the trained network's own neurons, not the library's defaults, come back
     assert abs(float(hybrid.blocks[0].neuron.period[0]) - 20) < 0.5
