@@ -328,6 +328,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
 
     input_kind = "spikes"
     first_layer = "cuba"
+    #: Constructor parameters the network is built without (:class:`CubaSNN`'s resonator settings).
+    unused_params: tuple = ()
 
     @classmethod
     def from_data(cls, data, seed: int = 0, snn=None, **_other_models_settings):
@@ -799,5 +801,7 @@ class CubaSNN(SpikingClassifier):
     """The ablation: CUBA -> CUBA -> CUBA (output)."""
 
     key = "cuba"
-
     first_layer = "cuba"
+    #: The resonators' parameters: checked, saved, and otherwise unused (a change to them trains the
+    #: same network, so a resumed run keeps its repeats).
+    unused_params = ("rf_threshold", "rf_period", "rf_decay", "rf_tau_grad", "rf_scale_grad")

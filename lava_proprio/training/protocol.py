@@ -430,6 +430,13 @@ def run_protocol(
                               progress=progress and executor == "local")
             kept = finished_eval(spec)
             if kept is None:
+                changed = stale_repeat(spec)
+                if changed:
+                    # more epochs alone go on from the checkpoint (train_torch resumes it)
+                    goes_on = all(c.startswith("epochs:") for c in changed) and (
+                        RunDir(spec.run_dir).repeat_dir(spec.key, spec.repeat) / "last.pt").is_file()
+                    log(f"{spec.label}: trained with other settings ({'; '.join(changed)}), "
+                        + ("goes on from its checkpoint" if goes_on else "trained again from scratch"))
                 pending.append(spec)
             else:
                 log(f"{key} repeat {k}: already done, kept")
@@ -527,12 +534,94 @@ def _recorded_schedule(ev: dict, schedule):
     return ev.get("lr_schedule", "constant" if schedule else None)
 
 
+#: The repeat's file that names the recipe its checkpoints were trained from (:func:`training_recipe`).
+RECIPE_FILE = "recipe.json"
+
+
+def training_recipe(spec: RepeatSpec) -> dict:
+    """Every setting that makes the repeat's model what it is, JSON-like.
+
+    What reaches its class (:func:`settings_read`: for an SNN its own network
+    parameters, :func:`~lava_proprio.models.snn.network_parameters`, so a
+    ``cuba.NAME`` setting is CUBA's alone, less those it is built without,
+    ``unused_params``; its learning rate and batch; the
+    epochs, schedule and encoder draws) and its weight seed. Not in it: what
+    leaves the trained weights as they are (the device, ``accel``, how often
+    the test split is evaluated). A finished or interrupted repeat whose
+    recorded recipe differs is trained again from scratch (more epochs alone
+    continue an interrupted one from its checkpoint).
+    """
+    from lava_proprio.models import MODEL_CLASSES
+
+    cls = MODEL_CLASSES[spec.key]
+    model_settings, learning_rates = _model_settings(spec.settings)
+    recipe = {"seed": int(spec.seed)}
+    for name in sorted(settings_read(cls)):
+        if name == "snn":
+            unused = getattr(cls, "unused_params", ())
+            recipe["snn"] = {name: value for name, value in network_parameters(model_settings["snn"], spec.key).items()
+                             if name not in unused}
+        elif name in SNN_SETTINGS:
+            continue  # folded into snn by _model_settings
+        elif name in learning_rates:
+            recipe[name] = learning_rates[name]
+        elif name == getattr(cls, "batch_setting", None):
+            recipe[name] = spec.batch_size()
+        elif name in model_settings:
+            recipe[name] = model_settings[name]
+        else:
+            recipe[name] = spec.settings.get(name)
+    return json_like(recipe)
+
+
+def recipe_changes(old: dict, new: dict, ignore=()) -> list[str]:
+    """``"NAME: OLD -> NEW"`` for every setting in which two recipes differ (SNN parameters as
+    ``snn.NAME``), leaving out the names in ``ignore``."""
+    def flat(recipe):
+        out = {}
+        for name, value in recipe.items():
+            if name == "snn" and isinstance(value, dict):
+                out.update({f"snn.{k}": v for k, v in value.items()})
+            else:
+                out[name] = value
+        return out
+
+    a, b = flat(old), flat(new)
+    missing = object()
+    return [f"{name}: {a.get(name, 'unset')} -> {b.get(name, 'unset')}" for name in sorted(set(a) | set(b))
+            if name not in ignore and a.get(name, missing) != b.get(name, missing)]
+
+
+def _checkpoint_recipe(spec: RepeatSpec) -> dict | None:
+    """The recipe the repeat's checkpoints were trained from (its ``recipe.json``); None for a
+    repeat not started or written before recipes were recorded."""
+    path = RunDir(spec.run_dir).repeat_dir(spec.key, spec.repeat) / RECIPE_FILE
+    return read_json(path) if path.is_file() else None
+
+
+def stale_repeat(spec: RepeatSpec) -> list[str]:
+    """The settings in which the repeat's files differ from ``spec``'s recipe: a finished repeat's
+    (its eval.json), else an interrupted one's checkpoints (more epochs alone continue those).
+    Empty when there is nothing to resume, nothing differs, or the files predate recorded recipes."""
+    if not spec.resume:
+        return []
+    done = RunDir(spec.run_dir).eval_path(spec.key, spec.repeat)
+    kept = read_json(done) if done.is_file() else None
+    if kept is not None:
+        return [] if kept.get("recipe") is None else recipe_changes(kept["recipe"], training_recipe(spec))
+    recorded = _checkpoint_recipe(spec)
+    return [] if recorded is None else recipe_changes(recorded, training_recipe(spec), ignore=("epochs",))
+
+
 def finished_eval(spec: RepeatSpec) -> dict | None:
     """The repeat's eval.json when resuming and it was trained as ``spec`` asks; else None."""
     done = RunDir(spec.run_dir).eval_path(spec.key, spec.repeat)
     if not (spec.resume and done.is_file()):
         return None
     kept = read_json(done)
+    if kept.get("recipe") is not None:
+        return kept if kept["recipe"] == training_recipe(spec) else None
+    # written before recipes were recorded: the schedule and the batch are what it names
     epochs, schedule = spec.recorded()
     if _recorded_schedule(kept, schedule) != schedule or kept.get("epochs") != epochs or _other_batch(kept, spec):
         return None
@@ -705,9 +794,19 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     y_train, y_test = data.labels[train], data.labels[test]
     trained_epochs, schedule = spec.recorded()
     done = run.eval_path(key, k)
-    # a repeat trained with another schedule or batch is retrained, not resumed
+    # a repeat trained from another recipe (or, before recipes were recorded, another schedule or
+    # batch) is trained again from scratch, not resumed
     kept = read_json(done) if spec.resume and done.is_file() else None
-    retrain = kept is not None and (_recorded_schedule(kept, schedule) != schedule or _other_batch(kept, spec))
+    recipe = training_recipe(spec)
+    checkpointed = _checkpoint_recipe(spec)
+    retrain = (
+        (checkpointed is not None and bool(recipe_changes(checkpointed, recipe, ignore=("epochs",))))
+        or (kept is not None and kept.get("recipe") is None
+            and (_recorded_schedule(kept, schedule) != schedule or _other_batch(kept, spec))))
+    if retrain or not spec.resume:
+        for name in ("last.pt", "best.pt"):  # never resumed as this recipe's after an interruption
+            (rdir / name).unlink(missing_ok=True)
+    write_json(rdir / RECIPE_FILE, recipe)  # before the fit: the checkpoints it writes are this recipe's
     model_settings, learning_rates = _model_settings(s)
     device = pick_device(s["device"])
     torch.manual_seed(rseed)
@@ -743,7 +842,7 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     ev = evaluate_model(model, x[test], y_test, step_ms=int(s["step_ms"]), lengths=lengths[test],
                         n_classes=data.n_classes)
     ev.update({"epochs": trained_epochs, "lr_schedule": schedule, "fit_seconds": fit_s,
-               "batch_size": spec.batch_size(),
+               "batch_size": spec.batch_size(), "recipe": recipe,
                "seed": rseed, "device": str(device), "torch_threads": torch.get_num_threads(),
                "test_indices": [int(i) for i in test]})
     ev.update(model.fit_record())

@@ -120,6 +120,54 @@ def test_rerun_resumes_instead_of_retraining(run, dataset):
                      progress=False)
 
 
+def test_resume_trains_again_a_repeat_trained_with_other_settings(dataset, tmp_path):
+    tiny = dict(models="hybrid,cuba", epochs=1, repeats=1, hidden=(8, 8), batch_size=8, lr=0.01,
+                limit_per_class=4, progress=False)
+
+    def trained(out, **settings):
+        logs = []
+        run_protocol(dataset, out, log=logs.append, **{**tiny, **settings})
+        models = {k: load_model(out / k / "repeat_0" / "model.pt") for k in ("hybrid", "cuba")}
+        return models, [line for line in logs if "repeat 0:" in line and "test accuracy" not in line]
+
+    def same(a, b):
+        sa, sb = a.state_dict(), b.state_dict()
+        return sa.keys() == sb.keys() and all(torch.equal(sa[k], sb[k]) for k in sa)
+
+    out = tmp_path / "run"
+    first, _ = trained(out)
+    fresh, _ = trained(tmp_path / "fresh", snn={"rf_decay": 0.02})
+    # another resonator decay: the hybrid trains again, as a fresh run with it; CUBA, built without
+    # resonators, is the same network and is kept
+    changed, logs = trained(out, snn={"rf_decay": 0.02})
+    assert logs == ["hybrid repeat 0: trained with other settings (snn.rf_decay: 0.01 -> 0.02), trained again "
+                    "from scratch", "cuba repeat 0: already done, kept"]
+    assert changed["hybrid"].rf_decay == 0.02 and same(changed["hybrid"], fresh["hybrid"])
+    assert same(changed["cuba"], first["cuba"])
+    results = json.loads((out / "results.json").read_text())
+    assert results["settings"]["snn"]["rf_decay"] == 0.02
+    recipe = json.loads((out / "hybrid" / "repeat_0" / "eval.json").read_text())["recipe"]
+    assert recipe["snn"]["rf_decay"] == 0.02 and recipe["seed"] == 0 and recipe["batch_size"] == 8
+    assert "rf_decay" not in json.loads((out / "cuba" / "repeat_0" / "eval.json").read_text())["recipe"]["snn"]
+    # a CUBA-only setting trains CUBA alone again
+    _, logs = trained(out, snn={"rf_decay": 0.02, "cuba.false_rate": 0.05})
+    assert logs == ["hybrid repeat 0: already done, kept", "cuba repeat 0: trained with other settings "
+                    "(snn.false_rate: 0.1 -> 0.05), trained again from scratch"]
+    # an interrupted repeat (its checkpoints, no eval.json) of other settings is not resumed: the
+    # 0.02 checkpoint trained on with rf_decay=0.01 would be neither network
+    (out / "hybrid" / "repeat_0" / "eval.json").unlink()
+    back, logs = trained(out, snn={"cuba.false_rate": 0.05})
+    assert logs[0] == "hybrid repeat 0: trained with other settings (snn.rf_decay: 0.02 -> 0.01), trained again " \
+                      "from scratch"
+    assert same(back["hybrid"], first["hybrid"])
+    # more epochs alone go on from the checkpoint: the first epoch is the one already trained
+    history = json.loads((out / "hybrid" / "repeat_0" / "history.json").read_text())
+    _, logs = trained(out, snn={"cuba.false_rate": 0.05}, epochs=2)
+    assert logs[0] == "hybrid repeat 0: trained with other settings (epochs: 1 -> 2), goes on from its checkpoint"
+    longer = json.loads((out / "hybrid" / "repeat_0" / "history.json").read_text())
+    assert len(longer) == 2 and longer[0] == history[0]
+
+
 def test_train_torch_resume_matches_an_uninterrupted_run(tmp_path):
     x, y = timing_spikes(4, 2, 4, 60, spikes_per_channel=4, seed=0)
 
