@@ -115,6 +115,19 @@ def test_sweep_over_snn_parameters_trains_each_value_and_prints_a_command_that_r
     assert "snn.rf_decay" in md and "| 0.05 |" in md
 
 
+def test_a_sweep_resumed_with_another_grid_trains_the_changed_points_again(dataset, tmp_path):
+    out = tmp_path / "sweep"
+    run_sweep(dataset, out, "snn.rf_decay=0.02,0.05", model="hybrid", preset="paper", **TINY)
+    eval_path = out / "point_0" / "hybrid" / "repeat_0" / "eval.json"
+    kept = (out / "point_1" / "hybrid" / "repeat_0" / "eval.json").stat().st_mtime_ns
+    # point 0 is now another value: trained again as it, not scored from the 0.02 network; point 1 is kept
+    run_sweep(dataset, out, "snn.rf_decay=0.03,0.05", model="hybrid", preset="paper", **TINY)
+    config = json.loads((out / "point_0" / "hybrid" / "repeat_0" / "config.json").read_text())
+    assert config["kwargs"]["rf_decay"] == 0.03
+    assert json.loads(eval_path.read_text())["recipe"]["snn"]["rf_decay"] == 0.03
+    assert (out / "point_1" / "hybrid" / "repeat_0" / "eval.json").stat().st_mtime_ns == kept
+
+
 def test_sweep_refuses_snn_items_for_models_without_them_and_bad_values_before_training(dataset, tmp_path, capsys):
     assert main(["sweep", dataset, "--grid", "snn.rf_decay=0.01,0.02", "--model", "lstm",
                  "--out", str(tmp_path / "a")]) == 1
