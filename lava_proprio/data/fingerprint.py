@@ -11,7 +11,9 @@ trials. That is cheap whatever the file's size (a few trials' readings, not the
 whole file) and deterministic, and it tells apart two recordings or two
 simulations with the same classes and trial counts (their first readings
 differ). The encoded spikes are left out: ``encode`` rewrites them from the same
-readings, and the dataset stays the run's.
+readings, and the dataset stays the run's. What the spikes are is
+:func:`spikes_fingerprint`'s, which each trained repeat records in its recipe, so
+that models trained on the spikes of another encoding are not kept.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["HASHED_TRIALS", "dataset_fingerprint", "fingerprint_differences"]
+__all__ = ["HASHED_TRIALS", "dataset_fingerprint", "fingerprint_differences", "spikes_fingerprint"]
 
 #: Trials whose readings the content hash covers (the first ones of the file).
 HASHED_TRIALS = 8
@@ -63,6 +65,28 @@ def dataset_fingerprint(data) -> dict:
         "sha256": _content_sha256(data),
         "hashed": f"labels and lengths of every trial, readings of trials 0..{n - 1}",
     }
+
+
+def spikes_fingerprint(data) -> str | None:
+    """A SHA-256 (hex, 16 digits) of a dataset's spikes: their shape, the encoder settings the file
+    records and the spikes of its first :data:`HASHED_TRIALS` trials; None for a file without spikes.
+
+    Encoding the file again with other settings (``lava-proprio encode DATA.h5
+    --afferents-per-sensor 16``) or another seed changes it; the readings and the
+    dataset's fingerprint stay the same.
+    """
+    if data.spikes is None:
+        return None
+    import json
+
+    spikes = data.spikes
+    h = hashlib.sha256()
+    h.update(np.asarray(spikes.shape, dtype="<i8").tobytes())
+    # the encoder settings as the file holds them (JSON attributes): numpy values as text
+    h.update(json.dumps(data.encoder, sort_keys=True, default=str).encode())
+    for i in range(min(HASHED_TRIALS, int(spikes.shape[0]))):
+        h.update(np.packbits(np.asarray(spikes[i]) != 0).tobytes())
+    return h.hexdigest()[:16]
 
 
 def fingerprint_differences(recorded: dict, data) -> list[str]:

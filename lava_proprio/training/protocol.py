@@ -27,6 +27,7 @@ from typing import Sequence
 import numpy as np
 
 from lava_proprio.atomic import write_json
+from lava_proprio.data.fingerprint import spikes_fingerprint
 from lava_proprio.models.snn import CPU_NETWORK, PAPER_NETWORK, SNN_KEYS, network_parameters
 from lava_proprio.models.utils import json_like
 from lava_proprio.training.report import summarize, write_report
@@ -401,6 +402,8 @@ def run_protocol(
         "stride_ms": int(stride_ms or window_ms), "step_ms": int(step_ms),
         "train_fraction": float(train_fraction), "device": str(dev), "accel": bool(accel_on),
         "eval_every": int(eval_every), "spike_draws": spike_draws,
+        # what the spike-reading models trained on (lava_proprio.data.fingerprint.spikes_fingerprint)
+        "spikes_fingerprint": spikes_fingerprint(data),
         # every SNN parameter this run's SNNs were built with (the given ones and the defaults)
         "snn": snn_params,
         # each SNN's loss from its own parameters (a "cuba.true_rate" reaches CUBA's alone)
@@ -545,7 +548,9 @@ def training_recipe(spec: RepeatSpec) -> dict:
     parameters, :func:`~lava_proprio.models.snn.network_parameters`, so a
     ``cuba.NAME`` setting is CUBA's alone, less those it is built without,
     ``unused_params``; its learning rate and batch; the
-    epochs, schedule and encoder draws) and its weight seed. Not in it: what
+    epochs, schedule and encoder draws), its weight seed and, for a model
+    that reads spikes, the spikes' fingerprint (``encode`` run again with
+    other settings leaves the dataset's fingerprint as it is). Not in it: what
     leaves the trained weights as they are (the device, ``accel``, how often
     the test split is evaluated). A finished or interrupted repeat whose
     recorded recipe differs is trained again from scratch (more epochs alone
@@ -571,6 +576,8 @@ def training_recipe(spec: RepeatSpec) -> dict:
             recipe[name] = model_settings[name]
         else:
             recipe[name] = spec.settings.get(name)
+    if cls.input_kind == "spikes":
+        recipe["spikes_fingerprint"] = spec.settings.get("spikes_fingerprint")
     return json_like(recipe)
 
 

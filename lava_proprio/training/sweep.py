@@ -373,7 +373,7 @@ def run_sweep(
         does not set
     """
     from lava_proprio.data import read_dataset, stratified_split
-    from lava_proprio.data.fingerprint import dataset_fingerprint
+    from lava_proprio.data.fingerprint import dataset_fingerprint, spikes_fingerprint
     from lava_proprio.models import MODEL_CLASSES
     from lava_proprio.training.protocol import resolve_models
 
@@ -415,6 +415,8 @@ def run_sweep(
     data = read_dataset(data_path, spikes=spikes)
     if spikes and data.spikes is None:
         raise ValueError(f"{data_path} has no encoded spikes, which {key} needs; encode it first")
+    # the points' repeats record the spikes they trained on (a file encoded again trains them again)
+    base["spikes_fingerprint"] = spikes_fingerprint(data) if spikes else None
     asked = settings.get("spike_draws") is not None or "spike_draws" in grid
     for point in points or [{}]:
         draws = int(point.get("spike_draws", base["spike_draws"]))

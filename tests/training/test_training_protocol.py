@@ -168,6 +168,31 @@ def test_resume_trains_again_a_repeat_trained_with_other_settings(dataset, tmp_p
     assert len(longer) == 2 and longer[0] == history[0]
 
 
+def test_resume_trains_again_the_models_of_spikes_encoded_again(dataset, tmp_path):
+    import shutil
+
+    from lava_proprio.data import encode_dataset
+
+    path = tmp_path / "data.h5"
+    shutil.copy(dataset, path)
+    tiny = dict(models="cuba,knn-spike,knn-raw", epochs=1, repeats=1, hidden=(8, 8), batch_size=8,
+                limit_per_class=4, progress=False, snn={"time_cells": 0}, spike_draws=1)
+    run_protocol(str(path), tmp_path / "run", **tiny)
+    first = json.loads((tmp_path / "run" / "results.json").read_text())["settings"]["spikes_fingerprint"]
+    encode_dataset(str(path), progress=False)  # the same readings, the encoder's spikes in place of the file's
+    logs = []
+    run_protocol(str(path), tmp_path / "run", log=logs.append, **tiny)
+    now = json.loads((tmp_path / "run" / "results.json").read_text())["settings"]["spikes_fingerprint"]
+    assert first != now and len(now) == 16
+    changed = f"trained with other settings (spikes_fingerprint: {first} -> {now}), trained again from scratch"
+    lines = [line for line in logs if "repeat 0:" in line and "test accuracy" not in line]
+    assert lines == [f"cuba repeat 0: {changed}", f"knn-spike repeat 0: {changed}", "knn-raw repeat 0: already done, kept"]
+    recipe = json.loads((tmp_path / "run" / "knn-spike" / "repeat_0" / "eval.json").read_text())["recipe"]
+    assert recipe["spikes_fingerprint"] == now
+    assert "spikes_fingerprint" not in json.loads((tmp_path / "run" / "knn-raw" / "repeat_0" / "eval.json")
+                                                   .read_text())["recipe"]
+
+
 def test_train_torch_resume_matches_an_uninterrupted_run(tmp_path):
     x, y = timing_spikes(4, 2, 4, 60, spikes_per_channel=4, seed=0)
 
