@@ -805,7 +805,7 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     # batch) is trained again from scratch, not resumed
     kept = read_json(done) if spec.resume and done.is_file() else None
     recipe = training_recipe(spec)
-    checkpointed = _checkpoint_recipe(spec)
+    checkpointed = _checkpoint_recipe(spec) or (kept or {}).get("recipe")
     retrain = (
         (checkpointed is not None and bool(recipe_changes(checkpointed, recipe, ignore=("epochs",))))
         or (kept is not None and kept.get("recipe") is None
