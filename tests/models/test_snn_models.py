@@ -464,3 +464,18 @@ def test_network_parameters_pick_one_networks_settings():
     assert network_parameters(None, "cuba") == {}
     with pytest.raises(ValueError, match="'lstm.hidden'.*no spiking network"):
         network_parameters({"lstm.hidden": [4]}, "cuba")
+
+
+def test_cuba_is_built_without_the_resonator_parameters():
+    # what CubaSNN.unused_params names changes nothing it computes, so a resumed run keeps its repeats
+    x = torch.as_tensor(np.random.default_rng(0).random((2, 6, 300)) < 0.05, dtype=torch.float32)
+    nets = []
+    for rf in ({}, {"rf_threshold": 2.0, "rf_period": 50.0, "rf_decay": 0.3, "rf_tau_grad": 0.5, "rf_scale_grad": 9.0}):
+        torch.manual_seed(0)
+        nets.append(CubaSNN(6, 3, hidden=(8, 8), **rf))
+    assert set(CubaSNN.unused_params) == {"rf_threshold", "rf_period", "rf_decay", "rf_tau_grad", "rf_scale_grad"}
+    a, b = (n.state_dict() for n in nets)
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    with torch.no_grad():
+        assert torch.equal(nets[0](x), nets[1](x))
+    assert HybridSNN.unused_params == ()
