@@ -19,6 +19,7 @@ that models trained on the spikes of another encoding are not kept.
 from __future__ import annotations
 
 import hashlib
+import json
 from pathlib import Path
 
 import numpy as np
@@ -77,8 +78,6 @@ def spikes_fingerprint(data) -> str | None:
     """
     if data.spikes is None:
         return None
-    import json
-
     spikes = data.spikes
     h = hashlib.sha256()
     h.update(np.asarray(spikes.shape, dtype="<i8").tobytes())
