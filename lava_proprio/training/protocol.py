@@ -421,6 +421,17 @@ def run_protocol(
         results["model_keys"] = [k for k in old.get("model_keys", []) if k not in keys]
         for k in results["model_keys"]:
             results[k] = old[k]
+            # a model kept from an earlier call: say when this call's settings would train it otherwise
+            recorded = old[k].get("recipe")
+            if recorded is not None:
+                probe = RepeatSpec(run_dir=str(run.path), key=k, repeat=0, seed=int(seed), train=(), test=(),
+                                   dataset=data_path, settings=settings)
+                changed = recipe_changes(recorded, {n: v for n, v in training_recipe(probe).items() if n != "seed"})
+                if changed:
+                    results.setdefault("other_settings", {})[k] = changed  # results.md names them
+                    log(f"{k}: kept from an earlier run in {run.path}, trained with other settings than this "
+                        f"run's ({'; '.join(changed)}); results.json keeps its own recipe, and --model {k} "
+                        f"trains it with these")
 
     # what a task needs: the requested device (a worker picks its own GPU) and accel
     task_settings = {**settings, "device": device, "accel": bool(accel)}

@@ -91,6 +91,12 @@ def results_markdown(results: dict) -> str:
         else:
             ours, reps = "not run", "-"
         lines.append(f"| {name} | {ours} | {reps} | {100 * p_mean:.4g}% ({p_std:.3f}) |")
+    other = results.get("other_settings") or {}
+    if other:
+        lines += ["", "Kept from an earlier run of this directory, trained with other settings than the line above "
+                  "(its recipe -> this run's): " + "; ".join(
+                      f"{PAPER_TABLE_III[k][0]} ({', '.join(v)})" for k, v in other.items() if k in PAPER_TABLE_III)
+                  + "."]
     lines += [
         "",
         "The paper's column is copied from its Table III (its QB SoftHand recordings, 10 YCB objects, "
@@ -254,4 +260,14 @@ def summarize(evals: list[dict]) -> dict:
         "confusion": conf.tolist(),
         "undecided": [int(v) for v in undecided],
         "repeats": len(evals),
+        # the settings the repeats were trained from (training_recipe, less the per-repeat seed);
+        # None when they were written before recipes or differ
+        "recipe": _shared_recipe(evals),
     }
+
+
+def _shared_recipe(evals: list[dict]) -> dict | None:
+    recipes = [{k: v for k, v in (e.get("recipe") or {}).items() if k != "seed"} for e in evals]
+    if not all(e.get("recipe") for e in evals) or any(r != recipes[0] for r in recipes):
+        return None
+    return recipes[0]

@@ -193,6 +193,28 @@ def test_resume_trains_again_the_models_of_spikes_encoded_again(dataset, tmp_pat
                                                    .read_text())["recipe"]
 
 
+def test_a_model_kept_from_an_earlier_call_with_other_settings_is_named(dataset, tmp_path):
+    tiny = dict(epochs=1, repeats=1, hidden=(8, 8), batch_size=8, limit_per_class=4, progress=False)
+    out = tmp_path / "run"
+    run_protocol(dataset, out, models="hybrid,cuba,knn-raw", lr=0.01, **tiny)
+    logs = []
+    run_protocol(dataset, out, models="hybrid", lr=0.005, log=logs.append, **tiny)
+    results = json.loads((out / "results.json").read_text())
+    # CUBA and kNN raw are kept as trained; CUBA, which reads the rate, is named, kNN raw is not
+    assert results["model_keys"] == ["hybrid", "cuba", "knn-raw"]
+    assert results["cuba"]["recipe"]["lr"] == 0.01 and results["hybrid"]["recipe"]["lr"] == 0.005
+    assert results["other_settings"] == {"cuba": ["lr: 0.01 -> 0.005"]}
+    assert any(line.startswith("cuba: kept from an earlier run") and "(lr: 0.01 -> 0.005)" in line for line in logs)
+    assert not any(line.startswith("knn-raw: kept") for line in logs)
+    note = "trained with other settings than the line above (its recipe -> this run's): SNN (CUBA) (lr: 0.01 -> 0.005)."
+    assert note in (out / "results.md").read_text()
+    assert main(["report", str(out)]) == 0 and note in (out / "results.md").read_text()
+    # trained again with this call's settings, it is no longer named
+    run_protocol(dataset, out, models="cuba", lr=0.005, **tiny)
+    assert "other_settings" not in json.loads((out / "results.json").read_text())
+    assert "Kept from an earlier run" not in (out / "results.md").read_text()
+
+
 def test_train_torch_resume_matches_an_uninterrupted_run(tmp_path):
     x, y = timing_spikes(4, 2, 4, 60, spikes_per_channel=4, seed=0)
 
