@@ -28,6 +28,8 @@ from .kernels import _jit
 originals = {}
 
 _CHUNK = 1 << 16  # elements per parallel task of the flat kernels
+# Each task loops over slices of its chunk: LLVM vectorizes that loop, not one
+# indexed over range(c * _CHUNK, min(size, ...)) (seven times slower).
 
 
 @_jit
@@ -35,9 +37,11 @@ def heaviside(voltage, threshold, out):
     """``out = float32(voltage >= threshold)`` (1-D, float32 threshold)."""
     size = voltage.shape[0]
     for c in numba.prange((size + _CHUNK - 1) // _CHUNK):
-        for k in range(c * _CHUNK, min(size, (c + 1) * _CHUNK)):
-            out[k] = np.float32(1.0) if voltage[k] >= threshold \
-                else np.float32(0.0)
+        lo = c * _CHUNK
+        v = voltage[lo:min(size, lo + _CHUNK)]
+        o = out[lo:lo + v.shape[0]]
+        for k in range(v.shape[0]):
+            o[k] = np.float32(v[k] >= threshold)
 
 
 @_jit
@@ -45,8 +49,11 @@ def surrogate_exponent(voltage, threshold, tau, out):
     """``out = -|voltage - threshold| / tau`` (1-D, float32)."""
     size = voltage.shape[0]
     for c in numba.prange((size + _CHUNK - 1) // _CHUNK):
-        for k in range(c * _CHUNK, min(size, (c + 1) * _CHUNK)):
-            out[k] = -abs(voltage[k] - threshold) / tau
+        lo = c * _CHUNK
+        v = voltage[lo:min(size, lo + _CHUNK)]
+        o = out[lo:lo + v.shape[0]]
+        for k in range(v.shape[0]):
+            o[k] = -abs(v[k] - threshold) / tau
 
 
 @_jit
@@ -54,8 +61,11 @@ def scale_by(values, scale, grad):
     """``values = scale * values * grad`` in place (1-D, float32)."""
     size = values.shape[0]
     for c in numba.prange((size + _CHUNK - 1) // _CHUNK):
-        for k in range(c * _CHUNK, min(size, (c + 1) * _CHUNK)):
-            values[k] = scale * values[k] * grad[k]
+        lo = c * _CHUNK
+        v = values[lo:min(size, lo + _CHUNK)]
+        g = grad[lo:lo + v.shape[0]]
+        for k in range(v.shape[0]):
+            v[k] = scale * v[k] * g[k]
 
 
 def _plain(tensor):

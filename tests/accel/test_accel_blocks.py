@@ -237,10 +237,12 @@ def test_spike_function_graded_falls_back():
     assert torch.equal(v.grad, grad)
 
 
-def test_spike_function_equal_reference():
+# one chunk of the flat kernels, and several with a partial last one
+@pytest.mark.parametrize('shape', [(4, 9, 77), (3, 50, 1001)])
+def test_spike_function_equal_reference(shape):
     gen = torch.Generator().manual_seed(9)
-    v = (torch.randn(4, 9, 77, generator=gen) * 2).requires_grad_()
-    upstream = torch.randn(4, 9, 77, generator=gen)
+    v = (torch.randn(*shape, generator=gen) * 2).requires_grad_()
+    upstream = torch.randn(*shape, generator=gen)
     with accel.disabled():
         expected = spike_module.Spike.apply(v, 1.25, 125.0, 0.1, False, 0, 1)
         expected.backward(upstream)
