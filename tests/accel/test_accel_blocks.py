@@ -334,6 +334,23 @@ def test_benchmark_quick_run_reports_identical_results():
     assert all(torch.equal(a, b) for a, b in zip(grads, ref_grads))
 
 
+def test_train_step_benchmark_times_the_cpu_preset_with_identical_outputs():
+    script = os.path.join(os.path.dirname(__file__), '..', '..',
+                          'benchmarks', 'train_step.py')
+    result = subprocess.run(
+        [sys.executable, script, '--preset', 'cpu', '--steps', '300',
+         '--repeats', '1', '--threads', '1'],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    lines = result.stdout.strip().splitlines()
+    assert lines[0].startswith('cpu network: batch 4 x 300 steps, 32 inputs, hidden 128-128')
+    timed = [line for line in lines if ' accel ' in line]
+    assert [line.split()[0] for line in timed] == ['HybridSNN', 'CubaSNN']
+    # the preset's network, time cells and all, gives lava-dl's outputs bit for bit
+    assert all(line.endswith('outputs identical') for line in timed)
+
+
 FORK_SCRIPT = '''
 import os, sys, torch
 import lava.lib.dl.slayer as slayer
