@@ -63,11 +63,26 @@ def _jit(fn):
     return numba.njit(parallel=True, cache=False, nogil=True)(fn)
 
 
+def _host_has_avx512():
+    """Whether numba compiles for this machine's CPU and it has AVX-512."""
+    if numba.config.CPU_NAME not in (None, 'host'):
+        return False  # a chosen (e.g. portable) target: assume no wide vectors
+    try:
+        import llvmlite.binding as llvm
+        return bool(llvm.get_host_cpu_features().get('avx512f', False))
+    except Exception:  # feature query unavailable: the narrow default
+        return False
+
+
 # The recurrences are latency bound along time; interleaving independent rows
 # keeps the core busy. The forward kernels process rows in blocks of _BLOCK
 # (LLVM vectorizes the int64 arithmetic across them); the backward kernels
-# interleave a few rows held in scalars, which measured faster for them.
+# interleave a few rows held in scalars, which measured faster for them. The
+# resonator's forward, with two states, gains from longer blocks where AVX-512
+# gives 32 vector registers (64 rows: a cpu-preset hybrid step 1.05-1.1x faster,
+# the same bits, since each row's arithmetic does not depend on the block).
 _BLOCK = 16
+_RES_BLOCK = 64 if _host_has_avx512() else _BLOCK
 _INT64_MIN = np.int64(-(2 ** 63))
 
 
@@ -230,17 +245,17 @@ def res_forward(real_in, imag_in, sin_int, cos_int, real_state, imag_state,
     inv = np.float32(1.0) / w_f
     pow2 = w_scale > 0 and (w_scale & (w_scale - 1)) == 0
     reset_f = np.int64(thr_m1_f)
-    for blk in numba.prange((rows + _BLOCK - 1) // _BLOCK):
-        r0 = blk * _BLOCK
-        nb = min(_BLOCK, rows - r0)
-        s = np.zeros(_BLOCK, np.int64)
-        c = np.zeros(_BLOCK, np.int64)
-        re = np.zeros(_BLOCK, np.int64)
-        im = np.zeros(_BLOCK, np.int64)
-        xr = np.zeros(_BLOCK, np.float32)
-        xi = np.zeros(_BLOCK, np.float32)
-        yr = np.zeros(_BLOCK, np.float32)
-        yi = np.zeros(_BLOCK, np.float32)
+    for blk in numba.prange((rows + _RES_BLOCK - 1) // _RES_BLOCK):
+        r0 = blk * _RES_BLOCK
+        nb = min(_RES_BLOCK, rows - r0)
+        s = np.zeros(_RES_BLOCK, np.int64)
+        c = np.zeros(_RES_BLOCK, np.int64)
+        re = np.zeros(_RES_BLOCK, np.int64)
+        im = np.zeros(_RES_BLOCK, np.int64)
+        xr = np.zeros(_RES_BLOCK, np.float32)
+        xi = np.zeros(_RES_BLOCK, np.float32)
+        yr = np.zeros(_RES_BLOCK, np.float32)
+        yi = np.zeros(_RES_BLOCK, np.float32)
         for j in range(nb):
             s[j] = sin_int[r0 + j]
             c[j] = cos_int[r0 + j]
@@ -250,7 +265,7 @@ def res_forward(real_in, imag_in, sin_int, cos_int, real_state, imag_state,
             for j in range(nb):
                 xr[j] = real_in[r0 + j, n]
                 xi[j] = imag_in[r0 + j, n]
-            for j in range(_BLOCK):
+            for j in range(_RES_BLOCK):
                 re_new = (_shift_to_zero(c[j] * re[j])
                           - _shift_to_zero(s[j] * im[j])
                           + np.int64(w_f * xr[j]))
