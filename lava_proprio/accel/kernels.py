@@ -79,8 +79,8 @@ def _host_has_avx512():
 # (LLVM vectorizes the int64 arithmetic across them); the backward kernels
 # interleave a few rows held in scalars, which measured faster for them. The
 # resonator's forward, with two states, gains from longer blocks where AVX-512
-# gives 32 vector registers (64 rows: a cpu-preset hybrid step 1.05-1.1x faster,
-# the same bits, since each row's arithmetic does not depend on the block).
+# gives 32 vector registers (64 rows: the kernel 1.3x, a cpu-preset hybrid step
+# 3-6 % faster; the same bits, since each row's arithmetic does not depend on the block).
 _BLOCK = 16
 _RES_BLOCK = 64 if _host_has_avx512() else _BLOCK
 _INT64_MIN = np.int64(-(2 ** 63))
