@@ -179,6 +179,11 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         one period per layer (``export`` says so).
     rf_tau_grad, rf_scale_grad : float
         Its surrogate gradient (the RF-Izhikevich module's own advice: 1, 1).
+    rf_learn_dynamics : bool
+        Learn the resonators' period and decay with the weights (lava-dl's
+        ``requires_grad``), started at ``rf_period`` and ``rf_decay``: one
+        pair for the layer, which netx exports, or one per neuron for a
+        bank. False (default): they stay as given.
     cuba_threshold : float or sequence of three floats
         The CUBA layers' spike threshold: one value for all, or one per layer
         (first hidden, second hidden, output; the hybrid ignores the first,
@@ -359,6 +364,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         rf_decay: float = DEFAULT_RF_DECAY,
         rf_tau_grad: float = 1.0,
         rf_scale_grad: float = 1.0,
+        rf_learn_dynamics: bool = False,
         cuba_threshold: float | Sequence[float] = 1.25,
         cuba_current_decay: float = 0.25,
         cuba_voltage_decay: float | Sequence[float] = DEFAULT_CUBA_VOLTAGE_DECAY,
@@ -476,6 +482,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
                 (float(cuba_current_decay), "cuba_current_decay"), (float(rf_decay), "rf_decay")]:
             _check_decay(value, name)
         periods = _rf_periods(rf_period)
+        if not isinstance(rf_learn_dynamics, (bool, np.bool_)):
+            raise ValueError(f"rf_learn_dynamics must be True or False, got {rf_learn_dynamics!r}")
         delays = _per_layer(axon_delay, 2, "axon_delay")
         if any(not 0 <= d <= MAX_AXON_DELAY for d in delays):
             raise ValueError(f"axon_delay must lie in [0, {MAX_AXON_DELAY}] steps, got {axon_delay!r}")
@@ -493,7 +501,8 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         widths = (self.n_inputs + self.n_clock, *sizes, self.n_classes)
         if self.first_layer == "rf_iz":
             rf = {"threshold": float(rf_threshold), "tau_grad": float(rf_tau_grad),
-                  "scale_grad": float(rf_scale_grad), **hidden_dropout()}
+                  "scale_grad": float(rf_scale_grad), "requires_grad": bool(rf_learn_dynamics),
+                  **hidden_dropout()}
             if len(periods) == 1:
                 rf.update(period=periods[0], decay=float(rf_decay))
             else:  # a bank: lava-dl's log-spaced periods, one per neuron (set on the first forward)
@@ -804,4 +813,4 @@ class CubaSNN(SpikingClassifier):
     first_layer = "cuba"
     #: The resonators' parameters: checked, saved, and otherwise unused (a change to them trains the
     #: same network, so a resumed run keeps its repeats).
-    unused_params = ("rf_threshold", "rf_period", "rf_decay", "rf_tau_grad", "rf_scale_grad")
+    unused_params = ("rf_threshold", "rf_period", "rf_decay", "rf_tau_grad", "rf_scale_grad", "rf_learn_dynamics")

@@ -144,6 +144,39 @@ def test_a_bank_of_resonator_periods_trains_reloads_and_is_refused_by_export(tmp
             HybridSNN(8, 3, rf_period=bad)
 
 
+def test_learned_resonator_dynamics_are_saved_and_exported_as_trained(tmp_path):
+    from lava_proprio.deploy import FixedPointNetwork, export_blocks, load_layers
+
+    torch.manual_seed(0)
+    model = HybridSNN(8, 3, hidden=(16, 8), rf_period=200.0, rf_decay=0.01, rf_learn_dynamics=True,
+                      input_gain=3.0)
+    neuron = model.blocks[0].neuron
+    start = (neuron.sin_decay.detach().clone(), neuron.cos_decay.detach().clone())
+    assert neuron.sin_decay.requires_grad and neuron.sin_decay.numel() == 1
+    xs, ys = timing_spikes(4, 2, 8, 300, spikes_per_channel=20)
+    model.fit(xs, ys, epochs=6, batch_size=1, lr=0.1, progress=False)
+    # the period and the decay both learn (one each for the layer), across steps of the 12-bit grid
+    learned = (int(neuron.cx_sin_decay), int(neuron.cx_cos_decay))
+    assert learned[0] != int(torch.round(start[0])) and learned[1] != int(torch.round(start[1]))
+    assert float(np.ravel(neuron.period)[0]) != pytest.approx(200.0, abs=0.5)
+    again = load_model(model.save(tmp_path / "learned.pt"))
+    assert again.config()["rf_learn_dynamics"] is True
+    x = torch.as_tensor(xs, dtype=torch.float32)
+    with torch.no_grad():
+        want = model.eval()(x)
+        assert torch.equal(again.eval()(x), want)
+        assert want.sum() >= 20  # the outputs fire: agreement below means something
+    # netx receives the learned (quantised) decays, and the integer network is the trained one
+    layers = load_layers(export_blocks(model.blocks, tmp_path / "learned.net"))
+    assert (layers[0].sin_decay, layers[0].cos_decay) == learned
+    np.testing.assert_array_equal(FixedPointNetwork(layers).run(xs), want.numpy() > 0)
+    # the default keeps them fixed; CUBA has no resonators to learn
+    assert not HybridSNN(8, 3).blocks[0].neuron.sin_decay.requires_grad
+    assert "rf_learn_dynamics" in CubaSNN.unused_params
+    with pytest.raises(ValueError, match="rf_learn_dynamics must be True or False"):
+        HybridSNN(8, 3, rf_learn_dynamics="yes")
+
+
 @pytest.mark.parametrize("cls", [HybridSNN, CubaSNN])
 def test_axonal_delays_are_learned_saved_and_exported_as_trained(cls, tmp_path):
     from lava_proprio.deploy import FixedPointNetwork, export_blocks, load_layers
