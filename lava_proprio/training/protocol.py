@@ -594,7 +594,11 @@ def training_recipe(spec: RepeatSpec) -> dict:
 
 def recipe_changes(old: dict, new: dict, ignore=()) -> list[str]:
     """``"NAME: OLD -> NEW"`` for every setting in which two recipes differ (SNN parameters as
-    ``snn.NAME``), leaving out the names in ``ignore``."""
+    ``snn.NAME``), leaving out the names in ``ignore``.
+
+    An SNN parameter that ``old`` lacks and ``new`` holds at the constructor's default is no
+    change: ``old`` was recorded before the parameter existed, and the default is what the
+    network was built with then (so a library upgrade does not retrain finished repeats)."""
     def flat(recipe):
         out = {}
         for name, value in recipe.items():
@@ -605,6 +609,10 @@ def recipe_changes(old: dict, new: dict, ignore=()) -> list[str]:
         return out
 
     a, b = flat(old), flat(new)
+    if "snn" in old:
+        defaults = snn_parameters()
+        a.update({name: b[name] for name in b if name.startswith("snn.") and name not in a
+                  and defaults.get(name[4:], object()) == b[name]})
     missing = object()
     return [f"{name}: {a.get(name, 'unset')} -> {b.get(name, 'unset')}" for name in sorted(set(a) | set(b))
             if name not in ignore and a.get(name, missing) != b.get(name, missing)]
@@ -638,7 +646,7 @@ def finished_eval(spec: RepeatSpec) -> dict | None:
         return None
     kept = read_json(done)
     if kept.get("recipe") is not None:
-        return kept if kept["recipe"] == training_recipe(spec) else None
+        return None if recipe_changes(kept["recipe"], training_recipe(spec)) else kept
     # written before recipes were recorded: the schedule and the batch are what it names
     epochs, schedule = spec.recorded()
     if _recorded_schedule(kept, schedule) != schedule or kept.get("epochs") != epochs or _other_batch(kept, spec):

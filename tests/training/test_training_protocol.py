@@ -168,6 +168,28 @@ def test_resume_trains_again_a_repeat_trained_with_other_settings(dataset, tmp_p
     assert len(longer) == 2 and longer[0] == history[0]
 
 
+def test_resume_keeps_a_repeat_recorded_before_a_parameter_existed_at_its_default(dataset, tmp_path):
+    tiny = dict(models="hybrid", epochs=1, repeats=1, hidden=(8, 8), batch_size=8, lr=0.01,
+                limit_per_class=4, progress=False)
+    out = tmp_path / "run"
+    run_protocol(dataset, out, **tiny)
+    path = out / "hybrid" / "repeat_0" / "eval.json"
+
+    def resumed(dropped):  # the repeat as an older library recorded it, without the parameter `dropped`
+        ev = json.loads(path.read_text())
+        del ev["recipe"]["snn"][dropped]
+        path.write_text(json.dumps(ev))
+        logs = []
+        run_protocol(dataset, out, log=logs.append, **tiny)
+        return [line for line in logs if "repeat 0:" in line and "test accuracy" not in line]
+
+    # a parameter added since, at the constructor's default: the network it was built with then
+    assert resumed("rf_learn_dynamics") == ["hybrid repeat 0: already done, kept"]
+    # the preset's value of a parameter the old recipe lacks (rf_decay: the constructor's 0.005) differs
+    assert resumed("rf_decay") == ["hybrid repeat 0: trained with other settings (snn.rf_decay: unset -> 0.01), "
+                                   "trained again from scratch"]
+
+
 def test_resume_trains_again_the_models_of_spikes_encoded_again(dataset, tmp_path):
     import shutil
 
