@@ -188,6 +188,16 @@ def over_time_line(t_ms, accuracy) -> str:
     return ", ".join(f"{int(t)} ms {float(v):.3f}" for t, v in zip(t_ms, accuracy))
 
 
+def learned_dynamics(model) -> str:
+    """The resonators' period and decay after training (``rf_dynamics_lr_scale``); a bank by its range."""
+    neuron = model.blocks[0].neuron
+    period, decay = np.ravel(neuron.period), np.ravel(neuron.decay)
+    if period.size == 1:
+        return f"; learned period {period[0]:.0f} ms, decay {decay[0]:.4f}"
+    return (f"; learned periods {period.min():.0f}-{period.max():.0f} ms, "
+            f"decays {decay.min():.4f}-{decay.max():.4f}")
+
+
 def main(argv) -> int:
     from lava_proprio.cli.train import snn_param
 
@@ -269,7 +279,8 @@ def main(argv) -> int:
                   f"{model.history_[-1]['train_accuracy']:.3f} loss {model.history_[-1]['train_loss']:.3f} "
                   f"({secs[-1]:.0f} s); silent neurons per layer on the validation trials: {silent}"
                   + (f"; decision horizon {model.horizon or 'whole trial'} (val over the whole trial "
-                     f"{whole_trial_score(model, x[va], y[va]):.3f})" if model.decision_horizon else ""),
+                     f"{whole_trial_score(model, x[va], y[va]):.3f})" if model.decision_horizon else "")
+                  + (learned_dynamics(model) if params.get("rf_dynamics_lr_scale") else ""),
                   flush=True)
             if a.over_time:
                 t_ms, acc = model.accuracy_over_time(x[va], y[va], step_ms=a.over_time)

@@ -179,11 +179,16 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         one period per layer (``export`` says so).
     rf_tau_grad, rf_scale_grad : float
         Its surrogate gradient (the RF-Izhikevich module's own advice: 1, 1).
-    rf_learn_dynamics : bool
+    rf_dynamics_lr_scale : float
         Learn the resonators' period and decay with the weights (lava-dl's
-        ``requires_grad``), started at ``rf_period`` and ``rf_decay``: one
-        pair for the layer, which netx exports, or one per neuron for a
-        bank. False (default): they stay as given.
+        ``requires_grad``), started at ``rf_period`` and ``rf_decay``, at this
+        factor times the learning rate and without weight decay. They are
+        12-bit integers (``(1 - decay) * sin`` and ``cos(2 pi / period)``
+        times 4096) that Adam moves by about the rate per step, so at 1 a
+        cosine run of 1200 steps at 0.01 moves each by a few units: the
+        period by up to a fifth at 1000 ms, the decay by about 0.001. One pair
+        for the layer, which netx exports, or one per neuron for a bank. 0
+        (default): they stay as given.
     cuba_threshold : float or sequence of three floats
         The CUBA layers' spike threshold: one value for all, or one per layer
         (first hidden, second hidden, output; the hybrid ignores the first,
@@ -364,7 +369,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         rf_decay: float = DEFAULT_RF_DECAY,
         rf_tau_grad: float = 1.0,
         rf_scale_grad: float = 1.0,
-        rf_learn_dynamics: bool = False,
+        rf_dynamics_lr_scale: float = 0.0,
         cuba_threshold: float | Sequence[float] = 1.25,
         cuba_current_decay: float = 0.25,
         cuba_voltage_decay: float | Sequence[float] = DEFAULT_CUBA_VOLTAGE_DECAY,
@@ -482,8 +487,12 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
                 (float(cuba_current_decay), "cuba_current_decay"), (float(rf_decay), "rf_decay")]:
             _check_decay(value, name)
         periods = _rf_periods(rf_period)
-        if not isinstance(rf_learn_dynamics, (bool, np.bool_)):
-            raise ValueError(f"rf_learn_dynamics must be True or False, got {rf_learn_dynamics!r}")
+        try:
+            self.rf_dynamics_lr = float(rf_dynamics_lr_scale)
+        except (TypeError, ValueError):
+            self.rf_dynamics_lr = math.nan
+        if not self.rf_dynamics_lr >= 0:  # also rejects NaN
+            raise ValueError(f"rf_dynamics_lr_scale must be a factor >= 0, got {rf_dynamics_lr_scale!r}")
         delays = _per_layer(axon_delay, 2, "axon_delay")
         if any(not 0 <= d <= MAX_AXON_DELAY for d in delays):
             raise ValueError(f"axon_delay must lie in [0, {MAX_AXON_DELAY}] steps, got {axon_delay!r}")
@@ -501,7 +510,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         widths = (self.n_inputs + self.n_clock, *sizes, self.n_classes)
         if self.first_layer == "rf_iz":
             rf = {"threshold": float(rf_threshold), "tau_grad": float(rf_tau_grad),
-                  "scale_grad": float(rf_scale_grad), "requires_grad": bool(rf_learn_dynamics),
+                  "scale_grad": float(rf_scale_grad), "requires_grad": self.rf_dynamics_lr > 0,
                   **hidden_dropout()}
             if len(periods) == 1:
                 rf.update(period=periods[0], decay=float(rf_decay))
@@ -609,16 +618,21 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
     def optimizer_groups(self) -> list[dict]:
         """Adam's parameter groups: the first layer's weights at ``first_layer_lr_scale``
         (resolved: ``first_layer_lr``) times the rate and the other weights at the rate, both
-        with the model's ``weight_decay``; the axonal delays (if any) at the rate without it."""
+        with the model's ``weight_decay``; the axonal delays (if any) at the rate and the
+        resonators' learned dynamics (if any) at ``rf_dynamics_lr_scale`` times it, both without."""
         delays = [b.delay.delay for b in self.blocks if b.delay is not None]
-        skip = {id(p) for p in delays}
+        neuron = self.blocks[0].neuron
+        dynamics = [neuron.sin_decay, neuron.cos_decay] if self.first_layer == "rf_iz" and self.rf_dynamics_lr else []
+        skip = {id(p) for p in delays + dynamics}
         first = [p for p in self.blocks[0].parameters() if id(p) not in skip]
         skip |= {id(p) for p in first}
         rest = [p for p in self.parameters() if id(p) not in skip]
         decay = {"weight_decay": float(self.weight_decay)}
         groups = [{"params": first, "lr_scale": self.first_layer_lr, **decay},
                   {"params": rest, **decay}]
-        # a delay is a time, not a weight: L2 would pull every delay towards 0
+        # a delay or a decay is a time, not a weight: L2 would pull it towards 0
+        if dynamics:
+            groups.append({"params": dynamics, "lr_scale": self.rf_dynamics_lr, "weight_decay": 0.0})
         return groups + ([{"params": delays, "weight_decay": 0.0}] if delays else [])
 
     # -- data-dependent start --------------------------------------------------
@@ -813,4 +827,5 @@ class CubaSNN(SpikingClassifier):
     first_layer = "cuba"
     #: The resonators' parameters: checked, saved, and otherwise unused (a change to them trains the
     #: same network, so a resumed run keeps its repeats).
-    unused_params = ("rf_threshold", "rf_period", "rf_decay", "rf_tau_grad", "rf_scale_grad", "rf_learn_dynamics")
+    unused_params = ("rf_threshold", "rf_period", "rf_decay", "rf_tau_grad", "rf_scale_grad",
+                     "rf_dynamics_lr_scale")

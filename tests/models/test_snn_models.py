@@ -148,11 +148,14 @@ def test_learned_resonator_dynamics_are_saved_and_exported_as_trained(tmp_path):
     from lava_proprio.deploy import FixedPointNetwork, export_blocks, load_layers
 
     torch.manual_seed(0)
-    model = HybridSNN(8, 3, hidden=(16, 8), rf_period=200.0, rf_decay=0.01, rf_learn_dynamics=True,
+    model = HybridSNN(8, 3, hidden=(16, 8), rf_period=200.0, rf_decay=0.01, rf_dynamics_lr_scale=1.0,
                       input_gain=3.0)
     neuron = model.blocks[0].neuron
     start = (neuron.sin_decay.detach().clone(), neuron.cos_decay.detach().clone())
     assert neuron.sin_decay.requires_grad and neuron.sin_decay.numel() == 1
+    groups = model.optimizer_groups()  # their own group: their factor, no L2
+    assert groups[2] == {"params": [neuron.sin_decay, neuron.cos_decay], "lr_scale": 1.0, "weight_decay": 0.0}
+    assert sum(len(g["params"]) for g in groups) == len(list(model.parameters()))
     xs, ys = timing_spikes(4, 2, 8, 300, spikes_per_channel=20)
     model.fit(xs, ys, epochs=6, batch_size=1, lr=0.1, progress=False)
     # the period and the decay both learn (one each for the layer), across steps of the 12-bit grid
@@ -160,7 +163,7 @@ def test_learned_resonator_dynamics_are_saved_and_exported_as_trained(tmp_path):
     assert learned[0] != int(torch.round(start[0])) and learned[1] != int(torch.round(start[1]))
     assert float(np.ravel(neuron.period)[0]) != pytest.approx(200.0, abs=0.5)
     again = load_model(model.save(tmp_path / "learned.pt"))
-    assert again.config()["rf_learn_dynamics"] is True
+    assert again.config()["rf_dynamics_lr_scale"] == 1.0
     x = torch.as_tensor(xs, dtype=torch.float32)
     with torch.no_grad():
         want = model.eval()(x)
@@ -172,9 +175,10 @@ def test_learned_resonator_dynamics_are_saved_and_exported_as_trained(tmp_path):
     np.testing.assert_array_equal(FixedPointNetwork(layers).run(xs), want.numpy() > 0)
     # the default keeps them fixed; CUBA has no resonators to learn
     assert not HybridSNN(8, 3).blocks[0].neuron.sin_decay.requires_grad
-    assert "rf_learn_dynamics" in CubaSNN.unused_params
-    with pytest.raises(ValueError, match="rf_learn_dynamics must be True or False"):
-        HybridSNN(8, 3, rf_learn_dynamics="yes")
+    assert "rf_dynamics_lr_scale" in CubaSNN.unused_params
+    for bad in (-1, "fast", float("nan")):
+        with pytest.raises(ValueError, match="rf_dynamics_lr_scale must be a factor"):
+            HybridSNN(8, 3, rf_dynamics_lr_scale=bad)
 
 
 @pytest.mark.parametrize("cls", [HybridSNN, CubaSNN])
@@ -503,10 +507,12 @@ def test_cuba_is_built_without_the_resonator_parameters():
     # what CubaSNN.unused_params names changes nothing it computes, so a resumed run keeps its repeats
     x = torch.as_tensor(np.random.default_rng(0).random((2, 6, 300)) < 0.05, dtype=torch.float32)
     nets = []
-    for rf in ({}, {"rf_threshold": 2.0, "rf_period": 50.0, "rf_decay": 0.3, "rf_tau_grad": 0.5, "rf_scale_grad": 9.0}):
+    for rf in ({}, {"rf_threshold": 2.0, "rf_period": 50.0, "rf_decay": 0.3, "rf_tau_grad": 0.5, "rf_scale_grad": 9.0,
+               "rf_dynamics_lr_scale": 5.0}):
         torch.manual_seed(0)
         nets.append(CubaSNN(6, 3, hidden=(8, 8), **rf))
-    assert set(CubaSNN.unused_params) == {"rf_threshold", "rf_period", "rf_decay", "rf_tau_grad", "rf_scale_grad"}
+    assert set(CubaSNN.unused_params) == {"rf_threshold", "rf_period", "rf_decay", "rf_tau_grad", "rf_scale_grad",
+                                         "rf_dynamics_lr_scale"}
     a, b = (n.state_dict() for n in nets)
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
     with torch.no_grad():

@@ -184,7 +184,7 @@ def test_resume_keeps_a_repeat_recorded_before_a_parameter_existed_at_its_defaul
         return [line for line in logs if "repeat 0:" in line and "test accuracy" not in line]
 
     # a parameter added since, at the constructor's default: the network it was built with then
-    assert resumed("rf_learn_dynamics") == ["hybrid repeat 0: already done, kept"]
+    assert resumed("rf_dynamics_lr_scale") == ["hybrid repeat 0: already done, kept"]
     # the preset's value of a parameter the old recipe lacks (rf_decay: the constructor's 0.005) differs
     assert resumed("rf_decay") == ["hybrid repeat 0: trained with other settings (snn.rf_decay: unset -> 0.01), "
                                    "trained again from scratch"]
