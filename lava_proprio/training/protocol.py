@@ -442,19 +442,15 @@ def run_protocol(
                               train=tuple(int(i) for i in train), test=tuple(int(i) for i in test),
                               dataset=data_path, settings=task_settings, resume=resume,
                               progress=progress and executor == "local")
-            kept = finished_eval(spec)
-            if kept is None:
-                changed = stale_repeat(spec)
-                if changed:
-                    # more epochs alone go on from the checkpoint (train_torch resumes it)
-                    goes_on = all(c.startswith("epochs:") for c in changed) and (
-                        RunDir(spec.run_dir).repeat_dir(spec.key, spec.repeat) / "last.pt").is_file()
-                    log(f"{spec.label}: trained with other settings ({'; '.join(changed)}), "
-                        + ("goes on from its checkpoint" if goes_on else "trained again from scratch"))
+            on_disk = repeat_on_disk(spec)
+            if on_disk.kept is None:
+                if on_disk.changes:
+                    log(f"{spec.label}: trained with other settings ({'; '.join(on_disk.changes)}), "
+                        + ("goes on from its checkpoint" if on_disk.goes_on else "trained again from scratch"))
                 pending.append(spec)
             else:
                 log(f"{key} repeat {k}: already done, kept")
-                evals[key, k] = kept
+                evals[key, k] = on_disk.kept
     kept_keys = list(results["model_keys"])
 
     def write_finished():
@@ -550,6 +546,9 @@ def _recorded_schedule(ev: dict, schedule):
 
 #: The repeat's file that names the recipe its checkpoints were trained from (:func:`training_recipe`).
 RECIPE_FILE = "recipe.json"
+#: The settings whose change alone continues an interrupted or finished repeat from its checkpoint
+#: (``train_torch`` resumes it: more epochs of the same run); any other change trains it from scratch.
+RESUMABLE_SETTINGS = ("epochs",)
 
 
 def training_recipe(spec: RepeatSpec) -> dict:
@@ -564,8 +563,8 @@ def training_recipe(spec: RepeatSpec) -> dict:
     other settings leaves the dataset's fingerprint as it is). Not in it: what
     leaves the trained weights as they are (the device, ``accel``, how often
     the test split is evaluated). A finished or interrupted repeat whose
-    recorded recipe differs is trained again from scratch (more epochs alone
-    continue an interrupted one from its checkpoint).
+    recorded recipe differs is trained again from scratch (a change of the
+    :data:`RESUMABLE_SETTINGS` alone continues it from its checkpoint).
     """
     from lava_proprio.models import MODEL_CLASSES
 
@@ -625,33 +624,54 @@ def _checkpoint_recipe(spec: RepeatSpec) -> dict | None:
     return read_json(path) if path.is_file() else None
 
 
-def stale_repeat(spec: RepeatSpec) -> list[str]:
-    """The settings in which the repeat's files differ from ``spec``'s recipe: a finished repeat's
-    (its eval.json), else an interrupted one's checkpoints (more epochs alone continue those).
-    Empty when there is nothing to resume, nothing differs, or the files predate recorded recipes."""
+@dataclass(frozen=True)
+class RepeatOnDisk:
+    """What a repeat's files hold against the recipe a :class:`RepeatSpec` asks for.
+
+    ``kept``: the finished repeat's eval.json when it was trained as asked, else None.
+    ``changes``: the settings in which its files differ (``recipe_changes``: a finished
+    repeat's eval.json, else an interrupted one's checkpoints, whose
+    :data:`RESUMABLE_SETTINGS` do not count). ``goes_on``: the changes are resumable ones
+    alone and a checkpoint is there, so the repeat continues from it (``train_torch``).
+    """
+
+    kept: dict | None = None
+    changes: tuple = ()
+    goes_on: bool = False
+
+
+def repeat_on_disk(spec: RepeatSpec) -> RepeatOnDisk:
+    """The repeat's files against ``spec`` (:class:`RepeatOnDisk`); nothing without ``spec.resume``.
+
+    Files written before recipes were recorded are compared by the schedule and the batch they
+    name, and never list changes."""
     if not spec.resume:
-        return []
-    done = RunDir(spec.run_dir).eval_path(spec.key, spec.repeat)
-    kept = read_json(done) if done.is_file() else None
-    if kept is not None:
-        return [] if kept.get("recipe") is None else recipe_changes(kept["recipe"], training_recipe(spec))
-    recorded = _checkpoint_recipe(spec)
-    return [] if recorded is None else recipe_changes(recorded, training_recipe(spec), ignore=("epochs",))
+        return RepeatOnDisk()
+    rdir = RunDir(spec.run_dir)
+    done = rdir.eval_path(spec.key, spec.repeat)
+    if done.is_file():
+        kept = read_json(done)
+        if kept.get("recipe") is None:
+            epochs, schedule = spec.recorded()
+            same = (_recorded_schedule(kept, schedule) == schedule and kept.get("epochs") == epochs
+                    and not _other_batch(kept, spec))
+            return RepeatOnDisk(kept=kept if same else None)
+        changes = recipe_changes(kept["recipe"], training_recipe(spec))
+    else:
+        recorded = _checkpoint_recipe(spec)
+        if recorded is None:
+            return RepeatOnDisk()
+        changes = recipe_changes(recorded, training_recipe(spec), ignore=RESUMABLE_SETTINGS)
+    if not changes:
+        return RepeatOnDisk(kept=kept if done.is_file() else None)
+    resumable = all(c.split(":", 1)[0] in RESUMABLE_SETTINGS for c in changes)
+    checkpoint = (rdir.repeat_dir(spec.key, spec.repeat) / "last.pt").is_file()
+    return RepeatOnDisk(changes=tuple(changes), goes_on=resumable and checkpoint)
 
 
 def finished_eval(spec: RepeatSpec) -> dict | None:
     """The repeat's eval.json when resuming and it was trained as ``spec`` asks; else None."""
-    done = RunDir(spec.run_dir).eval_path(spec.key, spec.repeat)
-    if not (spec.resume and done.is_file()):
-        return None
-    kept = read_json(done)
-    if kept.get("recipe") is not None:
-        return None if recipe_changes(kept["recipe"], training_recipe(spec)) else kept
-    # written before recipes were recorded: the schedule and the batch are what it names
-    epochs, schedule = spec.recorded()
-    if _recorded_schedule(kept, schedule) != schedule or kept.get("epochs") != epochs or _other_batch(kept, spec):
-        return None
-    return kept
+    return repeat_on_disk(spec).kept
 
 
 def check_writable(directory) -> None:
@@ -826,7 +846,7 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     recipe = training_recipe(spec)
     checkpointed = _checkpoint_recipe(spec) or (kept or {}).get("recipe")
     retrain = (
-        (checkpointed is not None and bool(recipe_changes(checkpointed, recipe, ignore=("epochs",))))
+        (checkpointed is not None and bool(recipe_changes(checkpointed, recipe, ignore=RESUMABLE_SETTINGS)))
         or (kept is not None and kept.get("recipe") is None
             and (_recorded_schedule(kept, schedule) != schedule or _other_batch(kept, spec))))
     if retrain or not spec.resume:
