@@ -183,12 +183,12 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         Learn the resonators' period and decay with the weights (lava-dl's
         ``requires_grad``), started at ``rf_period`` and ``rf_decay``, at this
         factor times the learning rate and without weight decay. They are
-        12-bit integers (``(1 - decay) * sin`` and ``cos(2 pi / period)``
-        times 4096) that Adam moves by about the rate per step, so at 1 a
-        cosine run of 1200 steps at 0.01 moves each by a few units: the
-        period by up to a fifth at 1000 ms, the decay by about 0.001. One pair
-        for the layer, which netx exports, or one per neuron for a bank. 0
-        (default): they stay as given.
+        held as ``(1 - decay) * sin`` and ``cos(2 pi / period)`` times 4096,
+        which Adam moves by about the rate per step: on the demo's folds
+        (1200 steps from 0.01, cosine) a factor of 10 took 1000 ms and 0.01
+        to 1275-1500 ms and 0.0083-0.0090. One pair for the layer, which
+        netx exports, or one per neuron for a bank. 0 (default): they stay
+        as given.
     cuba_threshold : float or sequence of three floats
         The CUBA layers' spike threshold: one value for all, or one per layer
         (first hidden, second hidden, output; the hybrid ignores the first,

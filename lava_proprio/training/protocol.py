@@ -649,8 +649,8 @@ def repeat_on_disk(spec: RepeatSpec) -> RepeatOnDisk:
         return RepeatOnDisk()
     rdir = RunDir(spec.run_dir)
     done = rdir.eval_path(spec.key, spec.repeat)
-    if done.is_file():
-        kept = read_json(done)
+    kept = read_json(done) if done.is_file() else None
+    if kept is not None:
         if kept.get("recipe") is None:
             epochs, schedule = spec.recorded()
             same = (_recorded_schedule(kept, schedule) == schedule and kept.get("epochs") == epochs
@@ -663,7 +663,7 @@ def repeat_on_disk(spec: RepeatSpec) -> RepeatOnDisk:
             return RepeatOnDisk()
         changes = recipe_changes(recorded, training_recipe(spec), ignore=RESUMABLE_SETTINGS)
     if not changes:
-        return RepeatOnDisk(kept=kept if done.is_file() else None)
+        return RepeatOnDisk(kept=kept)
     resumable = all(c.split(":", 1)[0] in RESUMABLE_SETTINGS for c in changes)
     checkpoint = (rdir.repeat_dir(spec.key, spec.repeat) / "last.pt").is_file()
     return RepeatOnDisk(changes=tuple(changes), goes_on=resumable and checkpoint)
