@@ -146,6 +146,17 @@ def _rf_periods(value) -> list[float]:
     return periods
 
 
+def _nonnegative(value, name: str, expected: str) -> float:
+    """``value`` as a float >= 0; else a ValueError saying what ``name`` must be (NaN included)."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = math.nan
+    if not number >= 0:  # also rejects NaN
+        raise ValueError(f"{name} must be {expected}, got {value!r}")
+    return number
+
+
 def _check_decay(value: float, name: str) -> None:
     if not 0.0 <= value <= 1.0:
         raise ValueError(f"{name} must lie in [0, 1] (a fraction lost per 1 ms step), got {value}")
@@ -420,12 +431,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             self.register_buffer("time_cell_span_", torch.tensor(int(time_cell_span or 0)))
         if isinstance(time_cell_relay, str) and time_cell_relay == "default":
             time_cell_relay = RELAY_WEIGHTS[self.first_layer]
-        try:
-            relay_weight = float(time_cell_relay)
-        except (TypeError, ValueError):
-            relay_weight = math.nan
-        if not relay_weight >= 0:  # also rejects NaN
-            raise ValueError(f"time_cell_relay must be a weight >= 0 or 'default', got {time_cell_relay!r}")
+        relay_weight = _nonnegative(time_cell_relay, "time_cell_relay", "a weight >= 0 or 'default'")
         self.relay_weight = relay_weight if self.n_clock else 0.0
         self.n_relays = min(self.n_clock, sizes[0] // 2) if self.relay_weight else 0
         if self.n_relays and weight_norm:
@@ -447,12 +453,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
             raise ValueError(f"weight_decay must be >= 0, got {weight_decay}")
         if isinstance(first_layer_lr_scale, str) and first_layer_lr_scale == "fan_in":
             first_layer_lr_scale = min(1.0, REFERENCE_FAN_IN / (self.n_inputs + self.n_clock))
-        try:
-            self.first_layer_lr = float(first_layer_lr_scale)
-        except (TypeError, ValueError):
-            self.first_layer_lr = math.nan
-        if not self.first_layer_lr >= 0:  # also rejects NaN
-            raise ValueError(f"first_layer_lr_scale must be a factor >= 0 or 'fan_in', got {first_layer_lr_scale!r}")
+        self.first_layer_lr = _nonnegative(first_layer_lr_scale, "first_layer_lr_scale", "a factor >= 0 or 'fan_in'")
         if not (0 <= float(false_rate) < float(true_rate) <= 1):
             raise ValueError(f"need 0 <= false_rate < true_rate <= 1, got {false_rate} and {true_rate}")
         if rate_window is not None and (int(rate_window) != rate_window or int(rate_window) < 1):
@@ -487,12 +488,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
                 (float(cuba_current_decay), "cuba_current_decay"), (float(rf_decay), "rf_decay")]:
             _check_decay(value, name)
         periods = _rf_periods(rf_period)
-        try:
-            self.rf_dynamics_lr = float(rf_dynamics_lr_scale)
-        except (TypeError, ValueError):
-            self.rf_dynamics_lr = math.nan
-        if not self.rf_dynamics_lr >= 0:  # also rejects NaN
-            raise ValueError(f"rf_dynamics_lr_scale must be a factor >= 0, got {rf_dynamics_lr_scale!r}")
+        self.rf_dynamics_lr = _nonnegative(rf_dynamics_lr_scale, "rf_dynamics_lr_scale", "a factor >= 0")
         delays = _per_layer(axon_delay, 2, "axon_delay")
         if any(not 0 <= d <= MAX_AXON_DELAY for d in delays):
             raise ValueError(f"axon_delay must lie in [0, {MAX_AXON_DELAY}] steps, got {axon_delay!r}")

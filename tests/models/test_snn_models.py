@@ -144,9 +144,23 @@ def test_a_bank_of_resonator_periods_trains_reloads_and_is_refused_by_export(tmp
             HybridSNN(8, 3, rf_period=bad)
 
 
-def test_learned_resonator_dynamics_are_saved_and_exported_as_trained(tmp_path):
+def _saved_and_exported_as_trained(model, xs, stem):
+    """Save, reload and export ``model``: the reloaded model's and the exported integer network's
+    output spikes on ``xs`` are the model's (which fire). Returns the exported layers."""
     from lava_proprio.deploy import FixedPointNetwork, export_blocks, load_layers
 
+    again = load_model(model.save(stem.with_suffix(".pt")))
+    x = torch.as_tensor(xs, dtype=torch.float32)
+    with torch.no_grad():
+        want = model.eval()(x)
+        assert torch.equal(again.eval()(x), want)
+        assert want.sum() >= 20  # the outputs fire: agreement below means something
+    layers = load_layers(export_blocks(model.blocks, stem.with_suffix(".net")))
+    np.testing.assert_array_equal(FixedPointNetwork(layers).run(xs), want.numpy() > 0)
+    return layers
+
+
+def test_learned_resonator_dynamics_are_saved_and_exported_as_trained(tmp_path):
     torch.manual_seed(0)
     model = HybridSNN(8, 3, hidden=(16, 8), rf_period=200.0, rf_decay=0.01, rf_dynamics_lr_scale=1.0,
                       input_gain=3.0)
@@ -162,17 +176,10 @@ def test_learned_resonator_dynamics_are_saved_and_exported_as_trained(tmp_path):
     learned = (int(neuron.cx_sin_decay), int(neuron.cx_cos_decay))
     assert learned[0] != int(torch.round(start[0])) and learned[1] != int(torch.round(start[1]))
     assert float(np.ravel(neuron.period)[0]) != pytest.approx(200.0, abs=0.5)
-    again = load_model(model.save(tmp_path / "learned.pt"))
-    assert again.config()["rf_dynamics_lr_scale"] == 1.0
-    x = torch.as_tensor(xs, dtype=torch.float32)
-    with torch.no_grad():
-        want = model.eval()(x)
-        assert torch.equal(again.eval()(x), want)
-        assert want.sum() >= 20  # the outputs fire: agreement below means something
+    assert load_model(model.save(tmp_path / "learned.pt")).config()["rf_dynamics_lr_scale"] == 1.0
     # netx receives the learned (quantised) decays, and the integer network is the trained one
-    layers = load_layers(export_blocks(model.blocks, tmp_path / "learned.net"))
+    layers = _saved_and_exported_as_trained(model, xs, tmp_path / "learned")
     assert (layers[0].sin_decay, layers[0].cos_decay) == learned
-    np.testing.assert_array_equal(FixedPointNetwork(layers).run(xs), want.numpy() > 0)
     # the default keeps them fixed; CUBA has no resonators to learn
     assert not HybridSNN(8, 3).blocks[0].neuron.sin_decay.requires_grad
     assert "rf_dynamics_lr_scale" in CubaSNN.unused_params
@@ -183,8 +190,6 @@ def test_learned_resonator_dynamics_are_saved_and_exported_as_trained(tmp_path):
 
 @pytest.mark.parametrize("cls", [HybridSNN, CubaSNN])
 def test_axonal_delays_are_learned_saved_and_exported_as_trained(cls, tmp_path):
-    from lava_proprio.deploy import FixedPointNetwork, export_blocks, load_layers
-
     torch.manual_seed(0)
     model = cls(8, 3, hidden=(16, 8), axon_delay=(40, 20), weight_decay=1e-3)
     start = [b.delay.delay.detach().clone() for b in model.blocks[:2]]
@@ -197,16 +202,9 @@ def test_axonal_delays_are_learned_saved_and_exported_as_trained(cls, tmp_path):
     model.fit(xs, ys, epochs=2, batch_size=2, progress=False)
     moved = [float((b.delay.delay.detach() - s).abs().max()) for b, s in zip(model.blocks[:2], start)]
     assert max(moved) > 0  # the delays learn
-    again = load_model(model.save(tmp_path / "delays.pt"))
-    x = torch.as_tensor(xs, dtype=torch.float32)
-    with torch.no_grad():
-        want = model.eval()(x)
-        assert torch.equal(again.eval()(x), want)
-        assert want.sum() >= 20  # the outputs fire: agreement below means something
     # the exported integer network is the trained one, delays included
-    layers = load_layers(export_blocks(model.blocks, tmp_path / "delays.net"))
+    layers = _saved_and_exported_as_trained(model, xs, tmp_path / "delays")
     np.testing.assert_array_equal(layers[1].input_delay, np.floor(model.blocks[0].delay.delay.detach().numpy()))
-    np.testing.assert_array_equal(FixedPointNetwork(layers).run(xs), want.numpy() > 0)
     for bad in [-1, 63, (10, 20, 30)]:
         with pytest.raises(ValueError, match="axon_delay"):
             cls(8, 3, axon_delay=bad)
