@@ -151,6 +151,8 @@ def dense_forward(self, input):
     if not (
         input.dim() == 3 and input.device.type == 'cpu'
         and input.dtype == torch.float32 and input.numel() > 0
+        # another width: lava-dl's conv3d raises for it (the kernel would read past the input)
+        and input.shape[1] == self.weight.shape[1]
         and self.bias is None and self.groups == 1
         and tuple(self.weight.shape[2:]) == (1, 1, 1)
         and _as_tuple(self.stride) == (1, 1, 1)

@@ -207,6 +207,18 @@ def test_binary_input_event_driven_forward_and_conv_backward(steps):
     assert torch.equal(dense.weight.grad, grads[1])
 
 
+@pytest.mark.parametrize('width', [30, 41])
+def test_input_of_another_width_raises_as_lava_dl_does(width):
+    dense = slayer.synapse.Dense(40, 11)
+    dense.pre_hook_fx = lambda w: torch.round(w * 32) / 32  # exact weights: the event-driven path
+    x = spikes((2, width, 50), 0.1, seed=2)
+    with accel.disabled(), pytest.raises(RuntimeError, match='40 channels') as plain:
+        dense(x)
+    with pytest.raises(RuntimeError) as ours:  # not a result read from the wrong columns
+        dense(x)
+    assert str(ours.value) == str(plain.value)
+
+
 def test_exact_weight_condition():
     assert synapse.exact_weight(torch.tensor([[0.5, -0.25], [1.0, 0.0]]))
     assert synapse.exact_weight(torch.zeros(3, 4))
