@@ -133,7 +133,8 @@ def probe(cls, x, y, a, params) -> int:
     counts, counts1 = [], []
     with torch.no_grad():
         for s in range(0, len(train), 40):
-            h0 = model.blocks[0](torch.as_tensor(x[train[s:s + 40]], dtype=torch.float32))
+            # the first layer's input as in forward: the afferents, then the time cells (if any)
+            h0 = model.blocks[0](model.with_clock(torch.as_tensor(x[train[s:s + 40]], dtype=torch.float32)))
             h1 = model.blocks[1](h0)
             counts.append(h0.sum(-1).numpy())
             counts1.append(h1.sum(-1).numpy())
