@@ -3,6 +3,7 @@
 import argparse
 import importlib.util
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -135,6 +136,19 @@ def test_snn_settings_trains_with_the_presets_schedule_and_several_weight_seeds(
     with pytest.raises(SystemExit):
         module.main([data, "--seeds", "0"])
     assert "--seeds must be at least 1" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("model", ["hybrid", "cuba"])
+def test_snn_settings_probe_scores_the_first_layers_of_the_presets_network(tmp_path, capsys, model):
+    # the preset's network has time cells: its first layer reads them beside the afferents, as in forward
+    _, _, lines = _run_snn_settings(tmp_path, capsys, "--model", model, "--preset", "cpu", "--probe",
+                                    "--hidden", "6,6")
+    probe = re.fullmatch(rf"probe {model} : layer0 LR ([\d.]+) rate ([\d.]+) silent ([\d.]+) \| "
+                         r"layer1 LR ([\d.]+) rate ([\d.]+) silent ([\d.]+)", lines[-1])
+    assert probe, lines[-1]
+    lr0, rate0, silent0, lr1, rate1, silent1 = map(float, probe.groups())
+    assert 0 <= lr0 <= 1 and 0 <= lr1 <= 1
+    assert rate0 > 0 and silent0 < 1 and silent1 <= 1
 
 
 def test_snn_settings_over_time_ends_on_the_whole_trial_decision(tmp_path, capsys):
