@@ -128,7 +128,7 @@ def probe(cls, x, y, a, params) -> int:
     train = np.asarray(stratified_split(y, train_fraction=0.8, seed=0)[0])
     torch.manual_seed(a.seed)
     model = cls(x.shape[1], int(y.max()) + 1, hidden=tuple(int(h) for h in a.hidden.split(",")), **params)
-    model.balance_weights(x[train])
+    model.start_from(x[train])  # fit()'s start
     model.eval()
     counts, counts1 = [], []
     with torch.no_grad():

@@ -41,10 +41,8 @@ def build(cls, args, x):
         from lava_proprio.models.snn import CPU_NETWORK
 
         model = cls(args.inputs, args.classes, hidden=(args.hidden, args.hidden), **CPU_NETWORK)
-        # what fit() does before its first step: the clock's span from the trials' length, and
-        # the balanced start, which sets the hidden layers' spike rates (and so the synapses' cost)
-        model.time_cell_span_.fill_(args.steps)
-        model.balance_weights(x.numpy())
+        # fit()'s start: the balanced start sets the hidden layers' spike rates (and so the synapses' cost)
+        model.start_from(x.numpy())
         return model
     return cls(args.inputs, args.classes, hidden=(args.hidden, args.hidden))
 

@@ -716,8 +716,16 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
                 state.setdefault(name, buf)
         self.load_state_dict(state)
 
+    def start_from(self, x, lengths=None) -> dict:
+        """The data-dependent start that :meth:`fit` makes on its trials ``x`` before training:
+        the time cells' span from their length (if not known yet), then :meth:`balance_weights`
+        (whose report it returns)."""
+        if self.n_clock and not int(self.time_cell_span_):
+            self.time_cell_span_.fill_(int(np.asarray(x).shape[-1]))  # the training trials' length
+        return self.balance_weights(x, lengths=lengths)
+
     def fit(self, x, y, **kwargs):
-        """Balance the layers in ``self.balance`` on ``x``, then train (see base).
+        """Start from ``x`` (:meth:`start_from`), then train (see base).
 
         A resumed run (``checkpoint_dir`` with a ``last.pt``) overwrites the
         weights with the checkpoint's, so the start makes no difference there.
@@ -725,11 +733,9 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         from lava_proprio.models.fitting import enable_accel
 
         self._check_input(x)
-        if self.n_clock and not int(self.time_cell_span_):
-            self.time_cell_span_.fill_(int(np.asarray(x).shape[-1]))  # the training trials' length
         if kwargs.get("accel", True):
             enable_accel()  # the balancing forward pass is a full-length one too
-        self.balance_weights(x, lengths=kwargs.get("lengths"))
+        self.start_from(x, lengths=kwargs.get("lengths"))
         super().fit(x, y, **kwargs)
         if isinstance(self.decision_horizon, str):  # "calibrate": on the training trials
             self.calibrate_horizon(x, y, lengths=kwargs.get("lengths"), accel=kwargs.get("accel", True))
