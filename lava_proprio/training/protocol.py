@@ -629,44 +629,46 @@ class RepeatOnDisk:
     """What a repeat's files hold against the recipe a :class:`RepeatSpec` asks for.
 
     ``kept``: the finished repeat's eval.json when it was trained as asked, else None.
-    ``changes``: the settings in which its files differ (``recipe_changes``: a finished
-    repeat's eval.json, else an interrupted one's checkpoints, whose
-    :data:`RESUMABLE_SETTINGS` do not count). ``goes_on``: the changes are resumable ones
-    alone and a checkpoint is there, so the repeat continues from it (``train_torch``).
+    ``changes``: the settings in which the files a training would go on from differ
+    (``recipe_changes``: the checkpoints' recipe, else a finished repeat's eval.json).
+    ``goes_on``: the changes are :data:`RESUMABLE_SETTINGS` alone and a checkpoint is there,
+    so the repeat continues from it (``train_torch``). ``fresh``: its checkpoints are of
+    another recipe, so it is trained from scratch.
     """
 
     kept: dict | None = None
     changes: tuple = ()
     goes_on: bool = False
+    fresh: bool = False
 
 
 def repeat_on_disk(spec: RepeatSpec) -> RepeatOnDisk:
     """The repeat's files against ``spec`` (:class:`RepeatOnDisk`); nothing without ``spec.resume``.
 
-    Files written before recipes were recorded are compared by the schedule and the batch they
-    name, and never list changes."""
+    A finished repeat is kept by its eval.json's recipe. Whether a training goes on is decided
+    by the recipe of the checkpoints it would go on from (``recipe.json``): after an
+    interruption that is not always the finished repeat's. Files written before recipes were
+    recorded are compared by the schedule and the batch they name, and never list changes."""
     if not spec.resume:
         return RepeatOnDisk()
     rdir = RunDir(spec.run_dir)
     done = rdir.eval_path(spec.key, spec.repeat)
-    kept = read_json(done) if done.is_file() else None
-    if kept is not None:
-        if kept.get("recipe") is None:
-            epochs, schedule = spec.recorded()
-            same = (_recorded_schedule(kept, schedule) == schedule and kept.get("epochs") == epochs
-                    and not _other_batch(kept, spec))
-            return RepeatOnDisk(kept=kept if same else None)
-        changes = recipe_changes(kept["recipe"], training_recipe(spec))
-    else:
-        recorded = _checkpoint_recipe(spec)
-        if recorded is None:
-            return RepeatOnDisk()
-        changes = recipe_changes(recorded, training_recipe(spec), ignore=RESUMABLE_SETTINGS)
-    if not changes:
-        return RepeatOnDisk(kept=kept)
+    finished = read_json(done) if done.is_file() else None
+    recipe = training_recipe(spec)
+    if finished is not None and finished.get("recipe") is None:
+        epochs, schedule = spec.recorded()
+        other = _recorded_schedule(finished, schedule) != schedule or _other_batch(finished, spec)
+        return RepeatOnDisk(kept=finished if not other and finished.get("epochs") == epochs else None, fresh=other)
+    if finished is not None and not recipe_changes(finished["recipe"], recipe):
+        return RepeatOnDisk(kept=finished)
+    recorded = _checkpoint_recipe(spec) or (finished or {}).get("recipe")
+    if recorded is None:
+        return RepeatOnDisk()
+    changes = tuple(recipe_changes(recorded, recipe))
     resumable = all(c.split(":", 1)[0] in RESUMABLE_SETTINGS for c in changes)
     checkpoint = (rdir.repeat_dir(spec.key, spec.repeat) / "last.pt").is_file()
-    return RepeatOnDisk(changes=tuple(changes), goes_on=resumable and checkpoint)
+    return RepeatOnDisk(changes=changes, goes_on=bool(changes) and resumable and checkpoint,
+                        fresh=not resumable)
 
 
 def finished_eval(spec: RepeatSpec) -> dict | None:
@@ -840,16 +842,11 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     y_train, y_test = data.labels[train], data.labels[test]
     trained_epochs, schedule = spec.recorded()
     done = run.eval_path(key, k)
-    # a repeat trained from another recipe (or, before recipes were recorded, another schedule or
-    # batch) is trained again from scratch, not resumed
-    kept = read_json(done) if spec.resume and done.is_file() else None
     recipe = training_recipe(spec)
-    checkpointed = _checkpoint_recipe(spec) or (kept or {}).get("recipe")
-    retrain = (
-        (checkpointed is not None and bool(recipe_changes(checkpointed, recipe, ignore=RESUMABLE_SETTINGS)))
-        or (kept is not None and kept.get("recipe") is None
-            and (_recorded_schedule(kept, schedule) != schedule or _other_batch(kept, spec))))
-    if retrain or not spec.resume:
+    # a repeat whose checkpoints are of another recipe (or, before recipes were recorded, another
+    # schedule or batch) is trained again from scratch, not resumed
+    fresh = not spec.resume or repeat_on_disk(spec).fresh
+    if fresh:
         for name in ("last.pt", "best.pt"):  # never resumed as this recipe's after an interruption
             (rdir / name).unlink(missing_ok=True)
     write_json(rdir / RECIPE_FILE, recipe)  # before the fit: the checkpoints it writes are this recipe's
@@ -866,7 +863,7 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
         model.fit(
             x[train], y_train, epochs=int(s["epochs"]), lr=learning_rates[cls.lr_setting],
             batch_size=spec.batch_size(), eval_data=(x[test], y_test, lengths[test]), device=device, seed=rseed,
-            checkpoint_dir=rdir, resume=spec.resume and not retrain, progress=spec.progress,
+            checkpoint_dir=rdir, resume=not fresh, progress=spec.progress,
             desc=f"{key} #{k}", accel=s["accel"], eval_every=int(s["eval_every"]), lr_schedule=s["lr_schedule"],
             lengths=lengths[train], **({"x_draws": x_draws} if x_draws else {}),
         )

@@ -168,17 +168,52 @@ def test_resume_trains_again_a_repeat_trained_with_other_settings(dataset, tmp_p
     assert len(longer) == 2 and longer[0] == history[0]
 
 
+def test_resume_judges_an_interrupted_training_by_its_checkpoints_recipe(dataset, tmp_path):
+    tiny = dict(models="hybrid", repeats=1, hidden=(8, 8), batch_size=8, lr=0.01, limit_per_class=4,
+                progress=False)
+
+    def trained(out, **settings):
+        logs = []
+        run_protocol(dataset, out, log=logs.append, **{**tiny, **settings})
+        model = load_model(out / "hybrid" / "repeat_0" / "model.pt")
+        return model, [line for line in logs if "repeat 0:" in line and "test accuracy" not in line]
+
+    out = tmp_path / "run"
+    trained(out, epochs=1)
+    path = out / "hybrid" / "repeat_0" / "eval.json"
+    finished = path.read_text()
+    # a training of another decay, interrupted: its recipe.json and checkpoints beside the finished
+    # repeat's eval.json (the interrupted fit never wrote its own)
+    trained(out, epochs=1, snn={"rf_decay": 0.02})
+    path.write_text(finished)
+    # more epochs of the finished recipe: the checkpoint is the other decay's, so nothing goes on from it
+    longer, logs = trained(out, epochs=2)
+    assert logs == ["hybrid repeat 0: trained with other settings (epochs: 1 -> 2; snn.rf_decay: 0.02 -> 0.01), "
+                    "trained again from scratch"]
+    fresh, _ = trained(tmp_path / "fresh", epochs=2)
+    a, b = longer.state_dict(), fresh.state_dict()
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    # an interrupted training of this recipe goes on from its checkpoint, and says so for more epochs
+    path.unlink()
+    _, logs = trained(out, epochs=3)
+    assert logs == ["hybrid repeat 0: trained with other settings (epochs: 2 -> 3), goes on from its checkpoint"]
+    history = json.loads((out / "hybrid" / "repeat_0" / "history.json").read_text())
+    assert len(history) == 3
+    assert history[:2] == json.loads((tmp_path / "fresh" / "hybrid" / "repeat_0" / "history.json").read_text())
+
+
 def test_resume_keeps_a_repeat_recorded_before_a_parameter_existed_at_its_default(dataset, tmp_path):
     tiny = dict(models="hybrid", epochs=1, repeats=1, hidden=(8, 8), batch_size=8, lr=0.01,
                 limit_per_class=4, progress=False)
     out = tmp_path / "run"
     run_protocol(dataset, out, **tiny)
-    path = out / "hybrid" / "repeat_0" / "eval.json"
+    repeat = out / "hybrid" / "repeat_0"
 
     def resumed(dropped):  # the repeat as an older library recorded it, without the parameter `dropped`
-        ev = json.loads(path.read_text())
-        del ev["recipe"]["snn"][dropped]
-        path.write_text(json.dumps(ev))
+        ev, recipe = json.loads((repeat / "eval.json").read_text()), json.loads((repeat / "recipe.json").read_text())
+        del ev["recipe"]["snn"][dropped], recipe["snn"][dropped]
+        (repeat / "eval.json").write_text(json.dumps(ev))
+        (repeat / "recipe.json").write_text(json.dumps(recipe))
         logs = []
         run_protocol(dataset, out, log=logs.append, **tiny)
         return [line for line in logs if "repeat 0:" in line and "test accuracy" not in line]
