@@ -63,3 +63,17 @@ def run_in_lava(spikes, nets: dict) -> dict:
         return {k: s.data.get().astype(bool) for k, s in sinks.items()}
     finally:
         stop_graph(src)
+
+
+def run_from_a_pty_board(run_dir, tmp_path, seconds, n_channels=4, window_ms=200):
+    """``lava-proprio export`` of ``run_dir``, then ``lava-proprio run`` of the model from an emulated
+    board on a pseudo-terminal for ``seconds``, deciding every ``window_ms``; the run's exit code."""
+    from lava_proprio.cli import main
+    from lava_proprio.sensors.emulator import PtyEmulator
+
+    model = tmp_path / "model.net"
+    assert main(["export", str(run_dir), "--out", str(model)]) == 0
+    with PtyEmulator(n_channels=n_channels) as emu:
+        emu.start()
+        return main(["run", str(model), "--source", f"serial:{emu.url}", "--seconds", str(seconds),
+                     "--window-ms", str(window_ms), "--every", "0"])

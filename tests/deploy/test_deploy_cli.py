@@ -3,6 +3,7 @@
 import re
 
 import numpy as np
+from deploy_nets import run_from_a_pty_board
 
 
 def test_export_run_and_verify(trained_run, tmp_path, capfd):
@@ -49,17 +50,8 @@ def test_cli_errors_are_one_line(tmp_path, capfd):
 
 
 def test_run_from_a_serial_board(trained_run, tmp_path, capfd):
-    from lava_proprio.cli import main
-    from lava_proprio.sensors.emulator import PtyEmulator
-
     _, run_dir = trained_run
-    model = tmp_path / "model.net"
-    assert main(["export", str(run_dir), "--out", str(model)]) == 0
-    with PtyEmulator(n_channels=4) as emu:
-        emu.start()
-        rc = main(["run", str(model), "--source", f"serial:{emu.url}", "--seconds", "0.7",
-                   "--window-ms", "200", "--every", "0"])
-    assert rc == 0
+    assert run_from_a_pty_board(run_dir, tmp_path, seconds=0.7) == 0
     out = capfd.readouterr().out
     assert "paced at 1 kHz" in out  # a live stream is always paced
     windows = re.findall(r"trial +(\d+) +done after (\d+) ms", out)

@@ -3,6 +3,7 @@
 import re
 
 import pytest
+from deploy_nets import run_from_a_pty_board
 
 
 @pytest.fixture(scope="module")
@@ -54,17 +55,8 @@ def test_train_export_run_and_verify_with_four_spindles_per_sensor(population_ru
 
 
 def test_serial_source_feeds_a_population_encoder(population_run, tmp_path, capfd):
-    from lava_proprio.cli import main
-    from lava_proprio.sensors.emulator import PtyEmulator
-
     _, run_dir = population_run
-    model = tmp_path / "model.net"
-    assert main(["export", str(run_dir), "--out", str(model)]) == 0
-    with PtyEmulator(n_channels=4) as emu:
-        emu.start()
-        rc = main(["run", str(model), "--source", f"serial:{emu.url}", "--seconds", "0.5",
-                   "--window-ms", "200", "--every", "0"])
-    assert rc == 0
+    assert run_from_a_pty_board(run_dir, tmp_path, seconds=0.5) == 0
     windows = re.findall(r"trial +(\d+) +done after (\d+) ms", capfd.readouterr().out)
     assert [(int(k), int(ms)) for k, ms in windows][:2] == [(0, 200), (1, 200)]
 
