@@ -157,6 +157,59 @@ def _nonnegative(value, name: str, expected: str) -> float:
     return number
 
 
+#: The constructor's parameters by the kind of value each takes (the words each also takes), so that
+#: a value of the wrong kind is refused by name before anything is built: a word where a number
+#: belongs would otherwise fail inside ``float()``, and ``bool("no")`` would pass as True.
+#: (The factors and the relay weight have their own checks, ``_nonnegative``.)
+NUMBER_PARAMS = ("rf_threshold", "rf_decay", "rf_tau_grad", "rf_scale_grad", "cuba_current_decay",
+                 "cuba_tau_grad", "cuba_scale_grad", "true_rate", "false_rate", "weight_scale", "dropout",
+                 "weight_decay")
+NUMBERS_PARAMS = ("rf_period", "cuba_threshold", "cuba_voltage_decay", "axon_delay")  # one, or one per layer
+NUMBER_OR_WORD_PARAMS = {"input_gain": ("default",)}
+FLAG_PARAMS = {"weight_norm": (), "hold_balance": ("default",)}
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
+def _check_kinds(params: dict) -> None:
+    """A ValueError naming the first parameter in ``params`` given a value of the wrong kind."""
+    def refuse(name, expected):
+        raise ValueError(f"{name} must be {expected}, got {params[name]!r}")
+
+    def words(options):
+        return "".join(f" or {w!r}" for w in options)
+
+    for name in NUMBER_PARAMS:
+        if not _is_number(params[name]):
+            refuse(name, "a number")
+    for name in NUMBERS_PARAMS:
+        value = params[name]
+        if not (_is_number(value) or (isinstance(value, (list, tuple, np.ndarray)) and len(value) > 0
+                                      and all(_is_number(v) for v in value))):
+            refuse(name, "a number or a sequence of numbers (one per layer)")
+    for name, options in NUMBER_OR_WORD_PARAMS.items():
+        value = params[name]
+        if not (_is_number(value) or (isinstance(value, str) and value in options)):
+            refuse(name, "a number" + words(options))
+    for name, options in FLAG_PARAMS.items():
+        value = params[name]
+        if not (isinstance(value, (bool, np.bool_)) or (isinstance(value, str) and value in options)):
+            refuse(name, "true or false" + words(options))
+    hidden, balance = params["hidden"], params["balance"]
+    if isinstance(hidden, (str, bytes)) or not isinstance(hidden, (Sequence, np.ndarray)) or not all(
+            _is_number(h) and int(h) == h for h in hidden):
+        refuse("hidden", "two whole layer sizes")
+    if not (balance is None or balance == "default" or (
+            isinstance(balance, dict) and all(_is_number(v) for v in balance.values()))):
+        refuse("balance", "a dict of layer index: gain, 'default' or None")
+    for name in ("time_cell_span", "rate_window"):
+        if params[name] is not None:
+            whole_number(params[name], name, minimum=0)
+    whole_number(params["time_cell_interval"], "time_cell_interval")  # read only with time cells
+
+
 def _check_decay(value: float, name: str) -> None:
     if not 0.0 <= value <= 1.0:
         raise ValueError(f"{name} must lie in [0, 1] (a fraction lost per 1 ms step), got {value}")
@@ -415,6 +468,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         for name, value in locals().items():
             if name in self._param_names():
                 setattr(self, name, value)
+        _check_kinds({name: getattr(self, name) for name in self._param_names()})
         # ... and what they resolve to
         sizes = tuple(int(h) for h in hidden)
         if len(sizes) != 2 or min(sizes) < 1:
@@ -422,9 +476,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         if int(n_inputs) < 1 or int(n_classes) < 2:
             raise ValueError(f"need n_inputs >= 1 and n_classes >= 2, got {n_inputs} and {n_classes}")
         self.n_inputs, self.n_classes, self.hidden = int(n_inputs), int(n_classes), sizes
-        self.n_clock = int(time_cells)
-        if self.n_clock < 0:
-            raise ValueError(f"time_cells must be >= 0, got {time_cells}")
+        self.n_clock = whole_number(time_cells, "time_cells", minimum=0)
         if self.n_clock:
             TimeCells(self.n_clock, int(time_cell_span or self.n_clock), int(time_cell_interval))  # validate
             # the span the clock tiles (0: not known before the first fit); a buffer, so saved with the weights

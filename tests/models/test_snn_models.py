@@ -9,6 +9,7 @@ import torch
 
 import lava.lib.dl.slayer as slayer
 from lava_proprio.models import CubaSNN, HybridSNN, KNNSpike, load_model
+from lava_proprio.models import snn
 from lava_proprio.models.snn import PAPER_NETWORK
 from lava_proprio.training.synthetic import timing_spikes
 
@@ -286,6 +287,30 @@ def test_bad_shapes_and_sizes_are_rejected():
         model.fit(np.zeros((3, 8, 50), bool), [0, 1, 2], epochs=0)
     with pytest.raises(ValueError, match="labels"):
         model.fit(np.zeros((3, 8, 50), bool), [0, 1, 3], epochs=1)
+
+
+_KINDS = snn.NUMBER_PARAMS + snn.NUMBERS_PARAMS + tuple(snn.NUMBER_OR_WORD_PARAMS) + tuple(snn.FLAG_PARAMS) + (
+    "hidden", "balance", "time_cells", "time_cell_interval", "time_cell_span", "rate_window")
+
+
+@pytest.mark.parametrize("cls", [HybridSNN, CubaSNN])
+@pytest.mark.parametrize("name", _KINDS)
+def test_a_parameter_of_the_wrong_kind_is_refused_by_name(cls, name):
+    # a word where a number belongs ("abc": float() would say only "could not convert"), a word for a
+    # flag ("no": bool() reads it as True), for both networks, whether or not the network uses it
+    bad = "no" if name in snn.FLAG_PARAMS else "abc"
+    with pytest.raises(ValueError, match=f"^{name} must be .*, got '{bad}'$"):
+        cls(8, 3, **{name: bad})
+
+
+def test_a_value_of_the_wrong_kind_on_the_command_line_names_its_parameter(tmp_path, capsys):
+    from lava_proprio.cli import main
+    from lava_proprio.training.synthetic import write_synthetic_dataset
+
+    data = write_synthetic_dataset(tmp_path / "d.h5", n_per_class=2)
+    assert main(["train", data, "--model", "hybrid", "--snn", "rf_decay=0.o1", "--out", str(tmp_path / "run")]) == 1
+    assert "rf_decay must be a number, got '0.o1'" in capsys.readouterr().err
+    assert not (tmp_path / "run" / "hybrid").exists()  # refused before any training
 
 
 @pytest.mark.filterwarnings("ignore:torch.nn.utils.weight_norm is deprecated:UserWarning")
