@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["InputError", "whole_number"]
+__all__ = ["InputError", "whole_number", "positive_number"]
 
 
 class InputError(ValueError):
@@ -66,3 +66,16 @@ def whole_number(value, name: str, minimum: int = 1) -> int:
     if int(value) < minimum:
         raise ValueError(f"{name} must be at least {minimum}, got {value!r}")
     return int(value)
+
+
+def positive_number(value, name: str) -> float:
+    """``value`` as a float if it is a number > 0; a ValueError naming ``name`` otherwise (text,
+    a flag and NaN included)."""
+    ok = not isinstance(value, (bool, np.bool_, str, bytes))
+    try:
+        ok = ok and float(value) > 0  # also rejects NaN
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise ValueError(f"{name} must be a positive number, got {value!r}")
+    return float(value)

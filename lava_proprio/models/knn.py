@@ -23,6 +23,7 @@ from typing import Sequence
 import numpy as np
 import torch
 
+from lava_proprio.errors import positive_number, whole_number
 from lava_proprio.models.base import ClassifierInterface
 from lava_proprio.models.utils import check_labels
 from lava_proprio.models.timeline import time_points
@@ -57,13 +58,13 @@ class _KNNBase(ClassifierInterface):
                  cv_folds: int = 5, seed: int = 0):
         if int(n_inputs) < 1 or int(n_classes) < 2:
             raise ValueError(f"need n_inputs >= 1 and n_classes >= 2, got {n_inputs}, {n_classes}")
-        if not k_grid or min(int(k) for k in k_grid) < 1:
-            raise ValueError(f"k_grid must hold positive ints, got {k_grid}")
+        if isinstance(k_grid, (str, bytes)) or not k_grid:
+            raise ValueError(f"k_grid must hold positive ints, got {k_grid!r}")
         self.n_inputs = int(n_inputs)
         self.n_classes = int(n_classes)
-        self.k_grid = tuple(int(k) for k in k_grid)
-        self.cv_folds = int(cv_folds)
-        self.seed = int(seed)
+        self.k_grid = tuple(whole_number(k, "k_grid's k") for k in k_grid)
+        self.cv_folds = whole_number(cv_folds, "cv_folds")
+        self.seed = whole_number(seed, "seed", minimum=0)
         self.k_ = None
         self.cv_scores_ = {}
         self.metadata = {}
@@ -191,9 +192,7 @@ class KNNRaw(_KNNBase):
 
     def __init__(self, n_inputs, n_classes, sample_rate_hz: float = 350.0, **kwargs):
         super().__init__(n_inputs, n_classes, **kwargs)
-        if not sample_rate_hz > 0:
-            raise ValueError(f"sample_rate_hz must be positive, got {sample_rate_hz}")
-        self.sample_rate_hz = float(sample_rate_hz)
+        self.sample_rate_hz = positive_number(sample_rate_hz, "sample_rate_hz")
         self.mean_ = np.zeros(self.n_inputs, np.float32)
         self.std_ = np.ones(self.n_inputs, np.float32)
 
@@ -246,10 +245,8 @@ class KNNSpike(_KNNBase):
 
     def __init__(self, n_inputs, n_classes, window_ms: int = 100, stride_ms: int | None = None, **kwargs):
         super().__init__(n_inputs, n_classes, **kwargs)
-        self.window_ms = int(window_ms)
-        self.stride_ms = int(stride_ms) if stride_ms is not None else self.window_ms
-        if self.window_ms < 1 or self.stride_ms < 1:
-            raise ValueError(f"window_ms and stride_ms must be positive, got {window_ms}, {stride_ms}")
+        self.window_ms = whole_number(window_ms, "window_ms")
+        self.stride_ms = whole_number(stride_ms, "stride_ms") if stride_ms is not None else self.window_ms
 
     def config(self) -> dict:
         return {**self._base_config(), "window_ms": self.window_ms, "stride_ms": self.stride_ms}

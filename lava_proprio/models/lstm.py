@@ -16,6 +16,7 @@ from typing import Sequence
 import numpy as np
 import torch
 
+from lava_proprio.errors import positive_number, whole_number
 from lava_proprio.models.base import TorchClassifierMixin
 from lava_proprio.models.loss import StepCrossEntropy
 from lava_proprio.timebase import duration_ms, samples_by
@@ -55,17 +56,15 @@ class LSTMClassifier(TorchClassifierMixin, torch.nn.Module):
         sample_rate_hz: float = 350.0,
     ):
         super().__init__()
-        hidden = tuple(int(h) for h in hidden)
-        if len(hidden) != 2 or min(hidden) < 1:
-            raise ValueError(f"hidden must be two positive layer sizes, got {hidden}")
+        if isinstance(hidden, (str, bytes)) or len(hidden) != 2:
+            raise ValueError(f"hidden must be two positive layer sizes, got {hidden!r}")
+        hidden = tuple(whole_number(h, "hidden's layer size") for h in hidden)
         if int(n_inputs) < 1 or int(n_classes) < 2:
             raise ValueError(f"need n_inputs >= 1 and n_classes >= 2, got {n_inputs}, {n_classes}")
-        if not sample_rate_hz > 0:
-            raise ValueError(f"sample_rate_hz must be positive, got {sample_rate_hz}")
         self.n_inputs = int(n_inputs)
         self.n_classes = int(n_classes)
         self.hidden = hidden
-        self.sample_rate_hz = float(sample_rate_hz)
+        self.sample_rate_hz = positive_number(sample_rate_hz, "sample_rate_hz")
         self.lstm1 = torch.nn.LSTM(self.n_inputs, hidden[0], batch_first=True)
         self.lstm2 = torch.nn.LSTM(hidden[0], hidden[1], batch_first=True)
         self.readout = torch.nn.Linear(hidden[1], self.n_classes)

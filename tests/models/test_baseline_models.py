@@ -129,3 +129,22 @@ def test_raw_models_use_every_sample_when_the_trial_length_is_not_whole_ms():
     with torch.no_grad():
         out = lstm.eval()(torch.as_tensor(xt))
     np.testing.assert_array_equal(lstm.predict(xt), out[:, :, -1].argmax(1).numpy())
+
+
+@pytest.mark.parametrize("cls, name, bad, message", [
+    (KNNRaw, "sample_rate_hz", "abc", "sample_rate_hz must be a positive number, got 'abc'"),
+    (KNNRaw, "sample_rate_hz", 0, "sample_rate_hz must be a positive number, got 0"),
+    (KNNRaw, "k_grid", (1, "x"), "k_grid's k must be a whole number, got 'x'"),
+    (KNNRaw, "cv_folds", "abc", "cv_folds must be a whole number, got 'abc'"),
+    (KNNSpike, "window_ms", "abc", "window_ms must be a whole number, got 'abc'"),
+    (KNNSpike, "stride_ms", 0, "stride_ms must be at least 1, got 0"),
+    (LSTMClassifier, "hidden", "abc", "hidden must be two positive layer sizes, got 'abc'"),
+    (LSTMClassifier, "hidden", (4, 2.5), "hidden's layer size must be a whole number, got 2.5"),
+    (LSTMClassifier, "sample_rate_hz", "abc", "sample_rate_hz must be a positive number, got 'abc'"),
+])
+def test_a_baseline_parameter_of_the_wrong_kind_is_refused_by_name(cls, name, bad, message):
+    # before, int() and float() failed with their own messages ("invalid literal for int()"),
+    # naming no parameter, and a sample rate as text failed on a comparison
+    with pytest.raises(ValueError) as caught:
+        cls(4, 3, **{name: bad})
+    assert str(caught.value) == message
