@@ -52,7 +52,11 @@ def check_index(value, what: str) -> int:
 
 def check_gamma(gamma, n_channels: int, name: str) -> np.ndarray:
     """A fusimotor drive (scalar or one per channel, pps >= 0) as float64 (channels,)."""
-    arr = np.asarray(gamma, dtype=np.float64)
+    try:
+        arr = np.asarray(gamma, dtype=np.float64)
+    except (TypeError, ValueError):  # text, or ragged lists: numpy's message names no parameter
+        raise ValueError(f"{name} must be a number or one value per channel ({n_channels}) in pps, "
+                         f"got {gamma!r}") from None
     if arr.ndim == 0:
         arr = np.full(n_channels, float(arr))
     if arr.shape != (n_channels,):

@@ -57,6 +57,10 @@ def test_mismatched_channel_counts():
         encode(RAW, 350.0, gamma_dynamic=[70.0, 70.0])
     with pytest.raises(ValueError, match="gamma_static of channel 2"):
         encode(RAW, 350.0, gamma_static=[70.0, 70.0, -1.0, 70.0])
+    # text is refused by name (numpy's own message, "could not convert string to float", names none)
+    with pytest.raises(ValueError, match=r"^gamma_dynamic must be a number or one value per channel \(4\) in pps, "
+                                         r"got 'abc'$"):
+        encode(RAW, 350.0, gamma_dynamic="abc")
     stream = SpindleStream(CAL)
     stream.reset(RAW[0, :, 0], 0)
     with pytest.raises(ValueError, match=r"one value per channel \(4\)"):
