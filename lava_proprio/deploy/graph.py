@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lava_proprio.deploy.netx_file import ModelInfo, read_netx
+from lava_proprio.errors import whole_number
 
 NETWORKS = ("fused", "netx")
 _TRIALS_RE = re.compile(r"^\s*\d+(\s*-\s*\d+)?(\s*,\s*\d+(\s*-\s*\d+)?)*\s*$")
@@ -233,6 +234,7 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int | s
         the graph with a clear error.
     """
     from lava_proprio.deploy.decision import Decision
+    from lava_proprio.deploy.fixed_point import LIMITS
     from lava_proprio.deploy.fused_network import DecidingNetwork, FusedNetwork
 
     if network not in NETWORKS:
@@ -243,6 +245,10 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int | s
     n_sensors = info.n_sensors
     if encoding not in ("pc", "device"):
         raise ValueError(f"encoding must be 'pc' or 'device', got {encoding!r}")
+    if window_ms is not None:  # a file's trials are the windows, but a bad value is still refused
+        whole_number(window_ms, "window_ms")
+    if limits not in LIMITS:  # checked here, not first inside the running graph
+        raise ValueError(f"limits must be one of {LIMITS}, got {limits!r}")
     if encoding == "device" and spec.kind != "serial":
         raise ValueError("encoding='device' takes the spikes of a board that encodes them: it needs a "
                          "serial:URL source")

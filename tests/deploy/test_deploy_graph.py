@@ -74,3 +74,20 @@ def test_netx_graph_matches_once_states_have_decayed(hybrid_net, raw_dataset):
     net = FixedPointNetwork(load_layers(model))
     want = np.stack([net.run(s).sum(axis=1) for s in spikes])
     np.testing.assert_array_equal(res["counts"], want)
+
+
+@pytest.mark.parametrize("setting, message", [
+    ({"window_ms": 0}, "window_ms must be at least 1, got 0"),
+    ({"window_ms": "abc"}, "window_ms must be a whole number, got 'abc'"),
+    ({"limits": "abc"}, "limits must be one of ('slayer', 'loihi'), got 'abc'"),
+    ({"pause_ms": "abc"}, "FileSource: pause_ms must be a whole number, got 'abc'"),
+    ({"pause_ms": -1}, "FileSource: pause_ms must be at least 0, got -1"),
+])
+def test_bad_graph_settings_are_refused_by_name_before_lava_starts(hybrid_net, raw_dataset, setting, message):
+    # before, window_ms=0 fell back to the trial's length, "abc" and an unknown limits passed (unread
+    # with a file source; limits failed later inside the running graph) and a pause of "abc" failed in int()
+    from lava_proprio.deploy.graph import build_graph
+
+    with pytest.raises(ValueError) as caught:
+        build_graph(hybrid_net[1], f"file:{raw_dataset}:0", **setting)
+    assert str(caught.value) == message

@@ -8,6 +8,7 @@ from lava.magma.core.process.process import AbstractProcess
 from lava.magma.core.process.variable import Var
 
 from lava_proprio.data.dataset_file import DatasetFile
+from lava_proprio.errors import whole_number
 from lava_proprio.sensors.replay import Schedule, grid_steps
 
 __all__ = ["FileSource"]
@@ -82,9 +83,8 @@ class FileSource(AbstractProcess):
             self.label_names = list(f.label_names)
             self.channel_names = list(f.channel_names)
             self.calibration = f.calibration.copy()
-        if int(pause_ms) < 0:
-            raise ValueError(f"FileSource: pause_ms must be >= 0, got {pause_ms}")
-        self.schedule = Schedule.build(chosen, steps, int(pause_ms), loop)
+        pause_ms = whole_number(pause_ms, "FileSource: pause_ms", minimum=0)
+        self.schedule = Schedule.build(chosen, steps, pause_ms, loop)
         self.labels = labels
         self.sample_rate_hz = fs
         self.proc_params["schedule"] = self.schedule
