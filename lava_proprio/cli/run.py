@@ -126,6 +126,8 @@ def run(args) -> int:
         raise ValueError("a serial source runs until stopped: give --seconds")
     if args.seconds is not None and args.seconds <= 0:
         raise ValueError(f"--seconds must be positive, got {args.seconds}")
+    if args.every < 0:
+        raise ValueError(f"--every must be 0 (only events) or a positive number of ms, got {args.every}")
     if spec.kind != "serial" and (args.encoding != "pc" or args.baudrate or args.rate):
         raise ValueError("--encoding, --baudrate and --rate are for serial:URL sources")
     netx = netx or read_netx(args.model)

@@ -6,6 +6,8 @@ import sys
 
 import numpy as np
 
+from lava_proprio.errors import whole_number
+
 #: History columns that hold a class (-1: none).
 _CLASS_FIELDS = ("label", "decision", "early_class")
 
@@ -55,7 +57,7 @@ class ConsoleReporter:
     def __init__(self, class_names, every: int = 250, label_names=None, stream=None):
         self.class_names = list(class_names)
         self.label_names = list(label_names) if label_names is not None else None
-        self.every = int(every)
+        self.every = whole_number(every, "every", minimum=0)
         self.stream = stream
         self.n_done = 0
         self.n_correct = 0

@@ -47,6 +47,9 @@ def test_cli_errors_are_one_line(tmp_path, capfd):
     (tmp_path / "m.net").write_bytes(b"")
     assert main(["run", str(tmp_path / "m.net"), "--source", "tcp://x"]) == 1
     assert "expected file:DATA.h5" in capfd.readouterr().err
+    # a negative --every printed nothing between events, as 0 does; it is refused before the model is read
+    assert main(["run", str(tmp_path / "m.net"), "--source", "file:d.h5:0", "--every", "-5"]) == 1
+    assert "--every must be 0 (only events) or a positive number of ms, got -5" in capfd.readouterr().err
 
 
 def test_run_from_a_serial_board(trained_run, tmp_path, capfd):
@@ -98,3 +101,15 @@ def test_a_netx_replay_says_whether_its_pauses_bring_the_neurons_to_rest(trained
         out = capfd.readouterr().out
         assert says in out, out
         assert len(re.findall(r"trial +\d+ +done after 300 ms", out)) == 2
+
+
+def test_the_console_reporter_refuses_a_negative_interval_by_name():
+    import pytest
+
+    from lava_proprio.deploy.report import ConsoleReporter
+
+    assert ConsoleReporter(["a", "b"], every=0).every == 0
+    with pytest.raises(ValueError, match=r"^every must be at least 0, got -5$"):
+        ConsoleReporter(["a", "b"], every=-5)
+    with pytest.raises(ValueError, match=r"^every must be a whole number, got 2.5$"):
+        ConsoleReporter(["a", "b"], every=2.5)
