@@ -3,6 +3,7 @@
 import re
 
 import numpy as np
+import pytest
 from deploy_nets import run_from_a_pty_board
 
 
@@ -104,8 +105,6 @@ def test_a_netx_replay_says_whether_its_pauses_bring_the_neurons_to_rest(trained
 
 
 def test_the_console_reporter_refuses_a_negative_interval_by_name():
-    import pytest
-
     from lava_proprio.deploy.report import ConsoleReporter
 
     assert ConsoleReporter(["a", "b"], every=0).every == 0
