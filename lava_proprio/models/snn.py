@@ -201,8 +201,9 @@ def _check_kinds(params: dict) -> None:
     if isinstance(hidden, (str, bytes)) or not isinstance(hidden, (Sequence, np.ndarray)) or not all(
             _is_number(h) and int(h) == h for h in hidden):
         refuse("hidden", "two whole layer sizes")
-    if not (balance is None or balance == "default" or (
-            isinstance(balance, dict) and all(_is_number(v) for v in balance.values()))):
+    if not (balance is None or balance == "default" or (isinstance(balance, dict) and all(
+            ((_is_number(k) and int(k) == k) or (isinstance(k, str) and k.isdigit())) and _is_number(v)
+            for k, v in balance.items()))):  # keys as JSON writes them too: "0"
         refuse("balance", "a dict of layer index: gain, 'default' or None")
     for name in ("time_cell_span", "rate_window"):
         if params[name] is not None:

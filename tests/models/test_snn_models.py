@@ -303,6 +303,13 @@ def test_a_parameter_of_the_wrong_kind_is_refused_by_name(cls, name):
         cls(8, 3, **{name: bad})
 
 
+def test_balance_takes_layer_indices_as_numbers_or_as_json_writes_them():
+    assert HybridSNN(8, 3, balance={"1": 3.0}).balance_gains == {1: 3.0}
+    with pytest.raises(ValueError, match=r"^balance must be a dict of layer index: gain, 'default' or None, "
+                                         r"got \{'first': 3.0\}$"):
+        CubaSNN(8, 3, balance={"first": 3.0})
+
+
 def test_a_value_of_the_wrong_kind_on_the_command_line_names_its_parameter(tmp_path, capsys):
     from lava_proprio.cli import main
     from lava_proprio.training.synthetic import write_synthetic_dataset
