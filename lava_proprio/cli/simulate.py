@@ -19,15 +19,34 @@ def register(subparsers) -> None:
                    help="object names (default: the whole table, ten YCB objects)")
     p.add_argument("--object-table", default=None, metavar="JSON",
                    help="JSON object table (default: the packaged one)")
+    p.add_argument("--variation", action="append", default=[], metavar="NAME=VALUE",
+                   help="a field of the trial-to-trial spread (lava_proprio.sim.Variation), repeatable; "
+                        "e.g. --variation timing=0.1 --variation timing_max=0.3 --variation delay_s=0.5 for "
+                        "the pace of a hand moved by a person (default: a robot-driven rig's)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
-    from lava_proprio.sim import simulate_dataset
+def parse_variation(items) -> dict:
+    """``["timing=0.1", ...]`` -> ``{"timing": 0.1}``; a ValueError names the item at fault."""
+    values = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not name.strip():
+            raise ValueError(f"--variation {item!r}: expected NAME=VALUE, e.g. timing=0.1")
+        try:
+            values[name.strip()] = float(text)
+        except ValueError:
+            raise ValueError(f"--variation {item!r}: {text!r} is not a number") from None
+    return values
 
+
+def run(args) -> int:
+    from lava_proprio.sim import make_variation, simulate_dataset
+
+    variation = make_variation(parse_variation(args.variation))  # before any trial is simulated
     path = simulate_dataset(args.out, trials_per_object=args.trials_per_object, seed=args.seed,
                             workers=args.workers, objects=args.objects, progress=not args.no_progress,
-                            object_table=args.object_table)
+                            object_table=args.object_table, variation=variation)
     print(path)
     return 0

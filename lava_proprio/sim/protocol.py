@@ -42,13 +42,16 @@ class Protocol:
     record_s: float = 6.0           # recording window from the grasp command
     sample_rate_hz: float = 350.0
 
-    def jittered(self, rng: np.random.Generator, spread: float = 0.02, delay_s: float = 0.03) -> "Protocol":
-        """A copy with every phase scaled by 1 + N(0, spread) and the first delayed by U(0, delay_s).
+    def jittered(self, rng: np.random.Generator, spread: float = 0.02, delay_s: float = 0.03,
+                 max_scale: float = 0.1) -> "Protocol":
+        """A copy with every phase scaled by 1 + N(0, spread), clipped to 1 +- max_scale, and
+        the first delayed by U(0, delay_s).
 
         The recording window stays ``record_s`` long, so the weighing ends a little
         earlier or later within it, as trials of a real rig do.
         """
-        d = {k: float(v) * float(np.clip(1.0 + spread * rng.standard_normal(), 0.9, 1.1))
+        lo, hi = 1.0 - float(max_scale), 1.0 + float(max_scale)
+        d = {k: float(v) * float(np.clip(1.0 + spread * rng.standard_normal(), lo, hi))
              for k, v in self.durations.items()}
         d = {"delay": float(rng.uniform(0.0, delay_s)), **d}
         return replace(self, durations=d)

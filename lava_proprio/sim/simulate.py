@@ -16,7 +16,7 @@ from lava_proprio.sim.objects import default_table_path, load_object_table, sele
 from lava_proprio.sim.protocol import Protocol
 from lava_proprio.sim.scene import build_scene
 from lava_proprio.sim.sensor import StretchSensorModel
-from lava_proprio.sim.trial import AFTER_OPEN_S, MAX_OBJECT_SPEED, TrialRunner, Variation, simulation_rng
+from lava_proprio.sim.trial import AFTER_OPEN_S, MAX_OBJECT_SPEED, TrialRunner, Variation, make_variation, simulation_rng
 
 # The dataset format's channel convention: the finger carrying the sensor (data/format.py).
 CHANNEL_NAMES = list(SENSOR_FINGERS)
@@ -24,6 +24,7 @@ CHANNEL_NAMES = list(SENSOR_FINGERS)
 # Per-process cache of compiled scenes (one per object): compiling costs more than a trial.
 _RUNNERS: dict = {}
 _TABLE: dict = {}
+_VARIATION: list = [Variation()]
 
 
 class SimulationUnstable(RuntimeError):
@@ -40,13 +41,14 @@ class SimulationUnstable(RuntimeError):
 
 def _runner(name: str) -> TrialRunner:
     if name not in _RUNNERS:
-        _RUNNERS[name] = TrialRunner(build_scene(_TABLE[name]))
+        _RUNNERS[name] = TrialRunner(build_scene(_TABLE[name]), variation=_VARIATION[0])
     return _RUNNERS[name]
 
 
-def _init_worker(table_path):
+def _init_worker(table_path, variation=Variation()):
     _TABLE.clear()
     _TABLE.update(load_object_table(table_path))
+    _VARIATION[0] = variation
     _RUNNERS.clear()
 
 
@@ -58,7 +60,7 @@ def _run_task(task):
 
 
 def simulate_dataset(out, trials_per_object: int = 100, seed: int = 0, workers: int = 2, objects=None,
-                     progress: bool = True, object_table=None) -> str:
+                     progress: bool = True, object_table=None, variation=None) -> str:
     """Simulate the active exploration of every object and write the dataset.
 
     Parameters
@@ -71,6 +73,10 @@ def simulate_dataset(out, trials_per_object: int = 100, seed: int = 0, workers: 
     objects : names of objects from the table (default: all, in table order).
     progress : show a tqdm progress bar.
     object_table : path of an object table (default: the packaged ``objects.json``).
+    variation : the trial-to-trial spread: None (a robot-driven rig's, :class:`Variation`'s
+        defaults), a :class:`Variation`, or a mapping of its fields to numbers that replace the
+        defaults, e.g. ``{"timing": 0.1, "timing_max": 0.3, "delay_s": 0.5}`` for the pace of a
+        hand moved by a person. The file records it (``settings["variation"]``).
 
     Returns
     -------
@@ -91,6 +97,7 @@ def simulate_dataset(out, trials_per_object: int = 100, seed: int = 0, workers: 
 
     trials_per_object = whole_number(trials_per_object, "trials_per_object")
     workers = whole_number(workers, "workers")
+    variation = make_variation(variation)
     check_output(out)  # before hours of simulation, not after
     table_path = str(object_table or default_table_path())
     table = load_object_table(table_path)
@@ -109,10 +116,11 @@ def simulate_dataset(out, trials_per_object: int = 100, seed: int = 0, workers: 
         bar = tqdm(total=len(tasks), desc="simulate", unit="trial")
     try:
         if int(workers) == 1:
-            _init_worker(table_path)
+            _init_worker(table_path, variation)
             results = map(_run_task, tasks)
         else:
-            pool = get_context("fork").Pool(int(workers), initializer=_init_worker, initargs=(table_path,))
+            pool = get_context("fork").Pool(int(workers), initializer=_init_worker,
+                                           initargs=(table_path, variation))
             # object-major tasks, small chunks: each worker compiles few scenes
             results = pool.imap_unordered(_run_task, tasks, chunksize=4)
         for name, trial, readings, why in results:
@@ -140,7 +148,7 @@ def simulate_dataset(out, trials_per_object: int = 100, seed: int = 0, workers: 
         "generator": "lava_proprio.sim",
         "trials_per_object": int(trials_per_object), "seed": int(seed), "workers": int(workers),
         "protocol": asdict(protocol), "hand": asdict(HandParams()),
-        "sensor": asdict(StretchSensorModel()), "variation": asdict(Variation()),
+        "sensor": asdict(StretchSensorModel()), "variation": asdict(variation),
         "objects": {o.name: {"ycb_id": o.ycb_id, "published": o.published, "mass": o.mass,
                              "friction": o.friction, "contact": o.contact, "geoms": list(o.geoms)}
                     for o in chosen},

@@ -16,7 +16,14 @@ from lava_proprio.sim.sensor import StretchSensorModel
 
 @dataclass(frozen=True)
 class Variation:
-    """Trial-to-trial spread of a real rig (standard deviations; placement is clipped)."""
+    """Trial-to-trial spread of a real rig (standard deviations; placement is clipped).
+
+    The defaults are a robot-driven rig's: the exploration follows its script to within
+    a few percent. ``timing`` and ``delay_s`` make the pace vary as a hand moved by a
+    person does (``lava-proprio simulate --variation timing=0.1 --variation delay_s=0.5``;
+    docs/simulator.md, "Trial-to-trial variation"). :func:`make_variation` checks a set of
+    values and names the one at fault.
+    """
 
     placement_m: float = 0.004       # x, y of the object, clipped to +-1 cm
     placement_max_m: float = 0.010
@@ -25,7 +32,42 @@ class Variation:
     mass: float = 0.03               # relative
     friction: float = 0.05           # relative
     timing: float = 0.02             # relative, per phase
+    timing_max: float = 0.10         # each phase's scale clipped to 1 +- this (below 1)
     delay_s: float = 0.03            # uniform start delay of the grasp command
+
+
+def make_variation(values=None) -> Variation:
+    """A :class:`Variation` from ``values``: None (the defaults), a Variation, or a mapping
+    of field names to numbers that replace the defaults.
+
+    Raises
+    ------
+    ValueError
+        naming an unknown field (and listing the known ones), a value that is not a
+        finite number >= 0, or a ``timing_max`` of 1 or more (a phase would last no time).
+    """
+    import math
+    from dataclasses import asdict, fields
+
+    if values is None:
+        return Variation()
+    if isinstance(values, Variation):
+        values = asdict(values)
+    names = [f.name for f in fields(Variation)]
+    unknown = sorted(set(values) - set(names))
+    if unknown:
+        raise ValueError(f"unknown variation field(s) {', '.join(map(repr, unknown))}; "
+                         f"the fields are {', '.join(names)}")
+    checked = {}
+    for name, value in values.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                or value < 0:
+            raise ValueError(f"variation {name} must be a finite number >= 0, got {value!r}")
+        checked[name] = float(value)
+    if checked.get("timing_max", 0.0) >= 1.0:
+        raise ValueError(f"variation timing_max must be below 1 (a phase's scale is clipped to "
+                         f"1 +- timing_max), got {checked['timing_max']!r}")
+    return Variation(**checked)
 
 
 @dataclass
@@ -185,7 +227,7 @@ class TrialRunner:
         """
         s, m, d, p = self.scene, self.scene.model, self.data, self.protocol
         var = self._vary(rng)
-        proto = p.jittered(rng, self.variation.timing, self.variation.delay_s)
+        proto = p.jittered(rng, self.variation.timing, self.variation.delay_s, self.variation.timing_max)
         timeline = Timeline(proto)
         mujoco.mj_resetData(m, d)
         if s.object_qpos >= 0:

@@ -89,3 +89,40 @@ def test_bad_object_table_and_names_are_reported(tmp_path):
     with pytest.raises(ValueError, match="empty"):
         simulate_dataset(kept, trials_per_object=1, objects=[], progress=False)
     assert kept.read_bytes() == b"the user's data"
+
+
+def test_a_variation_paces_the_trials_and_is_recorded(tmp_path, capsys):
+    from lava_proprio.cli import main
+
+    plain = read_dataset(simulate_dataset(tmp_path / "plain.h5", trials_per_object=1, seed=3, workers=1,
+                                          objects=["orange"], progress=False))
+    out = tmp_path / "paced.h5"
+    rc = main(["simulate", "--out", str(out), "--trials-per-object", "1", "--objects", "orange", "--seed", "3",
+               "--workers", "1", "--no-progress", "--variation", "timing=0.1", "--variation", "timing_max=0.3",
+               "--variation", "delay_s=0.5"])
+    assert rc == 0
+    paced = read_dataset(out)
+    settings = paced.attrs["settings"]
+    settings = json.loads(settings) if isinstance(settings, str) else settings
+    assert settings["variation"]["timing"] == 0.1 and settings["variation"]["delay_s"] == 0.5
+    assert settings["variation"]["timing_max"] == 0.3
+    plain_settings = plain.attrs["settings"]
+    plain_settings = json.loads(plain_settings) if isinstance(plain_settings, str) else plain_settings
+    assert plain_settings["variation"]["timing"] == 0.02
+    # the same trial generator, another pace: the grasp starts at another time
+    def grasp_onset(raw):  # first sample where the index channel leaves its rest reading by 10 % of its span
+        x = raw[0, 1]
+        return int(np.argmax(np.abs(x - x[0]) > 0.1 * np.ptp(x)))
+    assert grasp_onset(paced.raw) != grasp_onset(plain.raw)
+
+
+def test_a_bad_variation_stops_the_cli_before_any_trial(tmp_path, capsys):
+    from lava_proprio.cli import main
+
+    out = tmp_path / "bad.h5"
+    for item, says in [("timing", "expected NAME=VALUE"), ("timing=fast", "'fast' is not a number"),
+                       ("pace=0.1", "unknown variation field(s) 'pace'")]:
+        rc = main(["simulate", "--out", str(out), "--trials-per-object", "1", "--objects", "orange",
+                   "--workers", "1", "--no-progress", "--variation", item])
+        assert rc != 0 and says in capsys.readouterr().err
+    assert not out.exists()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from lava_proprio.sim import Protocol, StretchSensorModel, Timeline
 
@@ -49,3 +50,46 @@ def test_jitter_changes_phases_a_little_and_deterministically():
     c = p.jittered(np.random.default_rng(2)).boundaries()
     assert a == b and a != c
     assert abs(a["weigh"][1] - p.boundaries()["weigh"][1]) < 0.4
+
+
+def test_a_wider_timing_spread_moves_the_phases_within_its_clip():
+    p = Protocol()
+    nominal = p.durations
+    scales = []
+    for seed in range(20):
+        d = p.jittered(np.random.default_rng(seed), spread=0.5, delay_s=0.5, max_scale=0.3).durations
+        assert 0.0 <= d["delay"] <= 0.5
+        scales += [d[k] / nominal[k] for k in nominal]
+    scales = np.array(scales)
+    # clipped to 1 +- 0.3 (a spread this wide reaches both ends), not to the default 1 +- 0.1
+    assert scales.min() == pytest.approx(0.7) and scales.max() == pytest.approx(1.3)
+    # the default clip is the one every dataset before max_scale was simulated with
+    d = p.jittered(np.random.default_rng(0), spread=0.5).durations
+    assert all(0.9 - 1e-12 <= d[k] / nominal[k] <= 1.1 + 1e-12 for k in nominal)
+
+
+@pytest.mark.parametrize("values, match", [
+    ({"timng": 0.1}, r"unknown variation field\(s\) 'timng'; the fields are placement_m, .*timing_max"),
+    ({"timing": -0.1}, r"variation timing must be a finite number >= 0, got -0.1"),
+    ({"delay_s": "0.5"}, r"variation delay_s must be a finite number >= 0, got '0.5'"),
+    ({"mass": True}, r"variation mass must be a finite number >= 0, got True"),
+    ({"timing": float("nan")}, r"variation timing must be a finite number >= 0, got nan"),
+    ({"timing_max": 1.0}, r"variation timing_max must be below 1 .*got 1.0"),
+])
+def test_a_bad_variation_is_refused_by_name(values, match):
+    from lava_proprio.sim import make_variation
+
+    with pytest.raises(ValueError, match=match):
+        make_variation(values)
+
+
+def test_make_variation_replaces_only_the_fields_given():
+    from dataclasses import asdict
+
+    from lava_proprio.sim import Variation, make_variation
+
+    v = make_variation({"timing": 0.1, "delay_s": 0.5})
+    assert v.timing == 0.1 and v.delay_s == 0.5
+    assert {k: x for k, x in asdict(v).items() if k not in ("timing", "delay_s")} == \
+        {k: x for k, x in asdict(Variation()).items() if k not in ("timing", "delay_s")}
+    assert make_variation(None) == Variation() and make_variation(v) == v
