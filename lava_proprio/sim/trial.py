@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import math
+import numbers
 import zlib
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 
 import mujoco
 import numpy as np
@@ -46,9 +48,6 @@ def make_variation(values=None) -> Variation:
         naming an unknown field (and listing the known ones), a value that is not a
         finite number >= 0, or a ``timing_max`` of 1 or more (a phase would last no time).
     """
-    import math
-    from dataclasses import asdict, fields
-
     if values is None:
         return Variation()
     if isinstance(values, Variation):
@@ -60,7 +59,7 @@ def make_variation(values=None) -> Variation:
                          f"the fields are {', '.join(names)}")
     checked = {}
     for name, value in values.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) \
                 or value < 0:
             raise ValueError(f"variation {name} must be a finite number >= 0, got {value!r}")
         checked[name] = float(value)
