@@ -19,10 +19,10 @@ def register(subparsers) -> None:
                    help="object names (default: the whole table, ten YCB objects)")
     p.add_argument("--object-table", default=None, metavar="JSON",
                    help="JSON object table (default: the packaged one)")
-    p.add_argument("--variation", action="append", default=[], metavar="NAME=VALUE",
+    p.add_argument("--variation", action="append", default=None, metavar="NAME=VALUE",
                    help="a field of the trial-to-trial spread (lava_proprio.sim.Variation), repeatable; "
                         "e.g. --variation timing=0.1 --variation timing_max=0.3 --variation delay_s=0.5 for "
-                        "the pace of a hand moved by a person (default: a robot-driven rig's)")
+                        "the pace of a hand moved by a person (default: none, a robot-driven rig's spread)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -44,7 +44,7 @@ def parse_variation(items) -> dict:
 def run(args) -> int:
     from lava_proprio.sim import make_variation, simulate_dataset
 
-    variation = make_variation(parse_variation(args.variation))  # before any trial is simulated
+    variation = make_variation(parse_variation(args.variation or []))  # before any trial is simulated
     path = simulate_dataset(args.out, trials_per_object=args.trials_per_object, seed=args.seed,
                             workers=args.workers, objects=args.objects, progress=not args.no_progress,
                             object_table=args.object_table, variation=variation)
