@@ -42,9 +42,9 @@ def parse_variation(items) -> dict:
 
 
 def run(args) -> int:
-    from lava_proprio.sim import make_variation, simulate_dataset
+    from lava_proprio.sim import simulate_dataset
 
-    variation = make_variation(parse_variation(args.variation or []))  # before any trial is simulated
+    variation = parse_variation(args.variation or [])  # simulate_dataset checks it before any trial
     path = simulate_dataset(args.out, trials_per_object=args.trials_per_object, seed=args.seed,
                             workers=args.workers, objects=args.objects, progress=not args.no_progress,
                             object_table=args.object_table, variation=variation)
