@@ -17,12 +17,13 @@ Prints, for a dataset (default: the demo's, simulated first when it is missing):
 Usage::
 
     python benchmarks/accuracy.py [DATA.h5] [--seeds 3] [--out RUN_DIR] [--models all] [--executor local]
-        [--snn NAME=VALUE ...]
+        [--snn NAME=VALUE ...] [--epochs N]
 
 ``--snn`` sets an SNN parameter on top of the preset's network, as ``lava-proprio train --snn``
 does (e.g. ``--snn rf_threshold=2``; ``--snn cuba.NAME=VALUE`` for one network alone), so that a
 setting chosen on validation can be checked on another dataset with the same command; the printed
-header names it.
+header names it. ``--epochs N`` trains every model that trains by epochs (the SNNs and the LSTM)
+for N epochs instead of the preset's 40, as ``lava-proprio train --epochs`` does.
 
 RUN_DIR (default: a temporary directory) holds the protocol run; an existing one resumes.
 """
@@ -119,6 +120,8 @@ def main(argv=None) -> int:
     p.add_argument("--snn", action="append", type=snn_param, default=[], metavar="NAME=VALUE",
                    help="an SNN parameter on top of the cpu preset's network (as lava-proprio train --snn); "
                         "repeatable")
+    p.add_argument("--epochs", type=int, default=None,
+                   help="epochs of the SNNs and the LSTM (default: the cpu preset's)")
     a = p.parse_args(argv)
 
     from lava_proprio.data import read_dataset
@@ -144,12 +147,12 @@ def main(argv=None) -> int:
         run_dir = Path(a.out) if a.out else Path(tmp)
         results = run_protocol(path, run_dir, models=a.models, executor=a.executor,
                                cpus_per_task=1 if a.executor == "ray" else None, preset="cpu", repeats=a.seeds,
-                               snn=dict(a.snn), progress=False, report=False, log=lambda *_: None)
+                               epochs=a.epochs, snn=dict(a.snn), progress=False, report=False, log=lambda *_: None)
         import json
 
         split = json.loads((run_dir / "split.json").read_text())
         train = np.asarray(split["train"])
-        changed = "".join(f", {k}={v}" for k, v in a.snn)
+        changed = "".join(f", {k}={v}" for k, v in a.snn) + (f", {a.epochs} epochs" if a.epochs else "")
         print(f"models (cpu preset{changed}, {a.seeds} seeds, {results['n_train']} train / {results['n_test']} test "
               f"trials): train accuracy, test accuracy (mean +- std)")
         means = {}

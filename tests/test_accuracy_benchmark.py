@@ -53,6 +53,18 @@ def test_snn_parameters_set_on_the_command_line_reach_the_trained_network(tmp_pa
     assert model.hidden == (6, 6) and model.n_clock == 24
 
 
+def test_epochs_on_the_command_line_replace_the_presets_and_are_named(tmp_path, capsys):
+    data = write_synthetic_dataset(tmp_path / "syn.h5", n_per_class=6, n_classes=2, n_sensors=2, steps=120)
+    run = tmp_path / "run"
+    assert _accuracy_main()([data, "--seeds", "1", "--models", "hybrid,knn-spike", "--out", str(run),
+                             "--snn", "hidden=6,6", "--epochs", "3"]) == 0
+    assert "cpu preset, hidden=[6, 6], 3 epochs, 1 seeds" in capsys.readouterr().out
+    assert json.loads((run / "results.json").read_text())["settings"]["epochs"] == 3
+    # the hybrid trained for those epochs, not the preset's 40
+    history = json.loads((run / "hybrid" / "repeat_0" / "history.json").read_text())
+    assert [row["epoch"] for row in history] == [0, 1, 2]
+
+
 def test_the_snns_are_compared_seed_by_seed_before_the_gap_line(tmp_path, capsys):
     data = write_synthetic_dataset(tmp_path / "syn.h5", n_per_class=6, n_classes=2, n_sensors=2, steps=120)
     run = tmp_path / "run"
