@@ -247,6 +247,22 @@ def format_duration(seconds: float) -> str:
     return f"{seconds / 86400:.1f} days"
 
 
+#: A last epoch's training accuracy below this is reported as a low fit (the ``cpu`` preset's SNNs
+#: reach 0.95 on the simulator's default trials; docs/training.md, "Budget").
+LOW_FIT = 0.9
+
+
+def low_fit_note(ev: dict) -> str:
+    """``"; ..."`` naming a low fit of the training trials (eval.json's ``last_epoch_train_accuracy``
+    below :data:`LOW_FIT`), else ``""``: a model that has not fitted its training trials may gain
+    from more optimiser steps before any other change."""
+    fit = ev.get("last_epoch_train_accuracy")
+    if fit is None or fit >= LOW_FIT:
+        return ""
+    return (f"; it fitted only {fit:.3f} of its training trials in its last epoch: more --epochs or a "
+            f"smaller --batch-size may lift it (docs/training.md, \"Budget\")")
+
+
 def estimate_fit_seconds(batch_seconds: float, n_train: int, n_test: int, batch_size: int, epochs: int,
                          eval_every: int = 1) -> float:
     """One training's seconds from one timed batch: the epochs' batches plus the evaluations.
@@ -466,7 +482,7 @@ def run_protocol(
         evals[spec.key, spec.repeat] = ev
         if all((spec.key, k) in evals for k in range(repeats)):
             write_finished()
-        return f"{spec.label}: test accuracy {ev['accuracy']:.3f} ({ev['fit_seconds']:.1f} s)"
+        return f"{spec.label}: test accuracy {ev['accuracy']:.3f} ({ev['fit_seconds']:.1f} s)" + low_fit_note(ev)
 
     if estimate:
         estimate_training(data, pending, log=log, executor=executor)
@@ -885,6 +901,7 @@ def train_repeat(data, spec: RepeatSpec) -> dict:
     ev = evaluate_model(model, x[test], y_test, step_ms=int(s["step_ms"]), lengths=lengths[test],
                         n_classes=data.n_classes)
     ev.update({"epochs": trained_epochs, "lr_schedule": schedule, "fit_seconds": fit_s,
+               "last_epoch_train_accuracy": float(history[-1]["train_accuracy"]) if history else None,
                "batch_size": spec.batch_size(), "recipe": recipe,
                "seed": rseed, "device": str(device), "torch_threads": torch.get_num_threads(),
                "test_indices": [int(i) for i in test]})

@@ -733,3 +733,26 @@ def test_a_resumed_sweep_refuses_another_dataset_of_the_same_shape(dataset, tmp_
     assert "not the dataset the run was trained on" in err and "other.h5" in err and "new --out" in err
     assert (out / "sweep.json").read_bytes() == before  # nothing of the first sweep was touched
     assert json.loads((out / "split.json").read_text()) == split
+
+
+def test_a_low_fit_of_the_training_trials_is_recorded_and_named_as_the_repeat_lands(dataset, tmp_path):
+    from lava_proprio.training.protocol import LOW_FIT, low_fit_note
+
+    logs = []
+    out = tmp_path / "r"
+    run_protocol(dataset, out, models="cuba,knn-raw", epochs=1, repeats=1, hidden=(8, 8), batch_size=8,
+                 limit_per_class=8, progress=False, log=logs.append, spike_draws=1, estimate=False)
+    ev = json.loads((out / "cuba" / "repeat_0" / "eval.json").read_text())
+    history = json.loads((out / "cuba" / "repeat_0" / "history.json").read_text())
+    assert ev["last_epoch_train_accuracy"] == history[-1]["train_accuracy"]
+    knn = json.loads((out / "knn-raw" / "repeat_0" / "eval.json").read_text())
+    assert knn["last_epoch_train_accuracy"] is None      # no epochs, no note
+    landed = {line.split(":")[0]: line for line in logs if ": test accuracy" in line}
+    assert landed["cuba repeat 0"].endswith(low_fit_note(ev))
+    assert "fitted only" not in landed["knn-raw repeat 0"]
+    # the note names the fit and the remedy below the limit, and is silent at and above it
+    note = low_fit_note({"last_epoch_train_accuracy": 0.8125})
+    assert "fitted only 0.812 of its training trials" in note and "--epochs" in note
+    assert low_fit_note({"last_epoch_train_accuracy": LOW_FIT}) == ""
+    assert low_fit_note({"last_epoch_train_accuracy": 0.97}) == ""
+    assert low_fit_note({}) == ""                          # eval.json written before the key existed
