@@ -152,7 +152,7 @@ def main(argv=None) -> int:
 
         split = json.loads((run_dir / "split.json").read_text())
         train = np.asarray(split["train"])
-        changed = "".join(f", {k}={v}" for k, v in a.snn) + (f", {a.epochs} epochs" if a.epochs else "")
+        changed = "".join(f", {k}={v}" for k, v in a.snn) + (f", {a.epochs} epochs" if a.epochs is not None else "")
         print(f"models (cpu preset{changed}, {a.seeds} seeds, {results['n_train']} train / {results['n_test']} test "
               f"trials): train accuracy, test accuracy (mean +- std)")
         means = {}

@@ -252,15 +252,16 @@ def format_duration(seconds: float) -> str:
 LOW_FIT = 0.9
 
 
-def low_fit_note(ev: dict) -> str:
+def low_fit_note(ev: dict, batch_flag: str = "--batch-size") -> str:
     """``"; ..."`` naming a low fit of the training trials (eval.json's ``last_epoch_train_accuracy``
     below :data:`LOW_FIT`), else ``""``: a model that has not fitted its training trials may gain
-    from more optimiser steps before any other change."""
+    from more optimiser steps before any other change. ``batch_flag``: the option that sets the
+    model's batch (the LSTM's is ``--lstm-batch-size``)."""
     fit = ev.get("last_epoch_train_accuracy")
     if fit is None or fit >= LOW_FIT:
         return ""
     return (f"; it fitted only {fit:.3f} of its training trials in its last epoch: more --epochs or a "
-            f"smaller --batch-size may lift it (docs/training.md, \"Budget\")")
+            f"smaller {batch_flag} may lift it (docs/training.md, \"Budget\")")
 
 
 def estimate_fit_seconds(batch_seconds: float, n_train: int, n_test: int, batch_size: int, epochs: int,
@@ -482,7 +483,9 @@ def run_protocol(
         evals[spec.key, spec.repeat] = ev
         if all((spec.key, k) in evals for k in range(repeats)):
             write_finished()
-        return f"{spec.label}: test accuracy {ev['accuracy']:.3f} ({ev['fit_seconds']:.1f} s)" + low_fit_note(ev)
+        batch_flag = "--" + getattr(MODEL_CLASSES[spec.key], "batch_setting", "batch_size").replace("_", "-")
+        return (f"{spec.label}: test accuracy {ev['accuracy']:.3f} ({ev['fit_seconds']:.1f} s)"
+                + low_fit_note(ev, batch_flag))
 
     if estimate:
         estimate_training(data, pending, log=log, executor=executor)

@@ -740,7 +740,7 @@ def test_a_low_fit_of_the_training_trials_is_recorded_and_named_as_the_repeat_la
 
     logs = []
     out = tmp_path / "r"
-    run_protocol(dataset, out, models="cuba,knn-raw", epochs=1, repeats=1, hidden=(8, 8), batch_size=8,
+    run_protocol(dataset, out, models="cuba,knn-raw,lstm", epochs=1, repeats=1, hidden=(8, 8), batch_size=8,
                  limit_per_class=8, progress=False, log=logs.append, spike_draws=1, estimate=False)
     ev = json.loads((out / "cuba" / "repeat_0" / "eval.json").read_text())
     history = json.loads((out / "cuba" / "repeat_0" / "history.json").read_text())
@@ -750,9 +750,12 @@ def test_a_low_fit_of_the_training_trials_is_recorded_and_named_as_the_repeat_la
     landed = {line.split(":")[0]: line for line in logs if ": test accuracy" in line}
     assert landed["cuba repeat 0"].endswith(low_fit_note(ev))
     assert "fitted only" not in landed["knn-raw repeat 0"]
+    lstm = json.loads((out / "lstm" / "repeat_0" / "eval.json").read_text())
+    assert landed["lstm repeat 0"].endswith(low_fit_note(lstm, "--lstm-batch-size"))
     # the note names the fit and the remedy below the limit, and is silent at and above it
     note = low_fit_note({"last_epoch_train_accuracy": 0.8125})
     assert "fitted only 0.812 of its training trials" in note and "--epochs" in note
     assert low_fit_note({"last_epoch_train_accuracy": LOW_FIT}) == ""
     assert low_fit_note({"last_epoch_train_accuracy": 0.97}) == ""
     assert low_fit_note({}) == ""                          # eval.json written before the key existed
+    assert "smaller --lstm-batch-size may" in low_fit_note({"last_epoch_train_accuracy": 0.5}, "--lstm-batch-size")
