@@ -252,14 +252,17 @@ def format_duration(seconds: float) -> str:
 LOW_FIT = 0.9
 
 
-def low_fit_note(ev: dict, batch_flag: str = "--batch-size") -> str:
-    """``"; ..."`` naming a low fit of the training trials (eval.json's ``last_epoch_train_accuracy``
-    below :data:`LOW_FIT`), else ``""``: a model that has not fitted its training trials may gain
-    from more optimiser steps before any other change. ``batch_flag``: the option that sets the
-    model's batch (the LSTM's is ``--lstm-batch-size``)."""
+def low_fit_note(ev: dict, key: str) -> str:
+    """``"; ..."`` naming a low fit of model ``key``'s training trials (eval.json's
+    ``last_epoch_train_accuracy`` below :data:`LOW_FIT`), else ``""``: a model that has not fitted
+    its training trials may gain from more optimiser steps before any other change. The note names
+    the model's own batch option (the LSTM's ``--lstm-batch-size``)."""
     fit = ev.get("last_epoch_train_accuracy")
     if fit is None or fit >= LOW_FIT:
-        return ""
+        return ""  # a model without epochs records None
+    from lava_proprio.models import MODEL_CLASSES
+
+    batch_flag = "--" + MODEL_CLASSES[key].batch_setting.replace("_", "-")
     return (f"; it fitted only {fit:.3f} of its training trials in its last epoch: more --epochs or a "
             f"smaller {batch_flag} may lift it (docs/training.md, \"Budget\")")
 
@@ -483,9 +486,8 @@ def run_protocol(
         evals[spec.key, spec.repeat] = ev
         if all((spec.key, k) in evals for k in range(repeats)):
             write_finished()
-        batch_flag = "--" + getattr(MODEL_CLASSES[spec.key], "batch_setting", "batch_size").replace("_", "-")
         return (f"{spec.label}: test accuracy {ev['accuracy']:.3f} ({ev['fit_seconds']:.1f} s)"
-                + low_fit_note(ev, batch_flag))
+                + low_fit_note(ev, spec.key))
 
     if estimate:
         estimate_training(data, pending, log=log, executor=executor)

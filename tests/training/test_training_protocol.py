@@ -748,14 +748,14 @@ def test_a_low_fit_of_the_training_trials_is_recorded_and_named_as_the_repeat_la
     knn = json.loads((out / "knn-raw" / "repeat_0" / "eval.json").read_text())
     assert knn["last_epoch_train_accuracy"] is None      # no epochs, no note
     landed = {line.split(":")[0]: line for line in logs if ": test accuracy" in line}
-    assert landed["cuba repeat 0"].endswith(low_fit_note(ev))
+    assert landed["cuba repeat 0"].endswith(low_fit_note(ev, "cuba"))
     assert "fitted only" not in landed["knn-raw repeat 0"]
     lstm = json.loads((out / "lstm" / "repeat_0" / "eval.json").read_text())
-    assert landed["lstm repeat 0"].endswith(low_fit_note(lstm, "--lstm-batch-size"))
+    assert landed["lstm repeat 0"].endswith(low_fit_note(lstm, "lstm"))
     # the note names the fit and the remedy below the limit, and is silent at and above it
-    note = low_fit_note({"last_epoch_train_accuracy": 0.8125})
+    note = low_fit_note({"last_epoch_train_accuracy": 0.8125}, "hybrid")
     assert "fitted only 0.812 of its training trials" in note and "--epochs" in note
-    assert low_fit_note({"last_epoch_train_accuracy": LOW_FIT}) == ""
-    assert low_fit_note({"last_epoch_train_accuracy": 0.97}) == ""
-    assert low_fit_note({}) == ""                          # eval.json written before the key existed
-    assert "smaller --lstm-batch-size may" in low_fit_note({"last_epoch_train_accuracy": 0.5}, "--lstm-batch-size")
+    assert low_fit_note({"last_epoch_train_accuracy": LOW_FIT}, "hybrid") == ""
+    assert low_fit_note({"last_epoch_train_accuracy": 0.97}, "hybrid") == ""
+    assert low_fit_note({}, "hybrid") == ""                          # eval.json written before the key existed
+    assert "smaller --lstm-batch-size may" in low_fit_note({"last_epoch_train_accuracy": 0.5}, "lstm")
