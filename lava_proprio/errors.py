@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["InputError", "whole_number", "positive_number"]
+__all__ = ["InputError", "whole_number", "positive_number", "did_you_mean"]
 
 
 class InputError(ValueError):
@@ -69,13 +69,23 @@ def whole_number(value, name: str, minimum: int = 1) -> int:
 
 
 def positive_number(value, name: str) -> float:
-    """``value`` as a float if it is a number > 0; a ValueError naming ``name`` otherwise (text,
-    a flag and NaN included)."""
+    """``value`` as a float if it is a finite number > 0; a ValueError naming ``name`` otherwise
+    (text, a flag, NaN and infinity included: no rate, duration or gain of the package means
+    anything at infinity, and it would fail later, far from the setting)."""
     ok = not isinstance(value, (bool, np.bool_, str, bytes))
     try:
-        ok = ok and float(value) > 0  # also rejects NaN
+        ok = ok and 0 < float(value) < float("inf")  # also rejects NaN
     except (TypeError, ValueError, OverflowError):
         ok = False
     if not ok:
         raise ValueError(f"{name} must be a positive number, got {value!r}")
     return float(value)
+
+
+def did_you_mean(name, choices) -> str:
+    """``" (did you mean 'hybrid'?)"`` for the choice closest to a misspelt ``name``, or ``""``
+    when none is close (difflib's ratio >= 0.6): the tail of an "unknown NAME" error."""
+    import difflib
+
+    close = difflib.get_close_matches(str(name), [str(c) for c in choices], n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""

@@ -59,3 +59,29 @@ def test_simulate_and_run_flags_have_help_and_defaults():
             if action.default not in (None, False) and not action.required:
                 assert f"default: {action.default}" in action.help, (
                     f"{name} {flag}: help does not name its default {action.default!r}")
+
+
+@pytest.mark.parametrize("argv, hint", [
+    (["train", "DATA.h5", "--model", "hybird", "--out", "RUN"], "unknown model 'hybird' (did you mean 'hybrid'?)"),
+    (["train", "DATA.h5", "--model", "hybrid", "--snn", "cuba.rf_decai=0.1", "--out", "RUN"],
+     "unknown SNN parameter(s): cuba.rf_decai (did you mean 'rf_decay'?)"),
+    (["simulate", "--out", "X.h5", "--objects", "ornage"], "unknown object(s) ['ornage'] (did you mean 'orange'?)"),
+    (["simulate", "--out", "X.h5", "--variation", "timng=0.1"],
+     "unknown variation field(s) 'timng' (did you mean 'timing'?)"),
+])
+def test_a_misspelt_name_is_refused_with_the_closest_one(tmp_path, capsys, monkeypatch, argv, hint):
+    monkeypatch.chdir(tmp_path)
+    if argv[0] == "train":  # a real dataset, so that the name is what fails
+        from lava_proprio.training.synthetic import write_synthetic_dataset
+
+        write_synthetic_dataset(tmp_path / "DATA.h5", n_per_class=2, n_classes=2, n_sensors=2, steps=50, seed=0)
+    assert main(argv) == 1
+    assert hint in capsys.readouterr().err
+    assert not (tmp_path / "X.h5").exists() and not (tmp_path / "RUN").exists()
+
+
+def test_no_hint_when_nothing_is_close():
+    from lava_proprio.errors import did_you_mean
+
+    assert did_you_mean("zzz", ["hybrid", "cuba"]) == ""
+    assert did_you_mean("cubaa", ["hybrid", "cuba"]) == " (did you mean 'cuba'?)"

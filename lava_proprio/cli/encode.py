@@ -37,10 +37,32 @@ def _spread(text: str):
     return values[0] if len(values) == 1 else values
 
 
+def _stored_spikes(path) -> str | None:
+    """What spikes ``path`` already holds, in words (None if it holds none or is not a readable
+    dataset: encode_dataset reports that), so that replacing them is said."""
+    from pathlib import Path
+
+    from lava_proprio.data.dataset_file import DatasetFile
+
+    if not Path(path).is_file():
+        return None
+    try:
+        with DatasetFile(path) as f:
+            if not f.has_spikes:
+                return None
+            n = int((f.spike_layout or {}).get("afferents_per_sensor", 1))
+            seed = (f.encoder or {}).get("seed")
+            return (f"{n} spindle{'s' if n > 1 else ''} per sensor"
+                    + ("" if seed is None else f", seed {seed}"))
+    except (OSError, ValueError):
+        return None
+
+
 def run(args) -> int:
     from lava_proprio.data import encode_dataset
     from lava_proprio.data.layout import summarize
 
+    replaced = _stored_spikes(args.out or args.file)
     out = encode_dataset(args.file, out=args.out, seed=args.seed, gamma_dynamic=args.gamma_dynamic,
                          gamma_static=args.gamma_static, batch_trials=args.batch, progress=not args.quiet,
                          afferents_per_sensor=args.afferents_per_sensor, gamma_spread=args.gamma_spread)
@@ -49,5 +71,7 @@ def run(args) -> int:
     n = lay["afferents_per_sensor"]
     print(f"encoded {args.file} -> {out}: {sp['channels']} afferent channels x {sp['steps']} steps "
           f"({lay['n_sensors']} sensors x {n} spindle{'s' if n > 1 else ''} x Ia, II), "
-          f"seed {sp['seed']}, mean rate {sp['mean_rate_hz']:.1f} Hz")
+          f"seed {sp['seed']}, mean rate {sp['mean_rate_hz']:.1f} Hz"
+          + ("" if replaced is None else f"; replaced its spikes of {replaced} (runs trained on those "
+                                         "are refused by verify)"))
     return 0

@@ -116,6 +116,7 @@ def run(args) -> int:
     from lava_proprio.deploy.netx_file import read_netx
     from lava_proprio.deploy.graph import build_graph, parse_source
     from lava_proprio.deploy.report import ConsoleReporter
+    from lava_proprio.errors import positive_number
 
     netx = None
     if _plays_test_trials(args.source):
@@ -124,8 +125,8 @@ def run(args) -> int:
     spec = parse_source(args.source)  # a bad source fails before the model file is read
     if spec.kind == "serial" and args.seconds is None:
         raise ValueError("a serial source runs until stopped: give --seconds")
-    if args.seconds is not None and args.seconds <= 0:
-        raise ValueError(f"--seconds must be positive, got {args.seconds}")
+    if args.seconds is not None:
+        args.seconds = positive_number(args.seconds, "--seconds")
     if args.every < 0:
         raise ValueError(f"--every must be 0 (only events) or a positive number of ms, got {args.every}")
     if spec.kind != "serial" and (args.encoding != "pc" or args.baudrate or args.rate):
@@ -147,6 +148,10 @@ def run(args) -> int:
     print(f"running {args.model} ({args.network} network) on {args.source}: {n} steps"
           + (" paced at 1 kHz" if realtime else ""), flush=True)
     print(_margin_line(args.margin, info.decision), flush=True)
+    if graph.unknown_classes:
+        print(f"labels: {', '.join(graph.unknown_classes)} {'is' if len(graph.unknown_classes) == 1 else 'are'} "
+              f"not among the model's classes ({', '.join(info.class_names)}): those trials play unscored",
+              flush=True)
     if info.decision_horizon is not None:
         print(f"decision: the output spikes of each trial's first {info.decision_horizon} ms "
               f"(the model's decision horizon)", flush=True)

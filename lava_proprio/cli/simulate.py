@@ -16,7 +16,8 @@ def register(subparsers) -> None:
     p.add_argument("--workers", type=int, default=2,
                    help="worker processes simulating trials in parallel (default: 2)")
     p.add_argument("--objects", nargs="+", default=None, metavar="NAME",
-                   help="object names (default: the whole table, ten YCB objects)")
+                   help="object names, space- or comma-separated as --model takes them "
+                        "(default: the whole table, ten YCB objects)")
     p.add_argument("--object-table", default=None, metavar="JSON",
                    help="JSON object table (default: the packaged one)")
     p.add_argument("--variation", action="append", default=None, metavar="NAME=VALUE",
@@ -41,12 +42,20 @@ def parse_variation(items) -> dict:
     return values
 
 
+def object_names(items):
+    """``["orange,sugar_box", "tennis_ball"]`` -> ``["orange", "sugar_box", "tennis_ball"]``;
+    None (the whole table) stays None."""
+    if items is None:
+        return None
+    return [name.strip() for item in items for name in item.split(",") if name.strip()]
+
+
 def run(args) -> int:
     from lava_proprio.sim import simulate_dataset
 
     variation = parse_variation(args.variation or [])  # simulate_dataset checks it before any trial
     path = simulate_dataset(args.out, trials_per_object=args.trials_per_object, seed=args.seed,
-                            workers=args.workers, objects=args.objects, progress=not args.no_progress,
+                            workers=args.workers, objects=object_names(args.objects), progress=not args.no_progress,
                             object_table=args.object_table, variation=variation)
     print(path)
     return 0

@@ -8,6 +8,7 @@ import os
 import numpy as np
 
 from lava_proprio.data.dataset_file import DatasetFile
+from lava_proprio.errors import positive_number
 
 __all__ = ["ProprioDataset"]
 
@@ -66,8 +67,7 @@ class ProprioDataset(_TorchDataset):
         if window_ms is None:
             self.length = int(full)
         else:
-            if not window_ms > 0:
-                raise ValueError(f"ProprioDataset: window_ms must be positive, got {window_ms}")
+            positive_number(window_ms, "ProprioDataset: window_ms")
             if kind == "spikes":
                 n = int(math.floor(float(window_ms) + 1e-9))
             else:

@@ -1,6 +1,7 @@
 """Deployment: netx export, the Lava process graph and its checks.
 
-* :func:`export_netx` / :func:`export_blocks` - trained SNN -> netx HDF5 file
+* :func:`export_netx` (a training run's) / :func:`export_model` (a model in hand) /
+  :func:`export_blocks` (bare blocks) - trained SNN -> netx HDF5 file
   with the metadata a graph needs (:func:`dataset_info`: a dataset's part of
   it); the file format is :mod:`~lava_proprio.deploy.netx_file`'s
   (:func:`read_netx`, :func:`read_model_info`, :func:`load_layers`);
@@ -15,7 +16,7 @@
 """
 
 from lava_proprio.deploy.decision import DecisionState, decide_batch
-from lava_proprio.deploy.export import dataset_info, export_blocks, export_netx
+from lava_proprio.deploy.export import dataset_info, export_blocks, export_model, export_netx
 from lava_proprio.deploy.netx_file import (ModelInfo, NetxFile, load_layers, read_model_info,
                                            read_netx)
 from lava_proprio.deploy.fixed_point import FixedPointNetwork, LayerSpec
@@ -47,7 +48,7 @@ def __getattr__(name):
     raise AttributeError(name)
 
 
-__all__ = ["export_netx", "export_blocks", "dataset_info", "read_model_info", "load_layers", "read_netx", "NetxFile",
+__all__ = ["export_netx", "export_model", "export_blocks", "dataset_info", "read_model_info", "load_layers", "read_netx", "NetxFile",
            "ModelInfo",
            "FixedPointNetwork", "LayerSpec", "DecisionState", "decide_batch", "FusedNetwork",
            "Decision", "DecidingNetwork", "load_network", "build_graph", "parse_source", "DeployGraph", "verify",

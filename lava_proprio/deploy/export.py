@@ -144,6 +144,59 @@ def dataset_info(data) -> dict:
             "encoder": _jsonable(encoder), "trial_ms": duration_ms(np.max(data.lengths), data.sample_rate_hz)}
 
 
+def export_model(model, out, data=None, train=None, **info) -> Path:
+    """Export a trained SNN object (``HybridSNN``, ``CubaSNN``) as netx HDF5, with everything a
+    Lava graph needs to run it as trained.
+
+    What :func:`export_netx` does for a training run, for a model in hand (a notebook's, a
+    script's): the file records the model's class, its time cells (the clock the graph's
+    ``SpindleEncoder`` appends), its decision horizon and, from ``data``, the class and channel
+    names, sample rate, calibration and encoder settings (:func:`dataset_info`). With ``train``
+    (the indices of ``data``'s trials the model was trained on) the early-decision margin is
+    calibrated on them (:func:`calibrate_early_decisions`); without it the file holds no margin
+    and a graph takes no early decisions.
+
+    Parameters
+    ----------
+    model : SpikingClassifier
+        A fitted (or loaded) SNN with ``blocks``.
+    out : path
+        Output file, written atomically; checked before any work.
+    data : ProprioData, optional
+        The dataset the model was trained on.
+    train : array of int, optional
+        Its training trials, for the early-decision margin.
+    **info
+        :class:`~lava_proprio.deploy.netx_file.ModelInfo` fields that override what ``data``
+        gives (``class_names``, ``channel_names``, ``sample_rate_hz``, ``provenance``, ...).
+
+    Returns
+    -------
+    Path
+        The written file.
+    """
+    from lava_proprio.atomic import check_output
+
+    check_output(out, make_parents=True)  # before any forward pass
+    if not hasattr(model, "blocks"):
+        raise ValueError(f"a {type(model).__name__} is not an SNN: only HybridSNN and CubaSNN export to netx")
+    fields = dataset_info(data) if data is not None else {}
+    if data is not None and train is not None:
+        fields["decision"] = calibrate_early_decisions(model, data, train)
+    else:  # no early decisions; the horizon is the model's either way
+        fields["decision"] = {"margin": None, "calibrated_on": None, "horizon": getattr(model, "horizon", None)}
+    fields.update({k: v for k, v in info.items() if v is not None})
+    for name in ("class_names", "channel_names"):
+        if name in fields:
+            fields[name] = [str(c) for c in fields[name]]
+    if "encoder" in fields:
+        fields["encoder"] = _jsonable(fields["encoder"])
+    # export_blocks names what is still missing (class_k, sensor_c), as for any blocks
+    return export_blocks(model.blocks, out, model_class=type(model).__name__,
+                         time_cells={} if getattr(model, "clock", None) is None else model.clock.to_dict(),
+                         **fields)
+
+
 def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> Path:
     """Export a training run's SNN (RUN_DIR/<hybrid|cuba>/repeat_<k>) as netx HDF5.
 
@@ -153,7 +206,7 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
     run's training trials (:func:`calibrate_early_decisions`), stored in the
     file's ``decision`` metadata for ``lava-proprio run`` beside the model's
     decision horizon. Without the dataset the file holds no margin and the
-    run takes no early decisions.
+    run takes no early decisions. :func:`export_model` writes the file.
     """
     from lava_proprio.atomic import check_output
     from lava_proprio.models import load_model
@@ -166,16 +219,11 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
         raise ValueError(f"{model_path} holds a {type(model).__name__}, which is not an SNN")
     meta = model.metadata or {}  # load_model always sets it
     merged = {**meta, **cfg}
-    n_classes = int(model.blocks[-1].synapse.out_channels)
-    class_names = list(_first(merged, "class_names", "label_names",
-                              default=[f"class_{k}" for k in range(n_classes)]))
-    channel_names = _first(merged, "channel_names", default=None)
+    class_names = _first(merged, "class_names", "label_names", default=None)
+    if class_names is not None and (not class_names or str(class_names[0]) == "class_0"):
+        class_names = None  # placeholder names: the dataset's, when it is there
     dataset = _first(merged, "dataset", "dataset_path", "data", default=None)
-    rate = _first(merged, "sample_rate_hz", default=None)
-    calibration, encoder, trial_ms = None, {}, None
-    horizon = getattr(model, "horizon", None)
-    # without the training data: no early decisions; the horizon is the model's either way
-    decision = {"margin": None, "calibrated_on": None, "horizon": horizon}
+    data = train = None
     if dataset is not None:
         ds = Path(dataset)
         if not ds.is_absolute() and not ds.exists():
@@ -183,34 +231,13 @@ def export_netx(run_dir, out, repeat: int = 0, model_key: str | None = None) -> 
         if ds.is_file():
             from lava_proprio.data import read_dataset
 
-            data = read_dataset(ds)
-            d = dataset_info(data)
-            rate, calibration, encoder, trial_ms = (d["sample_rate_hz"], d["calibration"], d["encoder"],
-                                                    d["trial_ms"])
-            channel_names = channel_names or d["channel_names"]
-            if not class_names or class_names[0] == "class_0":
-                class_names = d["class_names"]
-            decision = calibrate_early_decisions(model, data, RunDir(run_dir).train_indices())
-    info = ModelInfo(
-        n_inputs=int(model.blocks[0].synapse.in_channels),
-        n_classes=n_classes,
-        class_names=[str(c) for c in class_names],
-        channel_names=[str(c) for c in channel_names or []],
-        layer_kinds=[],
-        sample_rate_hz=rate,
-        calibration=calibration,
-        encoder=_jsonable(encoder),
-        trial_ms=trial_ms,
-        model_class=type(model).__name__,
-        provenance={"run_dir": str(Path(run_dir).resolve()), "repeat": int(repeat),
-                    "model_path": str(model_path), "dataset": None if dataset is None else str(dataset)},
-        decision=decision,
-        time_cells={} if getattr(model, "clock", None) is None else model.clock.to_dict(),
-    )
-    if not info.channel_names:
-        info.channel_names = [f"sensor_{c}" for c in range(info.n_sensors)]
-
-    return export_blocks(model.blocks, out, info=info)
+            data, train = read_dataset(ds), RunDir(run_dir).train_indices()
+    provenance = {"run_dir": str(Path(run_dir).resolve()), "repeat": int(repeat),
+                  "model_path": str(model_path), "dataset": None if dataset is None else str(dataset)}
+    return export_model(model, out, data=data, train=train, class_names=class_names,
+                        channel_names=_first(merged, "channel_names", default=None) or None,
+                        sample_rate_hz=None if data is not None else _first(merged, "sample_rate_hz", default=None),
+                        provenance=provenance)
 
 
 def calibrate_early_decisions(model, data, train, batch_size: int = 32) -> dict:

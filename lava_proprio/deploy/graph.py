@@ -110,6 +110,8 @@ class DeployGraph:
     trials: list[int] | None = None
     labels: np.ndarray | None = None
     network_kind: str = "fused"
+    #: The file's classes that are not among the model's: their trials play unlabelled.
+    unknown_classes: list[str] = field(default_factory=list)
     _started: bool = field(default=False, repr=False)
 
     def run(self, num_steps: int | None = None, chunk: int | None = None,
@@ -259,7 +261,7 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int | s
         raise ValueError(f"{model_path}: the network takes {info.n_inputs} spike channels, but a board encodes "
                          f"one spindle per sensor ({2 * n_sensors} channels); run it with encoding='pc'")
 
-    n_steps, labels, trials = None, None, None
+    n_steps, labels, trials, unknown = None, None, None, []
     if spec.kind == "file":
         from lava_proprio.sensors import FileSource
 
@@ -275,7 +277,8 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int | s
             info.provenance["sample_rate_mismatch"] = [fs, float(info.sample_rate_hz)]
         trials = [int(t) for t in np.asarray(source.schedule.trials).reshape(-1)]
         labels = np.full(max(trials) + 1, -1, np.int64)
-        labels[trials] = np.asarray(source.labels).reshape(-1)
+        labels[trials], unknown = labels_as_classes(np.asarray(source.labels).reshape(-1), source.label_names,
+                                                    info.class_names)
         # one idle step after the last trial closes it in the Decision
         n_steps = int(source.schedule.total_steps) + 2
         trial_port = source.trial_out
@@ -327,7 +330,24 @@ def build_graph(model_path, source_spec, network: str = "fused", margin: int | s
             trial_port.connect(decision.trial_in)
     return DeployGraph(info=info, source=source, encoder=encoder, network=net,
                        decision=decision, spec=spec, n_steps=n_steps, trials=trials,
-                       labels=labels, network_kind=network)
+                       labels=labels, network_kind=network, unknown_classes=unknown)
+
+
+def labels_as_classes(labels, label_names, class_names) -> tuple[np.ndarray, list[str]]:
+    """A file's labels as the model's class indices, matched by name.
+
+    A recording need not list its objects in the order (or the number) the training data did: a
+    file label is the index of its name in ``label_names``, a decision the index of a class in
+    ``class_names``. Returns the labels in the model's indices (-1 for a class the model does
+    not know, so that trial is played but not scored) and those unknown names, in file order.
+    """
+    labels = np.asarray(labels, np.int64)
+    index = {str(name): k for k, name in enumerate(class_names)}
+    names = [str(n) for n in label_names]
+    # the last entry, -1, is what an unlabelled trial (label -1) indexes
+    as_class = np.array([index.get(n, -1) for n in names] + [-1], np.int64)
+    unknown = [n for k, n in enumerate(names) if n not in index and np.any(labels == k)]
+    return as_class[labels], unknown
 
 
 def _spindle_encoder(info, spec, source, model_path, n_sensors, trial_port, window=None):

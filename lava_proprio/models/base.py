@@ -60,6 +60,12 @@ class ClassifierInterface:
         """What the fit chose that an evaluation records (e.g. the kNN's k); JSON-like."""
         return {}
 
+    def get_params(self, deep: bool = False) -> dict:
+        """The constructor parameters, as scikit-learn names them (:meth:`config`, what a saved
+        file records): ``type(model)(**model.get_params())`` builds the same network, untrained.
+        ``deep`` is accepted for scikit-learn's signature; there are no nested estimators."""
+        return dict(self.config())
+
     def predictions_over_time(self, x, step_ms: int = 100, lengths=None, **kwargs):
         raise NotImplementedError
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from lava_proprio.errors import InputError, whole_number  # noqa: F401  (whole_number: re-exported)
+from lava_proprio.errors import InputError, positive_number, whole_number  # noqa: F401  (whole_number: re-exported)
 
 from lava_proprio.models.utils import atomic_torch_save, check_labels
 
@@ -64,8 +64,7 @@ def check_training_settings(epochs, batch_size, lr, lr_schedule="constant", eval
     """``(epochs, batch_size)`` as ints, or a ValueError naming the setting that is out of range."""
     epochs, batch_size = whole_number(epochs, "epochs"), whole_number(batch_size, "batch_size")
     whole_number(eval_every, "eval_every")
-    if not lr > 0:
-        raise ValueError(f"lr must be positive, got {lr}")
+    positive_number(lr, "lr")
     check_lr_schedule(lr_schedule)
     return epochs, batch_size
 

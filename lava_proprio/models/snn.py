@@ -28,7 +28,7 @@ from typing import Sequence
 import numpy as np
 import torch
 
-from lava_proprio.errors import whole_number
+from lava_proprio.errors import positive_number, whole_number
 from lava_proprio.models.augment import shift_trials
 from lava_proprio.models.base import TorchClassifierMixin
 from lava_proprio.models.decision import calibrate_horizon, check_horizon, decisions_at
@@ -497,9 +497,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
         self.holds_balance = (self.first_layer == "rf_iz") if hold_balance == "default" else bool(hold_balance)
         if isinstance(input_gain, str) and input_gain == "default":
             input_gain = 3.0 if self.first_layer == "rf_iz" else 1.0
-        self.first_layer_gain = float(input_gain)
-        if not self.first_layer_gain > 0:
-            raise ValueError(f"input_gain must be positive, got {input_gain}")
+        self.first_layer_gain = positive_number(input_gain, "input_gain")
         if not 0.0 <= float(dropout) < 1.0:
             raise ValueError(f"dropout must lie in [0, 1), got {dropout}")
         if not float(weight_decay) >= 0:

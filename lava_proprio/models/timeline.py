@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from lava_proprio.errors import whole_number
+
 
 def time_points(duration_ms: int, step_ms: int = 100) -> np.ndarray:
     """Evaluation times ``step, 2*step, ...`` up to ``duration_ms`` (ms).
@@ -11,12 +13,8 @@ def time_points(duration_ms: int, step_ms: int = 100) -> np.ndarray:
     The trial's end is appended when the duration is not a multiple of the
     step, so the last point always uses the whole trial.
     """
-    duration_ms = int(duration_ms)
-    step_ms = int(step_ms)
-    if step_ms <= 0:
-        raise ValueError(f"step_ms must be positive, got {step_ms}")
-    if duration_ms <= 0:
-        raise ValueError(f"duration_ms must be positive, got {duration_ms}")
+    step_ms = whole_number(step_ms, "step_ms")
+    duration_ms = whole_number(duration_ms, "duration_ms")
     t = np.arange(step_ms, duration_ms + 1, step_ms, dtype=np.int64)
     if t.size == 0 or t[-1] != duration_ms:
         t = np.append(t, duration_ms)

@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+from lava_proprio.errors import did_you_mean
+
 GEOM_TYPES = {"sphere": 1, "capsule": 2, "cylinder": 2, "box": 3, "ellipsoid": 3}
 
 
@@ -103,5 +105,6 @@ def select_objects(table: dict[str, ObjectSpec], names=None) -> list[ObjectSpec]
         return list(table.values())
     unknown = [n for n in names if n not in table]
     if unknown:
-        raise ValueError(f"unknown object(s) {unknown}; the table has {list(table)}")
+        hints = "".join(did_you_mean(n, table) for n in unknown[:1])
+        raise ValueError(f"unknown object(s) {unknown}{hints}; the table has {list(table)}")
     return [table[n] for n in names]

@@ -10,6 +10,7 @@ from dataclasses import asdict, dataclass, field, fields
 import mujoco
 import numpy as np
 
+from lava_proprio.errors import did_you_mean
 from lava_proprio.sim.hand import HandParams
 from lava_proprio.sim.protocol import Protocol, Timeline
 from lava_proprio.sim.scene import Scene
@@ -55,7 +56,8 @@ def make_variation(values=None) -> Variation:
     names = [f.name for f in fields(Variation)]
     unknown = sorted(set(values) - set(names))
     if unknown:
-        raise ValueError(f"unknown variation field(s) {', '.join(map(repr, unknown))}; "
+        raise ValueError(f"unknown variation field(s) {', '.join(map(repr, unknown))}"
+                         f"{did_you_mean(unknown[0], names)}; "
                          f"the fields are {', '.join(names)}")
     checked = {}
     for name, value in values.items():

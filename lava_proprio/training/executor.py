@@ -33,6 +33,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
+from lava_proprio.errors import positive_number
+
 EXECUTORS = ("local", "ray")
 
 
@@ -57,8 +59,8 @@ def check_executor(executor: str, cpus_per_task: float | None = None, gpus_per_t
     """``executor`` if known and the per-task resources make sense; a ValueError otherwise."""
     if executor not in EXECUTORS:
         raise ValueError(f"executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
-    if cpus_per_task is not None and not float(cpus_per_task) > 0:
-        raise ValueError(f"cpus per task must be positive, got {cpus_per_task}")
+    if cpus_per_task is not None:
+        positive_number(cpus_per_task, "cpus_per_task")
     if float(gpus_per_task) < 0:
         raise ValueError(f"gpus per task must be at least 0, got {gpus_per_task}")
     return executor
@@ -200,6 +202,25 @@ def ray_address(address: str | None = None) -> str:
     return address or os.environ.get("RAY_ADDRESS") or "local"
 
 
+def check_reachable(address: str, timeout_s: float = 5.0) -> None:
+    """A ConnectionError at once when nothing answers at a ``host:port`` (or ``ray://host:port``)
+    cluster address: ``ray.init`` would first wait for the cluster's GCS for a minute or more.
+    ``"local"``, ``"auto"`` and other forms are left to Ray."""
+    import socket
+
+    target = str(address).split("://", 1)[-1]
+    host, sep, port = target.rpartition(":")
+    if address in ("local", "auto") or not sep or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host or "127.0.0.1", int(port)), timeout=timeout_s).close()
+    except OSError as exc:
+        raise ConnectionError(
+            f"cannot join the Ray cluster at {address}: nothing answers at {host or '127.0.0.1'}:{port} ({exc}); "
+            "start one there with `ray start --head`, or check --ray-address / RAY_ADDRESS"
+        ) from None
+
+
 class ray_session:
     """Context manager: Ray initialised for the block (and shut down after, if it started it here).
 
@@ -215,6 +236,7 @@ class ray_session:
         import ray
 
         if not ray.is_initialized():
+            check_reachable(self.address)
             kwargs = {"num_cpus": self.num_cpus} if self.address == "local" else {}
             try:
                 ray.init(address=self.address, include_dashboard=False, configure_logging=False,

@@ -27,6 +27,7 @@ from typing import Sequence
 import numpy as np
 
 from lava_proprio.atomic import write_json
+from lava_proprio.errors import did_you_mean
 from lava_proprio.data.fingerprint import spikes_fingerprint
 from lava_proprio.models.snn import CPU_NETWORK, PAPER_NETWORK, SNN_KEYS, network_parameters
 from lava_proprio.models.utils import json_like
@@ -70,7 +71,8 @@ def resolve_models(models) -> list[str]:
             elif key in MODEL_KEYS:
                 keys.append(key)
             else:
-                raise ValueError(f"unknown model {key!r}; choose from {', '.join(MODEL_KEYS)} or all")
+                raise ValueError(f"unknown model {key!r}{did_you_mean(key, [*MODEL_KEYS, 'all'])}; "
+                                 f"choose from {', '.join(MODEL_KEYS)} or all")
     if not keys:
         raise ValueError("no model given")
     return list(dict.fromkeys(keys))
@@ -166,11 +168,20 @@ def snn_names_hint() -> str:
             f"{' or '.join(k + '.NAME' for k in SNN_KEYS)} for one network alone")
 
 
+def closest_snn_name(name) -> str:
+    """:func:`~lava_proprio.errors.did_you_mean`'s tail for an unknown SNN parameter (its
+    ``cuba.`` / ``hybrid.`` prefix set aside), or ``""``."""
+    from lava_proprio.models.snn import split_network_name
+
+    return did_you_mean(split_network_name(name)[1], snn_parameter_names())
+
+
 def check_snn_names(names) -> None:
     """A ValueError naming every unknown SNN parameter among ``names`` (see :func:`unknown_snn_names`)."""
     bad = unknown_snn_names(names)
     if bad:
-        raise ValueError(f"unknown SNN parameter(s): {', '.join(bad)}; {snn_names_hint()}")
+        named = [f"{b}{closest_snn_name(b)}" for b in bad]
+        raise ValueError(f"unknown SNN parameter(s): {', '.join(named)}; {snn_names_hint()}")
 
 
 def snn_parameters(snn: dict | None = None) -> dict:
@@ -397,8 +408,9 @@ def run_protocol(
     data = read_dataset(data_path, spikes=bool(needs_spikes))
     if needs_spikes and data.spikes is None:
         raise ValueError(
-            f"{data_path} has no encoded spikes, which {', '.join(needs_spikes)} need; "
-            f"encode it first (lava_proprio.data.encode_dataset) or train only lstm/knn-raw"
+            f"{data_path} has no encoded spikes, which {' and '.join(needs_spikes)} "
+            f"{'needs' if len(needs_spikes) == 1 else 'need'}; encode it first (`lava-proprio encode {data_path}`, "
+            f"or lava_proprio.data.encode_dataset in Python) or train only lstm/knn-raw"
         )
     if data.n_classes < 2:
         raise ValueError(f"{data_path} has {data.n_classes} class(es); classification needs at least 2")

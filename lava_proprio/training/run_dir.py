@@ -171,9 +171,12 @@ class RunDir:
         for key in keys:
             if self.model_path(key, repeat).is_file():
                 return self.model_path(key, repeat), self.read_config(key, repeat)
+        held = sorted(f"{p.parent.parent.name} repeat {p.parent.name.split('_', 1)[1]}"
+                      for p in self.path.glob("*/repeat_*/model.pt"))
         raise FileNotFoundError(
             f"{self.path}: no {' or '.join(keys)} model for repeat {repeat} "
-            f"(expected {self.path}/<model>/repeat_{repeat}/model.pt)"
+            f"(expected {self.path}/<model>/repeat_{repeat}/model.pt; the run holds "
+            f"{', '.join(held) if held else 'no trained model'})"
         )
 
     # -- writing -----------------------------------------------------------------

@@ -33,9 +33,9 @@ from lava_proprio.atomic import save_figure, write_json, write_text
 from lava_proprio.training.executor import Task, TaskError, check_executor, prepare_worker, ray_task_cpus, run_tasks
 from lava_proprio.training.params import format_value, parse_value, split_values
 from lava_proprio.training.protocol import (PRESETS, SNN_SETTINGS, RepeatSpec, _model_settings, check_settings,
-                                            finished_eval, limit_indices, release_training_draws, resolve_preset,
-                                            settings_read, snn_names_hint, train_repeat, unknown_snn_names,
-                                            usable_spike_draws)
+                                            closest_snn_name, finished_eval, limit_indices, release_training_draws,
+                                            resolve_preset, settings_read, snn_names_hint, train_repeat,
+                                            unknown_snn_names, usable_spike_draws)
 from lava_proprio.training.run_dir import RunDir, read_json
 
 
@@ -166,7 +166,8 @@ def parse_grid(text: str) -> dict[str, list]:
 def _check_snn_param(item: str, param: str) -> None:
     """A ValueError naming the grid item if ``param`` is no SNN constructor parameter."""
     if unknown_snn_names([param]):
-        raise ValueError(f"grid item {item!r}: {param!r} is not an SNN parameter; {snn_names_hint()}")
+        raise ValueError(f"grid item {item!r}: {param!r} is not an SNN parameter{closest_snn_name(param)}; "
+                         f"{snn_names_hint()}")
 
 
 def _for_another_network(name: str, key: str) -> bool:
@@ -215,13 +216,21 @@ def protocol_defaults() -> dict:
             if name not in skip}
 
 
-def train_command(data_path, model: str, settings: dict, out: str = "RUN_DIR") -> str:
-    """The ``lava-proprio train`` command line of ``settings`` (options left at their defaults omitted)."""
+def train_command(data_path, model: str, settings: dict, out: str = "RUN_DIR", named=()) -> str:
+    """The ``lava-proprio train`` command line of ``settings``: options left at their defaults
+    omitted, except those ``named`` (grid names, e.g. a sweep's swept ``lr`` or ``snn.rf_decay``),
+    which are written whatever their value, so the command says what the sweep chose."""
+    named = set(named)
+    named_snn = {k[len(SNN_PREFIX):] for k in named if k.startswith(SNN_PREFIX)}
+    named |= named_snn & set(SNN_SETTINGS)  # snn.hidden is --hidden
     defaults = protocol_defaults()
+    # what `train` resolves with no flag: the preset's values over run_protocol's own defaults
+    preset = settings.get("preset") or defaults["preset"]
+    baseline = {**defaults, **{k: v for k, v in resolve_preset(preset).items() if k not in ("snn", "preset")}}
     words = ["lava-proprio", "train", str(data_path), "--model", model]
     for key, flag in TRAIN_FLAGS.items():
-        value = settings.get(key, defaults.get(key))
-        if flag is None or value == defaults.get(key):
+        value = settings.get(key, baseline.get(key))
+        if flag is None or (value == baseline.get(key) and key not in named):
             continue
         if key == "weight_norm":
             words += [flag] if value else []
@@ -234,9 +243,9 @@ def train_command(data_path, model: str, settings: dict, out: str = "RUN_DIR") -
         else:
             words += [flag, str(value)]
     # the SNN parameters that differ from the preset's network, as --snn NAME=VALUE
-    preset_snn = PRESETS[settings.get("preset") or defaults["preset"]]["snn"]
+    preset_snn = PRESETS[preset]["snn"]
     for name, value in (settings.get("snn") or {}).items():
-        if name not in preset_snn or preset_snn[name] != value:
+        if name not in preset_snn or preset_snn[name] != value or name in named_snn:
             words += ["--snn", f"{name}={format_value(value)}"]
     return " ".join(shlex.quote(w) for w in words + ["--out", out])
 
@@ -414,7 +423,8 @@ def run_sweep(
     spikes = MODEL_CLASSES[key].input_kind == "spikes"
     data = read_dataset(data_path, spikes=spikes)
     if spikes and data.spikes is None:
-        raise ValueError(f"{data_path} has no encoded spikes, which {key} needs; encode it first")
+        raise ValueError(f"{data_path} has no encoded spikes, which {key} needs; encode it first "
+                         f"(`lava-proprio encode {data_path}`)")
     # the points' repeats record the spikes they trained on (a file encoded again trains them again)
     base["spikes_fingerprint"] = spikes_fingerprint(data) if spikes else None
     asked = settings.get("spike_draws") is not None or "spike_draws" in grid
@@ -485,7 +495,8 @@ def run_sweep(
         "settings": {k: v for k, v in base.items() if k not in grid},
         "n_fit": int(len(fit)), "n_val": int(len(val)), "n_test_not_used": int(len(test)),
         "points": rows,
-        "best": {**best, "command": train_command(data_path, key, point_settings(base, best["params"]))},
+        "best": {**best, "command": train_command(data_path, key, point_settings(base, best["params"]),
+                                                 named=best["params"])},
     }
     write_json(out / "sweep.json", result)
     write_text(out / "sweep.md", sweep_markdown(result))

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from lava_proprio.errors import whole_number
+
 
 def timing_spikes(n_per_class: int, n_classes: int = 3, n_channels: int = 8, steps: int = 200,
                   spikes_per_channel: int = 12, silent_ms: int = 0, seed: int = 0):
@@ -209,13 +211,11 @@ def order_spikes(n_per_class: int, n_channels: int = 8, phase_ms: int = 1000, lo
     spikes : bool (N, n_channels, 4 * phase_ms), labels : int64 (N,)
         Class 0 trials first, then class 1.
     """
-    n_per_class, n_channels, phase_ms = int(n_per_class), int(n_channels), int(phase_ms)
-    if n_per_class < 1:
-        raise ValueError(f"n_per_class must be at least 1, got {n_per_class}")
-    if n_channels < 2 or n_channels % 2:
+    n_per_class = whole_number(n_per_class, "n_per_class")
+    n_channels = whole_number(n_channels, "n_channels", minimum=2)
+    if n_channels % 2:
         raise ValueError(f"n_channels must be an even number >= 2, got {n_channels}")
-    if phase_ms < 1:
-        raise ValueError(f"phase_ms must be positive, got {phase_ms}")
+    phase_ms = whole_number(phase_ms, "phase_ms")
     if not 0 <= low_hz <= high_hz <= 1000:
         raise ValueError(f"need 0 <= low_hz <= high_hz <= 1000, got {low_hz}, {high_hz}")
     half = n_channels // 2

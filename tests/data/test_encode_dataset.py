@@ -67,7 +67,11 @@ def test_encode_and_info_commands(raw_file, capsys):
     assert "lengths: 140..210 samples" in text
     assert "spikes: none" in text and "provenance: simulated" in text
     assert main(["encode", str(raw_file), "--seed", "1", "--quiet"]) == 0
-    assert "8 afferent channels x 600 steps" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "8 afferent channels x 600 steps" in out and "replaced" not in out
+    # encoding again says what it replaced (the same seed: the same spikes as before)
+    assert main(["encode", str(raw_file), "--seed", "1", "--quiet"]) == 0
+    assert "replaced its spikes of 1 spindle per sensor, seed 1" in capsys.readouterr().out
     assert main(["info", str(raw_file), "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert [c["trials"] for c in info["classes"]] == [2, 2]

@@ -133,5 +133,5 @@ def test_export_netx_from_a_training_run(trained_run, tmp_path):
     # the integer network's input is the model's first layer's: the spikes, then the time cells
     assert info.time_cells == ({} if model.clock is None else model.clock.to_dict())
     np.testing.assert_array_equal(FixedPointNetwork(load_layers(out)).run(model.with_clock(x).numpy() > 0), want)
-    with pytest.raises(FileNotFoundError, match="no hybrid or cuba model for repeat 3"):
+    with pytest.raises(FileNotFoundError, match=r"no hybrid or cuba model for repeat 3 .*the run holds .*hybrid repeat 0"):
         export_netx(run_dir, tmp_path / "x.net", repeat=3)

@@ -91,3 +91,48 @@ def test_bad_graph_settings_are_refused_by_name_before_lava_starts(hybrid_net, r
     with pytest.raises(ValueError) as caught:
         build_graph(hybrid_net[1], f"file:{raw_dataset}:0", **setting)
     assert str(caught.value) == message
+
+
+def _relabelled(src, dst, names):
+    """``src`` with its classes renamed and reordered: trial k keeps its object, now under ``names``."""
+    import shutil
+
+    import h5py
+
+    shutil.copy(src, dst)
+    with h5py.File(dst, "r+") as f:
+        old = [n.decode() if isinstance(n, bytes) else str(n) for n in f["label_names"][()]]
+        labels = f["labels"][()]
+        new_index = {name: names.index(name) if name in names else None for name in old}
+        renamed = [n for n in names]
+        del f["label_names"]
+        f["label_names"] = np.array(renamed, dtype=h5py.string_dtype())
+        f["labels"][...] = [new_index[old[k]] if new_index[old[k]] is not None else names.index("x")
+                            for k in labels]
+    return dst
+
+
+def test_a_file_that_lists_its_classes_otherwise_is_scored_by_class_name(hybrid_net, raw_dataset, tmp_path):
+    """A recording whose objects are listed in another order, or include one the model never saw:
+    labels are matched to the model's classes by name, and an unknown class's trials play unscored."""
+    from lava_proprio.deploy.graph import build_graph, labels_as_classes
+
+    def history(path):
+        g = build_graph(hybrid_net[1], f"file:{path}:0-2", margin=4, pause_ms=20)
+        try:
+            g.run()
+            return g, g.results()["history"]
+        finally:
+            g.stop()
+
+    _, plain = history(raw_dataset)
+    reordered, hist = history(_relabelled(raw_dataset, tmp_path / "reordered.h5", ["d", "c", "b", "a"]))
+    assert hist[:, 1].tolist() == plain[:, 1].tolist() == [0, 1, 2]  # the model's a, b, c
+    assert hist[:, 2].tolist() == plain[:, 2].tolist() and not reordered.unknown_classes
+    # trial 2's object ("c") is not one the model knows: played, decided, not scored
+    novel, hist = history(_relabelled(raw_dataset, tmp_path / "novel.h5", ["a", "b", "x", "d"]))
+    assert hist[:, 1].tolist() == [0, 1, -1] and hist[:, 2].tolist() == plain[:, 2].tolist()
+    assert novel.unknown_classes == ["x"]
+    # the same rule on its own
+    got, unknown = labels_as_classes([0, 1, 2, 1], ["b", "zz", "a"], ["a", "b", "c"])
+    assert got.tolist() == [1, -1, 0, -1] and unknown == ["zz"]

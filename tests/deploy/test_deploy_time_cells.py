@@ -135,3 +135,50 @@ def test_a_live_stream_restarts_the_time_cells_with_each_decision_window(clock_r
     assert rc == 0
     windows = re.findall(r"trial +(\d+) +done after (\d+) ms", capfd.readouterr().out)
     assert [(int(k), int(ms)) for k, ms in windows][:2] == [(0, 200), (1, 200)]
+
+
+def test_export_model_writes_what_export_netx_writes_for_the_same_model(clock_run, tmp_path):
+    """A model in hand (a notebook's) exports with its clock, horizon and calibrated margin, as
+    `lava-proprio export` does for the run that holds it."""
+    import h5py
+
+    from lava_proprio.data import read_dataset
+    from lava_proprio.deploy import export_model, export_netx, read_model_info
+    from lava_proprio.models import load_model
+    from lava_proprio.training.run_dir import RunDir
+
+    data_path, run_dir = clock_run
+    model = load_model(RunDir(run_dir).find_model(0, ["hybrid"])[0])
+    by_run = read_model_info(export_netx(run_dir, tmp_path / "run.net"))
+    by_model = read_model_info(export_model(model, tmp_path / "model.net", data=read_dataset(data_path),
+                                            train=RunDir(run_dir).train_indices()))
+    for name in ("n_inputs", "n_classes", "class_names", "channel_names", "layer_kinds", "sample_rate_hz",
+                 "encoder", "trial_ms", "model_class", "decision", "time_cells"):
+        assert getattr(by_model, name) == getattr(by_run, name), name
+    assert by_model.time_cells and by_model.decision["margin"] is not None
+    assert np.array_equal(by_model.calibration, by_run.calibration)
+    with h5py.File(tmp_path / "run.net") as a, h5py.File(tmp_path / "model.net") as b:
+        layers = {}
+
+        def keep(name, obj):  # visititems stops at the first callback that returns a value
+            if isinstance(obj, h5py.Dataset):
+                layers[name] = obj[()]
+
+        a["layer"].visititems(keep)
+        assert any(name.endswith("weight") for name in layers)
+        for name, value in layers.items():  # the same network, to the last stored value
+            assert np.array_equal(b["layer"][name][()], value), name
+
+    # without training trials there is no margin; without data, placeholder names and no encoder
+    bare = read_model_info(export_model(model, tmp_path / "bare.net"))
+    assert bare.decision["margin"] is None and bare.class_names == ["class_0", "class_1", "class_2"]
+    assert bare.time_cells == model.clock.to_dict()
+
+
+def test_export_model_refuses_a_model_that_is_not_an_snn_before_writing(tmp_path):
+    from lava_proprio.deploy import export_model
+    from lava_proprio.models import KNNSpike
+
+    with pytest.raises(ValueError, match="KNNSpike is not an SNN"):
+        export_model(KNNSpike(8, 3), tmp_path / "knn.net")
+    assert not (tmp_path / "knn.net").exists()

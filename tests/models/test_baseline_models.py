@@ -148,3 +148,22 @@ def test_a_baseline_parameter_of_the_wrong_kind_is_refused_by_name(cls, name, ba
     with pytest.raises(ValueError) as caught:
         cls(4, 3, **{name: bad})
     assert str(caught.value) == message
+
+
+@pytest.mark.parametrize("key", ["hybrid", "cuba", "lstm", "knn-spike"])
+def test_get_params_rebuilds_the_same_model(key):
+    """scikit-learn's contract: the constructor's parameters, enough to build the same estimator."""
+    from lava_proprio.models import CubaSNN, HybridSNN, KNNSpike, LSTMClassifier
+
+    model = {
+        "hybrid": lambda: HybridSNN(8, 3, hidden=(8, 8), time_cells=4, time_cell_relay=1.0, rf_period=500.0,
+                                    cuba_threshold=(1.25, 1.5, 1.5)),
+        "cuba": lambda: CubaSNN(8, 3, hidden=(6, 4), rate_window=100),
+        "lstm": lambda: LSTMClassifier(4, 3, hidden=(5, 5)),
+        "knn-spike": lambda: KNNSpike(8, 3, window_ms=50),
+    }[key]()
+    params = model.get_params()
+    again = type(model)(**params)
+    assert again.get_params() == params and params == model.config()
+    if hasattr(model, "parameters"):  # the same network: every weight's shape
+        assert [tuple(p.shape) for p in again.parameters()] == [tuple(p.shape) for p in model.parameters()]

@@ -36,9 +36,16 @@ def test_notebook_runs_end_to_end_exports_a_net_file_and_runs_it_in_lava(tmp_pat
     from lava_proprio.models import HybridSNN, load_model
 
     data = read_dataset(out / "tiny.h5")
-    assert data.spikes is not None and data.spikes.shape[1] == 2 * data.n_channels
+    # the population code of the full run, at two spindles per sensor
+    assert data.spike_layout["afferents_per_sensor"] == 2
+    assert data.spikes is not None and data.spikes.shape[1] == 2 * 2 * data.n_channels
     model = load_model(out / "model.pt")
     assert isinstance(model, HybridSNN) and model.hidden == (32, 32)
+    # the library's default network (the cpu preset's), at the notebook's tiny size
+    from lava_proprio.training.protocol import resolve_preset
+
+    assert model.clock is not None and model.clock.n_cells == resolve_preset("cpu")["snn"]["time_cells"]
+    assert model.clock.span == data.spikes.shape[-1] and model.rate_window == 1000
     _, test = stratified_split(data.labels, 0.8, seed=0)
     acc = model.score(data.spikes[test], data.labels[test])
     assert f"test accuracy {acc:.3f}" in text
@@ -56,6 +63,8 @@ def test_notebook_runs_end_to_end_exports_a_net_file_and_runs_it_in_lava(tmp_pat
     info = read_model_info(out / "hybrid.net")
     assert info.class_names == data.label_names and info.sample_rate_hz == data.sample_rate_hz
     assert info.calibration is not None and info.model_class == "HybridSNN"
+    assert info.time_cells == model.clock.to_dict()  # the graph's encoder appends the same clock
+    assert info.decision["calibrated_on"] == "training trials"
 
     # it ran in the Lava graph on every test trial and printed its decisions by name
     header = next(line for line in text.splitlines() if line.split()[:3] == ["trial", "label", "decision"])

@@ -71,6 +71,14 @@ def test_cli_writes_a_dataset(tmp_path, capsys):
     assert d.label_names == ["tennis_ball"] and d.raw.shape == (1, 4, 2100)
 
 
+def test_cli_takes_object_names_with_commas_as_well_as_spaces():
+    from lava_proprio.cli.simulate import object_names
+
+    assert object_names(["orange,sugar_box", "tennis_ball"]) == ["orange", "sugar_box", "tennis_ball"]
+    assert object_names(["orange, sugar_box,"]) == ["orange", "sugar_box"]
+    assert object_names(None) is None
+
+
 def test_bad_object_table_and_names_are_reported(tmp_path):
     bad = tmp_path / "objects.json"
     bad.write_text(json.dumps({"contact_classes": {"rigid": {"solref": [0.005, 1], "solimp": [0.9, 0.95, 0.001]}},

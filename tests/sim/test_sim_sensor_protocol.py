@@ -69,7 +69,7 @@ def test_a_wider_timing_spread_moves_the_phases_within_its_clip():
 
 
 @pytest.mark.parametrize("values, match", [
-    ({"timng": 0.1}, r"unknown variation field\(s\) 'timng'; the fields are placement_m, .*timing_max"),
+    ({"timng": 0.1}, r"unknown variation field\(s\) 'timng' \(did you mean 'timing'\?\); the fields are placement_m, .*timing_max"),
     ({"timing": -0.1}, r"variation timing must be a finite number >= 0, got -0.1"),
     ({"delay_s": "0.5"}, r"variation delay_s must be a finite number >= 0, got '0.5'"),
     ({"mass": True}, r"variation mass must be a finite number >= 0, got True"),

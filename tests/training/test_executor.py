@@ -162,6 +162,29 @@ def test_bad_grid_and_executor_fail_before_any_work(dataset, tmp_path, capsys):
     assert "lstm does not read batch_size" in err and "lstm_batch_size" in err
     assert main(["sweep", dataset, "--grid", "window_ms=50,100", "--model", "knn-raw", "--out", str(tmp_path / "s")]) == 1
     assert "knn-raw does not read window_ms" in capsys.readouterr().err
-    with pytest.raises(ValueError, match="cpus per task must be positive"):
+    with pytest.raises(ValueError, match="cpus_per_task must be a positive number, got 0"):
         run_protocol(dataset, tmp_path / "r", executor="ray", cpus_per_task=0, **TINY)
     assert not (tmp_path / "s").exists() and not (tmp_path / "r").exists()
+
+
+def test_a_cluster_address_where_nothing_answers_fails_at_once_naming_it(dataset, tmp_path):
+    """Not after ray.init's minute-long wait for a GCS that is not there."""
+    import socket
+    import subprocess
+    import sys
+    import time
+
+    from lava_proprio.training.executor import check_reachable
+
+    with socket.socket() as s:  # a port nothing listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with pytest.raises(ConnectionError, match=rf"cannot join the Ray cluster at ray://127.0.0.1:{port}: nothing answers"):
+        check_reachable(f"ray://127.0.0.1:{port}")
+    check_reachable("local"), check_reachable("auto")  # left to Ray
+    t0 = time.monotonic()
+    run = subprocess.run([sys.executable, "-m", "lava_proprio", "train", dataset, "--model", "knn-spike",
+                          "--executor", "ray", "--ray-address", f"127.0.0.1:{port}", "--out", str(tmp_path / "r"),
+                          "--quiet"], capture_output=True, text=True, timeout=120)
+    assert run.returncode != 0 and time.monotonic() - t0 < 60
+    assert f"cannot join the Ray cluster at 127.0.0.1:{port}: nothing answers" in run.stderr

@@ -111,6 +111,19 @@ def test_sweep_over_snn_parameters_trains_each_value_and_prints_a_command_that_r
     config = json.loads((out / f"point_{result['best']['point']}" / "hybrid" / "repeat_0" / "config.json").read_text())
     assert {k: config["kwargs"][k] for k in resolved} == json_like(resolved)
     assert resolved["rf_decay"] == result["best"]["params"]["snn.rf_decay"]
+    # the swept setting is named in the command even when the best value is the preset's own
+    # (the paper preset's rf_decay is 0.02, the first point)
+    from lava_proprio.training.sweep import train_command
+
+    assert f"--snn rf_decay={result['best']['params']['snn.rf_decay']}" in result["best"]["command"]
+    assert "--snn rf_decay=0.02" in train_command(dataset, "hybrid", {"preset": "paper", "snn": {"rf_decay": 0.02}},
+                                                  named={"snn.rf_decay": 0.02})
+    assert "rf_decay" not in train_command(dataset, "hybrid", {"preset": "paper", "snn": {"rf_decay": 0.02}})
+    assert "--lr 0.001" in train_command(dataset, "hybrid", {"preset": "paper", "lr": 0.001}, named=["lr"])
+    # a setting at the preset's value is left to the preset, unless it was swept
+    assert train_command(dataset, "hybrid", {"preset": "cpu", "lr": 0.01, "batch_size": 4, "epochs": 40}) == \
+        f"lava-proprio train {dataset} --model hybrid --out RUN_DIR"
+    assert "--epochs 40" in train_command(dataset, "hybrid", {"epochs": 40}, named=["epochs"])
     md = (out / "sweep.md").read_text()
     assert "snn.rf_decay" in md and "| 0.05 |" in md
 

@@ -442,7 +442,8 @@ def test_bad_configurations_fail_with_clear_messages(dataset, tmp_path, capsys):
     with pytest.raises(ValueError, match="batch_size must be a whole number"):
         CubaSNN(4, 2, hidden=(4, 4)).fit(np.zeros((2, 4, 10), np.float32), np.array([0, 1]), epochs=1,
                                          batch_size=2.5)
-    with pytest.raises(ValueError, match="no encoded spikes.*hybrid"):
+    with pytest.raises(ValueError, match=r"no encoded spikes, which hybrid needs; encode it first "
+                                         r"\(`lava-proprio encode .*`"):
         run_protocol(no_spikes, tmp_path / "r3", models="hybrid", epochs=1)
     assert not (tmp_path / "r3").exists()  # nothing half-written
     for argv, msg in [
@@ -544,7 +545,8 @@ def test_presets_and_neuron_parameters_reach_the_saved_models(dataset, tmp_path)
     # a parameter for one network alone: KEY.NAME, checked as NAME is
     assert resolve_preset("cpu", snn={"cuba.balance": {0: 6}})["snn"]["cuba.balance"] == {0: 6}
     for bad in ("cuba.rf_periods", "lstm.balance", "cuba."):
-        with pytest.raises(ValueError, match=rf"unknown SNN parameter\(s\): {re.escape(bad)};.*cuba\.NAME"):
+        with pytest.raises(ValueError, match=rf"unknown SNN parameter\(s\): {re.escape(bad)}"
+                                             rf"( \(did you mean '[a-z_]+'\?\))?;.*cuba\.NAME"):
             resolve_preset("cpu", snn={bad: 1})
     with pytest.raises(ValueError, match="unknown preset"):
         resolve_preset("gpu")

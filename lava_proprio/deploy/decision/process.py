@@ -15,6 +15,7 @@ from lava.magma.core.process.process import AbstractProcess
 from lava.magma.core.process.variable import Var
 
 from lava_proprio.deploy.decision.state import HISTORY_FIELDS, STATUS_FIELDS
+from lava_proprio.errors import positive_number
 from lava_proprio.models.decision import check_horizon
 
 
@@ -66,8 +67,8 @@ class Decision(AbstractProcess):
                  horizon: ty.Optional[int] = None, name: ty.Optional[str] = None):
         if not trial_input and window is None:
             raise ValueError("a Decision without trial_in needs a window (steps)")
-        if realtime_hz is not None and realtime_hz <= 0:
-            raise ValueError(f"realtime_hz must be positive, got {realtime_hz}")
+        if realtime_hz is not None:
+            realtime_hz = positive_number(realtime_hz, "realtime_hz")
         super().__init__(n_classes=int(n_classes), margin=None if margin is None else int(margin),
                          trial_input=bool(trial_input), window=window,
                          labels=None if labels is None else np.asarray(labels, np.int64),
@@ -79,3 +80,8 @@ class Decision(AbstractProcess):
         self.history = Var(shape=(int(max_trials), len(HISTORY_FIELDS)), init=-1)
         self.history_counts = Var(shape=(int(max_trials), int(n_classes)), init=0)
         self.n_done = Var(shape=(1,), init=0)
+
+    def __del__(self):
+        # arguments refused before AbstractProcess.__init__ ran leave no runtime to stop
+        if "_runtime" in self.__dict__:
+            super().__del__()

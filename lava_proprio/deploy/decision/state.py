@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from lava_proprio.errors import whole_number
 from lava_proprio.models.decision import NO_CLASS, check_horizon, leading as _leading
 
 #: Columns of :attr:`DecisionState.status`, before the per-class counts.
@@ -58,16 +59,10 @@ class DecisionState:
 
     def __init__(self, n_classes: int, margin: int = 8, labels=None, window: int | None = None,
                  max_trials: int = 1024, horizon: int | None = None):
-        if int(n_classes) < 1:
-            raise ValueError(f"n_classes must be positive, got {n_classes}")
-        if margin is not None and int(margin) < 1:
-            raise ValueError(f"margin must be at least 1 spike (or None), got {margin}")
-        if window is not None and int(window) < 1:
-            raise ValueError(f"window must be positive, got {window}")
-        self.n_classes = int(n_classes)
-        self.margin = None if margin is None else int(margin)
+        self.n_classes = whole_number(n_classes, "n_classes")
+        self.margin = None if margin is None else whole_number(margin, "margin")  # in spikes
         self.labels = None if labels is None else np.asarray(labels, np.int64)
-        self.window = None if window is None else int(window)
+        self.window = None if window is None else whole_number(window, "window")
         self.horizon = check_horizon(horizon)
         self.max_trials = int(max_trials)
         self.history = np.full((self.max_trials, len(HISTORY_FIELDS)), -1, np.int64)

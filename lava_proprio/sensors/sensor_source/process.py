@@ -13,7 +13,7 @@ from lava.magma.core.process.variable import Var
 
 __all__ = ["SensorSource", "COUNT_NAMES"]
 
-from lava_proprio.errors import whole_number
+from lava_proprio.errors import positive_number, whole_number
 from lava_proprio.sensors.stream import DEFAULT_BAUD, ENCODINGS
 
 #: Order of the entries of the ``counts`` Var.
@@ -111,6 +111,10 @@ class SensorSource(AbstractProcess):
                  print_error: bool = True, name=None, log_config=None):
         n_channels = whole_number(n_channels, "SensorSource: n_channels")
         max_lag_steps = whole_number(max_lag_steps, "SensorSource: max_lag_steps")
+        if rate_hz is not None:
+            rate_hz = positive_number(rate_hz, "SensorSource: rate_hz")
+        stall_timeout_s = positive_number(stall_timeout_s, "SensorSource: stall_timeout_s")
+        startup_timeout_s = positive_number(startup_timeout_s, "SensorSource: startup_timeout_s")
         super().__init__(url=str(url), n_channels=int(n_channels), baudrate=int(baudrate),
                          stall_timeout_s=float(stall_timeout_s), on_stall=on_stall,
                          startup_timeout_s=float(startup_timeout_s), encoding=encoding,
@@ -119,12 +123,8 @@ class SensorSource(AbstractProcess):
                          log_config=log_config)
         if encoding not in ENCODINGS:
             raise ValueError(f"SensorSource: encoding must be one of {ENCODINGS}, got {encoding!r}")
-        if rate_hz is not None and not rate_hz > 0:
-            raise ValueError(f"SensorSource: rate_hz must be positive, got {rate_hz}")
         if on_stall not in ("hold", "raise"):
             raise ValueError(f"SensorSource: on_stall must be 'hold' or 'raise', got {on_stall!r}")
-        if not stall_timeout_s > 0 or not startup_timeout_s > 0:
-            raise ValueError("SensorSource: stall_timeout_s and startup_timeout_s must be positive")
         fd, self._error_path = tempfile.mkstemp(prefix="lava-proprio-sensor-", suffix=".err")
         os.close(fd)
         # removed when the process object goes, or at the latest when Python exits (also after a
