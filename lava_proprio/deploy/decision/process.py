@@ -11,15 +11,15 @@ import typing as ty
 
 import numpy as np
 from lava.magma.core.process.ports.ports import InPort
-from lava.magma.core.process.process import AbstractProcess
 from lava.magma.core.process.variable import Var
 
 from lava_proprio.deploy.decision.state import HISTORY_FIELDS, STATUS_FIELDS
 from lava_proprio.errors import positive_number
+from lava_proprio.lava_types import CheckedProcess
 from lava_proprio.models.decision import check_horizon
 
 
-class Decision(AbstractProcess):
+class Decision(CheckedProcess):
     """Accumulates output spikes per trial and decides, every step.
 
     Parameters
@@ -80,8 +80,3 @@ class Decision(AbstractProcess):
         self.history = Var(shape=(int(max_trials), len(HISTORY_FIELDS)), init=-1)
         self.history_counts = Var(shape=(int(max_trials), int(n_classes)), init=0)
         self.n_done = Var(shape=(1,), init=0)
-
-    def __del__(self):
-        # arguments refused before AbstractProcess.__init__ ran leave no runtime to stop
-        if "_runtime" in self.__dict__:
-            super().__del__()

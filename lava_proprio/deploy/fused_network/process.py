@@ -9,14 +9,14 @@ import typing as ty
 
 import numpy as np
 from lava.magma.core.process.ports.ports import InPort, OutPort
-from lava.magma.core.process.process import AbstractProcess
 from lava.magma.core.process.variable import Var
 
 from lava_proprio.deploy.decision.state import HISTORY_FIELDS, STATUS_FIELDS
+from lava_proprio.lava_types import CheckedProcess
 from lava_proprio.models.decision import check_horizon
 
 
-class FusedNetwork(AbstractProcess):
+class FusedNetwork(CheckedProcess):
     """All layers of an exported SNN in one Process.
 
     Runs :class:`~lava_proprio.deploy.fixed_point.FixedPointNetwork`, the

@@ -10,17 +10,17 @@ from typing import Optional
 
 import numpy as np
 from lava.magma.core.process.ports.ports import InPort, OutPort
-from lava.magma.core.process.process import AbstractProcess
 from lava.magma.core.process.variable import Var
 
 from lava_proprio.encoding.conditioning import check_calibration
 from lava_proprio.encoding.params import SpindleParams
 from lava_proprio.encoding.population import Population
 from lava_proprio.encoding.stream import check_index, check_gamma
+from lava_proprio.lava_types import CheckedProcess
 from lava_proprio.time_cells import TimeCells
 
 
-class SpindleEncoder(AbstractProcess):
+class SpindleEncoder(CheckedProcess):
     """Muscle-spindle encoder for ``C`` sensors x ``N`` spindles, one 1 ms step per time step.
 
     Parameters
@@ -77,9 +77,6 @@ class SpindleEncoder(AbstractProcess):
                  afferents_per_sensor: int = 1, gamma_spread=0.0,
                  time_cells=None, clock_window: Optional[int] = None,
                  name: Optional[str] = None) -> None:
-        # Set before validating, so that a rejected process can still be
-        # garbage-collected (AbstractProcess.__del__ looks at the runtime).
-        self._runtime = None
         cal = np.asarray(calibration, dtype=np.float64)
         n_ch = cal.shape[0] if cal.ndim == 2 else -1
         cal = check_calibration(cal, n_ch)

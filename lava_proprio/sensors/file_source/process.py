@@ -4,17 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 from lava.magma.core.process.ports.ports import OutPort
-from lava.magma.core.process.process import AbstractProcess
 from lava.magma.core.process.variable import Var
 
 from lava_proprio.data.dataset_file import DatasetFile
 from lava_proprio.errors import whole_number
+from lava_proprio.lava_types import CheckedProcess
 from lava_proprio.sensors.replay import Schedule, grid_steps
 
 __all__ = ["FileSource"]
 
 
-class FileSource(AbstractProcess):
+class FileSource(CheckedProcess):
     """Replays the raw readings of chosen trials of a dataset file on the 1 ms grid.
 
     Each trial plays at its recorded rate: reading ``k`` becomes visible at step
@@ -62,7 +62,6 @@ class FileSource(AbstractProcess):
     """
 
     def __init__(self, path, trials=None, pause_ms: int = 100, loop: bool = False, name=None, log_config=None):
-        # AbstractProcess first: its __del__ needs it even when validation below fails.
         super().__init__(path=str(path), name=name, log_config=log_config)
         with DatasetFile(path) as f:
             n_channels = f.n_channels

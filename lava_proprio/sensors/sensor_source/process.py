@@ -8,12 +8,12 @@ import weakref
 
 import numpy as np
 from lava.magma.core.process.ports.ports import OutPort
-from lava.magma.core.process.process import AbstractProcess
 from lava.magma.core.process.variable import Var
 
 __all__ = ["SensorSource", "COUNT_NAMES"]
 
 from lava_proprio.errors import positive_number, whole_number
+from lava_proprio.lava_types import CheckedProcess
 from lava_proprio.sensors.stream import DEFAULT_BAUD, ENCODINGS
 
 #: Order of the entries of the ``counts`` Var.
@@ -21,7 +21,7 @@ COUNT_NAMES = ("samples", "bad_checksum", "malformed", "wrong_channels", "partia
                "spike_lines")
 
 
-class SensorSource(AbstractProcess):
+class SensorSource(CheckedProcess):
     """Emits the latest sample of the sensor board at every step, never blocking on the port.
 
     The port (any pyserial URL: ``/dev/ttyUSB0``, ``socket://host:port``, a pty
@@ -140,11 +140,6 @@ class SensorSource(AbstractProcess):
         self.stalls = Var(shape=(1,), init=np.zeros(1, dtype=np.int64))
         self.timestamp_us = Var(shape=(1,), init=np.full(1, -1, dtype=np.int64))
         self.counts = Var(shape=(len(COUNT_NAMES),), init=np.zeros(len(COUNT_NAMES), dtype=np.int64))
-
-    def __del__(self):
-        # arguments refused before AbstractProcess.__init__ ran leave no runtime to stop
-        if "_runtime" in self.__dict__:
-            super().__del__()
 
     @property
     def error(self) -> str | None:
