@@ -168,18 +168,30 @@ def export_model(model, out, data=None, train=None, **info) -> Path:
         Its training trials, for the early-decision margin.
     **info
         :class:`~lava_proprio.deploy.netx_file.ModelInfo` fields that override what ``data``
-        gives (``class_names``, ``channel_names``, ``sample_rate_hz``, ``provenance``, ...).
+        gives (``class_names``, ``channel_names``, ``sample_rate_hz``, ``provenance``, ...);
+        a name that is not such a field, or one the network itself gives (``n_classes``, ...),
+        is refused before any work.
 
     Returns
     -------
     Path
         The written file.
     """
+    import dataclasses
+
     from lava_proprio.atomic import check_output
+    from lava_proprio.errors import did_you_mean
 
     check_output(out, make_parents=True)  # before any forward pass
     if not hasattr(model, "blocks"):
         raise ValueError(f"a {type(model).__name__} is not an SNN: only HybridSNN and CubaSNN export to netx")
+    # the network itself gives these; the rest may be overridden
+    given = {"n_inputs", "n_classes", "layer_kinds", "model_class", "time_cells"}
+    known = sorted({f.name for f in dataclasses.fields(ModelInfo)} - given)
+    for name in info:
+        if name not in known:
+            raise ValueError(f"export_model: {name!r} is not a field it can set{did_you_mean(name, known)}; "
+                             f"it sets {', '.join(known)}")
     fields = dataset_info(data) if data is not None else {}
     if data is not None and train is not None:
         fields["decision"] = calibrate_early_decisions(model, data, train)

@@ -182,3 +182,17 @@ def test_export_model_refuses_a_model_that_is_not_an_snn_before_writing(tmp_path
     with pytest.raises(ValueError, match="KNNSpike is not an SNN"):
         export_model(KNNSpike(8, 3), tmp_path / "knn.net")
     assert not (tmp_path / "knn.net").exists()
+
+
+def test_export_model_names_a_misspelt_field_before_any_work(tmp_path):
+    from lava_proprio.deploy import export_model, read_model_info
+    from lava_proprio.models import HybridSNN
+
+    model = HybridSNN(8, 3, hidden=(8, 8))
+    with pytest.raises(ValueError, match=r"'class_name' is not a field it can set \(did you mean 'class_names'\?\)"):
+        export_model(model, tmp_path / "model.net", class_name=["a", "b", "c"])
+    with pytest.raises(ValueError, match="'n_classes' is not a field"):  # the network gives it
+        export_model(model, tmp_path / "model.net", n_classes=3)
+    assert not (tmp_path / "model.net").exists()
+    written = export_model(model, tmp_path / "model.net", class_names=["a", "b", "c"])
+    assert read_model_info(written).class_names == ["a", "b", "c"]
