@@ -95,6 +95,7 @@ POSITIVE = {
     "SensorSource: rate_hz": _sensor_source("rate_hz"),
     "SensorSource: stall_timeout_s": _sensor_source("stall_timeout_s"),
     "SensorSource: startup_timeout_s": _sensor_source("startup_timeout_s"),
+    "SensorSource: check_s": _sensor_source("check_s"),
     "input_gain": _snn_input_gain,
     "lr": _fitting_lr,
 }
@@ -143,6 +144,16 @@ def test_positive_settings_refuse_nan_text_flags_and_nonpositive_values(name, va
     kind = "a number or 'default'" if name == "input_gain" and isinstance(value, (str, bool)) else "a positive number"
     with pytest.raises(ValueError, match=f"^{name} must be {kind}, got {re.escape(repr(value))}$"):
         POSITIVE[name](value)
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), "1", True, False, -1])
+def test_gpus_per_task_is_zero_or_a_positive_number(value):
+    from lava_proprio.training.executor import check_executor
+
+    with pytest.raises(ValueError, match=f"^gpus_per_task must be a positive number, got {re.escape(repr(value))}$"):
+        check_executor("ray", gpus_per_task=value)
+    for fine in (0, 0.0, 0.25, 2):
+        assert check_executor("ray", gpus_per_task=fine) == "ray"
 
 
 @pytest.mark.parametrize("value", [float("nan"), "3", True, 0.5, 2.5])

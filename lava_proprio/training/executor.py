@@ -61,8 +61,9 @@ def check_executor(executor: str, cpus_per_task: float | None = None, gpus_per_t
         raise ValueError(f"executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
     if cpus_per_task is not None:
         positive_number(cpus_per_task, "cpus_per_task")
-    if float(gpus_per_task) < 0:
-        raise ValueError(f"gpus per task must be at least 0, got {gpus_per_task}")
+    none = isinstance(gpus_per_task, (int, float)) and not isinstance(gpus_per_task, bool) and gpus_per_task == 0
+    if not none:  # 0, the default, asks for no GPU
+        positive_number(gpus_per_task, "gpus_per_task")
     return executor
 
 

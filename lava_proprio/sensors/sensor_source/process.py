@@ -115,6 +115,7 @@ class SensorSource(CheckedProcess):
             rate_hz = positive_number(rate_hz, "SensorSource: rate_hz")
         stall_timeout_s = positive_number(stall_timeout_s, "SensorSource: stall_timeout_s")
         startup_timeout_s = positive_number(startup_timeout_s, "SensorSource: startup_timeout_s")
+        check_s = positive_number(check_s, "SensorSource: check_s")
         super().__init__(url=str(url), n_channels=int(n_channels), baudrate=int(baudrate),
                          stall_timeout_s=float(stall_timeout_s), on_stall=on_stall,
                          startup_timeout_s=float(startup_timeout_s), encoding=encoding,
