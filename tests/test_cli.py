@@ -61,6 +61,21 @@ def test_simulate_and_run_flags_have_help_and_defaults():
                     f"{name} {flag}: help does not name its default {action.default!r}")
 
 
+def test_every_progress_bar_is_silenced_by_the_same_flag():
+    """A command that draws a progress bar takes `--quiet` to silence it (and no other spelling,
+    but for simulate's first name `--no-progress`, kept as an alias)."""
+    subs = _subparsers()
+    with_progress = {name for name, sub in subs.items()
+                     if any("progress" in (a.help or "") for a in sub._actions)}
+    assert {"encode", "record", "simulate", "train", "sweep", "verify"} <= with_progress
+    for name in with_progress:
+        flags = {f for a in subs[name]._actions if "progress" in (a.help or "") for f in a.option_strings}
+        assert "--quiet" in flags and flags <= {"--quiet", "--no-progress"}, (name, flags)
+    assert subs["simulate"].parse_args(["--out", "X.h5", "--no-progress"]).quiet
+    assert subs["simulate"].parse_args(["--out", "X.h5", "--quiet"]).quiet
+    assert not subs["simulate"].parse_args(["--out", "X.h5"]).quiet
+
+
 @pytest.mark.parametrize("argv, hint", [
     (["train", "DATA.h5", "--model", "hybird", "--out", "RUN"], "unknown model 'hybird' (did you mean 'hybrid'?)"),
     (["train", "DATA.h5", "--model", "hybrid", "--snn", "cuba.rf_decai=0.1", "--out", "RUN"],

@@ -24,7 +24,8 @@ def register(subparsers) -> None:
                    help="a field of the trial-to-trial spread (lava_proprio.sim.Variation), repeatable; "
                         "e.g. --variation timing=0.1 --variation timing_max=0.3 --variation delay_s=0.5 for "
                         "the pace of a hand moved by a person (default: none, a robot-driven rig's spread)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    # --quiet as encode, record and train take it; --no-progress is the name it had first
+    p.add_argument("--quiet", "--no-progress", dest="quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
@@ -55,7 +56,7 @@ def run(args) -> int:
 
     variation = parse_variation(args.variation or [])  # simulate_dataset checks it before any trial
     path = simulate_dataset(args.out, trials_per_object=args.trials_per_object, seed=args.seed,
-                            workers=args.workers, objects=object_names(args.objects), progress=not args.no_progress,
+                            workers=args.workers, objects=object_names(args.objects), progress=not args.quiet,
                             object_table=args.object_table, variation=variation)
     print(path)
     return 0

@@ -5,7 +5,6 @@ from __future__ import annotations
 from lava_proprio.atomic import save_figure
 
 
-
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "verify", help="check the Lava graph against the torch model on the test split",
@@ -29,6 +28,7 @@ def register(subparsers) -> None:
     p.add_argument("--separate-decision", action="store_true",
                    help="fused network: run the Decision as its own Lava process instead of inside "
                         "the network's (slower on a CPU, same results)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
@@ -58,7 +58,7 @@ def run(args) -> int:
     from lava_proprio.deploy.verify import verify
 
     rep = verify(args.model, args.run_dir, args.data, trials=args.trials, network=args.network,
-                 repeat=args.repeat, progress=True, pause_ms=args.pause_ms,
+                 repeat=args.repeat, progress=not args.quiet, pause_ms=args.pause_ms,
                  merge_decision=None if args.network == "netx" else not args.separate_decision)
     names = rep.info.class_names
 

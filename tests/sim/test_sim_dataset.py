@@ -65,7 +65,7 @@ def test_cli_writes_a_dataset(tmp_path, capsys):
 
     out = tmp_path / "cli.h5"
     rc = main(["simulate", "--out", str(out), "--trials-per-object", "1", "--objects", "tennis_ball",
-               "--workers", "1", "--no-progress"])
+               "--workers", "1", "--quiet"])
     assert rc == 0 and out.exists()
     d = read_dataset(out)
     assert d.label_names == ["tennis_ball"] and d.raw.shape == (1, 4, 2100)
@@ -106,7 +106,7 @@ def test_a_variation_paces_the_trials_and_is_recorded(tmp_path, capsys):
                                           objects=["orange"], progress=False))
     out = tmp_path / "paced.h5"
     rc = main(["simulate", "--out", str(out), "--trials-per-object", "1", "--objects", "orange", "--seed", "3",
-               "--workers", "1", "--no-progress", "--variation", "timing=0.1", "--variation", "timing_max=0.3",
+               "--workers", "1", "--quiet", "--variation", "timing=0.1", "--variation", "timing_max=0.3",
                "--variation", "delay_s=0.5"])
     assert rc == 0
     paced = read_dataset(out)
@@ -131,6 +131,6 @@ def test_a_bad_variation_stops_the_cli_before_any_trial(tmp_path, capsys):
     for item, says in [("timing", "expected NAME=VALUE"), ("timing=fast", "'fast' is not a number"),
                        ("pace=0.1", "unknown variation field(s) 'pace'")]:
         rc = main(["simulate", "--out", str(out), "--trials-per-object", "1", "--objects", "orange",
-                   "--workers", "1", "--no-progress", "--variation", item])
+                   "--workers", "1", "--quiet", "--variation", item])
         assert rc != 0 and says in capsys.readouterr().err
     assert not out.exists()
