@@ -22,6 +22,36 @@ from lava_proprio.models.utils import atomic_torch_save, check_labels
 FORMAT = "lava-proprio-model"
 FORMAT_VERSION = 1
 
+#: What every model's :meth:`~ClassifierInterface.from_data` takes besides ``data`` and ``seed``:
+#: the protocol hands each model all of them and each uses its own (the SNNs ``snn``, the LSTM
+#: ``lstm_hidden``, kNN on spike counts ``window_ms`` and ``stride_ms``).
+FROM_DATA_SETTINGS = ("snn", "lstm_hidden", "window_ms", "stride_ms")
+
+
+def check_from_data_settings(cls, settings: dict, own: tuple = ()) -> None:
+    """A TypeError naming every setting ``from_data`` does not take (:data:`FROM_DATA_SETTINGS`),
+    before a model is built: a constructor parameter given there (``hidden=...``) would
+    otherwise be dropped without a word. ``own``: the settings the class itself uses, which
+    the hints point to."""
+    import inspect
+
+    from lava_proprio.errors import did_you_mean
+
+    bad = [str(name) for name in settings if name not in FROM_DATA_SETTINGS]
+    if not bad:
+        return
+    params = inspect.signature(cls.__init__).parameters
+
+    def hint(name):
+        if "snn" in own and name in params:
+            return f" (a constructor parameter: snn={{{name!r}: ...}})"
+        return did_you_mean(name, own)
+
+    raise TypeError(
+        f"{cls.__name__}.from_data() got unknown setting(s) {', '.join(repr(n) + hint(n) for n in bad)}; "
+        f"it takes data, seed and {', '.join(FROM_DATA_SETTINGS)}, each model using its own (an SNN's "
+        f"constructor parameters go in snn={{...}}; training settings such as epochs and lr go to fit())")
+
 
 class ClassifierInterface:
     """Shared helpers; subclasses provide ``predictions_over_time``.
@@ -47,7 +77,8 @@ class ClassifierInterface:
 
     @classmethod
     def from_data(cls, data, seed: int = 0, **settings):
-        """A model sized for ``data``; ``settings`` are the protocol's (each class takes its own)."""
+        """A model sized for ``data``; ``settings`` are the protocol's (:data:`FROM_DATA_SETTINGS`:
+        each class takes its own and ignores the others'; any other name is refused)."""
         raise NotImplementedError
 
     @classmethod

@@ -24,7 +24,7 @@ import numpy as np
 import torch
 
 from lava_proprio.errors import positive_number, whole_number
-from lava_proprio.models.base import ClassifierInterface
+from lava_proprio.models.base import ClassifierInterface, check_from_data_settings
 from lava_proprio.models.utils import check_labels
 from lava_proprio.models.timeline import time_points
 from lava_proprio.timebase import duration_ms, samples_by
@@ -186,7 +186,8 @@ class KNNRaw(_KNNBase):
     input_kind = "raw"
 
     @classmethod
-    def from_data(cls, data, seed: int = 0, **_other_models_settings):
+    def from_data(cls, data, seed: int = 0, **other_models_settings):
+        check_from_data_settings(cls, other_models_settings)
         return cls(cls.n_inputs_of(data), data.n_classes, sample_rate_hz=float(data.sample_rate_hz),
                    seed=int(seed))
 
@@ -239,7 +240,8 @@ class KNNSpike(_KNNBase):
 
     @classmethod
     def from_data(cls, data, seed: int = 0, window_ms: int = 100, stride_ms: int | None = None,
-                  **_other_models_settings):
+                  **other_models_settings):
+        check_from_data_settings(cls, other_models_settings, own=("window_ms", "stride_ms"))
         return cls(cls.n_inputs_of(data), data.n_classes, window_ms=int(window_ms),
                    stride_ms=int(stride_ms or window_ms), seed=int(seed))
 

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from lava_proprio.errors import positive_number, whole_number
-from lava_proprio.models.base import TorchClassifierMixin
+from lava_proprio.models.base import TorchClassifierMixin, check_from_data_settings
 from lava_proprio.models.loss import StepCrossEntropy
 from lava_proprio.timebase import duration_ms, samples_by
 
@@ -44,7 +44,8 @@ class LSTMClassifier(TorchClassifierMixin, torch.nn.Module):
     batch_setting = "lstm_batch_size"
 
     @classmethod
-    def from_data(cls, data, seed: int = 0, lstm_hidden=(400, 400), **_other_models_settings):
+    def from_data(cls, data, seed: int = 0, lstm_hidden=(400, 400), **other_models_settings):
+        check_from_data_settings(cls, other_models_settings, own=("lstm_hidden",))
         return cls(cls.n_inputs_of(data), data.n_classes, hidden=list(lstm_hidden),
                    sample_rate_hz=float(data.sample_rate_hz))
 

@@ -30,7 +30,7 @@ import torch
 
 from lava_proprio.errors import positive_number, whole_number
 from lava_proprio.models.augment import shift_trials
-from lava_proprio.models.base import TorchClassifierMixin
+from lava_proprio.models.base import TorchClassifierMixin, check_from_data_settings
 from lava_proprio.models.decision import calibrate_horizon, check_horizon, decisions_at
 from lava_proprio.models.loss import SpikeRateLoss, check_onset, valid_mask
 from lava_proprio.models.utils import json_like
@@ -407,9 +407,10 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
     unused_params: tuple = ()
 
     @classmethod
-    def from_data(cls, data, seed: int = 0, snn=None, **_other_models_settings):
+    def from_data(cls, data, seed: int = 0, snn=None, **other_models_settings):
         """A network for ``data``'s channels and classes; ``snn``: constructor parameters, shared
         or for this network alone (``"cuba.balance"``, :func:`network_parameters`)."""
+        check_from_data_settings(cls, other_models_settings, own=("snn",))
         snn = network_parameters(snn, cls.key)
         if snn.get("tied_spindles") == "data":
             snn["tied_spindles"] = int(data.spike_layout["afferents_per_sensor"])
