@@ -25,7 +25,7 @@ import torch
 
 from lava_proprio.errors import positive_number, whole_number
 from lava_proprio.models.base import ClassifierInterface, check_from_data_settings
-from lava_proprio.models.utils import check_labels
+from lava_proprio.models.utils import check_labels, check_values
 from lava_proprio.models.timeline import time_points
 from lava_proprio.timebase import duration_ms, samples_by
 
@@ -81,6 +81,7 @@ class _KNNBase(ClassifierInterface):
             raise ValueError(
                 f"{type(self).__name__} expects arrays shaped (trials, {self.n_inputs}, time), got {x.shape}"
             )
+        check_values(x, type(self).__name__, "spikes" if self.input_kind == "spikes" else "readings")
 
     def _check_fitted(self):
         if self.k_ is None:

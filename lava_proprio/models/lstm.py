@@ -19,6 +19,7 @@ import torch
 from lava_proprio.errors import positive_number, whole_number
 from lava_proprio.models.base import TorchClassifierMixin, check_from_data_settings
 from lava_proprio.models.loss import StepCrossEntropy
+from lava_proprio.models.utils import check_values
 from lava_proprio.timebase import duration_ms, samples_by
 
 
@@ -109,6 +110,7 @@ class LSTMClassifier(TorchClassifierMixin, torch.nn.Module):
                 f"LSTMClassifier expects raw readings shaped (trials, {self.n_inputs}, samples), "
                 f"got {x.shape}"
             )
+        check_values(x, "LSTMClassifier", "readings")
 
     def _to_tensor(self, x, device) -> torch.Tensor:
         return torch.as_tensor(np.asarray(x), dtype=torch.float32, device=device)

@@ -33,7 +33,7 @@ from lava_proprio.models.augment import shift_trials
 from lava_proprio.models.base import TorchClassifierMixin, check_from_data_settings
 from lava_proprio.models.decision import calibrate_horizon, check_horizon, decisions_at
 from lava_proprio.models.loss import SpikeRateLoss, check_onset, valid_mask
-from lava_proprio.models.utils import json_like
+from lava_proprio.models.utils import check_values, json_like
 from lava_proprio.time_cells import TimeCells
 from lava_proprio.timebase import MAX_AXON_DELAY
 
@@ -834,6 +834,7 @@ class SpikingClassifier(TorchClassifierMixin, torch.nn.Module):
                 f"{type(self).__name__} expects spikes shaped (trials, {self.n_inputs}, steps), "
                 f"got {x.shape}"
             )
+        check_values(x, type(self).__name__, "spikes")
 
     def _to_tensor(self, x: np.ndarray, device) -> torch.Tensor:
         return torch.as_tensor(np.asarray(x), dtype=torch.float32, device=device)

@@ -55,3 +55,28 @@ def test_a_misspelt_setting_names_the_one_meant(data):
         MODEL_CLASSES["lstm"].from_data(data, lstm_hiden=(8, 8))
     with pytest.raises(TypeError, match=r"'window' \(did you mean 'window_ms'\?\)"):
         MODEL_CLASSES["knn-spike"].from_data(data, window=50)
+
+
+@pytest.mark.parametrize("key", sorted(MODEL_CLASSES))
+def test_a_value_the_model_cannot_take_is_named_by_trial_channel_and_time(data, key):
+    cls = MODEL_CLASSES[key]
+    model = cls.from_data(data, **PROTOCOL_SETTINGS)
+    spikes = cls.input_kind == "spikes"
+    x = (data.spikes if spikes else data.raw).astype(np.float32)
+    bad = x.copy()
+    bad[2, 3, 17] = 2.0 if spikes else np.nan
+    with pytest.raises(ValueError) as err:
+        model.fit(bad, data.labels)
+    want = ("expects 0/1 spikes" if spikes else "expects finite readings")
+    assert f"{cls.__name__} {want}" in str(err.value)
+    assert (f"trial 2, channel 3 holds {2.0 if spikes else float('nan')!r} at "
+            f"{'step' if spikes else 'sample'} 17") in str(err.value)
+    if spikes:  # NaN is not a spike either; a bool array passes without a scan
+        bad[2, 3, 17] = np.nan
+        with pytest.raises(ValueError, match="holds nan at step 17"):
+            model.fit(bad, data.labels)
+        import torch
+
+        with pytest.raises(ValueError, match="trial 2, channel 3 holds 2.0"):
+            model._check_input(torch.as_tensor(np.where(np.isnan(bad), 2.0, bad)))
+        model._check_input(data.spikes)
