@@ -144,6 +144,11 @@ def read_payload(path, map_location="cpu") -> dict:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no model file at {path}")
+    with open(path, "rb") as f:
+        if f.read(8) == b"\x89HDF\r\n\x1a\n":  # torch's own error would say "weights_only"
+            raise InputError("is an HDF5 file (a dataset, or a netx model from `lava-proprio export`), not a "
+                             "model saved by .save(); load_model reads the model.pt files of a training run "
+                             "(RUN_DIR/<model>/repeat_<k>/model.pt) and what save() writes", path=path)
     try:
         payload = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as exc:  # corrupt or not ours

@@ -112,6 +112,14 @@ def test_knn_spike_round_trip_and_bad_input(tmp_path):
     (tmp_path / "junk.pt").write_bytes(b"not a model")
     with pytest.raises(ValueError, match="junk.pt"):
         load_model(tmp_path / "junk.pt")
+    # a dataset or an exported .net given for a saved model: said so, not torch's weights_only advice
+    import h5py
+
+    with h5py.File(tmp_path / "data.h5", "w") as f:
+        f["raw"] = np.zeros((1, 2, 3))
+    with pytest.raises(ValueError, match=r"data\.h5: is an HDF5 file .* not a model saved by \.save\(\)") as err:
+        load_model(tmp_path / "data.h5")
+    assert "weights_only" not in str(err.value)
 
 
 def test_raw_models_use_every_sample_when_the_trial_length_is_not_whole_ms():
