@@ -229,6 +229,11 @@ def _open(path):
     import h5py
 
     path = Path(path)
+    if path.is_dir():  # a RUN_DIR, most likely: name the models exported into it
+        nets = sorted(str(p) for p in path.glob("*.net"))
+        raise FileNotFoundError(
+            f"{path} is a directory, not a model file; give the .net file `lava-proprio export` wrote"
+            + (f" ({', '.join(nets)})" if nets else f" (`lava-proprio export {path} --out MODEL.net` makes one)"))
     if not path.is_file():
         raise FileNotFoundError(f"no model file at {path}")
     if not h5py.is_hdf5(path):
@@ -309,6 +314,12 @@ def _with_axonal_delays(spec: LayerSpec, delay, path: Path, i: int) -> LayerSpec
 
 def _info(h, path: Path) -> ModelInfo:
     if META_GROUP not in h or "info" not in h[META_GROUP].attrs:
+        from lava_proprio.data.format import FORMAT_NAME
+
+        fmt = h.attrs.get("format")
+        if (fmt.decode() if isinstance(fmt, bytes) else fmt) == FORMAT_NAME:
+            raise ValueError(f"{path} is a dataset file, not a model (`lava-proprio export RUN_DIR --out "
+                             f"MODEL.net` writes one from a training run)")
         raise ValueError(f"{path} has no lava_proprio metadata (export it with lava-proprio export)")
     try:
         d = json.loads(h[META_GROUP].attrs["info"])

@@ -107,6 +107,19 @@ def test_reading_files_that_are_not_ours(tmp_path):
         load_layers(other)
     with pytest.raises(FileNotFoundError):
         load_layers(tmp_path / "missing.net")
+    # a dataset, and a directory, given where a model belongs: said what they are
+    from lava_proprio.data import write_dataset
+
+    data = write_dataset(tmp_path / "data.h5", [np.zeros((4, 20))], [0], 350.0, ["a"])
+    with pytest.raises(ValueError, match=r"data\.h5 is a dataset file, not a model \(`lava-proprio export"):
+        read_model_info(data)
+    run = tmp_path / "run"
+    run.mkdir()
+    with pytest.raises(FileNotFoundError, match=r"run is a directory, not a model file; .*lava-proprio export .*run --out"):
+        read_model_info(run)
+    (run / "hybrid.net").write_bytes(bare.read_bytes())
+    with pytest.raises(FileNotFoundError, match=r"is a directory, not a model file; .*\(.*run/hybrid\.net\)$"):
+        load_layers(run)
 
 
 def test_export_netx_from_a_training_run(trained_run, tmp_path):
