@@ -16,6 +16,7 @@ import signal
 import sys
 import threading
 import time
+from pathlib import Path
 
 from lava_proprio.data.format import SENSOR_CHANNELS
 from lava_proprio.sensors.stream import DEFAULT_BAUD, ENCODINGS
@@ -155,6 +156,11 @@ def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
 
 
+def _kept(out, saved: int) -> str:
+    """What a stopped recording leaves: the trials the file keeps, or that none was written."""
+    return f"{out} keeps {saved} trials" if Path(out).exists() else f"nothing was written to {out}"
+
+
 def run(args) -> int:
     import numpy as np
     from tqdm import tqdm
@@ -292,11 +298,11 @@ def run(args) -> int:
             say(f"saved {title} as trial {index} of {out} ({n_samples} samples{note}); file has {saved} trials")
     except KeyboardInterrupt:
         what = f"trial {k + 1} discarded" if in_progress else "stopped"
-        say(f"interrupted: {what}; {out} keeps {saved} trials")
+        say(f"interrupted: {what}; {_kept(out, saved)}")
         return 130
     except (SensorError, TrialRefused) as exc:
         what = "the trial in progress was discarded, " if in_progress else ""
-        say(f"lava-proprio record: error: {exc}; {what}{out} keeps {saved} trials")
+        say(f"lava-proprio record: error: {exc}; {what}{_kept(out, saved)}")
         return 1
     finally:
         if stream is not None:

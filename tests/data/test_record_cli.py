@@ -127,6 +127,14 @@ def test_unplugged_board_keeps_saved_trials(tmp_path, capsys):
     assert read_dataset(out).n_trials == 2
 
 
+def test_a_board_that_cannot_be_opened_writes_no_file_and_says_so(tmp_path, capsys):
+    out = tmp_path / "never.h5"
+    assert _record(str(tmp_path / "no-such-port"), out, "box", 1, "--auto") == 1
+    err = capsys.readouterr().err
+    assert "cannot open serial port" in err and f"nothing was written to {out}" in err
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
 def test_mismatched_file_is_refused_before_recording(tmp_path, capsys):
     out = tmp_path / "m.h5"
     with PtyEmulator() as link:
