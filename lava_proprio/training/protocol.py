@@ -218,7 +218,7 @@ def resolve_preset(preset: str = "cpu", **overrides) -> dict:
     the models' defaults).
     """
     if preset not in PRESETS:
-        raise ValueError(f"unknown preset {preset!r}; choose from {', '.join(PRESETS)}")
+        raise ValueError(f"unknown preset {preset!r}{did_you_mean(preset, PRESETS)}; choose from {', '.join(PRESETS)}")
     settings = {k: (dict(v) if isinstance(v, dict) else v) for k, v in PRESETS[preset].items()}
     snn = settings.pop("snn")
     for name in SNN_SETTINGS:

@@ -548,8 +548,10 @@ def test_presets_and_neuron_parameters_reach_the_saved_models(dataset, tmp_path)
         with pytest.raises(ValueError, match=rf"unknown SNN parameter\(s\): {re.escape(bad)}"
                                              rf"( \(did you mean '[a-z_]+'\?\))?;.*cuba\.NAME"):
             resolve_preset("cpu", snn={bad: 1})
-    with pytest.raises(ValueError, match="unknown preset"):
-        resolve_preset("gpu")
+    with pytest.raises(ValueError, match="unknown preset 'fast'; choose from paper, cpu"):
+        resolve_preset("fast")
+    with pytest.raises(ValueError, match=r"unknown preset 'cpuu' \(did you mean 'cpu'\?\)"):
+        resolve_preset("cpuu")
     assert set(PRESETS) == set(PRESET_CHOICES)
     # the cpu preset trains the library's default network (CPU_NETWORK), explicit options on top
     assert resolve_preset("cpu")["snn"] == CPU_NETWORK
