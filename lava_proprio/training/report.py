@@ -138,7 +138,7 @@ def plot_accuracy_over_time(results: dict, path) -> Path:
 def accuracy_over_time_figure(results: dict):
     """Mean test accuracy (band: std over repeats) against time, per model, and the chance level."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = plt.subplots(figsize=(8.5, 4))
     for key in results["model_keys"]:
         a = results[key]["accuracy_over_time"]
         t = np.asarray(a["t_ms"]) / 1000.0
@@ -150,9 +150,10 @@ def accuracy_over_time_figure(results: dict):
     ax.axhline(1.0 / n, color="black", linestyle="--", linewidth=1.0, zorder=5, label="chance")
     ax.set_xlabel("time since trial start (s)")
     ax.set_ylabel("test accuracy")
-    ax.set_ylim(0, 1)
+    ax.set_ylim(-0.02, 1.02)  # a model at 0 or 1 stays in sight
     ax.set_title("Accuracy over time")
-    ax.legend(fontsize=8)
+    # beside the axes: inside, it hid the early seconds, where the models differ most
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     fig.tight_layout()
     return fig
 

@@ -682,6 +682,11 @@ def test_figures_show_the_chance_line_on_top_and_whole_epochs(run):
     assert chance.get_ydata()[0] == pytest.approx(1 / 3)
     others = [a for a in ax.get_lines() + ax.collections if a is not chance]
     assert len(others) == 2 * len(KEYS) and chance.get_zorder() > max(a.get_zorder() for a in others)
+    # a model at 0 or 1 is not drawn on the frame, and the legend covers no line
+    low, high = ax.get_ylim()
+    assert low < 0 and high > 1
+    ax.figure.canvas.draw()
+    assert ax.get_legend().get_window_extent().x0 > ax.get_window_extent().x1
     fig = training_curves_figure(run, results)  # 2 epochs: matplotlib alone would tick 1.25, 1.5 ...
     for ax in fig.axes:
         fig.canvas.draw()
