@@ -159,6 +159,11 @@ def accuracy_over_time_figure(results: dict):
 
 
 def plot_confusion(results: dict, key: str, path) -> Path:
+    return save_figure(confusion_figure(results, key), path, dpi=120)
+
+
+def confusion_figure(results: dict, key: str):
+    """A model's confusion matrix over its repeats, rows normalised; a column for undecided trials."""
     plt = _plt()
     conf = np.asarray(results[key]["confusion"], dtype=float)
     names = results.get("label_names") or [str(i) for i in range(len(conf))]
@@ -168,16 +173,17 @@ def plot_confusion(results: dict, key: str, path) -> Path:
         conf = np.column_stack([conf, undecided])
         predicted.append("no decision")
     norm = conf / np.maximum(conf.sum(axis=1, keepdims=True), 1)
-    fig, ax = plt.subplots(figsize=(1.2 + 0.5 * len(predicted), 1 + 0.5 * len(names)))
+    # wide enough for the title, whatever the number of classes
+    fig, ax = plt.subplots(figsize=(max(3.4, 1.2 + 0.5 * len(predicted)), 1.3 + 0.5 * len(names)))
     im = ax.imshow(norm, vmin=0, vmax=1, cmap="Blues")
     ax.set_xticks(range(len(predicted)), predicted, rotation=60, ha="right", fontsize=7)
     ax.set_yticks(range(len(names)), names, fontsize=7)
     ax.set_xlabel("predicted")
     ax.set_ylabel("true")
-    ax.set_title(f"{PAPER_TABLE_III[key][0]} (sum over repeats)", fontsize=9)
+    ax.set_title(f"{PAPER_TABLE_III[key][0]}\n(sum over repeats)", fontsize=9)
     fig.colorbar(im, ax=ax, fraction=0.046)
     fig.tight_layout()
-    return save_figure(fig, path, dpi=120)
+    return fig
 
 
 def plot_training_curves(run_dir, results: dict, path) -> Path | None:
@@ -210,7 +216,8 @@ def training_curves_figure(run_dir, results: dict):
                       linestyle="--")
             ev = [(r["epoch"] + 1, r["eval_accuracy"]) for r in h if "eval_accuracy" in r]
             if ev:
-                ax_a.plot(*zip(*ev), color=COLOURS[key], alpha=0.9, label=lab)
+                # markers: an evaluation every few epochs may leave a single point
+                ax_a.plot(*zip(*ev), color=COLOURS[key], alpha=0.9, label=lab, marker="o", markersize=3)
     ax_l.set_xlabel("epoch")
     ax_l.set_ylabel("training loss per trial")
     ax_l.set_yscale("log")

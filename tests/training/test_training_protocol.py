@@ -687,7 +687,18 @@ def test_figures_show_the_chance_line_on_top_and_whole_epochs(run):
     assert low < 0 and high > 1
     ax.figure.canvas.draw()
     assert ax.get_legend().get_window_extent().x0 > ax.get_window_extent().x1
+    # every model's title fits its confusion figure, however few the classes
+    from lava_proprio.training.report import confusion_figure
+
+    for key in KEYS:
+        fig = confusion_figure(results, key)
+        fig.canvas.draw()
+        box, title = fig.bbox, fig.axes[0].title.get_window_extent()
+        assert box.x0 <= title.x0 and title.x1 <= box.x1, key
     fig = training_curves_figure(run, results)  # 2 epochs: matplotlib alone would tick 1.25, 1.5 ...
+    # the test accuracy is drawn with markers: evaluated every few epochs, it may be a single point
+    solid = [line for line in fig.axes[1].get_lines() if line.get_linestyle() == "-"]
+    assert solid and all(line.get_marker() == "o" for line in solid)
     for ax in fig.axes:
         fig.canvas.draw()
         ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
@@ -698,7 +709,7 @@ def test_trials_without_a_decision_are_counted_and_shown_in_the_confusion(run, d
     from PIL import Image
 
     from lava_proprio.training.protocol import evaluate_model
-    from lava_proprio.training.report import plot_confusion, summarize
+    from lava_proprio.training.report import confusion_figure, plot_confusion, summarize
 
     data = read_dataset(dataset)
     x, y = np.asarray(data.spikes[:12], dtype=np.float32), np.asarray(data.labels[:12])
@@ -712,11 +723,13 @@ def test_trials_without_a_decision_are_counted_and_shown_in_the_confusion(run, d
     both = summarize([ev, ev])
     assert both["undecided"] == [2 * n for n in ev["undecided"]]
     names = [f"c{i}" for i in range(data.n_classes)]
-    with_column = Image.open(plot_confusion({"cuba": both, "label_names": names}, "cuba", tmp_path / "a.png"))
+    def columns(results):
+        assert Image.open(plot_confusion(results, "cuba", tmp_path / "c.png")).size[0] > 0
+        return [t.get_text() for t in confusion_figure(results, "cuba").axes[0].get_xticklabels()]
+
+    assert columns({"cuba": both, "label_names": names}) == names + ["no decision"]  # a column of its own
     decided = dict(ev, confusion=np.diag(ev["undecided"]).tolist(), undecided=[0] * data.n_classes)
-    without = Image.open(plot_confusion({"cuba": summarize([decided]), "label_names": names}, "cuba",
-                                        tmp_path / "b.png"))
-    assert with_column.size[0] > without.size[0]  # a "no decision" column of its own
+    assert columns({"cuba": summarize([decided]), "label_names": names}) == names
     # a run's results.json carries the counts for every model
     res = json.loads((run / "results.json").read_text())
     for key in KEYS:
