@@ -1,4 +1,4 @@
-"""``lava-proprio info FILE.h5``: what a dataset file holds."""
+"""``lava-proprio info FILE``: what a dataset file, an exported model or a saved model holds."""
 
 from __future__ import annotations
 
@@ -7,14 +7,17 @@ import json
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
-        "info", help="show what a dataset file holds",
-        description="Classes with trial counts, channels, sample rate, trial lengths, calibration, "
-                    "whether spikes are present, and provenance of a lava-proprio dataset file.")
-    p.add_argument("file", help="dataset file (.h5)")
+        "info", help="show what a dataset or model file holds",
+        description="For a dataset: classes with trial counts, channels, sample rate, trial lengths, "
+                    "calibration, whether spikes are present, and provenance. For a model exported "
+                    "by `lava-proprio export` (.net): its layers, inputs, classes, encoder, "
+                    "decision rule and provenance. For a model saved by training (model.pt): its "
+                    "class, constructor parameters and what the run recorded with it.")
+    p.add_argument("file", help="dataset file (.h5), exported model (.net) or saved model (.pt)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--layout", action="store_true", help="also print the HDF5 layout (h5dump -H style)")
     p.add_argument("--plot", metavar="PNG", default=None,
-                   help="also draw the readings per class (and trial 0's spikes, if encoded) into PNG")
+                   help="dataset: also draw the readings per class (and trial 0's spikes, if encoded) into PNG")
     p.set_defaults(func=run)
 
 
@@ -35,7 +38,9 @@ def _settings_lines(settings: dict, width: int = 88) -> list[str]:
     for key in sorted(settings):
         value = settings[key]
         if isinstance(value, dict):
-            text = f"{len(value)} entries: " + _short(sorted(value), width - 10)
+            inline = "{" + ", ".join(f"{k}: {v}" for k, v in value.items()) + "}"
+            small = all(not isinstance(v, (dict, list, tuple)) for v in value.values()) and len(inline) <= width
+            text = inline if small else f"{len(value)} entries: " + _short(sorted(value), width - 10)
         elif isinstance(value, (list, tuple)):
             text = (f"{len(value)} items" if any(isinstance(v, (dict, list)) for v in value)
                     else "[" + _short(value, width - 2) + "]")
@@ -100,9 +105,113 @@ def _format(info: dict) -> str:
     return "\n".join(out)
 
 
+def file_kind(path) -> str:
+    """``"netx"`` for a model ``lava-proprio export`` wrote, ``"torch"`` for a saved model (a torch
+    zip archive), else ``"dataset"`` (whose reader then says what is wrong with the file)."""
+    from pathlib import Path
+
+    import h5py
+
+    path = Path(path)
+    if not path.is_file():
+        return "dataset"
+    if h5py.is_hdf5(path):
+        from lava_proprio.deploy.netx_file import META_GROUP
+
+        try:
+            with h5py.File(path, "r") as h:
+                return "netx" if META_GROUP in h else "dataset"
+        except OSError:
+            return "dataset"
+    with open(path, "rb") as f:
+        return "torch" if f.read(4) == b"PK\x03\x04" else "dataset"
+
+
+def netx_summary(path) -> dict:
+    """What an exported model records (:class:`~lava_proprio.deploy.netx_file.ModelInfo`) and its layers."""
+    import dataclasses
+
+    from lava_proprio.deploy import load_layers, read_model_info
+
+    info = read_model_info(path)
+    layers = [{"kind": spec.kind, "inputs": int(spec.weight.shape[1]), "neurons": int(spec.weight.shape[0]),
+               "max_axonal_delay": None if spec.input_delay is None else int(spec.input_delay.max())}
+              for spec in load_layers(path)]
+    summary = dataclasses.asdict(info)
+    summary["calibration"] = None if info.calibration is None else info.calibration.tolist()
+    return {"path": str(path), "kind": "netx model", "layers": layers, "n_afferents": info.n_afferents,
+            "early_margin": info.early_margin, "decision_horizon": info.decision_horizon, **summary}
+
+
+def _format_netx(s: dict) -> str:
+    cells = int(s["time_cells"].get("n_cells", 0)) if s["time_cells"] else 0
+    inputs = f"{s['n_inputs']} inputs" + (f" ({s['n_afferents']} afferents + {cells} time cells)" if cells else "")
+    out = [f"{s['path']}: netx model of a {s['model_class'] or 'network'}, exported by lava-proprio",
+           "network: " + " -> ".join([inputs] + [f"{layer['neurons']} {layer['kind']}" + (
+               f" (axonal delays up to {layer['max_axonal_delay']} steps)" if layer["max_axonal_delay"] else "")
+               for layer in s["layers"]])]
+    out.append(f"classes: {s['n_classes']} ({', '.join(s['class_names'])})")
+    rate = f" at {s['sample_rate_hz']:g} Hz" if s["sample_rate_hz"] else ""
+    out.append(f"sensor channels: {len(s['channel_names'])} ({', '.join(s['channel_names'])}){rate}")
+    enc = s["encoder"] or {}
+    if enc:
+        n = enc.get("afferents_per_sensor", 1)
+        out.append(f"encoder: {n} spindle{'s' if n > 1 else ''} per sensor, gamma dynamic/static "
+                   f"{enc.get('gamma_dynamic')}/{enc.get('gamma_static')} pps, seed {enc.get('seed')}")
+    if cells:
+        tc = s["time_cells"]
+        out.append(f"time cells: {cells} over {tc['span']} steps, a spike every {tc['interval']} steps while active")
+    margin, horizon = s["early_margin"], s["decision_horizon"]
+    dec = s["decision"] or {}
+    early = ("none (no calibration recorded: decisions at the trial's end only)" if margin is None else
+             f"margin {margin} spike{'' if margin == 1 else 's'}, calibrated on {dec.get('trials', '?')} {dec.get('calibrated_on', 'trials')}")
+    out.append(f"early decisions: {early}")
+    out.append(f"decision horizon: {'the whole trial' if horizon is None else f'{horizon} steps'}")
+    if s["trial_ms"]:
+        out.append(f"trained on trials of {s['trial_ms']} ms")
+    for key, value in sorted((s["provenance"] or {}).items()):
+        out.append(f"{key}: {value}")
+    return "\n".join(out)
+
+
+def torch_summary(path) -> dict:
+    """A saved model's class, constructor parameters and the metadata saved with it."""
+    from lava_proprio.models.base import read_payload
+
+    payload = read_payload(path)
+    metadata = {k: v for k, v in dict(payload.get("metadata") or {}).items() if k != "kwargs"}
+    return {"path": str(path), "kind": "saved model", "class": payload.get("class"),
+            "format_version": payload.get("version"), "parameters": dict(payload.get("kwargs") or {}),
+            "metadata": metadata}
+
+
+def _format_torch(s: dict) -> str:
+    out = [f"{s['path']}: a saved {s['class']} (lava-proprio model format {s['format_version']})",
+           "parameters:"]
+    out.extend(_settings_lines(s["parameters"]))
+    if s["metadata"]:
+        out.append("recorded with it:")
+        out.extend(_settings_lines(s["metadata"]))
+    return "\n".join(out)
+
+
+def _print_model(summary: dict, text: str, as_json: bool) -> None:
+    print(json.dumps(summary, indent=2, sort_keys=True, default=str) if as_json else text)
+
+
 def run(args) -> int:
     from lava_proprio.data.layout import describe_layout, summarize
 
+    kind = file_kind(args.file)
+    if kind != "dataset":
+        if args.plot:
+            raise ValueError(f"{args.file}: --plot draws a dataset's readings; this is a {kind} model file")
+        summary = netx_summary(args.file) if kind == "netx" else torch_summary(args.file)
+        _print_model(summary, (_format_netx if kind == "netx" else _format_torch)(summary), args.json)
+        if args.layout and kind == "netx":
+            print()
+            print(describe_layout(args.file))
+        return 0
     info = summarize(args.file)
     if args.json:
         print(json.dumps(info, indent=2, sort_keys=True, default=str))
