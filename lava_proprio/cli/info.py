@@ -202,6 +202,12 @@ def _print_model(summary: dict, text: str, as_json: bool) -> None:
 def run(args) -> int:
     from lava_proprio.data.layout import describe_layout, summarize
 
+    from pathlib import Path
+
+    if (Path(args.file) / "results.json").is_file():  # a RUN_DIR: say where its summary is
+        raise ValueError(f"{args.file} is a training run's directory, not a file: its results are in "
+                         f"{Path(args.file) / 'results.md'} (`lava-proprio report {args.file}` rebuilds them); "
+                         f"info reads a dataset (.h5), an exported model (.net) or a saved model (.pt)")
     kind = file_kind(args.file)
     if kind != "dataset":
         if args.plot:

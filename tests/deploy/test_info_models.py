@@ -57,3 +57,11 @@ def test_info_refuses_a_dataset_plot_for_a_model(exported, capsys):
     _, net = exported
     assert main(["info", str(net), "--plot", "x.png"]) == 1
     assert "--plot draws a dataset's readings; this is a netx model file" in capsys.readouterr().err
+
+
+def test_info_on_a_run_directory_points_at_its_results(exported, capsys):
+    run_dir, _ = exported
+    assert main(["info", str(run_dir)]) == 1
+    err = capsys.readouterr().err
+    assert f"{run_dir} is a training run's directory, not a file: its results are in {run_dir / 'results.md'}" in err
+    assert f"`lava-proprio report {run_dir}`" in err
