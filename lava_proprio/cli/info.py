@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 
 def register(subparsers) -> None:
@@ -108,8 +109,6 @@ def _format(info: dict) -> str:
 def file_kind(path) -> str:
     """``"netx"`` for a model ``lava-proprio export`` wrote, ``"torch"`` for a saved model (a torch
     zip archive), else ``"dataset"`` (whose reader then says what is wrong with the file)."""
-    from pathlib import Path
-
     import h5py
 
     path = Path(path)
@@ -195,14 +194,8 @@ def _format_torch(s: dict) -> str:
     return "\n".join(out)
 
 
-def _print_model(summary: dict, text: str, as_json: bool) -> None:
-    print(json.dumps(summary, indent=2, sort_keys=True, default=str) if as_json else text)
-
-
 def run(args) -> int:
     from lava_proprio.data.layout import describe_layout, summarize
-
-    from pathlib import Path
 
     if (Path(args.file) / "results.json").is_file():  # a RUN_DIR: say where its summary is
         raise ValueError(f"{args.file} is a training run's directory, not a file: its results are in "
@@ -213,7 +206,8 @@ def run(args) -> int:
         if args.plot:
             raise ValueError(f"{args.file}: --plot draws a dataset's readings; this is a {kind} model file")
         summary = netx_summary(args.file) if kind == "netx" else torch_summary(args.file)
-        _print_model(summary, (_format_netx if kind == "netx" else _format_torch)(summary), args.json)
+        text = (_format_netx if kind == "netx" else _format_torch)(summary)
+        print(json.dumps(summary, indent=2, sort_keys=True, default=str) if args.json else text)
         if args.layout and kind == "netx":
             print()
             print(describe_layout(args.file))

@@ -314,10 +314,10 @@ def _with_axonal_delays(spec: LayerSpec, delay, path: Path, i: int) -> LayerSpec
 
 def _info(h, path: Path) -> ModelInfo:
     if META_GROUP not in h or "info" not in h[META_GROUP].attrs:
-        from lava_proprio.data.format import FORMAT_NAME
+        from lava_proprio.data import format as F
+        from lava_proprio.data.dataset import decode_text
 
-        fmt = h.attrs.get("format")
-        if (fmt.decode() if isinstance(fmt, bytes) else fmt) == FORMAT_NAME:
+        if decode_text(h.attrs.get(F.ATTR_FORMAT)) == F.FORMAT_NAME:
             raise ValueError(f"{path} is a dataset file, not a model (`lava-proprio export RUN_DIR --out "
                              f"MODEL.net` writes one from a training run)")
         raise ValueError(f"{path} has no lava_proprio metadata (export it with lava-proprio export)")

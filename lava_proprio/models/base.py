@@ -33,17 +33,14 @@ def check_from_data_settings(cls, settings: dict, own: tuple = ()) -> None:
     before a model is built: a constructor parameter given there (``hidden=...``) would
     otherwise be dropped without a word. ``own``: the settings the class itself uses, which
     the hints point to."""
-    import inspect
-
     from lava_proprio.errors import did_you_mean
 
     bad = [str(name) for name in settings if name not in FROM_DATA_SETTINGS]
     if not bad:
         return
-    params = inspect.signature(cls.__init__).parameters
 
-    def hint(name):
-        if "snn" in own and name in params:
+    def hint(name):  # an SNN (``own`` holds "snn") lists its constructor's names itself
+        if "snn" in own and name in cls._param_names():
             return f" (a constructor parameter: snn={{{name!r}: ...}})"
         return did_you_mean(name, own)
 
@@ -141,14 +138,15 @@ class ClassifierInterface:
 
 
 def read_payload(path, map_location="cpu") -> dict:
+    import h5py
+
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no model file at {path}")
-    with open(path, "rb") as f:
-        if f.read(8) == b"\x89HDF\r\n\x1a\n":  # torch's own error would say "weights_only"
-            raise InputError("is an HDF5 file (a dataset, or a netx model from `lava-proprio export`), not a "
-                             "model saved by .save(); load_model reads the model.pt files of a training run "
-                             "(RUN_DIR/<model>/repeat_<k>/model.pt) and what save() writes", path=path)
+    if h5py.is_hdf5(path):  # torch's own error would say "weights_only"
+        raise InputError("is an HDF5 file (a dataset, or a netx model from `lava-proprio export`), not a "
+                         "model saved by .save(); load_model reads the model.pt files of a training run "
+                         "(RUN_DIR/<model>/repeat_<k>/model.pt) and what save() writes", path=path)
     try:
         payload = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as exc:  # corrupt or not ours
